@@ -7,10 +7,8 @@ turns every ftqp error into one clear line (never a bare traceback; ``--debug`` 
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +16,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from ftqp import strictjson
 from ftqp.errors import FtqpError, InputError
 
 console = Console()
@@ -67,7 +66,7 @@ def cmd_measure(args) -> int:
                 "f": f,
                 "grad": grad.tolist(),
             }
-        print(json.dumps(out, indent=2))
+        print(strictjson.dumps(out, indent=2))
         return 0
     table = Table(title=f"{robot.name}: jointwise measures at q = {np.round(q, 4).tolist()}")
     for col in ("joint", "type", "q", "g (N m | N)", "M_ii", "a (rad/s² | m/s²)", "swing (rad)"):
@@ -227,26 +226,38 @@ def cmd_failure(args) -> int:
     return 0
 
 
+def _percent(summary: dict, key: str) -> str:
+    """A summary fraction as a percentage; ``n/a`` when null (the reason is under ``nulls``)."""
+    v = summary.get(key)
+    return "n/a" if v is None else f"{v:.2%}"
+
+
+def _nulls_note(summary: dict) -> str | None:
+    """One line per reason: which summary numbers are null (strict JSON has no NaN) and why."""
+    by_reason: dict[str, list[str]] = {}
+    for key, why in (summary.get("nulls") or {}).items():
+        by_reason.setdefault(why, []).append(key)
+    lines = [f"null in summary.json ({why}): {', '.join(keys)}" for why, keys in by_reason.items()]
+    return "\n".join(lines) or None
+
+
 def cmd_run(args) -> int:
     from ftqp.runner import default_out, run
 
     out = args.out or default_out(args.config)
-    started = time.time()
-
-    def partial() -> bool:  # did this run write a summary before it stopped?
-        f = Path(out) / "summary.json"
-        return f.exists() and f.stat().st_mtime >= started - 1.0
-
     try:
         summary = run(args.config, out, horizon=args.horizon, progress=not args.no_progress)
-    except KeyboardInterrupt:
-        if partial():
-            err_console.print(f"[yellow]interrupted[/]: the steps computed so far are in {escape(str(out))}/")
-            return 130
-        raise
-    except FtqpError:
-        if partial():
-            err_console.print(f"partial results (completed: false) in {escape(str(out))}/", highlight=False)
+    except BaseException as exc:
+        # the staging folder is moved into place also when a run stops early (ftqp.outdir.run_folder)
+        where = getattr(exc, "partial_results", None)
+        if where is not None:
+            what = "[yellow]interrupted[/]" if isinstance(exc, KeyboardInterrupt) else "stopped early"
+            err_console.print(
+                f"{what}: the steps computed so far are in {escape(str(where))}/ (summary.json: completed false)",
+                highlight=False,
+            )
+            if isinstance(exc, KeyboardInterrupt):
+                return 130
         raise
     table = Table(
         title=f"ftqp run {summary['name']}: {summary['robot']}, {summary['steps']} steps of {summary['dt']} s"
@@ -254,8 +265,8 @@ def cmd_run(args) -> int:
     table.add_column("quantity")
     table.add_column("value", justify="right")
     rows = [
-        ("worst normalised criterion", f"{summary['worst_normalized_criterion']:.2%}"),
-        ("mean normalised criterion", f"{summary['mean_normalized_criterion']:.2%}"),
+        ("worst normalised criterion", _percent(summary, "worst_normalized_criterion")),
+        ("mean normalised criterion", _percent(summary, "mean_normalized_criterion")),
         ("peak joint rate (rad/s)", f"{summary['peak_joint_rate']:.4g} ({summary['peak_joint_rate_at']['joint']})"),
         ("peak joint-rate norm (rad/s)", f"{summary['peak_joint_rate_norm']:.4g}"),
         ("max task error", f"{summary['max_task_error']:.3g}"),
@@ -276,6 +287,8 @@ def cmd_run(args) -> int:
     for r in rows:
         table.add_row(*r)
     console.print(table)
+    if note := _nulls_note(summary):
+        console.print(f"[dim]{escape(note)}[/]", highlight=False)
     if summary.get("paper"):
         console.print(f"[dim]paper:[/] {escape(summary['paper'])}", highlight=False)
     console.print(f"wrote {escape(str(out))}/: " + ", ".join(Path(f).name for f in summary["files"].values()))

@@ -46,3 +46,10 @@ class WeightsError(InputError):
 
 class RunFailed(FtqpError, RuntimeError):
     """A run could not continue (e.g. the controller returned non-finite joint rates)."""
+
+
+class OutputBusy(InputError):
+    """Another ftqp process is writing into the same output folder.
+
+    The message names the folder, the other process (id, host, start time) and its lock file.
+    """

@@ -78,17 +78,19 @@ def _criterion(setup, rec, fmax, title, xs, xlabel, out_dir: Path) -> str:
 
     from ftqp.plots import save
 
-    fn = rec.view("f") / fmax
+    normal = bool(np.isfinite(fmax))  # NaN: the criterion is identically zero, plotted as it is
+    fn = rec.view("f") / fmax if normal else rec.view("f")
     kinds = "+".join(m.kind for m in setup.config.terms)
     fig, ax = plt.subplots(figsize=(7, 3.6))
     ax.fill_between(xs, 0.0, fn, color="0.8", step=None)
     ax.plot(xs, fn, "k-", lw=1.2)
     iw = int(np.nanargmax(fn))
-    ax.plot([xs[iw]], [fn[iw]], "rv", label=f"worst {fn[iw]:.1%}")
+    ax.plot([xs[iw]], [fn[iw]], "rv", label=f"worst {fn[iw]:.1%}" if normal else f"worst {fn[iw]:.3g}")
     ax.set_xlabel(xlabel)
-    ax.set_ylabel("f / global max f")
+    ax.set_ylabel("f / global max f" if normal else "f (identically zero: not normalised)")
     ax.set_ylim(0.0, max(1e-3, 1.1 * float(np.nanmax(fn))))
-    ax.set_title(f"{title}: {kinds} criterion, mean {np.nanmean(fn):.1%}", fontsize=10)
+    mean = f"{np.nanmean(fn):.1%}" if normal else f"{np.nanmean(fn):.3g}"
+    ax.set_title(f"{title}: {kinds} criterion, mean {mean}", fontsize=10)
     ax.legend(loc="best", fontsize=8)
     return save(fig, out_dir / "criterion.png")
 

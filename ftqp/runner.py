@@ -20,14 +20,17 @@ from __future__ import annotations
 import json
 import logging
 import math
+import sys
 import time
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from ftqp import strictjson
 from ftqp.config import Setup, build, load_config
 from ftqp.errors import InputError, RunFailed
+from ftqp.outdir import run_folder
 from ftqp.provenance import host, run_versions
 from ftqp.run_plots import abscissa, projection, write_plots
 
@@ -190,6 +193,8 @@ def _progress(enabled: bool):
     )
 
     console = Console(stderr=True)
+    if enabled and not console.is_terminal:
+        return _Lines()
     return Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -200,6 +205,35 @@ def _progress(enabled: bool):
         disable=not (enabled and console.is_terminal),
         transient=True,
     )
+
+
+class _Lines:
+    """Progress for a log (stderr not a terminal): a plain line at every 10 % of the steps,
+    ``fig5: 30% (301/1001 steps, 0.4 s)``. The subset of rich's Progress that ``_loop`` uses."""
+
+    def __enter__(self):
+        self.t0, self.names, self.totals, self.done = time.perf_counter(), {}, {}, {}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        return None
+
+    def add_task(self, description: str, total: int) -> int:
+        job = len(self.names)
+        self.names[job], self.totals[job], self.done[job] = description, max(1, int(total)), 0
+        return job
+
+    def update(self, job: int, completed: int) -> None:
+        total = self.totals[job]
+        tenth = min(10, 10 * completed // total)
+        if tenth > self.done[job]:
+            self.done[job] = tenth
+            print(
+                f"{self.names[job]}: {100 * completed // total}% ({completed}/{total} steps, "
+                f"{time.perf_counter() - self.t0:.1f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
 
 
 def run(
@@ -221,26 +255,29 @@ def run(
     if horizon is not None and not (math.isfinite(horizon) and horizon > 0):
         raise InputError(f"horizon must be a number of seconds > 0, got {horizon}")
     cfg = load_config(config_path)
-    setup = build(cfg)
-    T = float(horizon if horizon is not None else (cfg.horizon if cfg.horizon is not None else setup.path.duration))
     out_dir = Path(out) if out is not None else default_out(config_path)
-    fmax, fmax_q = criterion_max(setup.robot, setup.terms)
-    if not fmax > 0:
-        fmax = float("nan")  # a criterion identically zero cannot be normalised
-    steps = round(T / cfg.dt) + 1
-    rec = Records(steps, setup.robot.nq)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    try:
-        _loop(setup, rec, steps, progress)
-    except BaseException as exc:  # interrupted or failed: write what exists, say why, propagate
-        reason = (
-            "interrupted (KeyboardInterrupt)" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
-        )
-        _finish(setup, rec, out_dir, T, fmax, fmax_q, False, reason, Path(config_path), plots)
-        if hasattr(exc, "add_note"):
-            exc.add_note(f"ftqp: the {rec.rows} steps computed are written to {out_dir}")
-        raise
-    return _finish(setup, rec, out_dir, T, fmax, fmax_q, True, None, Path(config_path), plots)
+    # locked, checked and staged before anything is computed; moved into place at the end (ftqp.outdir)
+    with run_folder(out_dir) as stage:
+        setup = build(cfg)
+        T = float(horizon if horizon is not None else (cfg.horizon if cfg.horizon is not None else setup.path.duration))
+        fmax, fmax_q = criterion_max(setup.robot, setup.terms)
+        if not fmax > 0:
+            fmax = float("nan")  # a criterion identically zero cannot be normalised
+        steps = round(T / cfg.dt) + 1
+        rec = Records(steps, setup.robot.nq)
+        try:
+            _loop(setup, rec, steps, progress)
+        except BaseException as exc:  # interrupted or failed: write what exists, say why, propagate
+            reason = (
+                "interrupted (KeyboardInterrupt)"
+                if isinstance(exc, KeyboardInterrupt)
+                else f"{type(exc).__name__}: {exc}"
+            )
+            _finish(setup, rec, stage, T, fmax, fmax_q, False, reason, Path(config_path), plots, final=out_dir)
+            if hasattr(exc, "add_note"):
+                exc.add_note(f"ftqp: the {rec.rows} steps computed are written to {out_dir}")
+            raise
+        return _finish(setup, rec, stage, T, fmax, fmax_q, True, None, Path(config_path), plots, final=out_dir)
 
 
 def _loop(setup: Setup, rec: Records, steps: int, progress: bool) -> None:
@@ -300,7 +337,7 @@ def _stats(setup: Setup, rec: Records, fmax: float, tau: np.ndarray) -> dict:
         "t_end": float(rec.t[r - 1]),
         "worst_normalized_criterion": float(fn[iw]),
         "worst_at": {"t": float(rec.t[iw]), "x": rec.x[iw].tolist()},
-        "mean_normalized_criterion": float(np.nanmean(fn)),
+        "mean_normalized_criterion": float(np.nanmean(fn)) if np.any(np.isfinite(fn)) else float("nan"),
         "final_normalized_criterion": float(fn[-1]),
         "peak_joint_rate": float(absqd[kk, jj]),
         "peak_joint_rate_at": {"t": float(rec.t[kk]), "joint": names[jj]},
@@ -324,12 +361,14 @@ def _limit_violation(robot, q: np.ndarray) -> float:
     return float(max(0.0, np.max(over))) if over.size else 0.0
 
 
-def _finish(setup, rec, out_dir, T, fmax, fmax_q, completed, reason, config_path, plots=None) -> dict:
+def _finish(setup, rec, out_dir, T, fmax, fmax_q, completed, reason, config_path, plots=None, final=None) -> dict:
+    """Write the files into `out_dir` (the staging folder); paths in the summary name `final`."""
     cfg, robot = setup.config, setup.robot
     names = robot.joint_names
     r = rec.rows
     tau, taug = joint_torques(robot, rec.view("q"), rec.view("qd"), cfg.dt) if r else (np.zeros((0, robot.nq)),) * 2
-    files = {"trajectory": str(out_dir / "trajectory.csv"), "summary": str(out_dir / "summary.json")}
+    final = out_dir if final is None else Path(final)
+    files = {"trajectory": str(final / "trajectory.csv"), "summary": str(final / "summary.json")}
     write_csv(out_dir / "trajectory.csv", rec, fmax, tau, names)
     ctrl = setup.controller
     p = setup.params
@@ -338,7 +377,7 @@ def _finish(setup, rec, out_dir, T, fmax, fmax_q, completed, reason, config_path
         "name": cfg.name or cfg.stem,
         "description": cfg.description,
         "config": str(Path(config_path).resolve()),
-        "out": str(out_dir),
+        "out": str(final),
         "completed": completed,
         "reason": reason,
         "robot": robot.name,
@@ -378,14 +417,34 @@ def _finish(setup, rec, out_dir, T, fmax, fmax_q, completed, reason, config_path
     }
     if (cfg.plots.enabled if plots is None else plots) and r > 1:
         try:
-            summary["files"].update(write_plots(setup, rec, fmax, tau, taug, out_dir))
+            drawn = write_plots(setup, rec, fmax, tau, taug, out_dir)
+            summary["files"].update({k: str(final / Path(v).name) for k, v in drawn.items()})
         except (ValueError, RuntimeError, OSError) as exc:  # pictures are extras: keep the data
             log.warning("plots not written: %s", exc)
             summary["plot_error"] = f"{type(exc).__name__}: {exc}"
-    with open(out_dir / "summary.json", "w") as fh:
-        json.dump(summary, fh, indent=2, default=_json_default)
-        fh.write("\n")
-    return summary
+    return _write_summary(out_dir / "summary.json", summary, fmax)
+
+
+#: why a number of the summary is null (strict JSON has no NaN): key -> reason
+_UNNORMALISED = "criterion identically zero: not normalised"
+
+
+def _write_summary(path: Path, summary: dict, fmax: float) -> dict:
+    """Write `summary` as strict JSON (non-finite numbers null, with the reasons under ``nulls``);
+    return what was written."""
+    reasons = {}
+    if not math.isfinite(fmax):
+        keys = (
+            "criterion_global_max",
+            "worst_normalized_criterion",
+            "mean_normalized_criterion",
+            "final_normalized_criterion",
+        )
+        reasons = dict.fromkeys(keys, _UNNORMALISED)
+    clean, nulls = strictjson.clean(summary, reasons, default=_json_default)
+    clean["nulls"] = nulls
+    path.write_text(json.dumps(clean, indent=2, allow_nan=False) + "\n")
+    return clean
 
 
 def _json_default(o):

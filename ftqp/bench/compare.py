@@ -12,7 +12,6 @@ versions) to ``out_dir``.
 
 from __future__ import annotations
 
-import json
 import math
 import warnings
 from collections.abc import Callable, Sequence
@@ -21,6 +20,7 @@ from typing import Any
 
 from qpsolvers.warnings import SparseConversionWarning
 
+from ftqp import strictjson
 from ftqp.bench.step import machine_info
 from ftqp.errors import FtqpError, InputError
 from ftqp.solvers import chosen_solvers
@@ -161,7 +161,7 @@ def bench_compare(
     }
     md, js = out / "compare.md", out / "compare.json"
     md.write_text(format_markdown(result))
-    js.write_text(json.dumps(result, indent=2, default=str) + "\n")
+    js.write_text(strictjson.dumps(result, indent=2, default=str) + "\n")  # NaN/inf: null, listed under "nulls"
     result["files"] = {"markdown": str(md), "json": str(js)}
     return result
 

@@ -8,12 +8,12 @@ reported, with the ratio measured in the same run.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
+from ftqp import strictjson
 from ftqp.errors import ConfigError, InputError
 from ftqp.provenance import machine, machine_line
 
@@ -138,5 +138,5 @@ def write(result: dict, text: str, out: str | Path | None) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     md, js = out / f"{result['benchmark']}.md", out / f"{result['benchmark']}.json"
     md.write_text(text + "\n")
-    js.write_text(json.dumps(result, indent=2) + "\n")
+    js.write_text(strictjson.dumps(result, indent=2) + "\n")  # NaN/inf: null, listed under "nulls"
     return [md, js]
