@@ -248,9 +248,16 @@ def run(
     (default ``results/<config stem>/``) and return the summary.
 
     ``horizon`` (s) overrides the config's (default: the path duration); ``plots`` overrides
-    ``plots.enabled``; ``progress`` shows a rich progress bar when stderr is a terminal. An interruption
-    (KeyboardInterrupt) or a failure mid-run still writes the rows computed so far and a summary
-    with ``"completed": false`` and the reason, then propagates.
+    ``plots.enabled``; ``progress`` shows a rich progress bar when stderr is a terminal, else a
+    plain line at every 10 % of the steps. An interruption (KeyboardInterrupt) or a failure mid-run
+    still writes the rows computed so far and a summary with ``"completed": false`` and the reason,
+    then propagates (the exception's ``partial_results`` names the folder).
+
+    `out` is written through :func:`ftqp.outdir.run_folder`: locked against a second run
+    (:class:`~ftqp.errors.OutputBusy`), refused when it is a file or a non-empty folder ftqp did not
+    make (:class:`~ftqp.errors.InputError`, before anything is computed), written in a staging
+    folder beside it and moved into place at the end, replacing a previous run completely.
+    ``summary.json`` is strict JSON: a non-finite number is ``null``, with its reason under ``nulls``.
     """
     if horizon is not None and not (math.isfinite(horizon) and horizon > 0):
         raise InputError(f"horizon must be a number of seconds > 0, got {horizon}")
