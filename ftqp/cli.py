@@ -7,8 +7,11 @@ turns every ftqp error into one clear line (never a bare traceback; ``--debug`` 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
+import signal
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -241,23 +244,52 @@ def _nulls_note(summary: dict) -> str | None:
     return "\n".join(lines) or None
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM during ``ftqp run``: ends the run as Ctrl-C does (partial results moved into place,
+    lock released), then exit status 143."""
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    if not hasattr(signal, "SIGTERM") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def terminate(signum, frame):
+        raise _Terminated()
+
+    prev = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, prev)
+
+
 def cmd_run(args) -> int:
     from ftqp.runner import default_out, run
 
     out = args.out or default_out(args.config)
     try:
-        summary = run(args.config, out, horizon=args.horizon, progress=not args.no_progress)
+        with _sigterm_as_interrupt():
+            summary = run(args.config, out, horizon=args.horizon, progress=not args.no_progress)
     except BaseException as exc:
         # the staging folder is moved into place also when a run stops early (ftqp.outdir.run_folder)
         where = getattr(exc, "partial_results", None)
+        stopped = isinstance(exc, KeyboardInterrupt)
+        what = "terminated (SIGTERM)" if isinstance(exc, _Terminated) else "interrupted" if stopped else "stopped early"
         if where is not None:
-            what = "[yellow]interrupted[/]" if isinstance(exc, KeyboardInterrupt) else "stopped early"
-            err_console.print(
-                f"{what}: the steps computed so far are in {escape(str(where))}/ (summary.json: completed false)",
-                highlight=False,
+            said = (
+                "summary.json: completed false"
+                if (Path(where) / "summary.json").exists()
+                else "no summary.json: stopped while the results were written"
             )
-            if isinstance(exc, KeyboardInterrupt):
-                return 130
+            err_console.print(
+                f"{what}: the steps computed so far are in {escape(str(where))}/ ({said})", highlight=False
+            )
+        elif stopped:
+            err_console.print(f"{what} before any step was computed", highlight=False)
+        if stopped:
+            return 143 if isinstance(exc, _Terminated) else 130
         raise
     table = Table(
         title=f"ftqp run {summary['name']}: {summary['robot']}, {summary['steps']} steps of {summary['dt']} s"

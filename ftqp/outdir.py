@@ -36,7 +36,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 from ftqp.errors import InputError, OutputBusy
@@ -207,6 +207,7 @@ class _Lock:
             os.close(fd)
         else:  # pragma: no cover - 100 holders in a row released under us
             raise self._busy(_read_info(self.path))
+        self.fd, self.flocked = fd, True  # from here on, release() cleans up
         old = b""
         while chunk := os.read(fd, 65536):
             old += chunk
@@ -217,7 +218,6 @@ class _Lock:
                 info = None
             self._stale(info if isinstance(info, dict) else None)
         self._write(fd)
-        self.fd, self.flocked = fd, True
         return True
 
     def _acquire_excl(self) -> None:
@@ -237,8 +237,8 @@ class _Lock:
                 except FileNotFoundError:
                     pass
                 continue
-            self._write(fd)
             self.fd = fd
+            self._write(fd)
             return
         raise self._busy(_read_info(self.path))
 
@@ -246,18 +246,16 @@ class _Lock:
         fd, self.fd = self.fd, None
         if fd is None:
             return
+        ours = _same_file(fd, self.path)  # still the file this process created or locked
         try:
-            if self.flocked:  # unlink while still holding it, so no one locks a file about to vanish
-                if _same_file(fd, self.path):
+            if self.flocked and ours:  # unlink while still holding it: no one locks a file about to vanish
+                with suppress(FileNotFoundError):
                     os.unlink(self.path)
-                os.close(fd)
-            else:
-                os.close(fd)
-                info = _read_info(self.path)
-                if info is not None and info.get("pid") == os.getpid() and info.get("host") == _host():
-                    os.unlink(self.path)
-        except FileNotFoundError:
-            pass
+        finally:
+            os.close(fd)
+        if not self.flocked and ours:  # exclusive-create: closed first (Windows cannot unlink open files)
+            with suppress(FileNotFoundError):
+                os.unlink(self.path)
 
 
 # -- the folder ---------------------------------------------------------------------------------------
@@ -310,21 +308,25 @@ def _leftovers(target: Path) -> list[Path]:
 
 @contextmanager
 def _interrupts_deferred() -> Iterator[None]:
-    """Hold back Ctrl-C for the few renames that swap folders (so none is left half-done)."""
+    """Hold back Ctrl-C (and SIGTERM) for the few renames that swap folders, so none is left
+    half-done; a signal that came meanwhile is handled right after."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    sigs = [signal.SIGINT] + ([signal.SIGTERM] if hasattr(signal, "SIGTERM") else [])
     got: list[int] = []
-    prev = signal.signal(signal.SIGINT, lambda s, f: got.append(s))
+    prev = {s: signal.signal(s, lambda n, f: got.append(n)) for s in sigs}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, prev if prev is not None else signal.SIG_DFL)
-        if got and prev is not signal.SIG_IGN:
-            if callable(prev):
-                prev(signal.SIGINT, None)
-            else:
-                raise KeyboardInterrupt
+        for s, h in prev.items():
+            signal.signal(s, h if h is not None else signal.SIG_DFL)
+        for n in dict.fromkeys(got):
+            h = prev[n]
+            if callable(h):
+                h(n, None)
+            elif h == signal.SIG_DFL:
+                signal.raise_signal(n)  # its default action, now that the handlers are back
 
 
 def _holds_cwd(target: Path) -> bool:
@@ -387,8 +389,8 @@ def run_folder(
     shown = str(out)
     target = _canonical(out, shown)
     lock = _Lock(target.parent / f"{target.name}.lock", shown)
-    lock.acquire()
     try:
+        lock.acquire()
         _check(target, shown, adopt)
         for p in _leftovers(target):
             shutil.rmtree(p, ignore_errors=True)

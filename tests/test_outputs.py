@@ -318,6 +318,31 @@ def test_two_real_runs_into_one_folder(tmp_path):
     assert not lock.exists() and leftovers(tmp_path) == []
 
 
+@pytest.mark.skipif(not hasattr(signal, "SIGSTOP"), reason="needs SIGSTOP/SIGCONT (POSIX)")
+def test_sigterm_ends_a_run_like_ctrl_c(tmp_path):
+    """SIGTERM (a batch system's time limit): exit 143, the lock released, no staging folder left."""
+    out = tmp_path / "fig5"
+    lock = tmp_path / "fig5.lock"
+    args = cli("run", str(FIG5), "--out", str(out), "--no-progress")
+    p = subprocess.Popen(args, env=ENV, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 300
+        while (info := outdir._read_info(lock)) is None or info["pid"] != p.pid:
+            assert p.poll() is None and time.monotonic() < deadline, p.communicate()
+            time.sleep(0.05)
+        os.kill(p.pid, signal.SIGSTOP)  # hold it just after it took the lock: SIGTERM lands during the run
+        os.kill(p.pid, signal.SIGTERM)
+        os.kill(p.pid, signal.SIGCONT)
+        _, err = p.communicate(timeout=600)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 143, err
+    assert "terminated (SIGTERM)" in err and "Traceback" not in err
+    assert not lock.exists() and leftovers(tmp_path) == []
+    assert not out.exists() or outdir.made_by_ftqp(out)
+
+
 # -- strict JSON --------------------------------------------------------------------------------------
 
 
