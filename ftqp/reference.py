@@ -131,7 +131,7 @@ def pinocchio_from_mujoco(m: mujoco.MjModel) -> PinRef:
             perm.append(k)
         body_joint[b] = jid
         body_in_joint[b] = frame
-        if m.body_mass[b] > 0:
+        if m.body_mass[b] > 0 or np.any(m.body_inertia[b] > 0):  # a massless body can still have inertia
             inertia = pin.Inertia(float(m.body_mass[b]), np.zeros(3), np.diag(np.array(m.body_inertia[b], dtype=float)))
             com_frame = frame * _se3(_quat_mat(m.body_iquat[b]), m.body_ipos[b])
             model.appendBodyToJoint(jid, inertia, com_frame)

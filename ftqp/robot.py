@@ -100,8 +100,11 @@ class Robot:
                     self.rel[i, j] = INBOARD
                 elif in_subtree[bi, bj]:
                     self.rel[i, j] = OUTBOARD
-        # Bodies moved by each joint, as a CSR list (only bodies with mass matter).
-        lists = [np.flatnonzero(in_subtree[self.jbody[i]] & (m.body_mass > 0)) for i in range(n)]
+        # Bodies moved by each joint, as a CSR list. A body matters if it has mass (s_i (10), J_i (26))
+        # or rotational inertia (J_i (26)): a massless body with inertia (e.g. a welded rotor, or a
+        # link whose mass was lumped elsewhere) adds to M_ii and to ∂M_ii/∂q_j though not to g_i.
+        inertial = (np.asarray(m.body_mass) > 0) | np.any(np.asarray(m.body_inertia) > 0, axis=1)
+        lists = [np.flatnonzero(in_subtree[self.jbody[i]] & inertial) for i in range(n)]
         self.sub_ptr = np.zeros(n + 1, dtype=np.int64)
         self.sub_ptr[1:] = np.cumsum([len(x) for x in lists])
         self.sub_idx = np.concatenate(lists).astype(np.int64) if self.sub_ptr[-1] else np.zeros(0, np.int64)

@@ -283,6 +283,7 @@ def random_tree_xml(
     limits_prob: float = 0.3,
     gravity: np.ndarray | list[float] | None = None,
     root_prob: float = 0.15,
+    massless_fixed: bool = True,
     name: str = "random_tree",
 ) -> str:
     """MJCF text of a random kinematic tree with exactly `n` joints (default uniform 2..12).
@@ -298,6 +299,11 @@ def random_tree_xml(
     ±0.5 m, random ``quat``, mass 0.2–4 kg, ``<inertial>`` at a random point within ±0.3 m with
     a random physical ``fullinertia``. Gravity: default :func:`random_gravity`.
 
+    massless_fixed: every second body without joints (the 1st, 3rd, ... drawn) gets mass 0 but
+    keeps its rotational inertia (MuJoCo accepts that for bodies that do not move on their own),
+    so the measures see massless-but-inertial bodies (they add to M_ii, not to g_i). The choice
+    draws no random numbers, so a seed gives the same tree shape and numbers either way.
+
     The compiler keeps the mass properties exactly as written (``balanceinertia="false"``,
     ``inertiafromgeom="false"``); angles are in radians; there are no geoms (no contacts).
     """
@@ -307,6 +313,7 @@ def random_tree_xml(
     bodies: list[_Body] = []
     roots: list[int] = []
     njoint = 0
+    nfixed = 0
     while njoint < n:
         if not bodies or rng.random() < root_prob:
             parent = -1
@@ -348,6 +355,10 @@ def random_tree_xml(
             inertia=random_inertia(rng, mass),
             children=[],
         )
+        if nj == 0:
+            if massless_fixed and nfixed % 2 == 0:
+                body.mass = 0.0
+            nfixed += 1
         bodies.append(body)
         if parent < 0:
             roots.append(len(bodies) - 1)

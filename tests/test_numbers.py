@@ -1,0 +1,129 @@
+"""Numbers that are right (issue 6, section 6): massless-but-inertial bodies in M_ii, the
+unstable-equilibrium case of ``ftqp failure``, peak inverse-dynamics torques that do not depend
+on dt, and ``ftqp figure`` refusing incomplete runs / writing outside ``docs/``.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+import ftqp
+from ftqp.robot import robot_from_xml
+
+# --------------------------------------------------------------------------------------------
+# 1. a body with zero mass but nonzero inertia
+# --------------------------------------------------------------------------------------------
+
+#: a branched tree of hinges and a slide; bodies "rotor", "tip_rotor" and "side" have no mass but
+#: have inertia (welded to a moving parent: MuJoCo accepts that, it refuses massless jointed bodies)
+MASSLESS_XML = """
+<mujoco model="massless">
+  <compiler angle="radian" balanceinertia="false" inertiafromgeom="false" autolimits="true"/>
+  <option gravity="0.3 -1.2 -9.7"/>
+  <worldbody>
+    <body name="l1" pos="0 0 0.1" quat="0.9 0.1 0.3 0.2">
+      <joint name="j1" type="hinge" axis="0.2 0.1 1"/>
+      <inertial pos="0.2 0.05 0" mass="1.5" fullinertia="0.05 0.04 0.03 0.001 0.002 -0.001"/>
+      <body name="rotor" pos="0.3 0.1 -0.05" quat="0.7 0.2 -0.4 0.1">
+        <inertial pos="0.05 -0.02 0.1" mass="0" fullinertia="0.3 0.2 0.25 0.01 -0.02 0.015"/>
+      </body>
+      <body name="l2" pos="0.5 0 0">
+        <joint name="j2" type="hinge" axis="0 1 0.3" pos="0.02 0 0"/>
+        <inertial pos="0.25 0 0.03" mass="1.0" diaginertia="0.02 0.03 0.04"/>
+        <body name="l3" pos="0.5 0 0" quat="0.8 0 0.6 0">
+          <joint name="j3" type="slide" axis="1 0.2 0"/>
+          <inertial pos="0.1 0 0" mass="0.7" diaginertia="0.01 0.01 0.01"/>
+          <body name="tip_rotor" pos="0.2 0 0">
+            <inertial pos="0 0.1 0" mass="0" diaginertia="0.25 0.1 0.2"/>
+          </body>
+          <body name="l4" pos="0.3 0 0">
+            <joint name="j4" type="hinge" axis="1 0 0"/>
+            <inertial pos="0 0.1 0" mass="0.5" diaginertia="0.01 0.02 0.01"/>
+          </body>
+        </body>
+      </body>
+      <body name="l5" pos="-0.3 0.2 0">
+        <joint name="j5" type="hinge" axis="0 0 1"/>
+        <inertial pos="0.1 0.1 0" mass="0.4" diaginertia="0.01 0.01 0.01"/>
+        <body name="side" pos="0.2 0 0">
+          <inertial pos="0.1 0 0" mass="0" diaginertia="0.2 0.1 0.3"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def _mujoco_mdiag_bias(model: mujoco.MjModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(diagonal of MuJoCo's mass matrix, gravity torque qfrc_bias at zero velocity) at q."""
+    d = mujoco.MjData(model)
+    d.qpos[:] = q
+    mujoco.mj_forward(model, d)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, d, full)
+    return np.diag(full).copy(), d.qfrc_bias.copy()
+
+
+def _fd(robot, q: np.ndarray, key: str, h: float = 1e-6) -> np.ndarray:
+    out = np.zeros((robot.nq, robot.nq))
+    for j in range(robot.nq):
+        qp, qm = q.copy(), q.copy()
+        qp[j] += h
+        qm[j] -= h
+        out[:, j] = (getattr(ftqp.jointwise(robot, qp), key) - getattr(ftqp.jointwise(robot, qm), key)) / (2 * h)
+    return out
+
+
+def _without_massless_inertia(xml: str) -> str:
+    """The same model with the massless bodies' inertia removed (mass properties otherwise equal)."""
+    for old in (
+        'fullinertia="0.3 0.2 0.25 0.01 -0.02 0.015"',
+        'diaginertia="0.25 0.1 0.2"',
+        'diaginertia="0.2 0.1 0.3"',
+    ):
+        assert old in xml
+        xml = xml.replace(old, 'diaginertia="0 0 0"')
+    return xml
+
+
+def test_massless_inertial_bodies_in_mii_against_mujoco_and_fd():
+    robot = robot_from_xml(MASSLESS_XML)
+    bare = robot_from_xml(_without_massless_inertia(MASSLESS_XML))
+    m = robot.model
+    massless = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in range(1, m.nbody) if m.body_mass[b] == 0]
+    assert massless == ["rotor", "tip_rotor", "side"]
+    rng = np.random.default_rng(60)
+    for _ in range(5):
+        q = rng.uniform(-np.pi, np.pi, robot.nq)
+        q[2] = rng.uniform(-0.4, 0.4)  # the slide
+        jw = ftqp.jointwise(robot, q)
+        mdiag, bias = _mujoco_mdiag_bias(m, q)
+        np.testing.assert_allclose(jw.mii, mdiag - m.dof_armature, rtol=1e-12, atol=1e-12)
+        # the massless bodies change M_ii of the joints that move them (all but j4), by a visible amount
+        jb = ftqp.jointwise(bare, q)
+        assert np.all(jw.mii[[0, 1, 4]] - jb.mii[[0, 1, 4]] > 0.05)
+        # ... and not the gravity torque or its Jacobian
+        np.testing.assert_allclose(jw.g, bias, rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(jw.g, jb.g, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(jw.dg, jb.dg, rtol=0, atol=1e-12)
+        # Jacobians against central differences (dmii carries the massless inertia through J_j)
+        for key in ("g", "mii", "a"):
+            fd = _fd(robot, q, key)
+            d = getattr(jw, "d" + key)
+            err = np.max(np.abs(fd - d)) / max(1.0, np.max(np.abs(d)))
+            assert err < 1e-6, (key, err)
+        assert np.max(np.abs(jw.dmii - jb.dmii)) > 1e-3  # the fix reaches the Jacobian too
+
+
+def test_random_trees_have_massless_inertial_bodies():
+    """The random tree generator used by the measure tests makes massless-but-inertial bodies."""
+    from robots_random import random_tree_robot
+
+    found = 0
+    for seed in range(10):
+        robot = random_tree_robot(np.random.default_rng([2, seed]), n=8).robot
+        m = robot.model
+        found += int(np.sum((m.body_mass[1:] == 0) & np.any(m.body_inertia[1:] > 0, axis=1)))
+    assert found >= 3
