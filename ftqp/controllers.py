@@ -14,6 +14,7 @@ The measure is f = Σ_t scale_t k_tᵀ W_t k_t (2) over one or more terms, ∇f 
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 from typing import Literal
@@ -103,13 +104,30 @@ class StepInfo:
     solver: str = ""
 
 
+def _rebuild(cls, robot, task, path, terms, params):
+    return cls(robot, task, path, terms, params)
+
+
 class Controller:
     """Shared state: task kinematics, the measure and the step QP's data, assembled by one
     compiled kernel (:func:`ftqp.kernels.assemble`) from MuJoCo's kinematics. The controller's
     own per-step work allocates nothing but the returned q̇ (the path's sample and the solver's
-    internals are theirs). Not thread-safe: one controller (and robot) per thread."""
+    internals are theirs). Not thread-safe: one controller (and robot) per thread.
+
+    **Copies and pickles** (``copy.deepcopy``, ``pickle``; e.g. to ship a controller to a
+    worker process) are rebuilt from the constructor arguments — robot, task, path, terms,
+    params; the robot is itself rebuilt with its own ``MjData`` — so every buffer the compiled
+    kernels read by address belongs to the copy. The copy carries over what the next step
+    depends on: :attr:`info`, :attr:`infeasible_steps`, :attr:`q0` (and ``solver_failures``).
+    The QP solver's warm start is not copied: copying resets the original's stateful solver
+    (:attr:`ftqp.solvers.Backend.stateful`) too, so after a copy at any point of a run
+    ``copy.step(q, t)`` equals ``original.step(q, t)`` bit for bit, and stepping one leaves the
+    other unchanged. ``copy.copy`` builds a new controller on the *same* robot (not independent).
+    """
 
     solver_name = "closed-form"
+    #: attributes a copy or pickle carries over (everything else is rebuilt)
+    _CARRIED = ("info", "infeasible_steps", "q0")
 
     def __init__(self, robot: Robot, task: FrameTask, path, terms: list[MeasureTerm], params: ControllerParams):
         if task.robot is not robot:
@@ -192,6 +210,23 @@ class Controller:
         self._jacfn = mujoco.mj_jacSite if site else mujoco.mj_jacBody
         self._frame_id = task.id
 
+    def __reduce__(self):
+        self._reset_solvers()
+        state = {k: getattr(self, k) for k in self._CARRIED}
+        return (_rebuild, (type(self), self.robot, self.task, self.path, self.terms, self.params), state)
+
+    def __setstate__(self, state: dict) -> None:
+        for k, v in state.items():
+            if isinstance(v, StepInfo):
+                v = dataclasses.replace(v)  # own copy, also for copy.copy
+            elif isinstance(v, np.ndarray):
+                v = v.copy()
+            setattr(self, k, v)
+
+    def _reset_solvers(self) -> None:
+        """Make the next step independent of earlier ones (what a fresh copy does); see the class
+        docstring. Closed-form controllers keep no solver state."""
+
     @property
     def grad(self) -> np.ndarray:
         """∇f at the last step's q (3)."""
@@ -234,6 +269,8 @@ class Controller:
 
 
 class QPController(Controller):
+    _CARRIED = (*Controller._CARRIED, "solver_failures")
+
     def __init__(self, robot, task, path, terms, params):
         super().__init__(robot, task, path, terms, params)
         n, m = robot.nq, task.m
@@ -245,6 +282,11 @@ class QPController(Controller):
         # the scaled problem (q̇, s) for infeasible steps, built lazily
         self._scaled: StepQP | None = None
         self._scaled_backend = None
+
+    def _reset_solvers(self) -> None:
+        self.backend.reset()
+        if self._scaled_backend is not None:
+            self._scaled_backend.reset()
 
     def build(self, q, t: float) -> StepQP:
         """The step QP at (q, t) (also used by tests to inspect the problem)."""

@@ -80,6 +80,10 @@ class FrameTask:
         self._pos = robot.data.site_xpos[self.id] if self.obj == mujoco.mjtObj.mjOBJ_SITE else robot.data.xpos[self.id]
         self._mat = robot.data.site_xmat[self.id] if self.obj == mujoco.mjtObj.mjOBJ_SITE else robot.data.xmat[self.id]
 
+    def __reduce__(self):
+        # Rebuild on the (copied) robot: _pos and _mat are views into its MjData, never copied.
+        return (type(self), (self.robot, self.frame, [AXES[k] for k in self.axes]))
+
     def update(self, q: np.ndarray) -> None:
         """Kinematics at q (MuJoCo's mj_kinematics + mj_comPos, needed by mj_jac)."""
         r = self.robot

@@ -54,11 +54,34 @@ def _has(module: str) -> bool:
 
 
 class Backend:
+    """A QP backend for n variables and m equality rows.
+
+    **Copies and pickles** (``copy.deepcopy``, ``pickle``) are fresh backends of the same size:
+    the solver objects and buffers are rebuilt, never copied. A *stateful* backend (one whose
+    result depends on earlier solves: warm starts, kept preconditioners or factorisations —
+    proxqp, osqp, piqp, clarabel) is also reset to fresh when it is copied, so the original and
+    the copy continue bit for bit alike; its next solve starts cold (the results of a copied run
+    differ from an uncopied one only within the solver's tolerance).
+    """
+
     name = "?"
     tol = 1e-10
+    #: the result of a solve depends on earlier solves (warm start, kept scaling): reset on copy
+    stateful = False
+    n: int
+    m: int
 
     def solve(self, qp: StepQP) -> np.ndarray | None:  # pragma: no cover - interface
         raise NotImplementedError
+
+    def reset(self) -> None:
+        """Forget every earlier solve: the next one is solved as by a new backend."""
+        if self.stateful:
+            self.__init__(self.n, self.m)
+
+    def __reduce__(self):
+        self.reset()
+        return (make_backend, (self.name, self.n, self.m))
 
 
 class DaqpBackend(Backend):
@@ -72,7 +95,7 @@ class DaqpBackend(Backend):
         self.bl = np.zeros(n + m)
         self.sense = np.zeros(n + m, dtype=np.int32)
         self.sense[n:] = 5  # equality rows
-        self.n = n
+        self.n, self.m = n, m
 
     def solve(self, qp: StepQP) -> np.ndarray | None:
         n = self.n
@@ -88,10 +111,12 @@ class DaqpBackend(Backend):
 
 class ProxqpBackend(Backend):
     name = "proxqp"
+    stateful = True  # warm start, preconditioner of the last cold init
 
     def __init__(self, n: int, m: int):
         import proxsuite
 
+        self.n, self.m = n, m
         self.qp = proxsuite.proxqp.dense.QP(n, m, 0, True)
         self.qp.settings.eps_abs = 1e-10
         self.qp.settings.eps_rel = 0.0
@@ -127,6 +152,7 @@ class ProxqpBackend(Backend):
 class OsqpBackend(Backend):
     name = "osqp"
     tol = 1e-6
+    stateful = True  # warm start, scaling and rho of the setup
 
     def __init__(self, n: int, m: int):
         import osqp
@@ -229,10 +255,12 @@ class PiqpBackend(Backend):
 
     name = "piqp"
     tol = 1e-9
+    stateful = True  # set up once, then updated: the result depends on the setup's data (~1e-14)
 
     def __init__(self, n: int, m: int):
         import piqp
 
+        self.n, self.m = n, m
         self.solver = piqp.DenseSolver()
         st = self.solver.settings
         st.verbose = False
@@ -273,6 +301,7 @@ class ClarabelBackend(Backend):
 
     name = "clarabel"
     tol = 1e-9
+    stateful = True  # the equilibration of the data it was built on (~1e-11)
 
     def __init__(self, n: int, m: int):
         import clarabel
@@ -382,6 +411,7 @@ class QpsolversBackend(Backend):
         import qpsolvers
 
         self.name = name
+        self.n, self.m = n, m
         self._qpsolvers = qpsolvers
 
     def solve(self, qp: StepQP) -> np.ndarray | None:
