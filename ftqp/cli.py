@@ -208,21 +208,35 @@ def cmd_failure(args) -> int:
     ):
         table.add_column(col, justify="right")
     worst = 0.0
+    unstable = []
     for t, x, q in states:
         jw = jointwise(robot, q)
         for name in joints:
             res = simulate_failure(robot, q, name)
             i = robot.joint_names.index(name)
             worst = max(worst, res.ee_displacement)
+            mark = " (unstable eq.)" if res.unstable_equilibrium else ""
+            if res.unstable_equilibrium:
+                unstable.append((t, name, jw.swing[i]))
             table.add_row(
                 f"{t:.2f}", f"{x:.3f}", name, f"{jw.a[i]:.4g}", f"{res.first_acceleration:.4g}", f"{jw.swing[i]:.4g}",
-                f"{res.displacement:.4g}", f"{res.ee_displacement:.3g}", "yes" if res.settled else f"no ({res.time:.0f} s)",
+                f"{res.displacement:.4g}{mark}", f"{res.ee_displacement:.3g}",
+                "yes" if res.settled else f"no ({res.time:.0f} s)",
             )  # fmt: skip
     console.print(table)
     console.print(
         "a: first acceleration (rad/s²), θ: settled displacement (rad), predicted by the measures and simulated; "
         "ee moved: how far the end effector ends up (m)"
     )
+    from ftqp.failure import PERTURBATION
+
+    for t, name, swing in unstable:
+        when = "" if np.isnan(t) else f" at t = {t:.2f} s"
+        console.print(
+            f"{name}{when} is at an unstable equilibrium: its gravity torque is zero (the centre of mass it moves is "
+            f"directly above its axis), but any disturbance swings it through the predicted {swing:.4g} rad; "
+            f"simulated from a {PERTURBATION:g} rad perturbation towards that swing."
+        )
     console.print(f"largest end-effector displacement after a failure: {worst:.4g} m")
     return 0
 

@@ -5,6 +5,15 @@ and their positions put back every few steps); the failed joint swings under gra
 damping until it settles. The result holds the first acceleration (the acceleration measure, 22),
 the settled displacement (the swing angle, 38–39) and how far the end effector ends up from where
 it was — the damage the paper's measures are meant to limit.
+
+**Unstable equilibrium.** With the centre of mass of the joint's subtree directly above its axis
+(e.g. planar3 upright) the gravity torque g_i (8) is zero, so nothing moves in an exact
+simulation, yet the swing angle (38–39) is ±π: the joint stands balanced and any disturbance
+swings it through the prediction. Such a joint (|g_i| at most 1e-6 of its largest gravity torque
+over the swing, and |θ̂_i| > π/2) is flagged ``unstable_equilibrium`` and simulated from a
+perturbation of :data:`PERTURBATION` rad in the direction of the predicted swing; the
+displacement is still measured from q, and the time to leave the equilibrium is added to
+``max_time``.
 """
 
 from __future__ import annotations
@@ -19,6 +28,11 @@ from ftqp.errors import InputError
 from ftqp.robot import Robot
 
 HOLD_ARMATURE = 1e10
+#: rad: the disturbance that starts a joint at an unstable equilibrium swinging
+PERTURBATION = 1e-6
+#: |g_i| / (largest gravity torque of joint i over its swing) below which a joint whose predicted
+#: swing exceeds π/2 is at an unstable equilibrium (the centre of mass within ~1e-6 rad of upright)
+EQUILIBRIUM_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -29,6 +43,9 @@ class FailureResult:
     ee_displacement: float  #: distance the end effector moved, m (nan without an end-effector frame)
     settled: bool
     time: float  #: simulated seconds
+    #: the joint is balanced upright (zero gravity torque, predicted swing ≈ ±π): any disturbance swings
+    #: it; the simulation started from a :data:`PERTURBATION` towards the predicted swing
+    unstable_equilibrium: bool = False
 
 
 def simulate_failure(
@@ -45,7 +62,8 @@ def simulate_failure(
     Damping on the failed joint is ``damping_ratio`` times the critical value of its small
     oscillation about the hanging position (so it settles without swinging past it); joint limits,
     contacts and actuators are off. ``settled`` is False if qvel has not dropped below `tol`
-    within `max_time`.
+    within `max_time`. At an unstable equilibrium (see the module docstring) the joint starts from a
+    small perturbation towards the predicted swing and ``unstable_equilibrium`` is True.
     """
     q = robot.check_q(q)
     if isinstance(joint, str):
@@ -83,9 +101,21 @@ def simulate_failure(
     ee = _ee_point(robot, m, d)
     if stiffness <= 1e-12 * max(1.0, M_ii):  # axis along gravity or COM on the axis: no motion
         return FailureResult(robot.joint_names[i], first, 0.0, 0.0 if ee is not None else float("nan"), True, 0.0)
-    m.dof_damping[i] = damping_ratio * 2.0 * np.sqrt(stiffness * M_ii)
+    c = damping_ratio * 2.0 * np.sqrt(stiffness * M_ii)
+    m.dof_damping[i] = c
     period = 2 * np.pi * np.sqrt(M_ii / stiffness)
     m.opt.timestep = min(0.002, period / 200)
+    # unstable equilibrium: g_i = 0 with the predicted swing ≈ ±π (38-39)
+    from ftqp.measures import jointwise
+
+    swing = float(jointwise(robot, q).swing[i])
+    unstable = abs(float(d.qfrc_bias[i])) <= EQUILIBRIUM_TOL * stiffness and abs(swing) > np.pi / 2
+    if unstable:
+        d.qpos[i] = q[i] + np.copysign(PERTURBATION, swing)
+        mujoco.mj_forward(m, d)
+        # leaving it: M θ'' + c θ' − k θ = 0 grows as e^{λt}, λ = (√(c² + 4Mk) − c) / 2M
+        lam = (np.sqrt(c * c + 4.0 * M_ii * stiffness) - c) / (2.0 * M_ii)
+        max_time = max_time + float(np.log(1.0 / PERTURBATION) / lam)
     t, settled = 0.0, False
     others = np.arange(robot.nq) != i
     while t < max_time:
@@ -106,6 +136,7 @@ def simulate_failure(
         ee_displacement=float(np.linalg.norm(ee_after - ee)) if ee is not None else float("nan"),
         settled=settled,
         time=t,
+        unstable_equilibrium=bool(unstable),
     )
 
 

@@ -5,10 +5,15 @@ on dt, and ``ftqp figure`` refusing incomplete runs / writing outside ``docs/``.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import mujoco
 import numpy as np
+import pytest
 
 import ftqp
+from ftqp.cli import main
+from ftqp.failure import simulate_failure
 from ftqp.robot import robot_from_xml
 
 # --------------------------------------------------------------------------------------------
@@ -127,3 +132,40 @@ def test_random_trees_have_massless_inertial_bodies():
         m = robot.model
         found += int(np.sum((m.body_mass[1:] == 0) & np.any(m.body_inertia[1:] > 0, axis=1)))
     assert found >= 3
+
+
+# --------------------------------------------------------------------------------------------
+# 3. ftqp failure at an unstable equilibrium
+# --------------------------------------------------------------------------------------------
+
+ROOT = Path(__file__).resolve().parents[1]
+PLANAR = ROOT / "configs/robots/planar3.yaml"
+
+
+def test_failure_at_unstable_equilibrium_is_flagged_and_swings_through_the_prediction():
+    robot = ftqp.load_robot(PLANAR)
+    np.testing.assert_allclose(robot.gravity, [0.0, -9.81, 0.0])
+    upright = [np.pi / 2, 0.0, 0.0]  # the arm points straight up, against gravity −y
+    jw = ftqp.jointwise(robot, upright)
+    assert np.all(np.abs(jw.g) < 1e-12) and np.allclose(np.abs(jw.swing), np.pi)
+    for i in range(3):
+        res = simulate_failure(robot, upright, i)
+        assert res.unstable_equilibrium
+        assert res.settled
+        assert abs(res.displacement) == pytest.approx(np.pi, abs=1e-3)
+        assert res.displacement == pytest.approx(jw.swing[i], abs=1e-3)  # the predicted direction too
+        assert res.ee_displacement == pytest.approx(2.0 * (3 - i), abs=1e-3)  # the links beyond i flip over
+    # hanging straight down is a stable equilibrium: nothing moves, nothing flagged
+    res = simulate_failure(robot, [-np.pi / 2, 0.0, 0.0], 0)
+    assert not res.unstable_equilibrium and res.displacement == pytest.approx(0.0, abs=1e-9)
+    # near upright but off by 1e-3 rad: an ordinary (slow) swing, not flagged
+    res = simulate_failure(robot, [np.pi / 2 - 1e-3, 0.0, 0.0], 0)
+    assert not res.unstable_equilibrium and res.settled
+    assert res.displacement == pytest.approx(ftqp.jointwise(robot, [np.pi / 2 - 1e-3, 0, 0]).swing[0], abs=1e-3)
+
+
+def test_cli_failure_says_unstable_equilibrium(capsys):
+    assert main(["failure", str(PLANAR), "--q", f"{np.pi / 2!r},0,0", "--joint", "q3"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "q3 is at an unstable equilibrium" in out and "any disturbance swings it through the predicted" in out
+    assert "largest end-effector displacement after a failure: 2 m" in out
