@@ -286,7 +286,7 @@ def cmd_run(args) -> int:
         ),
     ]
     for name, v in summary["peak_abs_torque"].items():
-        rows.append((f"peak |τ| {name} (inverse dynamics)", f"{v:.4g}"))
+        rows.append((f"peak |τ| {name} (inverse dynamics)", "n/a" if v is None else f"{v:.4g}"))
     for r in rows:
         table.add_row(*r)
     console.print(table)

@@ -152,7 +152,7 @@ def _torque(setup, rec, tau, taug, title, out_dir: Path) -> str:
     ax.set_xlabel("distance along the path (m)")
     ax.set_ylabel(f"torque of {joint} (N m)")
     ax.set_title(
-        f"{title}: {joint} torque, T = {setup.path.duration:g} s, peak |τ| {np.abs(tau[: rec.rows, i]).max():.3g} N m",
+        f"{title}: {joint} torque, T = {setup.path.duration:g} s, peak |τ| {np.nanmax(np.abs(tau[: rec.rows, i])):.3g} N m",
         fontsize=10,
     )
     ax.legend(loc="best", fontsize=8)

@@ -13,10 +13,26 @@ executed motion by MuJoCo inverse dynamics (``mj_inverse`` at qpos = q_k, qvel =
 qacc = the central finite difference of q̇; the paper's Figs 10 and 12 are *measured* torques,
 these are the model's). Rows computed before an interruption or a failure are always written;
 ``summary.json`` then says ``"completed": false`` and why.
+
+**Torques at a velocity jump.** Where the reference velocity is discontinuous — a constant-speed
+path starts from rest at full speed and stops dead at its end (t = T), or turns a corner — the
+commanded motion's acceleration is an impulse, Δq̇·δ(t − t_j): a finite difference across it is
+Δq̇/dt, grows as 1/dt and says nothing about the motion (it made the peak of a constant-speed run
+double when dt was halved). So q̈ is differentiated piecewise, never across such an instant
+(:func:`joint_accelerations`, instants from ``path.velocity_jumps()``). The same holds where the
+controller stops a joint dead at its limit (the QP bound (q_max − q)/dt: the step that lands on
+the limit and the first one on it begin new pieces; Fig. 11's wrist joint w3 does so at
+t ≈ 11.8 s). A row with no acceleration of its own (the last one, at t = T, after a dead stop; the
+step that lands on a limit) gets τ = nan in the CSV, is left out of ``peak_abs_torque`` and
+listed in the summary's ``torque_impulse_t``. The trapezoidal profile of
+Figs. 9–12 has no velocity jump (only finite acceleration steps), so its peaks are unaffected and
+change by well under 5% when dt is halved. The jump from rest into the first step's q̇ (before
+t = 0) is not part of the record.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import logging
 import math
@@ -115,24 +131,70 @@ class Records:
         return getattr(self, name)[: self.rows]
 
 
-def joint_torques(robot, q: np.ndarray, qd: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def velocity_jump_rows(t: np.ndarray, q: np.ndarray, jumps=(), lower=None, upper=None) -> list[int]:
+    """Rows k at which the commanded motion's velocity jumps between rows k − 1 and k: the first
+    row at or after each reference jump time in `jumps`, and where a joint arrives at a joint
+    limit (the QP's bound (q_max − q)/dt stops it dead: row k is the step that lands on the limit,
+    row k + 1 the first one on it, so both start a new piece)."""
+    rows = len(t)
+    cuts = {int(np.searchsorted(t, tj, side="left")) for tj in jumps}
+    if lower is not None and rows > 1:
+        lo = np.where(np.isfinite(lower), lower, -np.inf)
+        hi = np.where(np.isfinite(upper), upper, np.inf)
+        eps = 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(hi), hi, 0.0)))
+        on = (q >= hi - eps) | (q <= lo + eps)
+        arrive = np.flatnonzero(np.any(on[1:] & ~on[:-1], axis=1))  # step k lands on a limit
+        cuts |= {int(k) for k in arrive} | {int(k) + 1 for k in arrive}
+    return sorted(c for c in cuts if 0 < c < rows)
+
+
+def joint_accelerations(qd: np.ndarray, dt: float, cuts=()) -> np.ndarray:
+    """q̈ of the executed motion: the central difference of q̇ (one-sided at the ends), taken
+    piecewise: never across a row in `cuts` (:func:`velocity_jump_rows`), where q̇ jumps.
+
+    At such a jump the acceleration is an impulse, Δq̇·δ(t − t_j): any finite difference across
+    it is Δq̇/dt, an artefact that grows as 1/dt, not a torque the motion needs. A row alone
+    between two cuts (e.g. the last row, at t = T, right after a constant-speed path stops dead)
+    has no acceleration of its own: nan.
+    """
+    rows = len(qd)
+    qacc = np.full_like(qd, np.nan)
+    if rows == 1:
+        qacc[:] = 0.0  # a run of one row: at rest
+    bounds = [0, *sorted(c for c in set(cuts) if 0 < c < rows), rows]
+    for a, b in itertools.pairwise(bounds):
+        if b - a > 1:
+            qacc[a:b] = np.gradient(qd[a:b], dt, axis=0)
+    return qacc
+
+
+def joint_torques(
+    robot, q: np.ndarray, qd: np.ndarray, dt: float, t: np.ndarray | None = None, jumps=()
+) -> tuple[np.ndarray, np.ndarray]:
     """(τ, τ_gravity): inverse-dynamics torques of the executed motion, and their static part.
 
-    τ_k = mj_inverse at (q_k, q̇_k, q̈_k) with q̈ the central difference of q̇ (one-sided at the
-    ends); τ_gravity_k = the same at zero velocity and acceleration (the paper's g).
+    τ_k = mj_inverse at (q_k, q̇_k, q̈_k) with q̈ from :func:`joint_accelerations`: the central
+    difference of q̇, never across a velocity jump (:func:`velocity_jump_rows`: the reference's
+    jump times `jumps` at the rows' times `t`, and joints arriving at their limits), where the
+    acceleration is an impulse; τ_k is nan at a row with no acceleration of its own.
+    τ_gravity_k = the same at zero velocity and acceleration (the paper's g).
     """
     m = robot.model
     d = mujoco.MjData(m)
     rows = len(q)
-    qacc = np.gradient(qd, dt, axis=0) if rows > 1 else np.zeros_like(qd)
+    t = np.arange(rows) * dt if t is None else t
+    qacc = joint_accelerations(qd, dt, velocity_jump_rows(t, q, jumps, robot.lower, robot.upper))
     tau = np.zeros_like(q)
     taug = np.zeros_like(q)
     for k in range(rows):
         d.qpos[:] = q[k]
         d.qvel[:] = qd[k]
-        d.qacc[:] = qacc[k]
-        mujoco.mj_inverse(m, d)
-        tau[k] = d.qfrc_inverse
+        if np.all(np.isfinite(qacc[k])):
+            d.qacc[:] = qacc[k]
+            mujoco.mj_inverse(m, d)
+            tau[k] = d.qfrc_inverse
+        else:
+            tau[k] = np.nan
         d.qvel[:] = 0.0
         d.qacc[:] = 0.0
         mujoco.mj_inverse(m, d)
@@ -314,8 +376,15 @@ def _stats(setup: Setup, rec: Records, fmax: float, tau: np.ndarray) -> dict:
         "step_us_p99": float(np.percentile(us, 99)),
         "step_us_max": float(us.max()),
         "step_us_first": float(us_all[0]),
-        "peak_abs_torque": {n: float(np.max(np.abs(tau[:r, i]))) for i, n in enumerate(names)},
+        # rows at an impulse (nan, see joint_accelerations) are left out of the peaks
+        "peak_abs_torque": {n: _peak(tau[:r, i]) for i, n in enumerate(names)},
+        "torque_impulse_t": [float(x) for x in rec.t[:r][np.isnan(tau[:r]).any(axis=1)]],
     }
+
+
+def _peak(x: np.ndarray) -> float | None:
+    finite = x[np.isfinite(x)]
+    return float(np.max(np.abs(finite))) if finite.size else None
 
 
 def _limit_violation(robot, q: np.ndarray) -> float:
@@ -328,7 +397,12 @@ def _finish(setup, rec, out_dir, T, fmax, fmax_q, completed, reason, config_path
     cfg, robot = setup.config, setup.robot
     names = robot.joint_names
     r = rec.rows
-    tau, taug = joint_torques(robot, rec.view("q"), rec.view("qd"), cfg.dt) if r else (np.zeros((0, robot.nq)),) * 2
+    jumps = getattr(setup.path, "velocity_jumps", list)()
+    tau, taug = (
+        joint_torques(robot, rec.view("q"), rec.view("qd"), cfg.dt, rec.view("t"), jumps)
+        if r
+        else (np.zeros((0, robot.nq)),) * 2
+    )
     files = {"trajectory": str(out_dir / "trajectory.csv"), "summary": str(out_dir / "summary.json")}
     write_csv(out_dir / "trajectory.csv", rec, fmax, tau, names)
     ctrl = setup.controller
@@ -404,6 +478,7 @@ __all__ = [
     "columns",
     "criterion_max",
     "default_out",
+    "joint_accelerations",
     "joint_torques",
     "projection",
     "run",

@@ -22,6 +22,7 @@ zero outside that interval (σ̇ is taken on [0, T): zero from t = T on).
 
 from __future__ import annotations
 
+import itertools
 import math
 from bisect import bisect_right
 from pathlib import Path
@@ -170,6 +171,22 @@ class TimeLaw:
         # cruise rate: area under the trapezoid is 1
         self.v = 1.0 / (self.T - 0.5 * self.ta - 0.5 * self.td)
 
+    def rate_jumps(self) -> list[float]:
+        """Times in [0, T] at which σ̇ is discontinuous: the constant profile starts from rest at
+        full rate (t = 0) and stops dead at t = T; the trapezoid's σ̇ is continuous."""
+        return [0.0, self.T] if self.profile == "constant" else []
+
+    def time_at(self, sigma: float) -> float:
+        """The first t with σ(t) = sigma (σ is continuous and non-decreasing; bisection)."""
+        lo, hi = 0.0, self.T
+        for _ in range(100):
+            mid = 0.5 * (lo + hi)
+            if self(mid)[0] < sigma:
+                lo = mid
+            else:
+                hi = mid
+        return hi
+
     def __call__(self, t: float) -> tuple[float, float]:
         T, ta, td, v = self.T, self.ta, self.td, self.v
         if t < 0.0:
@@ -307,6 +324,26 @@ class Path3:
         ut = u * self._theta[k]
         out = self._C[k] @ np.array((1.0, u, rate, math.sin(ut), 1.0 - math.cos(ut)))
         return out[0:3], out[3:6], out[6:15].reshape(3, 3), out[15:18]
+
+    def velocity_jumps(self) -> list[float]:
+        """Times in [0, T] at which the desired velocity (linear or angular) jumps: where the time
+        law's rate does (:meth:`TimeLaw.rate_jumps`: start and stop of a constant profile) and at
+        interior points where consecutive segments change direction while moving. There the
+        reference acceleration is an impulse (a Dirac delta), not a finite value."""
+        if self.total == 0.0:
+            return []
+        jumps = set(self.law.rate_jumps())
+        moving = [k for k in range(self._nseg) if self._len[k] > 0.0]
+        for a, b in itertools.pairwise(moving):
+            # velocity per unit σ̇ on each side: ṗ = σ̇ · total · d_k / L_k (and ω likewise)
+            va = self._d[a] / self._len[a]
+            vb = self._d[b] / self._len[b]
+            if self.seg_rot is not None:
+                va = np.concatenate([va, self.seg_rot[a] / self._len[a]])
+                vb = np.concatenate([vb, self.seg_rot[b] / self._len[b]])
+            if np.linalg.norm(va - vb) > 1e-9 * max(np.linalg.norm(va), np.linalg.norm(vb)):
+                jumps.add(self.law.time_at(self._cum[b] / self.total))
+        return sorted(jumps)
 
     def _end(self, first: bool):
         """The path's first or last point, at rest."""

@@ -10,11 +10,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+import yaml
 
 import ftqp
 from ftqp.cli import main
 from ftqp.failure import simulate_failure
 from ftqp.robot import robot_from_xml
+from ftqp.runner import run
 
 # --------------------------------------------------------------------------------------------
 # 1. a body with zero mass but nonzero inertia
@@ -169,3 +171,72 @@ def test_cli_failure_says_unstable_equilibrium(capsys):
     out = " ".join(capsys.readouterr().out.split())
     assert "q3 is at an unstable equilibrium" in out and "any disturbance swings it through the predicted" in out
     assert "largest end-effector displacement after a failure: 2 m" in out
+
+
+# --------------------------------------------------------------------------------------------
+# 4. peak inverse-dynamics torques come from the motion, not from a velocity jump
+# --------------------------------------------------------------------------------------------
+
+
+def _config_with_dt(tmp_path, name: str, dt: float) -> Path:
+    raw = yaml.safe_load((ROOT / "configs" / f"{name}.yaml").read_text())
+    raw["dt"] = dt
+    for key in ("robot", "task"):
+        raw[key] = str((ROOT / "configs" / raw[key]).resolve())
+    path = tmp_path / f"{name}_dt{dt}.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+def _peaks(tmp_path, name: str, dt: float) -> dict:
+    s = run(_config_with_dt(tmp_path, name, dt), tmp_path / f"{name}_{dt}", progress=False, plots=False)
+    return s
+
+
+@pytest.mark.parametrize("name", ["fig10_T6.5", "fig6"])
+def test_peak_torques_do_not_depend_on_dt(tmp_path, name):
+    """fig10_T6.5: trapezoidal profile (no velocity jump); fig6: constant speed, which stops dead
+    at t = T (before the fix its joint-2 peak doubled when dt was halved: 48.5 -> 104.6 N m)."""
+    a, b = _peaks(tmp_path, name, 0.01), _peaks(tmp_path, name, 0.005)
+    big = max(a["peak_abs_torque"].values())
+    for joint, pa in a["peak_abs_torque"].items():
+        pb = b["peak_abs_torque"][joint]
+        if max(pa, pb) > 1e-3 * big:  # joints with (numerically) no torque have no meaningful ratio
+            assert abs(pb - pa) <= 0.05 * pa, (joint, pa, pb)
+    if name == "fig6":
+        # the dead stop at t = T is an impulse: left out and said so
+        assert a["torque_impulse_t"] == [10.0] and b["torque_impulse_t"] == [10.0]
+        rows = np.genfromtxt(tmp_path / "fig6_0.01" / "trajectory.csv", delimiter=",", names=True)
+        assert np.isnan(rows["tau_q2"][-1]) and np.all(np.isfinite(rows["tau_q2"][:-1]))
+    else:
+        assert a["torque_impulse_t"] == []
+
+
+def test_velocity_jumps_of_paths():
+    from ftqp.tasks import Path3, TimeLaw
+
+    line = [[0, 0, 0], [1, 0, 0]]
+    assert Path3(line, law=TimeLaw(4.0)).velocity_jumps() == [0.0, 4.0]
+    assert Path3(line, law=TimeLaw(4.0, "trapezoid", 0.25, 0.25)).velocity_jumps() == []
+    # a corner at half the length: reached at t = 2 at constant speed; collinear points are no corner
+    corner = Path3([[0, 0, 0], [1, 0, 0], [1, 1, 0]], law=TimeLaw(4.0, "trapezoid", 0.25, 0.25))
+    assert corner.velocity_jumps() == [pytest.approx(2.0, abs=1e-12)]
+    assert Path3([[0, 0, 0], [1, 0, 0], [3, 0, 0]], law=TimeLaw(4.0, "trapezoid")).velocity_jumps() == []
+
+
+def test_accelerations_are_not_differenced_across_a_jump():
+    from ftqp.runner import joint_accelerations, velocity_jump_rows
+
+    dt = 0.01
+    t = np.arange(6) * dt
+    qd = np.array([[1.0], [1.0 + dt], [1.0 + 2 * dt], [0.0], [0.0], [0.0]])  # accelerating at 1, then a stop
+    cuts = velocity_jump_rows(t, np.zeros((6, 1)), jumps=[0.03])
+    assert cuts == [3]
+    qacc = joint_accelerations(qd, dt, cuts)
+    np.testing.assert_allclose(qacc[:, 0], [1, 1, 1, 0, 0, 0], atol=1e-9)
+    assert np.abs(np.gradient(qd[:, 0], dt)).max() > 40  # what differencing across it gives
+    # a joint arriving at its limit (upper 0.5): the landing step and the first on it start pieces
+    q = np.array([[0.2], [0.3], [0.4], [0.5], [0.5], [0.5]])
+    assert velocity_jump_rows(t, q, (), np.array([-1.0]), np.array([0.5])) == [2, 3]
+    qacc = joint_accelerations(np.array([[10.0], [10.0], [10.0], [0.0], [0.0], [0.0]]), dt, [2, 3])
+    assert np.isnan(qacc[2, 0]) and np.all(qacc[[0, 1, 3, 4, 5], 0] == 0.0)
