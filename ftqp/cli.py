@@ -93,15 +93,19 @@ def cmd_measure(args) -> int:
 
 def cmd_figure(args) -> int:
     from ftqp import jointwise_batch, load_robot
+    from ftqp.figures import DEFAULT_OUT
     from ftqp.kinematics import FrameTask
     from ftqp.plots import figure4
     from ftqp.selfmotion import trace
     from ftqp.weights import global_max, normalized
 
+    if args.name not in DEFAULT_OUT:
+        raise InputError(f"unknown figure '{args.name}'; available: fig4, fig10")
+    args.out = args.out or str(DEFAULT_OUT[args.name])
     if args.name == "fig10":
         from ftqp.figures import figure10_12
 
-        out = args.out if args.out != "docs/fig4.png" else "docs/fig10_12.png"
+        out = args.out
         peaks = figure10_12(args.configs, args.results, out)
         for stem, peak in peaks.items():
             console.print(f"{stem}: peak |joint-2 torque| = {peak:.3f} N m")
@@ -319,11 +323,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="fig4: f_g over the self-motion, worst and best arms; "
         "fig10: K-1207i joint-2 torques of Figs. 10 and 12 (runs the configs if their results are missing)",
     )
-    f.add_argument("--configs", default="configs", help="fig10: folder of the run configs")
-    f.add_argument("--results", default="results", help="fig10: folder of the run results")
-    f.add_argument("--robot", default="configs/robots/planar3.yaml")
-    f.add_argument("--target", default="0.6,-1.9")
-    f.add_argument("--out", default="docs/fig4.png")
+    f.add_argument("--configs", default="configs", help="fig10: folder of the run configs (default: configs)")
+    f.add_argument(
+        "--results",
+        default="results",
+        help="fig10: folder of the run results, one subfolder per config (default: results); a run that "
+        "did not complete is refused, naming the ftqp run command that completes it",
+    )
+    f.add_argument("--robot", default="configs/robots/planar3.yaml", help="fig4: the robot (default: %(default)s)")
+    f.add_argument("--target", default="0.6,-1.9", help="fig4: end-effector position x,y in m (default: %(default)s)")
+    f.add_argument(
+        "--out",
+        default=None,
+        help="image file to write (default: results/figures/fig4.png or results/figures/fig10_12.png; "
+        "the README's pictures are regenerated with --out docs/fig4.png and --out docs/fig10_12.png)",
+    )
     f.set_defaults(func=cmd_figure)
 
     b = sub.add_parser("bench", help="benchmarks (medians and ratios, with the machine)")

@@ -17,6 +17,7 @@ def test_figure10_12_from_csvs(tmp_path):
         peaks_in[stem] = float(np.max(np.abs(tau)))
         rows = ["t,x,y,z,tau_s2"] + [f"{a},-0.678,{0.6 - 0.6 * a},0.65,{b}" for a, b in zip(t, tau)]
         (d / "trajectory.csv").write_text("\n".join(rows) + "\n")
+        (d / "summary.json").write_text('{"completed": true, "horizon": 1.0, "task": {"duration": 1.0}}')
 
     def no_run(*args, **kw):
         raise AssertionError("all results exist: nothing should run")

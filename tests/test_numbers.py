@@ -5,6 +5,7 @@ on dt, and ``ftqp figure`` refusing incomplete runs / writing outside ``docs/``.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import mujoco
@@ -240,3 +241,69 @@ def test_accelerations_are_not_differenced_across_a_jump():
     assert velocity_jump_rows(t, q, (), np.array([-1.0]), np.array([0.5])) == [2, 3]
     qacc = joint_accelerations(np.array([[10.0], [10.0], [10.0], [0.0], [0.0], [0.0]]), dt, [2, 3])
     assert np.isnan(qacc[2, 0]) and np.all(qacc[[0, 1, 3, 4, 5], 0] == 0.0)
+
+
+# --------------------------------------------------------------------------------------------
+# 5. ftqp figure: refuses incomplete runs, writes to results/figures/ by default
+# --------------------------------------------------------------------------------------------
+
+
+def _fake_runs(results: Path, summaries: dict[str, dict | None]) -> None:
+    from ftqp.figures import FIG10_12
+
+    for stem, _ in FIG10_12:
+        d = results / stem
+        d.mkdir(parents=True)
+        t = np.linspace(0, 1, 11)
+        rows = ["t,x,y,z,tau_s2"] + [f"{a},-0.678,{0.6 - 0.6 * a},0.65,{np.sin(3 * a)}" for a in t]
+        (d / "trajectory.csv").write_text("\n".join(rows) + "\n")
+        summary = summaries.get(stem, {"completed": True, "horizon": 6.5, "task": {"duration": 6.5}})
+        if summary is not None:
+            (d / "summary.json").write_text(json.dumps(summary))
+
+
+@pytest.mark.parametrize(
+    ("summary", "why"),
+    [
+        ({"completed": False, "reason": "interrupted (KeyboardInterrupt)", "horizon": 6.5}, "did not complete"),
+        (None, "no summary.json"),
+        ({"completed": True, "horizon": 0.2, "task": {"duration": 6.5}}, "shortened to 0.2 s of the 6.5 s path"),
+    ],
+)
+def test_figure10_refuses_incomplete_runs(tmp_path, summary, why):
+    from ftqp.errors import InputError
+    from ftqp.figures import figure10_12
+
+    results = tmp_path / "results"
+    _fake_runs(results, {"fig10_T6.5": summary})
+
+    def no_run(*args, **kw):
+        raise AssertionError("every run folder exists: nothing should run")
+
+    out = tmp_path / "fig.png"
+    with pytest.raises(InputError) as err:
+        figure10_12(ROOT / "configs", results, out, run=no_run)
+    msg = str(err.value)
+    assert str(results / "fig10_T6.5") in msg and why in msg
+    assert f"ftqp run {ROOT / 'configs' / 'fig10_T6.5.yaml'} --out {results / 'fig10_T6.5'}" in msg
+    assert not out.exists()
+
+
+def test_cli_figure_defaults_to_results_figures(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    _fake_runs(tmp_path / "results", {"fig9_min": {"completed": False, "reason": "RunFailed: x"}})
+    assert main(["figure", "fig10", "--configs", str(ROOT / "configs")]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert "results/fig9_min holds a run that did not complete (RunFailed: x)" in err
+    assert f"complete it with: ftqp run {ROOT / 'configs' / 'fig9_min.yaml'}" in err
+    (tmp_path / "results" / "fig9_min" / "summary.json").write_text('{"completed": true}')
+    assert main(["figure", "fig10", "--configs", str(ROOT / "configs")]) == 0
+    assert (tmp_path / "results" / "figures" / "fig10_12.png").stat().st_size > 10_000
+    assert not (tmp_path / "docs").exists()
+    assert main(["figure", "fig4", "--robot", str(PLANAR)]) == 0
+    assert (tmp_path / "results" / "figures" / "fig4.png").stat().st_size > 10_000
+    assert "wrote results/figures/fig4.png" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["figure", "--help"])
+    helptext = " ".join(capsys.readouterr().out.split())
+    assert "results/figures/fig4.png" in helptext and "results/figures/fig10_12.png" in helptext
