@@ -25,9 +25,9 @@ from ftqp.solvers import make_backend
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 SOLVERS = [s for s in ("daqp", "proxqp", "osqp", "quadprog", "piqp", "clarabel") if s in solvers.available_solvers()]
-#: (config, rate cap override): fig5 torque uncapped; fig8 swing with its cap; fig5 with a cap so
-#: tight that steps are scaled (infeasible) before and after the copy
-CASES = [("fig5", "config"), ("fig8", "config"), ("fig5", 0.25)]
+#: (config, rate cap override): fig5 torque uncapped; fig6 swing uncapped, fig8 with its cap; fig5
+#: with a cap so tight that steps are scaled (infeasible) before and after the copy
+CASES = [("fig5", "config"), ("fig6", "config"), ("fig8", "config"), ("fig5", 0.25)]
 N_BEFORE, N_AFTER = 20, 20
 
 
@@ -59,6 +59,16 @@ def _pickled(c):
     return pickle.loads(pickle.dumps(c))
 
 
+def _copies(c) -> list:
+    """deepcopy, pickle and (what Dask uses, when installed) cloudpickle round trips."""
+    out = [copy.deepcopy(c), _pickled(c)]
+    try:
+        import cloudpickle
+    except ImportError:
+        return out
+    return [*out, cloudpickle.loads(cloudpickle.dumps(c))]
+
+
 @pytest.mark.parametrize(("cfg", "cap", "ctype", "solver"), list(_combos()))
 def test_copy_and_pickle_mid_run_step_alike_and_independently(setups, cfg, cap, ctype, solver):
     setup = setups[cfg]
@@ -67,7 +77,7 @@ def test_copy_and_pickle_mid_run_step_alike_and_independently(setups, cfg, cap, 
     q = c.q0.copy()
     for k in range(N_BEFORE):
         q = q + dt * c.step(q, k * dt)
-    copies = [copy.deepcopy(c), _pickled(c)]
+    copies = _copies(c)
     for c2 in copies:
         assert type(c2) is type(c)
         assert c2.robot is not c.robot and c2.robot.data is not c.robot.data
@@ -81,7 +91,7 @@ def test_copy_and_pickle_mid_run_step_alike_and_independently(setups, cfg, cap, 
             assert c2.solver_name == c.solver_name and c2.backend is not c.backend
             assert c2.solver_failures == c.solver_failures
     # each follows its own trajectory from the same q; all must agree to 1e-12
-    qs = [q.copy() for _ in range(3)]
+    qs = [q.copy() for _ in range(1 + len(copies))]
     ctrls = [c, *copies]
     for k in range(N_BEFORE, N_BEFORE + N_AFTER):
         t = k * dt
@@ -107,6 +117,18 @@ def test_copy_and_pickle_mid_run_step_alike_and_independently(setups, cfg, cap, 
     a.step(qs[0] - 0.1, 0.5)
     assert c.info == info_c
     np.testing.assert_array_equal(c.robot.data.qpos, qpos_c)
+
+
+def test_shallow_copy_shares_the_robot_but_not_the_buffers(setups):
+    """copy.copy (documented): a new controller on the same robot; it steps like the original."""
+    c = _controller(setups["fig5"], "qp", SOLVERS[0], "config")
+    q = c.q0.copy()
+    for k in range(5):
+        q = q + c.params.dt * c.step(q, k * c.params.dt)
+    c2 = copy.copy(c)
+    assert c2.robot is c.robot and c2.info is not c.info
+    assert not np.shares_memory(c2.qp.H, c.qp.H) and not np.shares_memory(c2._jw.block, c._jw.block)
+    np.testing.assert_array_equal(c2.step(q, 0.05), c.step(q, 0.05))
 
 
 @pytest.mark.parametrize("name", SOLVERS)
