@@ -95,15 +95,19 @@ def cmd_measure(args) -> int:
 
 def cmd_figure(args) -> int:
     from ftqp import jointwise_batch, load_robot
+    from ftqp.figures import DEFAULT_OUT
     from ftqp.kinematics import FrameTask
     from ftqp.plots import figure4
     from ftqp.selfmotion import trace
     from ftqp.weights import global_max, normalized
 
+    if args.name not in DEFAULT_OUT:
+        raise InputError(f"unknown figure '{args.name}'; available: fig4, fig10")
+    args.out = args.out or str(DEFAULT_OUT[args.name])
     if args.name == "fig10":
         from ftqp.figures import figure10_12
 
-        out = args.out if args.out != "docs/fig4.png" else "docs/fig10_12.png"
+        out = args.out
         peaks = figure10_12(args.configs, args.results, out)
         for stem, peak in peaks.items():
             console.print(f"{stem}: peak |joint-2 torque| = {peak:.3f} N m")
@@ -210,21 +214,35 @@ def cmd_failure(args) -> int:
     ):
         table.add_column(col, justify="right")
     worst = 0.0
+    unstable = []
     for t, x, q in states:
         jw = jointwise(robot, q)
         for name in joints:
             res = simulate_failure(robot, q, name)
             i = robot.joint_names.index(name)
             worst = max(worst, res.ee_displacement)
+            mark = " (unstable eq.)" if res.unstable_equilibrium else ""
+            if res.unstable_equilibrium:
+                unstable.append((t, name, jw.swing[i]))
             table.add_row(
                 f"{t:.2f}", f"{x:.3f}", name, f"{jw.a[i]:.4g}", f"{res.first_acceleration:.4g}", f"{jw.swing[i]:.4g}",
-                f"{res.displacement:.4g}", f"{res.ee_displacement:.3g}", "yes" if res.settled else f"no ({res.time:.0f} s)",
+                f"{res.displacement:.4g}{mark}", f"{res.ee_displacement:.3g}",
+                "yes" if res.settled else f"no ({res.time:.0f} s)",
             )  # fmt: skip
     console.print(table)
     console.print(
         "a: first acceleration (rad/s²), θ: settled displacement (rad), predicted by the measures and simulated; "
         "ee moved: how far the end effector ends up (m)"
     )
+    from ftqp.failure import PERTURBATION
+
+    for t, name, swing in unstable:
+        when = "" if np.isnan(t) else f" at t = {t:.2f} s"
+        console.print(
+            f"{name}{when} is at an unstable equilibrium: its gravity torque is zero (the centre of mass it moves is "
+            f"directly above its axis), but any disturbance swings it through the predicted {swing:.4g} rad; "
+            f"simulated from a {PERTURBATION:g} rad perturbation towards that swing."
+        )
     console.print(f"largest end-effector displacement after a failure: {worst:.4g} m")
     return 0
 
@@ -315,7 +333,7 @@ def cmd_run(args) -> int:
         ),
     ]
     for name, v in summary["peak_abs_torque"].items():
-        rows.append((f"peak |τ| {name} (inverse dynamics)", f"{v:.4g}"))
+        rows.append((f"peak |τ| {name} (inverse dynamics)", "n/a" if v is None else f"{v:.4g}"))
     for r in rows:
         table.add_row(*r)
     console.print(table)
@@ -350,11 +368,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="fig4: f_g over the self-motion, worst and best arms; "
         "fig10: K-1207i joint-2 torques of Figs. 10 and 12 (runs the configs if their results are missing)",
     )
-    f.add_argument("--configs", default="configs", help="fig10: folder of the run configs")
-    f.add_argument("--results", default="results", help="fig10: folder of the run results")
-    f.add_argument("--robot", default="configs/robots/planar3.yaml")
-    f.add_argument("--target", default="0.6,-1.9")
-    f.add_argument("--out", default="docs/fig4.png")
+    f.add_argument("--configs", default="configs", help="fig10: folder of the run configs (default: configs)")
+    f.add_argument(
+        "--results",
+        default="results",
+        help="fig10: folder of the run results, one subfolder per config (default: results); a run that "
+        "did not complete is refused, naming the ftqp run command that completes it",
+    )
+    f.add_argument("--robot", default="configs/robots/planar3.yaml", help="fig4: the robot (default: %(default)s)")
+    f.add_argument("--target", default="0.6,-1.9", help="fig4: end-effector position x,y in m (default: %(default)s)")
+    f.add_argument(
+        "--out",
+        default=None,
+        help="image file to write (default: results/figures/fig4.png or results/figures/fig10_12.png; "
+        "the README's pictures are regenerated with --out docs/fig4.png and --out docs/fig10_12.png)",
+    )
     f.set_defaults(func=cmd_figure)
 
     b = sub.add_parser("bench", help="benchmarks (medians and ratios, with the machine)")
