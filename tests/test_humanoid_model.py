@@ -105,6 +105,33 @@ def _with_floor() -> mujoco.MjModel:
     return spec.compile()
 
 
+def reach(m: mujoco.MjModel, d: mujoco.MjData, site: str, joints: list[str], target, iters: int = 200) -> float:
+    """Move ``joints`` (within their ranges) until ``site`` is at ``target``; return the distance left.
+
+    Damped least squares on the site's position Jacobian, steps of at most 0.2 rad, the other
+    joints held; d is left at the final configuration (kinematics and cdof up to date).
+    """
+    ids = [m.joint(j).id for j in joints]
+    dofs, qadr = m.jnt_dofadr[ids], m.jnt_qposadr[ids]
+    lo, hi = m.jnt_range[ids].T
+    sid = m.site(site).id
+    target = np.asarray(target, dtype=float)
+    jp = np.zeros((3, m.nv))
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)  # cdof, used by mj_jacSite
+    for _ in range(iters):
+        err = target - d.site_xpos[sid]
+        if np.linalg.norm(err) < 1e-9:
+            break
+        mujoco.mj_jacSite(m, d, jp, None, sid)
+        J = jp[:, dofs]
+        dq = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), err)
+        d.qpos[qadr] = np.clip(d.qpos[qadr] + dq * min(1.0, 0.2 / np.abs(dq).max()), lo, hi)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+    return float(np.linalg.norm(target - d.site_xpos[sid]))
+
+
 def test_joints_and_sizes(model):
     m = model
     assert m.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
@@ -234,26 +261,10 @@ def test_stand_hands_in_front_and_a_line_reachable(model):
         assert sign * hand[1] > 0.05  # on its own side
         assert d.site("pelvis").xpos[2] < hand[2] < d.body(f"{side}_shoulder_pitch_link").xpos[2]
     # the right hand alone (7 arm joints, everything else still) reaches a 30 cm horizontal line
-    dofs = [m.jnt_dofadr[m.joint(f"right_{j}_joint").id] for j in ARM]
-    qadr = [m.jnt_qposadr[m.joint(f"right_{j}_joint").id] for j in ARM]
-    lo, hi = m.jnt_range[[m.joint(f"right_{j}_joint").id for j in ARM]].T
-    sid = m.site("right_hand").id
-    start = d.site_xpos[sid].copy()
-    jp = np.zeros((3, m.nv))
-    worst = 0.0
-    for y in np.linspace(0.0, -0.30, 7):
-        target = start + np.array([0.0, y + 0.15, 0.0])
-        for _ in range(100):
-            err = target - d.site_xpos[sid]
-            if np.linalg.norm(err) < 1e-6:
-                break
-            mujoco.mj_jacSite(m, d, jp, None, sid)
-            J = jp[:, dofs]
-            dq = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(3), err)
-            d.qpos[qadr] = np.clip(d.qpos[qadr] + dq, lo, hi)
-            mujoco.mj_kinematics(m, d)
-        worst = max(worst, float(np.linalg.norm(target - d.site_xpos[sid])))
-    assert worst < 1e-5, worst
+    start = d.site("right_hand").xpos.copy()
+    joints = [f"right_{j}_joint" for j in ARM]
+    errors = [reach(m, d, "right_hand", joints, start + np.array([0.0, dy, 0.0])) for dy in np.linspace(0.15, -0.15, 7)]
+    assert max(errors) < 1e-6, errors
 
 
 def _hold(m: mujoco.MjModel, seconds: float, motors_on: bool) -> tuple[float, float, int]:
