@@ -15,11 +15,16 @@ Checked with MuJoCo directly (``ftqp.load_robot`` refuses free joints today):
   (contact-consistent gravity feedforward, proportional part on the motors, derivative part as
   joint damping, which MuJoCo integrates implicitly) keeps the robot standing for 1 s: pelvis
   height change < 5 cm (in fact < 1 mm), tilt < 1 deg, all 8 sole corners in contact; with the
-  motors off the same robot collapses (the check can fail).
+  motors off the same robot collapses (the check can fail);
+* provenance, when example-robot-data is installed: joint ranges, efforts and velocity limits
+  equal those of G1's URDF joint with the same axis, body masses the G1 link masses lumped by
+  chain position, and at q = 0 the hip, knee, ankle and shoulder axes lie within 2 mm of G1's.
 """
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
+from importlib import metadata
 from pathlib import Path
 
 import mujoco
@@ -307,3 +312,78 @@ def test_stand_holds_on_a_floor_with_pd():
 def test_stand_collapses_without_motors():
     dz, _, _ = _hold(_with_floor(), 1.0, motors_on=False)
     assert dz < -0.05, dz
+
+
+# our joint -> the G1 joint with the same axis (our wrist_yaw turns about the forearm: G1's wrist_roll)
+G1_JOINT = {"wrist_yaw": "wrist_roll", "wrist_roll": "wrist_yaw"}
+# our body -> the G1 links lumped into it (by position in the chain; descendants on fixed or hand
+# joints, e.g. the head and the Dex3-1 fingers, follow their nearest listed ancestor)
+G1_BODY = {"hip_yaw_link": "hip_pitch_link", "hip_pitch_link": "hip_yaw_link", "torso_link": "waist_roll_link",
+           "wrist_yaw_link": "wrist_roll_link", "wrist_roll_link": "wrist_yaw_link"}  # fmt: skip
+
+
+def _g1_urdf() -> ET.Element:
+    try:
+        dist = metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError:
+        pytest.skip("example-robot-data is not installed (ftqp[robots])")
+    hits = [f for f in dist.files or [] if f.name == "g1_29dof_with_hand_rev_1_0.urdf"]
+    if not hits:
+        pytest.skip("this example-robot-data has no g1_29dof_with_hand_rev_1_0.urdf")
+    return ET.parse(dist.locate_file(hits[0])).getroot()
+
+
+def test_matches_g1_urdf(model):
+    m = model
+    urdf = _g1_urdf()
+    joints = {j.get("name"): j for j in urdf.findall("joint")}
+    for name in HINGES:
+        side = name.split("_")[0] + "_" if name.startswith(("left_", "right_")) else ""
+        kind = _joint_type(name)
+        g1 = joints[f"{side}{G1_JOINT.get(kind, kind)}_joint"]
+        limit = g1.find("limit")
+        assert float(limit.get("effort")) == EFFORT[kind] == m.actuator(name.removesuffix("_joint")).ctrlrange[1]
+        assert float(limit.get("velocity")) == VELOCITY[kind], name
+        lo, hi = float(limit.get("lower")), float(limit.get("upper"))
+        if kind == "elbow":  # G1's elbow zero has the forearm forward, ours hangs straight: shift -pi/2
+            lo, hi = lo - np.pi / 2, hi - np.pi / 2
+        np.testing.assert_allclose(m.joint(name).range, [lo, hi], atol=1e-4, err_msg=name)
+
+    # masses: every G1 link (but the 1 g placeholders) lumped into one of our bodies
+    parent = {j.find("child").get("link"): j.find("parent").get("link") for j in urdf.findall("joint")}
+    ours_of = {}
+    for b in range(1, m.nbody):
+        name = m.body(b).name
+        side = name.split("_")[0] + "_" if name.startswith(("left_", "right_")) else ""
+        kind = name.removeprefix(side)
+        ours_of[side + G1_BODY.get(kind, kind)] = name
+    lumped = dict.fromkeys(MASSES, 0.0)
+    for link in urdf.findall("link"):
+        inertial = link.find("inertial")
+        mass = float(inertial.find("mass").get("value")) if inertial is not None else 0.0
+        if mass <= 0.001:
+            continue
+        name = link.get("name")
+        while name not in ours_of:
+            name = parent[name]
+        lumped[ours_of[name]] += mass
+    for name, mass in lumped.items():
+        assert m.body(name).mass[0] == pytest.approx(mass, abs=1e-5), name
+
+    # geometry at q = 0 (pelvis at the origin): the axes we kept where G1 has them
+    for link in urdf.findall("link"):
+        for tag in ("visual", "collision"):
+            for element in link.findall(tag):
+                link.remove(element)
+    g = mujoco.MjModel.from_xml_string(ET.tostring(urdf, encoding="unicode"))
+    gd, d = mujoco.MjData(g), mujoco.MjData(m)
+    d.qpos[:7] = [0, 0, 0, 1, 0, 0, 0]
+    mujoco.mj_forward(g, gd)
+    mujoco.mj_forward(m, d)
+    for side in ("left", "right"):
+        for joint in ("hip_roll", "knee", "ankle_pitch", "ankle_roll", "shoulder_roll"):
+            ours, theirs = d.joint(f"{side}_{joint}_joint").xanchor, gd.joint(f"{side}_{joint}_joint").xanchor
+            assert np.linalg.norm(ours - theirs) < 2e-3, (side, joint, ours, theirs)
+        upper = [np.linalg.norm(x.joint(f"{side}_elbow_joint").xanchor - x.joint(f"{side}_shoulder_roll_joint").xanchor)
+                 for x in (d, gd)]  # fmt: skip
+        assert upper[0] == pytest.approx(upper[1], abs=1e-3)

@@ -81,7 +81,7 @@
       <site name="torso" pos="0 0 0.15"/>
 
       <!-- ============ left arm ============ -->
-      <body name="left_shoulder_pitch_link" pos="0 0.138 0.234">
+      <body name="left_shoulder_pitch_link" pos="0 0.1405 0.245">
         <joint name="left_shoulder_pitch_joint" class="shoulder_pitch"/>
         <geom class="dark" type="sphere" size="0.042" mass="0.718"/>
         <body name="left_shoulder_roll_link">
@@ -112,7 +112,7 @@
       </body>
 
       <!-- ============ right arm (mirror of the left) ============ -->
-      <body name="right_shoulder_pitch_link" pos="0 -0.138 0.234">
+      <body name="right_shoulder_pitch_link" pos="0 -0.1405 0.245">
         <joint name="right_shoulder_pitch_joint" class="shoulder_pitch"/>
         <geom class="dark" type="sphere" size="0.042" mass="0.718"/>
         <body name="right_shoulder_roll_link">

@@ -22,10 +22,13 @@
     0.037 below the ankle roll axis. Straight legs put the pelvis origin 0.794 m above the sole
     (menagerie's G1 stands its pelvis at 0.793 m).
     Waist yaw at the pelvis origin, waist pitch 0.044 above it (G1 waist roll+pitch); shoulder
-    centre (0, +-0.138, 0.234) from the waist pitch axis; upper arm 0.184 (shoulder to elbow);
-    forearm 0.100 (elbow to wrist yaw), wrist yaw to wrist pitch 0.038, wrist pitch to wrist roll
-    0.046 (G1's wrist offsets); palm point 0.070 beyond the wrist roll axis. Head centre 0.406
-    above the waist pitch axis (G1 head link centre of mass).
+    centre (0, +-0.1405, 0.245) from the waist pitch axis (G1's shoulder roll axis); upper arm
+    0.184 (shoulder to elbow); forearm 0.100 (elbow to wrist yaw), wrist yaw to wrist pitch
+    0.038, wrist pitch to wrist roll 0.046 (G1's wrist offsets); palm point 0.070 beyond the
+    wrist roll axis (straight arm: shoulder to palm point 0.438). Head centre 0.406 above the
+    waist pitch axis (G1 head link centre of mass). At q = 0 the hip roll, knee, ankle and
+    shoulder roll axes lie within 2 mm of G1's (tests/test_humanoid_model.py, when
+    example-robot-data is installed).
 
   MASSES (kg, [G1] link masses, lumped by position in the chain; total 34.39 kg, the G1 with
   its two Dex3-1 hands rigid):
@@ -222,7 +225,7 @@
           <site name="torso" pos="0 0 0.15"/>
 
           <!-- ============ left arm ============ -->
-          <body name="left_shoulder_pitch_link" pos="0 0.138 0.234">
+          <body name="left_shoulder_pitch_link" pos="0 0.1405 0.245">
             <joint name="left_shoulder_pitch_joint" class="shoulder_pitch"/>
             <geom class="dark" type="sphere" size="0.042" mass="0.718"/>
             <body name="left_shoulder_roll_link">
@@ -253,7 +256,7 @@
           </body>
 
           <!-- ============ right arm (mirror of the left) ============ -->
-          <body name="right_shoulder_pitch_link" pos="0 -0.138 0.234">
+          <body name="right_shoulder_pitch_link" pos="0 -0.1405 0.245">
             <joint name="right_shoulder_pitch_joint" class="shoulder_pitch"/>
             <geom class="dark" type="sphere" size="0.042" mass="0.718"/>
             <body name="right_shoulder_roll_link">
