@@ -46,6 +46,10 @@ def test_structure(model):
     assert [m.joint(j).name for j in range(m.njnt)] == HINGES
     assert all(m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE and m.jnt_limited[j] for j in range(m.njnt))
     assert (m.nq, m.nv) == (14, 14)
+    primitives = {
+        int(t) for t in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_SPHERE)
+    }
+    assert m.nmesh == 0 and {int(t) for t in m.geom_type} <= primitives  # meshless
     torso = m.body("torso_link").id
     assert m.body_parentid[torso] == 0 and m.body_jntnum[torso] == 0
     children = {b: [c for c in range(1, m.nbody) if m.body_parentid[c] == b] for b in range(m.nbody)}

@@ -145,6 +145,10 @@ def test_joints_and_sizes(model):
     assert hinges == HINGES
     assert all(m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE for j in range(1, m.njnt))
     assert (m.nq, m.nv) == (7 + len(HINGES), 6 + len(HINGES)) == (35, 34)
+    primitives = {
+        int(t) for t in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_SPHERE)
+    }
+    assert m.nmesh == 0 and {int(t) for t in m.geom_type} <= primitives  # meshless
     for j in range(1, m.njnt):
         lo, hi = m.jnt_range[j]
         assert m.jnt_limited[j] and lo < 0 < hi, m.joint(j).name
