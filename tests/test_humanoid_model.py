@@ -141,6 +141,8 @@ def test_joints_and_sizes(model):
     m = model
     assert m.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
     assert m.body(m.jnt_bodyid[0]).name == "pelvis" and m.body_parentid[m.jnt_bodyid[0]] == 0
+    # the floating base is neither limited nor damped nor given armature against the world
+    assert not m.jnt_limited[0] and not m.dof_damping[:6].any() and not m.dof_armature[:6].any()
     hinges = [m.joint(j).name for j in range(1, m.njnt)]
     assert hinges == HINGES
     assert all(m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE for j in range(1, m.njnt))
