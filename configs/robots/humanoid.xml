@@ -1,8 +1,9 @@
 <!--
   A meshless humanoid for ftqp's whole-body examples: floating base (free joint at the pelvis),
-  two 6-dof legs, a 2-dof waist, two 7-dof arms, a head without joints. 28 hinges:
-  nq = 7 + 28 = 35, nv = 6 + 28 = 34. Written for this project; proportions, masses and actuator
-  data are those of a Unitree G1 (1.32 m, about 35 kg), simplified as listed below.
+  two 6-dof legs, a 2-dof waist, two 7-dof arms, a head (a geom of the torso: no joint, so the
+  tree's only leaves are the two feet and the two hands). 28 hinges: nq = 7 + 28 = 35,
+  nv = 6 + 28 = 34. Written for this project; proportions, masses and actuator data are those of
+  a Unitree G1 (about 1.3 m, 35 kg), simplified as listed below.
 
   SOURCES (every number below comes from one of these):
   [G1]  Unitree G1 29-dof rev 1.0 URDF, unitreerobotics/unitree_ros robots/g1_description, as
@@ -10,9 +11,10 @@
         g1_29dof_with_hand_rev_1_0.urdf, BSD-3-Clause): link masses, joint offsets, joint ranges,
         <limit effort> (motor ctrlrange) and <limit velocity> (velocity_limit:* below).
   [MJX] google-deepmind/mujoco_menagerie unitree_g1/g1_mjx.xml (commit cfd91c56): joint armature
-        per G1 motor type (7520-14: 0.01017752, 7520-22: 0.025101925, 5020: 0.003609725,
-        4010: 0.00425, ankle/waist 2x5020: 0.00721945); foot contact box (x -0.05..0.13, y +-0.03,
-        sole 0.037 below the ankle-roll axis) and the foot site at the sole centre.
+        (kg m^2: 0.01017752 hip yaw/pitch and waist yaw, 0.025101925 hip roll and knee,
+        0.00721945 ankle and waist pitch, 0.003609725 shoulder, elbow and G1 wrist roll, 0.00425
+        G1 wrist pitch/yaw); foot contact box (x -0.05..0.13, y +-0.03, sole 0.037 below the
+        ankle-roll axis) and the foot site at the sole centre.
   [MEN] mujoco_menagerie unitree_g1/g1.xml (commit 95659f93): joint damping 0.5 N m s/rad.
 
   LENGTHS (m, rounded from [G1], measured in the G1 pelvis frame at q = 0):
@@ -38,9 +40,11 @@
     0.643, upper arm 0.734, forearm 0.600, wrist yaw link 0.08544, wrist pitch link 0.48405,
     hand 0.781122 (G1 wrist yaw link 0.084576 + Dex3-1 hand 0.696546, fingers fixed).
   INERTIA: inertiafromgeom="true": each body's centre of mass and inertia are those of its geoms
-    (uniform solids) carrying the masses above; geoms with mass 0 (neck) add nothing. The
-    geometric centres differ from G1's measured centres of mass by a few centimetres; the largest
-    principal moments of pelvis, thigh, shin and torso are within 1.6x of G1's (menagerie).
+    (uniform solids) carrying the masses above; geoms with mass 0 (neck) add nothing. At q = 0
+    the link centres of mass lie within 2 cm of G1's for the torso, shin, foot and shoulder links,
+    5.5 and 7.6 cm for the second hip link and the thigh (G1 carries those masses lower, near its
+    hip-yaw and knee motors), 4 cm for the upper arm; the largest principal moments of pelvis,
+    thigh, shin and torso are within 1.6x of G1's (menagerie g1_mjx.xml).
 
   WHAT WAS SIMPLIFIED w.r.t. [G1]:
   * Chain order as in Talos/HRP legs and the task brief: hip yaw, roll, pitch (G1: pitch, roll,
@@ -64,7 +68,8 @@
   SITES: left_foot / right_foot at the sole centre (axes as the foot: z is the sole normal, up
   when the foot is flat); left_foot_c0..c3 / right_foot_c0..c3 the sole corners, counter-clockwise
   seen from above: c0 heel right (-0.05, -0.03), c1 toe right (0.13, -0.03), c2 toe left
-  (0.13, 0.03), c3 heel left (-0.05, 0.03) in the foot frame; left_hand / right_hand the palm point; pelvis; torso.
+  (0.13, 0.03), c3 heel left (-0.05, 0.03) in the foot frame; left_hand / right_hand the palm
+  point; pelvis (its origin); torso (chest centre).
 
   KEYFRAME "stand": feet flat on z = 0 (hip pitch -0.3, knee 0.6, ankle pitch -0.3; pelvis
   height 0.76653 m, solved so the soles are at z = 0 to 1e-17), arms forward (shoulder pitch
