@@ -173,14 +173,14 @@ def cmd_failure(args) -> int:
         import json
         from pathlib import Path
 
-        from ftqp.config import load_config
+        from ftqp.config import load_config, load_config_robot
 
         run_dir = Path(args.run)
         summary_path, csv_path = run_dir / "summary.json", run_dir / "trajectory.csv"
         if not summary_path.exists() or not csv_path.exists():
             raise InputError(f"{run_dir} has no summary.json and trajectory.csv (make it with ftqp run)")
         summary = json.loads(summary_path.read_text())
-        robot = load_robot(load_config(summary["config"]).robot_path)
+        robot = load_config_robot(load_config(summary["config"]))
         with csv_path.open() as fh:
             rows = list(csv.DictReader(fh))
         picks = np.unique(np.linspace(0, len(rows) - 1, args.samples).round().astype(int))

@@ -32,7 +32,7 @@ from pydantic import Field, PrivateAttr, ValidationError, field_validator, model
 from ftqp.errors import ConfigError, FtqpError, InputError, InvalidFrame
 from ftqp.kinematics import FrameTask
 from ftqp.measures import jointwise_batch
-from ftqp.robot import Robot, load_robot
+from ftqp.robot import FloatingBase, Robot, load_robot
 from ftqp.schema import Strict, config_error, finite_validator, read_yaml
 from ftqp.tasks import Path3, TaskSpec, load_task, parse_task, path_from_spec
 
@@ -116,6 +116,25 @@ class PlotsSpec(Strict):
     torque_joint: str | None = None
 
 
+class RobotSpec(Strict):
+    """``robot: {path: ..., compiler: {...}, base: fixed}``: a robot file with load options (see
+    :func:`ftqp.robot.load_robot`); the plain string form ``robot: path`` means ``{path: path}``."""
+
+    path: str
+    #: URDF only: MuJoCo <compiler> options, e.g. {balanceinertia: true, boundmass: 1e-4}
+    compiler: dict[str, Any] | None = None
+    #: fixed: weld the root to the world (needed for a URDF that describes a floating-base robot)
+    base: Literal["fixed", "floating"] | None = None
+
+    @field_validator("compiler")
+    @classmethod
+    def _compiler(cls, v: dict[str, Any] | None) -> dict[str, Any] | None:
+        from ftqp.robot import urdf_compiler
+
+        urdf_compiler(v)  # a CompilerOptionError (a ValueError) names the option and what is allowed
+        return v
+
+
 class RunConfig(Strict):
     """Schema of a run configuration; unknown keys are errors. After :func:`load_config`, the
     robot path is absolute and the task is validated (:attr:`task_spec`)."""
@@ -123,7 +142,7 @@ class RunConfig(Strict):
     name: str | None = None
     description: str | None = None
     paper: str | None = Field(default=None, description="free text: what the paper reports")
-    robot: str
+    robot: str | RobotSpec
     task: str | dict[str, Any]
     dt: float = Field(default=0.01, gt=0.0, description="s")
     horizon: float | None = Field(default=None, gt=0.0, description="s; default: the path duration")
@@ -146,7 +165,14 @@ class RunConfig(Strict):
 
     @property
     def robot_path(self) -> Path:
-        return Path(self.robot)
+        return Path(self.robot if isinstance(self.robot, str) else self.robot.path)
+
+    @property
+    def robot_options(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`ftqp.robot.load_robot` given under ``robot:`` (compiler, base)."""
+        if isinstance(self.robot, str):
+            return {}
+        return {k: v for k, v in (("compiler", self.robot.compiler), ("base", self.robot.base)) if v is not None}
 
     @property
     def task_spec(self) -> TaskSpec:
@@ -178,12 +204,17 @@ def parse_config(raw: Any, file: Path | str | None = None, base: Path | None = N
     except ValidationError as exc:
         raise config_error(exc, file, RunConfig) from None
     base = (base if base is not None else Path.cwd()).resolve()
-    robot = (base / cfg.robot).resolve()
+    robot = (base / cfg.robot_path).resolve()
     if not robot.exists():
         raise ConfigError(
-            f"robot file {robot} does not exist (relative paths start at {base})", file=file, field="robot"
+            f"robot file {robot} does not exist (relative paths start at {base})",
+            file=file,
+            field="robot" if isinstance(cfg.robot, str) else "robot.path",
         )
-    cfg.robot = str(robot)
+    if isinstance(cfg.robot, str):
+        cfg.robot = str(robot)
+    else:
+        cfg.robot.path = str(robot)
     if isinstance(cfg.task, str):
         tfile = (base / cfg.task).resolve()
         if not tfile.exists():
@@ -204,6 +235,32 @@ def load_config(path: str | Path) -> RunConfig:
     if not path.exists():
         raise ConfigError("run config file does not exist", file=path)
     return parse_config(read_yaml(path, "run config"), path, path.resolve().parent)
+
+
+#: most control steps a run may take (10^7 rows of q, q̇, x, ...: about 1 GB for 7 joints)
+MAX_STEPS = 10_000_000
+
+
+def step_count(cfg: RunConfig, T: float) -> int:
+    """Rows of a run of `T` seconds at the config's ``dt``: ``round(T / dt) + 1`` (t = 0 included),
+    or a :class:`ConfigError` naming ``dt`` when T / dt exceeds :data:`MAX_STEPS` or is below one
+    step; checked before anything is allocated."""
+    ratio = T / cfg.dt
+    if not (math.isfinite(ratio) and ratio <= MAX_STEPS):
+        raise ConfigError(
+            f"dt = {cfg.dt:g} s gives {ratio:.3g} steps over the horizon of {T:g} s; "
+            f"allowed: at most {MAX_STEPS:.0e} steps (dt >= {T / MAX_STEPS:.3g} s)",
+            file=cfg.source,
+            field="dt",
+        )
+    if ratio < 1.0:
+        raise ConfigError(
+            f"dt = {cfg.dt:g} s gives {ratio:.3g} steps over the horizon of {T:g} s; "
+            f"allowed: at least one step (dt <= {T:g} s, the horizon)",
+            file=cfg.source,
+            field="dt",
+        )
+    return round(ratio) + 1
 
 
 # -- building a run --------------------------------------------------------------------------------
@@ -345,12 +402,26 @@ def initial_configuration(cfg: RunConfig, task: FrameTask, path: Path3, terms) -
     }
 
 
+def load_config_robot(cfg: RunConfig) -> Robot:
+    """The robot of a config, loaded with the options under ``robot:`` (``compiler``, ``base``);
+    an error about those options names the config's field."""
+    opts = cfg.robot_options
+    try:
+        return load_robot(cfg.robot_path, **opts)
+    except FloatingBase as exc:
+        raise ConfigError(str(exc), file=cfg.source, field="robot.base" if opts.get("base") else "robot") from None
+    except ConfigError as exc:
+        if exc.field is not None and exc.field.startswith("compiler"):
+            raise ConfigError(_bare(exc), file=cfg.source, field=f"robot.{exc.field}") from None
+        raise
+
+
 def build(config: RunConfig | str | Path) -> Setup:
     """Robot, task, path, measure terms, controller and q(0) of a config (or config file)."""
     from ftqp.controllers import ControllerParams, make_controller
 
     cfg = config if isinstance(config, RunConfig) else load_config(config)
-    robot = load_robot(cfg.robot_path)
+    robot = load_config_robot(cfg)
     ts = cfg.task_spec
     try:
         task = FrameTask(robot, ts.frame, ts.track)
@@ -403,6 +474,7 @@ __all__ = [
     "InitialSpec",
     "MeasureSpec",
     "PlotsSpec",
+    "RobotSpec",
     "RunConfig",
     "Setup",
     "build",
@@ -410,5 +482,7 @@ __all__ = [
     "criterion_values",
     "initial_configuration",
     "load_config",
+    "load_config_robot",
     "parse_config",
+    "step_count",
 ]

@@ -66,9 +66,7 @@ class FrameTask:
 
     def __init__(self, robot: Robot, frame: str | None = None, track="position"):
         self.robot = robot
-        name = frame or robot.ee_frame
-        if name is None:
-            raise InputError(f"robot '{robot.name}' has no default end-effector frame; name one")
+        name = frame or robot.default_frame()
         self.frame = name
         self.obj, self.id = robot.frame(name)
         self.axes = parse_axes(track)

@@ -7,9 +7,14 @@ between joints, the bodies each joint moves). Everything here is computed once p
 
 from __future__ import annotations
 
+import difflib
+import re
+import warnings
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -64,9 +69,39 @@ class Robot:
         ]
         if bad:
             kinds = {int(mujoco.mjtJoint.mjJNT_FREE): "free", int(mujoco.mjtJoint.mjJNT_BALL): "ball"}
-            names = ", ".join(f"{n} ({kinds.get(t, t)})" for n, t in bad)
+            found = [
+                f"{kinds.get(int(m.jnt_type[j]), int(m.jnt_type[j]))} joint "
+                + (
+                    f"'{_name(m, mujoco.mjtObj.mjOBJ_JOINT, j)}'"
+                    if _name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
+                    else "(unnamed)"
+                )
+                + f" of {_body_label(m, int(m.jnt_bodyid[j]))}"
+                for j in range(m.njnt)
+                if int(m.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+            ]
+            free = any(t == int(mujoco.mjtJoint.mjJNT_FREE) for _, t in bad)
+            hint = (
+                '; a free joint is a floating base: load_robot(path, base="fixed") welds it to the world where '
+                "the body stands (floating bases arrive with the whole-body work, issue 7)"
+                if free
+                else ""
+            )
             raise RobotError(
-                f"robot '{self.name}': only hinge (revolute) and slide (prismatic) joints are supported; found {names}"
+                f"robot '{self.name}': only hinge (revolute) and slide (prismatic) joints are supported; "
+                f"found {', '.join(found)}{hint}"
+            )
+        if m.neq:
+            raise RobotError(
+                f"robot '{self.name}': equality constraints couple joints, and the measures assume each joint "
+                f"can fail alone; remove the <equality> element(s): {', '.join(_equality_label(m, e) for e in range(m.neq))}"
+            )
+        if m.ntendon:
+            tendons = [_name(m, mujoco.mjtObj.mjOBJ_TENDON, t) or f"#{t}" for t in range(m.ntendon)]
+            warnings.warn(
+                f"robot '{self.name}' has {m.ntendon} tendon(s) ({', '.join(tendons)}); ftqp's measures ignore "
+                "them (each joint is taken to fail alone, without the tendons' coupling)",
+                stacklevel=3,
             )
         self.data = mujoco.MjData(m)
         n = m.njnt
@@ -125,6 +160,20 @@ class Robot:
         if self.ee_frame is None:
             self.ee_frame = _default_frame(m)
 
+    def default_frame(self) -> str:
+        """The end-effector frame used when a task names none (:attr:`ee_frame`: given, else a site
+        called ee, end_effector, attachment_site or tcp, else the only leaf body), or an
+        :class:`InvalidFrame` listing the candidates (sites and leaf bodies) when the tree has
+        several leaves and none of these names."""
+        if self.ee_frame is not None:
+            return self.ee_frame
+        cands = _frame_candidates(self.model)
+        raise InvalidFrame(
+            f"robot '{self.name}' has several leaves and no site named ee, end_effector, attachment_site or tcp: "
+            f"name the end-effector frame (a task's frame:, or ee_frame=); candidates: "
+            f"{', '.join(cands) if cands else '(no named sites or leaf bodies)'}"
+        )
+
     def __reduce__(self):
         # Rebuild from the constructor arguments: the MjData, the views into it (_qpos, _xaxis, …)
         # and the cached kernel workspace (raw buffer addresses) must not be copied.
@@ -173,24 +222,201 @@ def _name(m: mujoco.MjModel, obj: mujoco.mjtObj, i: int) -> str:
     return mujoco.mj_id2name(m, obj, i) or ""
 
 
+def _body_label(m: mujoco.MjModel, b: int) -> str:
+    """``body 'name'``, or for an unnamed body its id and its parent."""
+    name = _name(m, mujoco.mjtObj.mjOBJ_BODY, b)
+    if name:
+        return f"body '{name}'"
+    parent = int(m.body_parentid[b])
+    pname = "world" if parent == 0 else (_name(m, mujoco.mjtObj.mjOBJ_BODY, parent) or f"#{parent}")
+    return f"unnamed body #{b} (child of '{pname}')"
+
+
+def _equality_label(m: mujoco.MjModel, e: int) -> str:
+    kind = mujoco.mjtEq(int(m.eq_type[e])).name.removeprefix("mjEQ_").lower()
+    name = _name(m, mujoco.mjtObj.mjOBJ_EQUALITY, e)
+    objtype = mujoco.mjtObj(int(m.eq_objtype[e]))
+    objs = [_name(m, objtype, int(i)) or f"#{int(i)}" for i in (m.eq_obj1id[e], m.eq_obj2id[e]) if int(i) >= 0]
+    label = f"{kind} '{name}'" if name else f"{kind} #{e}"
+    return label + (f" ({', '.join(objs)})" if objs else "")
+
+
+def _leaf_bodies(m: mujoco.MjModel) -> list[int]:
+    has_child = set(int(p) for p in m.body_parentid[1:])
+    return [b for b in range(1, m.nbody) if b not in has_child]
+
+
+def _frame_candidates(m: mujoco.MjModel) -> list[str]:
+    """Named sites and leaf bodies: the frames an end effector can be."""
+    sites = [_name(m, mujoco.mjtObj.mjOBJ_SITE, i) for i in range(m.nsite)]
+    leaves = [_name(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in _leaf_bodies(m)]
+    return [n for n in dict.fromkeys(sites + leaves) if n]
+
+
 def _default_frame(m: mujoco.MjModel) -> str | None:
+    """A site called ee, end_effector, attachment_site or tcp; else the only leaf body; else None
+    (several leaves: :meth:`Robot.default_frame` then lists the candidates)."""
     names = [_name(m, mujoco.mjtObj.mjOBJ_SITE, i) for i in range(m.nsite)]
     for cand in ("ee", "end_effector", "attachment_site", "tcp"):
         if cand in names:
             return cand
-    if m.nbody > 1:
-        return _name(m, mujoco.mjtObj.mjOBJ_BODY, m.nbody - 1) or None
+    leaves = _leaf_bodies(m)
+    if len(leaves) == 1:
+        return _name(m, mujoco.mjtObj.mjOBJ_BODY, leaves[0]) or None
     return None
 
 
-def _strip_urdf_meshes(text: str) -> str:
-    """URDF text without <visual>/<collision> (meshes are not needed for the measures)."""
-    root = ET.fromstring(text)
+#: MuJoCo ``<compiler>`` attributes a URDF can be given (``load_robot(path, compiler={...})``,
+#: ``robot: {path: ..., compiler: {...}}`` in a run config), with what each accepts. ftqp removes
+#: ``<visual>`` and ``<collision>`` before import (meshes are not needed for the measures), so
+#: ``discardvisual`` and ``inertiafromgeom`` have no geometry to act on.
+URDF_COMPILER_OPTIONS: dict[str, str] = {
+    "balanceinertia": "true | false (MuJoCo moves an inertia violating A + B >= C to the nearest valid one)",
+    "boundmass": "a number >= 0 (kg): lower bound on the mass of moving bodies",
+    "boundinertia": "a number >= 0 (kg m^2): lower bound on the principal inertias of moving bodies",
+    "discardvisual": "true | false",
+    "fusestatic": "true | false (MuJoCo's URDF default true: links on fixed joints merge into their parent; "
+    "false keeps them as bodies, e.g. tool frames)",
+    "inertiafromgeom": "true | false | auto",
+    "angle": "radian (URDF angles are radians)",
+}
+
+BASES = ("fixed", "floating")
+
+
+class FloatingBase(RobotError):
+    """A floating-base robot loaded without ``base="fixed"``, or ``base="floating"`` (not yet supported)."""
+
+
+class CompilerOptionError(ValueError):
+    """A compiler option that MuJoCo's URDF import does not take, or a bad value; ``key`` names it."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(message)
+        self.key = key
+
+
+def urdf_compiler(options: Mapping[str, Any] | None) -> dict[str, str]:
+    """`options` (name -> value) as ``<compiler>`` attribute strings, or a
+    :class:`CompilerOptionError` naming the option and what is allowed (:data:`URDF_COMPILER_OPTIONS`)."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise CompilerOptionError("", f"compiler options must be a mapping of option to value, got {options!r}")
+    out: dict[str, str] = {}
+    for key, v in options.items():
+        if key not in URDF_COMPILER_OPTIONS:
+            allowed = "; ".join(f"{k}: {w}" for k, w in URDF_COMPILER_OPTIONS.items())
+            raise CompilerOptionError(str(key), f"unknown compiler option '{key}'; allowed: {allowed}")
+        what = URDF_COMPILER_OPTIONS[key]
+        if key in ("boundmass", "boundinertia"):
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0 and v < float("inf")
+            text = repr(float(v)) if ok else ""
+        elif key == "inertiafromgeom":
+            ok = isinstance(v, bool) or v == "auto"
+            text = ("true" if v else "false") if isinstance(v, bool) else "auto"
+        elif key == "angle":
+            ok, text = v == "radian", "radian"
+        else:
+            ok = isinstance(v, bool)
+            text = "true" if v else "false"
+        if not ok:
+            raise CompilerOptionError(str(key), f"compiler option {key} = {v!r}; allowed: {what}")
+        out[key] = text
+    return out
+
+
+_LEG_WORDS = ("leg", "hip", "knee", "ankle", "foot", "feet", "thigh", "calf", "shin")
+_FLY_WORDS = ("rotor", "propeller", "flying", "quadrotor", "multirotor", "drone")
+
+
+def _words(name: str) -> list[str]:
+    """Lower-case words of a link or joint name (split at non-letters and camelCase humps)."""
+    return [w.lower() for w in re.findall(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+", name)]
+
+
+def _has_word(names, words) -> bool:
+    return any(w == k or w.startswith(k) or w.endswith(k) for n in names for w in _words(n) for k in words)
+
+
+def urdf_base(root: ET.Element) -> tuple[str, str]:
+    """("fixed" | "floating", why): whether a URDF describes a fixed-base or a floating-base robot.
+
+    MuJoCo's URDF import attaches the root link to the world, whatever the robot, so this is
+    decided from the URDF's content, in order:
+
+    1. a joint of type ``floating`` declares a floating base;
+    2. a root link called ``world`` declares a fixed base (the URDF convention for a mounted robot);
+    3. legs: the rigid base (the root link and the links fixed to it) carries two or more
+       movable branches whose link or joint names contain leg words (leg, hip, knee, ankle,
+       foot, feet, thigh, calf, shin; as a word or a word's start or end, e.g. ``LF_HIP``,
+       ``upperleg``) -- a legged robot stands on its feet, not on its root;
+    4. flight: a link or joint name with rotor, propeller, flying, quadrotor, multirotor or drone;
+    5. otherwise fixed: arms and hands mounted at their root link, and wheeled bases described
+       from their footprint on the floor (``base_footprint``: Tiago, PR2), taken as parked.
+
+    On the 69 URDFs of example-robot-data 6.0.0 this gives its own loaders' ``free_flyer`` flag,
+    except PR2, which its loader gives a free flyer and this rule takes parked like Tiago.
+    """
+    links = [ln.get("name", "") for ln in root.findall("link")]
+    joints = root.findall("joint")
+    for j in joints:
+        if j.get("type") == "floating":
+            return "floating", f"joint '{j.get('name')}' is of type floating"
+    child_of: dict[str, tuple[str, ET.Element]] = {}
+    kids: dict[str, list[tuple[str, ET.Element]]] = {}
+    for j in joints:
+        par, chi = j.find("parent"), j.find("child")
+        if par is None or chi is None:
+            continue
+        child_of[chi.get("link", "")] = (par.get("link", ""), j)
+        kids.setdefault(par.get("link", ""), []).append((chi.get("link", ""), j))
+    roots = [ln for ln in links if ln not in child_of]
+    if len(roots) != 1:
+        return "fixed", "no single root link"
+    if roots[0] == "world":
+        return "fixed", "its root link is 'world'"
+    base, todo, branches = {roots[0]}, [roots[0]], []
+    while todo:
+        ln = todo.pop()
+        for c, j in kids.get(ln, []):
+            if j.get("type") == "fixed":
+                base.add(c)
+                todo.append(c)
+            else:
+                branches.append((c, j))
+
+    def subtree_names(c: str, j: ET.Element) -> list[str]:
+        names, stack = [j.get("name", "")], [c]
+        while stack:
+            ln = stack.pop()
+            names.append(ln)
+            for cc, jj in kids.get(ln, []):
+                names.append(jj.get("name", ""))
+                stack.append(cc)
+        return names
+
+    legs = [c for c, j in branches if _has_word(subtree_names(c, j), _LEG_WORDS)]
+    if len(legs) >= 2:
+        return "floating", f"its base '{roots[0]}' carries {len(legs)} legs ({', '.join(legs)})"
+    names = links + [j.get("name", "") for j in joints]
+    fly = [n for n in names if _has_word([n], _FLY_WORDS)]
+    if fly:
+        return "floating", f"it flies (names {', '.join(fly[:4])}{', ...' if len(fly) > 4 else ''})"
+    return "fixed", f"its root link '{roots[0]}' is its mounting"
+
+
+def _strip_urdf_meshes(text: str, compiler: Mapping[str, str] | None = None) -> str:
+    """URDF text without <visual>/<collision> (meshes are not needed for the measures), with the
+    ``<mujoco><compiler>`` attributes `compiler` (strings, see :func:`urdf_compiler`)."""
+    return _urdf_text(ET.fromstring(text), compiler)
+
+
+def _urdf_text(root: ET.Element, compiler: Mapping[str, str] | None = None) -> str:
     for link in root.iter("link"):
         for tag in ("visual", "collision"):
             for el in list(link.findall(tag)):
                 link.remove(el)
-    # Keep MuJoCo from merging or altering what the URDF says.
     mj = root.find("mujoco")
     if mj is None:
         mj = ET.SubElement(root, "mujoco")
@@ -198,11 +424,72 @@ def _strip_urdf_meshes(text: str) -> str:
     if comp is None:
         comp = ET.SubElement(mj, "compiler")
     comp.set("discardvisual", "true")
-    comp.set("balanceinertia", "false")
+    for k, v in (compiler or {}).items():
+        comp.set(k, v)
     return ET.tostring(root, encoding="unicode")
 
 
-def load_robot(path: str | Path, *, ee_frame: str | None = None, armature: bool = False) -> Robot:
+def _weld_mimic(spec: mujoco.MjSpec, path: Path) -> list[str]:
+    """Delete the follower joint of each URDF ``<mimic>`` (MuJoCo made each a joint equality) and
+    the equality: the follower's link is then rigid with its parent at the joint's zero
+    position. Returns the followers."""
+    followers = []
+    for eq in list(spec.equalities):
+        if eq.type == mujoco.mjtEq.mjEQ_JOINT:
+            followers.append(eq.name1)
+            spec.delete(eq)
+    for name in followers:
+        j = spec.joint(name)
+        if j is not None:
+            spec.delete(j)
+    if followers:
+        warnings.warn(
+            f"{path}: joints {', '.join(followers)} mimic other joints (URDF <mimic>, usually gripper fingers); "
+            "ftqp holds them at their zero position: they are not commanded and not measured",
+            stacklevel=3,
+        )
+    return followers
+
+
+def _weld_free(spec: mujoco.MjSpec) -> None:
+    """Delete the free joints of the world's children: each such body is then welded to the world
+    where it stands (``base="fixed"``)."""
+    for j in list(spec.joints):
+        if j.type == mujoco.mjtJoint.mjJNT_FREE:
+            spec.delete(j)
+
+
+_INERTIA_HINTS = (
+    ("A + B >= C", 'set compiler: {balanceinertia: true} (load_robot(path, compiler={"balanceinertia": True}))'),
+    (
+        "larger than mjMINVAL",
+        'set compiler: {boundmass: 1e-4, boundinertia: 1e-6} (load_robot(path, compiler={"boundmass": 1e-4, '
+        '"boundinertia": 1e-6}))',
+    ),
+    (
+        "positive eigenvalues",
+        "this inertia is not positive definite, which no compiler option fixes: correct the link's <inertia>",
+    ),
+)
+
+
+def _mujoco_error(exc: Exception, urdf: bool) -> str:
+    text = " ".join(str(exc).split())
+    if urdf:
+        for needle, hint in _INERTIA_HINTS:
+            if needle in text:
+                return f"MuJoCo cannot load this model: {text}; {hint}"
+    return f"MuJoCo cannot load this model: {text}"
+
+
+def load_robot(
+    path: str | Path,
+    *,
+    ee_frame: str | None = None,
+    armature: bool = False,
+    compiler: Mapping[str, Any] | None = None,
+    base: str | None = None,
+) -> Robot:
     """Load a robot from a DH YAML (``.yaml``/``.yml``), MJCF (``.xml``) or URDF (``.urdf``) file,
     or ``"example-robot-data:<name>"`` for a URDF of the optional example-robot-data package.
 
@@ -210,38 +497,86 @@ def load_robot(path: str | Path, *, ee_frame: str | None = None, armature: bool 
     URDF: MuJoCo's default, −z). ``armature=True`` adds motor armature to M_ii (and so to the
     acceleration measure); the default leaves it out, as the paper does.
 
+    URDF only: ``compiler`` sets MuJoCo ``<compiler>`` options (:data:`URDF_COMPILER_OPTIONS`,
+    e.g. ``{"balanceinertia": True, "boundmass": 1e-4, "boundinertia": 1e-6}``); an inertia
+    MuJoCo refuses gives an error naming the option that fixes it. A URDF ``<mimic>`` joint
+    (MuJoCo makes it an equality) is welded at its zero position, with a warning: it is neither
+    commanded nor measured. Any other equality constraint is refused; tendons give a warning.
+
+    ``base``: ``"fixed"`` welds the root to the world (a URDF that describes a floating-base
+    robot, see :func:`urdf_base`, loads only so; an MJCF free joint of a top-level body is
+    deleted, the body welded where it stands); ``None`` (default) refuses floating bases;
+    ``"floating"`` is not supported yet (the whole-body work, issue 7).
+
     The Robot is not thread-safe (one ``MjData`` and workspace): use one Robot per thread;
     ``copy.deepcopy(robot)`` gives an independent one. Mass properties and gravity are read
     here: after editing the model, load or construct a new Robot.
     """
     from ftqp.dh import load_dh
+    from ftqp.schema import read_text
 
     if isinstance(path, str) and path.startswith(ERD_PREFIX):
-        return load_robot(example_robot_data_urdf(path[len(ERD_PREFIX) :]), ee_frame=ee_frame, armature=armature)
+        return load_robot(
+            example_robot_data_urdf(path[len(ERD_PREFIX) :]),
+            ee_frame=ee_frame,
+            armature=armature,
+            compiler=compiler,
+            base=base,
+        )
     path = Path(path)
     if not path.exists():
         raise ConfigError("robot file does not exist", file=path)
+    if base not in (None, *BASES):
+        raise InputError(f"base must be one of {', '.join(BASES)} (or None), got {base!r}")
+    if base == "floating":
+        raise FloatingBase(
+            f"{path}: base='floating' is not supported yet (floating bases arrive with the whole-body work, "
+            "issue 7); base='fixed' welds the root to the world"
+        )
     suffix = path.suffix.lower()
+    if compiler and suffix != ".urdf":
+        raise ConfigError(
+            "compiler options apply to URDF files only (an MJCF file sets its own <compiler>; a DH file has none)",
+            file=path,
+            field="compiler",
+        )
+    try:
+        opts = urdf_compiler(compiler)
+    except CompilerOptionError as exc:
+        raise ConfigError(str(exc), file=path, field=f"compiler.{exc.key}" if exc.key else "compiler") from None
     try:
         if suffix in (".yaml", ".yml"):
             dh, spec = load_dh(path)
             model = spec.compile()
             return Robot(model=model, name=dh.name, source=path, ee_frame=ee_frame or "ee", armature=armature)
         if suffix == ".xml":
+            read_text(path, "MJCF robot")
             spec = mujoco.MjSpec.from_file(str(path))
         elif suffix == ".urdf":
-            spec = mujoco.MjSpec.from_string(_strip_urdf_meshes(path.read_text()))
+            root = ET.fromstring(read_text(path, "URDF robot"))
+            kind, why = urdf_base(root)
+            if kind == "floating" and base is None:
+                raise FloatingBase(
+                    f"{path}: this URDF describes a floating-base robot ({why}); ftqp measures fixed-base "
+                    "trees for now (floating bases arrive with the whole-body work, issue 7). To weld its root "
+                    'to the world, say so: load_robot(path, base="fixed"), or robot: {path: ..., base: fixed} '
+                    "in a run config"
+                )
+            spec = mujoco.MjSpec.from_string(_urdf_text(root, opts))
+            _weld_mimic(spec, path)
         else:
             raise ConfigError(
                 f"unknown robot file type '{suffix}'; allowed: .yaml/.yml (DH), .xml (MJCF), .urdf", file=path
             )
+        if base == "fixed":
+            _weld_free(spec)
         model = spec.compile()
     except ET.ParseError as exc:
         raise ConfigError(f"not valid XML: {exc}", file=path) from None
     except ValueError as exc:  # MuJoCo compile / parse errors
         if isinstance(exc, FtqpError):
             raise
-        raise ConfigError(f"MuJoCo cannot load this model: {exc}", file=path) from None
+        raise ConfigError(_mujoco_error(exc, suffix == ".urdf"), file=path) from None
     name = spec.modelname or path.stem
     return Robot(model=model, name=name, source=path, ee_frame=ee_frame, armature=armature)
 
@@ -261,10 +596,28 @@ def example_robot_data_urdf(name: str) -> Path:
             f"robot '{ERD_PREFIX}{name}' needs the optional package example-robot-data: pip install 'ftqp[robots]'"
         ) from None
     urdfs = [f for f in dist.files or [] if f.name.endswith(".urdf") and "/robots/" in f"/{f}"]
-    hits = [f for f in urdfs if f.name == f"{name}.urdf"]
+
+    def rel(f) -> str:  # the path under robots/, without .urdf: anymal_b_simple_description/robots/anymal
+        return str(f).replace("\\", "/").split("/robots/", 1)[1][: -len(".urdf")]
+
+    key = name[: -len(".urdf")] if name.endswith(".urdf") else name
+    if "/" in key:
+        hits = [f for f in urdfs if rel(f) == key.strip("/") or rel(f).endswith("/" + key.strip("/"))]
+    else:
+        hits = [f for f in urdfs if f.name == f"{key}.urdf"]
+    if len(hits) > 1:
+        choices = ", ".join(f"{ERD_PREFIX}{rel(f)}" for f in sorted(hits, key=rel))
+        raise ConfigError(
+            f"robot '{ERD_PREFIX}{name}' is ambiguous: example-robot-data has {len(hits)} files {key}.urdf; "
+            f"name one by its path: {choices}"
+        )
     if not hits:
         names = sorted({f.name[: -len(".urdf")] for f in urdfs})
-        raise ConfigError(f"example-robot-data has no robot '{name}'; available: {', '.join(names)}")
+        stem = key.rsplit("/", 1)[-1]
+        close = [n for n in names if n.startswith(stem)] + difflib.get_close_matches(stem, names, n=5, cutoff=0.6)
+        close = list(dict.fromkeys(close))
+        near = f"; close names: {', '.join(close)}" if close else ""
+        raise ConfigError(f"example-robot-data has no robot '{name}'{near}; available: {', '.join(names)}")
     return Path(dist.locate_file(hits[0]))
 
 

@@ -26,7 +26,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ftqp.config import Setup, build, load_config
+from ftqp.config import Setup, build, load_config, step_count
 from ftqp.errors import InputError, RunFailed
 from ftqp.provenance import host, run_versions
 from ftqp.run_plots import abscissa, projection, write_plots
@@ -227,7 +227,7 @@ def run(
     fmax, fmax_q = criterion_max(setup.robot, setup.terms)
     if not fmax > 0:
         fmax = float("nan")  # a criterion identically zero cannot be normalised
-    steps = round(T / cfg.dt) + 1
+    steps = step_count(cfg, T)
     rec = Records(steps, setup.robot.nq)
     out_dir.mkdir(parents=True, exist_ok=True)
     try:

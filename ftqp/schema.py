@@ -44,19 +44,86 @@ def finite_validator(*fields: str, message: str | None = None):
     return field_validator(*fields)(check)
 
 
+class UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's SafeLoader, except that a key given twice in one mapping is an error (plain
+    PyYAML keeps the last value silently). Every YAML file ftqp reads goes through it
+    (:func:`read_yaml`, :func:`load_yaml_text`)."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen: dict = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.get(key)
+                except TypeError:  # an unhashable key: construct_mapping below reports it
+                    continue
+                if first is not None:
+                    raise DuplicateKey(key, first, key_node.start_mark)
+                seen[key] = key_node.start_mark
+        return super().construct_mapping(node, deep=deep)
+
+
+class DuplicateKey(yaml.YAMLError):
+    """A mapping of a YAML file gives one key twice."""
+
+    def __init__(self, key, first: yaml.Mark, mark: yaml.Mark):
+        super().__init__(f"duplicate key '{key}' (first given at line {first.line + 1})")
+        self.key, self.first, self.problem_mark = key, first, mark
+        self.problem = str(self)
+
+
+def load_yaml_text(text: str):
+    """The YAML document in `text`, read with :class:`UniqueKeyLoader` (duplicate keys are errors)."""
+    return yaml.load(text, Loader=UniqueKeyLoader)  # a SafeLoader subclass: no arbitrary objects
+
+
+def read_text(path: Path, what: str) -> str:
+    """The text of a file, or a :class:`ConfigError` naming it when it is a folder, cannot be read
+    (permissions) or is not UTF-8 text (a binary file)."""
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"a {what} file is needed, but this is a folder", file=path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"cannot read {what} file: {exc.strerror or exc}", file=path) from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise ConfigError(
+            f"not a text file: byte {exc.start} (line {line}) is not UTF-8; a {what} file must be UTF-8 text",
+            file=path,
+        ) from None
+    if "\x00" in text:
+        line = text[: text.index("\x00")].count("\n") + 1
+        raise ConfigError(f"not a text file: a NUL byte at line {line}; a {what} file must be text", file=path)
+    return text
+
+
 def read_yaml(path: Path, what: str, shape: str = "of keys to values") -> dict:
     """A YAML mapping from a file, or a :class:`ConfigError` naming the file (and line).
 
     `what` names the kind of file in the messages; `shape` says what the mapping should hold
-    ("a <what> file must be a mapping <shape>")."""
+    ("a <what> file must be a mapping <shape>"). A key given twice in one mapping, a folder, an
+    unreadable file and a binary (non-UTF-8) file are errors too."""
+    text = read_text(path, what)
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = load_yaml_text(text)
+    except DuplicateKey as exc:
+        m = exc.problem_mark
+        raise ConfigError(
+            f"duplicate key '{exc.key}' at line {m.line + 1}, column {m.column + 1} (first given at line "
+            f"{exc.first.line + 1}); a key may appear once in a mapping",
+            file=path,
+        ) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        raise ConfigError(f"not valid YAML{where}: {getattr(exc, 'problem', exc)}", file=path) from None
-    except OSError as exc:
-        raise ConfigError(f"cannot read {what} file: {exc.strerror}", file=path) from None
+        raise ConfigError(f"not valid YAML{where}: {getattr(exc, 'problem', None) or exc}", file=path) from None
     if not isinstance(raw, dict):
         raise ConfigError(f"a {what} file must be a mapping {shape}", file=path)
     return raw
@@ -141,4 +208,13 @@ def config_error(exc: ValidationError, file: Path | str | None, root: type[BaseM
     return ConfigError(msg, file=file, field=field)
 
 
-__all__ = ["Strict", "config_error", "finite", "finite_validator", "read_yaml"]
+__all__ = [
+    "Strict",
+    "UniqueKeyLoader",
+    "config_error",
+    "finite",
+    "finite_validator",
+    "load_yaml_text",
+    "read_text",
+    "read_yaml",
+]

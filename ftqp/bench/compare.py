@@ -63,7 +63,7 @@ def variant_config(cfg, type_: str, solver: str | None, name: str) -> dict:
     replaced, the robot and task as absolute paths (a task given inline stays inline) and plots off."""
     raw = cfg.model_dump(mode="json", exclude_none=True)
     raw["name"] = name
-    raw["robot"] = str(cfg.robot_path)
+    raw["robot"] = str(cfg.robot_path) if not cfg.robot_options else {**raw["robot"], "path": str(cfg.robot_path)}
     if cfg.task_file is not None:
         raw["task"] = str(cfg.task_file)
     raw["controller"] = {**raw.get("controller", {}), "type": type_}
