@@ -235,7 +235,10 @@ def _body_label(m: mujoco.MjModel, b: int) -> str:
 def _equality_label(m: mujoco.MjModel, e: int) -> str:
     kind = mujoco.mjtEq(int(m.eq_type[e])).name.removeprefix("mjEQ_").lower()
     name = _name(m, mujoco.mjtObj.mjOBJ_EQUALITY, e)
-    objtype = mujoco.mjtObj(int(m.eq_objtype[e]))
+    objtype = {
+        int(mujoco.mjtEq.mjEQ_JOINT): mujoco.mjtObj.mjOBJ_JOINT,
+        int(mujoco.mjtEq.mjEQ_TENDON): mujoco.mjtObj.mjOBJ_TENDON,
+    }.get(int(m.eq_type[e]), mujoco.mjtObj(int(m.eq_objtype[e])))
     objs = [_name(m, objtype, int(i)) or f"#{int(i)}" for i in (m.eq_obj1id[e], m.eq_obj2id[e]) if int(i) >= 0]
     label = f"{kind} '{name}'" if name else f"{kind} #{e}"
     return label + (f" ({', '.join(objs)})" if objs else "")
@@ -468,7 +471,9 @@ _INERTIA_HINTS = (
     ),
     (
         "positive eigenvalues",
-        "this inertia is not positive definite, which no compiler option fixes: correct the link's <inertia>",
+        "a principal moment of this inertia is zero or negative: set compiler: {boundinertia: 1e-6, "
+        "balanceinertia: true} to lift zero ones; a negative one is an error in the link's <inertia>, which no "
+        "option fixes",
     ),
 )
 
