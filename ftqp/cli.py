@@ -42,11 +42,44 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def _robot_options(args) -> dict:
+    """load_robot keyword arguments from ``--base`` and ``--compiler KEY=VALUE,...``."""
+    from ftqp.schema import load_yaml_text
+
+    opts: dict = {}
+    if getattr(args, "base", None):
+        opts["base"] = args.base
+    if getattr(args, "compiler", None):
+        comp = {}
+        for item in args.compiler.split(","):
+            key, sep, value = item.partition("=")
+            if not sep or not key.strip():
+                raise InputError(f"--compiler takes KEY=VALUE[,KEY=VALUE], e.g. balanceinertia=true; got '{item}'")
+            comp[key.strip()] = load_yaml_text(value.strip())
+        opts["compiler"] = comp
+    return opts
+
+
+def _add_robot_options(p) -> None:
+    p.add_argument(
+        "--base",
+        choices=["fixed"],
+        default=None,
+        help="fixed: weld the root to the world (needed for a URDF of a floating-base robot)",
+    )
+    p.add_argument(
+        "--compiler",
+        default=None,
+        metavar="KEY=VALUE,...",
+        help="URDF: MuJoCo compiler options, e.g. balanceinertia=true,boundmass=1e-4,boundinertia=1e-6",
+    )
+
+
 def cmd_measure(args) -> int:
     from ftqp import jointwise, load_robot
     from ftqp.weights import criterion, weights_matrix
 
-    robot = load_robot(args.robot)
+    robot = load_robot(args.robot, **_robot_options(args))
     q = robot.check_q(_floats(args.q, "--q"), "--q")
     jw = jointwise(robot, q)
     W = None
@@ -189,7 +222,7 @@ def cmd_failure(args) -> int:
             for k in picks
         ]
     else:
-        robot = load_robot(args.robot)
+        robot = load_robot(args.robot, **_robot_options(args))
         if args.q is None:
             raise InputError("--q is needed with a robot file")
         states = [(float("nan"), float("nan"), robot.check_q(_floats(args.q, "--q"), "--q"))]
@@ -296,6 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--json", action="store_true", help="print JSON with keys g, dg, mii, dmii, a, da, swing, dswing")
     m.add_argument("--weights", help="also print f = kᵀWk: normalized | identity | focus:NAME[,NAME]")
     m.add_argument("--kind", default="torque", choices=["torque", "acceleration", "swing"])
+    _add_robot_options(m)
     m.set_defaults(func=cmd_measure)
 
     f = sub.add_parser("figure", help="make one of the paper's figures")
@@ -341,6 +375,7 @@ def build_parser() -> argparse.ArgumentParser:
     fl.add_argument("--run", default=None, help="a folder written by ftqp run: sample its trajectory")
     fl.add_argument("--joint", default=None, help="failed joint(s), comma separated (default: every revolute joint)")
     fl.add_argument("--samples", type=_positive_int, default=11, help="--run: configurations sampled along the path")
+    _add_robot_options(fl)
     fl.set_defaults(func=cmd_failure)
 
     r = sub.add_parser("run", help="run a config in closed loop: trajectory.csv, summary.json, plots")

@@ -313,7 +313,12 @@ def urdf_compiler(options: Mapping[str, Any] | None) -> dict[str, str]:
             raise CompilerOptionError(str(key), f"unknown compiler option '{key}'; allowed: {allowed}")
         what = URDF_COMPILER_OPTIONS[key]
         if key in ("boundmass", "boundinertia"):
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0 and v < float("inf")
+            if isinstance(v, str):  # YAML 1.1 reads 1e-4 (no dot) as a string
+                try:
+                    v = float(v)
+                except ValueError:
+                    pass
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v < float("inf")
             text = repr(float(v)) if ok else ""
         elif key == "inertiafromgeom":
             ok = isinstance(v, bool) or v == "auto"
@@ -463,7 +468,11 @@ def _weld_free(spec: mujoco.MjSpec) -> None:
 
 
 _INERTIA_HINTS = (
-    ("A + B >= C", 'set compiler: {balanceinertia: true} (load_robot(path, compiler={"balanceinertia": True}))'),
+    (
+        "A + B >= C",
+        'set compiler: {balanceinertia: true} (load_robot(path, compiler={"balanceinertia": True}); '
+        "--compiler balanceinertia=true)",
+    ),
     (
         "larger than mjMINVAL",
         'set compiler: {boundmass: 1e-4, boundinertia: 1e-6} (load_robot(path, compiler={"boundmass": 1e-4, '
@@ -564,8 +573,8 @@ def load_robot(
                 raise FloatingBase(
                     f"{path}: this URDF describes a floating-base robot ({why}); ftqp measures fixed-base "
                     "trees for now (floating bases arrive with the whole-body work, issue 7). To weld its root "
-                    'to the world, say so: load_robot(path, base="fixed"), or robot: {path: ..., base: fixed} '
-                    "in a run config"
+                    'to the world, say so: load_robot(path, base="fixed"), robot: {path: ..., base: fixed} '
+                    "in a run config, or --base fixed"
                 )
             spec = mujoco.MjSpec.from_string(_urdf_text(root, opts))
             _weld_mimic(spec, path)

@@ -3,6 +3,7 @@ allowed; the CLI answers with exit 2 and one line, never "internal error"."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -356,6 +357,7 @@ def test_fusestatic_false_keeps_fixed_links_as_frames(tmp_path):
     [
         ({"balanceinertias": True}, "compiler.balanceinertias", ["unknown compiler option", "balanceinertia", "angle"]),
         ({"boundmass": -1}, "compiler.boundmass", ["a number >= 0"]),
+        ({"boundinertia": "small"}, "compiler.boundinertia", ["a number >= 0"]),
         ({"balanceinertia": "yes"}, "compiler.balanceinertia", ["true | false"]),
         ({"angle": "degree"}, "compiler.angle", ["radian"]),
     ],
@@ -385,6 +387,11 @@ def test_robot_mapping_in_a_run_config(tmp_path):
     path = _write(tmp_path, "unbalanced.urdf", _arm_urdf(inertia=UNBALANCED))
     cfg = load_config(_run_config(tmp_path, {"path": "unbalanced.urdf", "compiler": {"balanceinertia": True}}))
     assert cfg.robot_path == path.resolve() and cfg.robot_options == {"compiler": {"balanceinertia": True}}
+    assert load_config_robot(cfg).nq == 2
+    # YAML reads 1e-4 (no dot) as a string: still a number here
+    text = "robot: {path: unbalanced.urdf, compiler: {balanceinertia: true, boundmass: 1e-4, boundinertia: 1e-6}}\n"
+    raw = _run_config(tmp_path, None).read_text().split("\n", 1)[1]
+    cfg = load_config(_write(tmp_path, "mapping.yaml", text + raw))
     assert load_config_robot(cfg).nq == 2
     cfg = load_config(_run_config(tmp_path, {"path": "unbalanced.urdf"}))
     with pytest.raises(ConfigError, match="balanceinertia: true"):
@@ -537,3 +544,16 @@ def test_the_free_joint_of_an_unnamed_body_names_the_body(tmp_path):
         warnings.simplefilter("error")
         robot = ftqp.load_robot(path, base="fixed")
     assert robot.joint_names == ["j"]
+
+
+def test_cli_measure_takes_base_and_compiler(tmp_path, capsys):
+    legged = _write(tmp_path, "biped.urdf", _legged_urdf())
+    assert "--base fixed" in _cli_error(capsys, ["measure", str(legged), "--q", "0,0,0,0"])
+    assert main(["measure", str(legged), "--q", "0,0,0,0", "--base", "fixed", "--json"]) == 0
+    assert len(json.loads(capsys.readouterr().out)["g"]) == 4
+    unbalanced = _write(tmp_path, "unbalanced.urdf", _arm_urdf(inertia=UNBALANCED))
+    assert "--compiler balanceinertia=true" in _cli_error(capsys, ["measure", str(unbalanced), "--q", "0,0"])
+    argv = ["measure", str(unbalanced), "--q", "0,0", "--compiler", "balanceinertia=true,boundmass=1e-4"]
+    assert main(argv) == 0
+    capsys.readouterr()
+    assert "KEY=VALUE" in _cli_error(capsys, ["measure", str(unbalanced), "--q", "0,0", "--compiler", "balanceinertia"])
