@@ -363,8 +363,12 @@ def urdf_base(root: ET.Element) -> tuple[str, str]:
     5. otherwise fixed: arms and hands mounted at their root link, and wheeled bases described
        from their footprint on the floor (``base_footprint``: Tiago, PR2), taken as parked.
 
-    On the 69 URDFs of example-robot-data 6.0.0 this gives its own loaders' ``free_flyer`` flag,
-    except PR2, which its loader gives a free flyer and this rule takes parked like Tiago.
+    On the 69 URDFs of example-robot-data 6.0.0 (``tests/test_urdf_zoo.py``) this agrees with the
+    ``free_flyer`` flag of that package's Python loaders wherever they have one, except PR2 (a free
+    flyer there; parked here, like Tiago, whose loader says fixed) and hector's quadrotor_base (no
+    joints and no rotor names: refused for having no joints either way); the URDFs without a
+    loader (G1, Centauro, the human model, Alexander, the small Romeos, iris, SO-ARM, xArm7, ...)
+    get what they are (legged or flying: floating; arms: fixed).
     """
     links = [ln.get("name", "") for ln in root.findall("link")]
     joints = root.findall("joint")
