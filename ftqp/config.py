@@ -3,6 +3,7 @@
 .. code-block:: yaml
 
     robot: robots/planar3.yaml              # paths are relative to this file
+    # or: robot: {path: arm.urdf, compiler: {balanceinertia: true}, base: fixed}   (RobotSpec)
     task: ../tasks/horizontal_line.yaml     # or the task itself, inline (a mapping)
     dt: 0.01                                # control period, s
     initial: {search: best}                 # {q: [...]} | {search: best} | {search: worst}
