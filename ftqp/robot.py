@@ -71,12 +71,8 @@ class Robot:
             kinds = {int(mujoco.mjtJoint.mjJNT_FREE): "free", int(mujoco.mjtJoint.mjJNT_BALL): "ball"}
             found = [
                 f"{kinds.get(int(m.jnt_type[j]), int(m.jnt_type[j]))} joint "
-                + (
-                    f"'{_name(m, mujoco.mjtObj.mjOBJ_JOINT, j)}'"
-                    if _name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
-                    else "(unnamed)"
-                )
-                + f" of {_body_label(m, int(m.jnt_bodyid[j]))}"
+                f"{repr(jname) if (jname := _name(m, mujoco.mjtObj.mjOBJ_JOINT, j)) else '(unnamed)'}"
+                f" of {_body_label(m, int(m.jnt_bodyid[j]))}"
                 for j in range(m.njnt)
                 if int(m.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
             ]
