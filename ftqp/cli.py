@@ -11,6 +11,7 @@ import json
 import logging
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -411,6 +412,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=logging.DEBUG if args.debug else logging.WARNING, format="%(levelname)s %(name)s: %(message)s"
+    )
+    # warnings (mimic joints welded, tendons ignored, ...) as one line each, not Python's file:line form
+    warnings.showwarning = lambda message, category, *rest, **kw: err_console.print(
+        f"[yellow]warning:[/] {escape(str(message))}", highlight=False
     )
     try:
         return int(args.func(args) or 0)

@@ -25,10 +25,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Field, PrivateAttr, ValidationError, field_validator, model_validator
+from pydantic import Discriminator, Field, PrivateAttr, Tag, ValidationError, field_validator, model_validator
 
 from ftqp.errors import ConfigError, FtqpError, InputError, InvalidFrame
 from ftqp.kinematics import FrameTask
@@ -143,7 +143,10 @@ class RunConfig(Strict):
     name: str | None = None
     description: str | None = None
     paper: str | None = Field(default=None, description="free text: what the paper reports")
-    robot: str | RobotSpec
+    robot: Annotated[
+        Annotated[str, Tag("str")] | Annotated[RobotSpec, Tag("RobotSpec")],
+        Discriminator(lambda v: "str" if isinstance(v, str) else "RobotSpec"),
+    ]
     task: str | dict[str, Any]
     dt: float = Field(default=0.01, gt=0.0, description="s")
     horizon: float | None = Field(default=None, gt=0.0, description="s; default: the path duration")

@@ -591,7 +591,7 @@ def load_robot(
         if isinstance(exc, FtqpError):
             raise
         raise ConfigError(_mujoco_error(exc, suffix == ".urdf"), file=path) from None
-    name = spec.modelname or path.stem
+    name = spec.modelname if spec.modelname not in ("", "MuJoCo Model") else path.stem  # MuJoCo's default name
     return Robot(model=model, name=name, source=path, ee_frame=ee_frame, armature=armature)
 
 
