@@ -162,6 +162,13 @@ class RunConfig(Strict):
 
     _finite = finite_validator("dt", "horizon", "damping", message="must be a finite number")
 
+    @field_validator("robot", mode="before")
+    @classmethod
+    def _robot_form(cls, v: Any) -> Any:
+        if not isinstance(v, (str, dict, RobotSpec)):
+            raise ValueError(f"robot must be a file path or a mapping {{path, compiler, base}}, got {v!r}")
+        return v
+
     @property
     def source(self) -> Path | None:
         """The config file (absolute), or None for a config built in memory."""

@@ -402,6 +402,9 @@ def test_robot_mapping_in_a_run_config(tmp_path):
     with pytest.raises(ConfigError) as info:
         load_config(_run_config(tmp_path, {"path": "unbalanced.urdf", "base": "welded"}))
     assert info.value.field == "robot.base" and "'fixed' or 'floating'" in str(info.value)
+    with pytest.raises(ConfigError, match=r"a file path or a mapping \{path, compiler, base\}") as info:
+        load_config(_run_config(tmp_path, 3))
+    assert info.value.field == "robot"
 
 
 # -- 6. the default frame of a tree with several leaves --------------------------------------------
