@@ -90,7 +90,8 @@ def test_floating_base_rule_over_example_robot_data():
     assert floating == FLOATING & set(urdfs)
 
 
-def test_every_example_robot_data_urdf_loads_or_fails_clearly():
+def test_every_example_robot_data_urdf_loads_or_fails_clearly(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its parser warnings to MUJOCO_LOG.TXT in the working folder
     loaded, refused, no_joints = [], {}, []
     for name, path in _urdfs().items():
         if name in FLOATING:
