@@ -44,7 +44,7 @@ import mujoco
 import numpy as np
 
 from ftqp import strictjson
-from ftqp.config import Setup, build, load_config
+from ftqp.config import Setup, build, load_config, step_count
 from ftqp.errors import InputError, RunFailed
 from ftqp.outdir import run_folder
 from ftqp.provenance import host, run_versions
@@ -332,7 +332,7 @@ def run(
         fmax, fmax_q = criterion_max(setup.robot, setup.terms)
         if not fmax > 0:
             fmax = float("nan")  # a criterion identically zero cannot be normalised
-        steps = round(T / cfg.dt) + 1
+        steps = step_count(cfg, T)
         rec = Records(steps, setup.robot.nq)
         try:
             _loop(setup, rec, steps, progress)
