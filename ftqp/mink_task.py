@@ -22,11 +22,53 @@ from ftqp.measures import KINDS, Jointwise, compute, workspace
 from ftqp.robot import Robot
 from ftqp.weights import check_weights
 
+#: default Levenberg–Marquardt scale λ of :class:`FaultToleranceTask` [1/rad²]; see its docstring
+LM_DAMPING = 1.0
+
 
 class FaultToleranceTask(mink.Task):
-    """Minimise f_k = kᵀWk (kind: ``torque``, ``acceleration`` or ``swing``) as a mink task."""
+    """Minimise f_k = kᵀWk (2) (kind: ``torque``, ``acceleration`` or ``swing``) as a mink task.
 
-    def __init__(self, robot: Robot, kind: str, W, cost: float = 1.0, gain: float = 1.0, lm_damping: float = 0.0):
+    Args:
+        robot: the ftqp robot whose joints the measure is taken on (matched by name in the
+            mink model).
+        kind: ``torque``, ``acceleration`` or ``swing``.
+        W: n × n symmetric positive semidefinite weights (e.g. eq (46),
+            :func:`ftqp.weights.normalized`).
+        cost: mink's cost c on the residual: the task's term is c²‖W½(k + Dk Δq)‖², in the
+            units of f (e.g. (N·m)² for torques); it weighs the task against other soft tasks.
+        gain: mink's task gain α in [0, 1]: the term is ‖c(J Δq + α e)‖². α = 1 aims each step
+            at the minimum of the Gauss–Newton model (mink's dead-beat); the step is a
+            displacement Δq = v·dt, so α acts per step, whatever dt is.
+        lm_damping: mink's Levenberg–Marquardt scale λ [1/rad², 1/m² for slide joints]: mink adds
+            μ‖Δq‖² with μ = λ‖cαe‖² = λc²α²f(q), so (without other tasks or constraints) the step
+            solves (DkᵀWDk + λα²f I) Δq = −α DkᵀWk. μ grows with f, so λ does not depend on
+            the scale of W or on ``cost``.
+
+    **Why λ = 1 by default.** f does not vanish at its minimum over the self-motion (gravity
+    torques stay), so the Gauss–Newton curvature h_GN = 2‖W½Dk t‖² along a self-motion direction
+    t leaves out Σ eᵢ tᵀ∇²eᵢ t and can be far below the true curvature h of f along the
+    self-motion. Near a rest point each step multiplies the distance to it by
+    m = 1 − α h / (h_GN + 2λα²f). Measured on example-robot-data's xArm7, Baxter (left arm) and
+    Panda with the hand held in 6D and UR5 with the hand position held (59 rest points off the joint limits, 8 random
+    starts per arm, W identity and eq (46)): h/h_GN up to 18.7 (UR5), 9.9 (xArm7), 9.4 (Panda),
+    5.9 (Baxter); with λ = 0, 21 of 59 have |m| > 1. The least λ with |m| < 1 at all 59 is 0.50;
+    λ = 1 gives every |m| ≤ 0.97. In closed loop (gain 1, dt = 0.01 s, URDF velocity limits as
+    ``mink.VelocityLimit``, ``ConfigurationLimit``, the hand as a mink equality constraint, 128
+    runs: 32 starts per arm), after 300 steps: λ = 0 left 56 runs chattering at the velocity
+    limit (1.9–5.4 rad/s); λ = 1 brought 123 to rest (‖q̇‖ < 1e-3 rad/s; median 57 steps, at
+    most 290), 3 still creeping (≤ 3e-2 rad/s), 2 still chattering (Baxter, Panda; W identity);
+    λ = 1.5, 2 and 3 did no better (2–3 chattering, 6–15 creeping). The damping also bounds the
+    step: the fault term alone never asks for ‖Δq‖ > 1/(2√λ) rad, whatever Dk is (with λ = 0
+    and no velocity limit, first steps reached 411 rad/s at dt = 0.01 s). ``lm_damping=0``
+    gives the undamped Gauss–Newton model; a ``mink.VelocityLimit`` is still advised.
+
+    The Jacobian stays exact: λ changes the step, never e or J.
+    """
+
+    def __init__(
+        self, robot: Robot, kind: str, W, cost: float = 1.0, gain: float = 1.0, lm_damping: float = LM_DAMPING
+    ):
         if kind not in KINDS:
             raise InputError(f"unknown measure kind '{kind}'; allowed: {', '.join(KINDS)}")
         W = check_weights(W, robot.nq)
