@@ -333,7 +333,7 @@ def test_mink_task_map_follows_the_model_not_its_id(monkeypatch):
 def test_mink_task_measure_computed_once_per_configuration(monkeypatch):
     panda = load_robot(PANDA)
     W = normalized(panda, "torque")
-    task = FaultToleranceTask(panda, "torque", W)
+    task = FaultToleranceTask(panda, "torque", W, lm_damping=0.0)  # H is then DkᵀWDk
     calls = []
     real = mink_task_module.compute
 
