@@ -50,18 +50,20 @@ class FaultToleranceTask(mink.Task):
     t leaves out Σ eᵢ tᵀ∇²eᵢ t and can be far below the true curvature h of f along the
     self-motion. Near a rest point each step multiplies the distance to it by
     m = 1 − α h / (h_GN + 2λα²f). Measured on example-robot-data's xArm7, Baxter (left arm) and
-    Panda with the hand held in 6D and UR5 with the hand position held (59 rest points off the joint limits, 8 random
-    starts per arm, W identity and eq (46)): h/h_GN up to 18.7 (UR5), 9.9 (xArm7), 9.4 (Panda),
-    5.9 (Baxter); with λ = 0, 21 of 59 have |m| > 1. The least λ with |m| < 1 at all 59 is 0.50;
-    λ = 1 gives every |m| ≤ 0.97. In closed loop (gain 1, dt = 0.01 s, URDF velocity limits as
-    ``mink.VelocityLimit``, ``ConfigurationLimit``, the hand as a mink equality constraint, 128
-    runs: 32 starts per arm), after 300 steps: λ = 0 left 56 runs chattering at the velocity
-    limit (1.9–5.4 rad/s); λ = 1 brought 123 to rest (‖q̇‖ < 1e-3 rad/s; median 57 steps, at
-    most 290), 3 still creeping (≤ 3e-2 rad/s), 2 still chattering (Baxter, Panda; W identity);
-    λ = 1.5, 2 and 3 did no better (2–3 chattering, 6–15 creeping). The damping also bounds the
-    step: the fault term alone never asks for ‖Δq‖ > 1/(2√λ) rad, whatever Dk is (with λ = 0
-    and no velocity limit, first steps reached 411 rad/s at dt = 0.01 s). ``lm_damping=0``
-    gives the undamped Gauss–Newton model; a ``mink.VelocityLimit`` is still advised.
+    Panda with the hand held in 6D and UR5 with the hand position held (59 rest points off the
+    joint limits, 8 random starts per arm, W identity and eq (46)): h/h_GN up to 18.7 (UR5),
+    9.9 (xArm7), 9.4 (Panda), 5.8 (Baxter); with λ = 0, 21 of 59 have |m| > 1. The least λ
+    with |m| < 1 at all 59 is 0.50; λ = 1 gives every |m| ≤ 0.97. In closed loop (gain 1,
+    dt = 0.01 s, URDF velocity limits as ``mink.VelocityLimit``, ``ConfigurationLimit``, the
+    hand as a mink equality constraint; 128 runs, 32 starts per arm): with λ = 0, 56 runs never
+    came to rest (after 1000 steps still chattering at the velocity limit, 1.9–5.4 rad/s); with
+    λ = 1, 123 were at rest (‖q̇‖ < 1e-3 rad/s) within 300 steps (median 57) and 127 within
+    1000. The one left chatters beside a hand singularity (Panda, smallest singular value of
+    the hand Jacobian 0.006); λ = 2 settles it, but λ = 1.5, 2 and 3 leave more runs short of
+    rest at 300 steps (9, 10, 18 against 5). The damping also bounds the step: the fault term
+    alone never asks for ‖Δq‖ > 1/(2√λ) rad, whatever Dk is (with λ = 0 and no velocity limit,
+    first steps reached 411 rad/s at dt = 0.01 s). ``lm_damping=0`` gives the undamped
+    Gauss–Newton model; a ``mink.VelocityLimit`` is still advised.
 
     The Jacobian stays exact: λ changes the step, never e or J.
     """
