@@ -66,9 +66,7 @@ class FrameTask:
 
     def __init__(self, robot: Robot, frame: str | None = None, track="position"):
         self.robot = robot
-        name = frame or robot.ee_frame
-        if name is None:
-            raise InputError(f"robot '{robot.name}' has no default end-effector frame; name one")
+        name = frame or robot.default_frame()
         self.frame = name
         self.obj, self.id = robot.frame(name)
         self.axes = parse_axes(track)
@@ -79,6 +77,10 @@ class FrameTask:
         self.J = np.zeros((self.m, n))
         self._pos = robot.data.site_xpos[self.id] if self.obj == mujoco.mjtObj.mjOBJ_SITE else robot.data.xpos[self.id]
         self._mat = robot.data.site_xmat[self.id] if self.obj == mujoco.mjtObj.mjOBJ_SITE else robot.data.xmat[self.id]
+
+    def __reduce__(self):
+        # Rebuild on the (copied) robot: _pos and _mat are views into its MjData, never copied.
+        return (type(self), (self.robot, self.frame, [AXES[k] for k in self.axes]))
 
     def update(self, q: np.ndarray) -> None:
         """Kinematics at q (MuJoCo's mj_kinematics + mj_comPos, needed by mj_jac)."""
