@@ -161,6 +161,7 @@ REAL_ARMS = {
 }
 
 
+@pytest.mark.filterwarnings("ignore:.*mimic other joints")
 @pytest.mark.parametrize("name", list(REAL_ARMS))
 def test_real_arm_settles_with_the_hand_held(name):
     """The defaults settle: on the real model with its URDF velocity limits, ConfigurationLimit and the
@@ -170,7 +171,8 @@ def test_real_arm_settles_with_the_hand_held(name):
     urdf = _erd_urdf(erd_name)
     model = ftqp.load_robot(urdf).model  # the whole robot (Baxter: both arms, head, grippers)
     arm = _arm(urdf, lambda j: j.startswith(prefix)) if prefix else ftqp.load_robot(urdf)
-    vmax = _urdf_velocity_limits(urdf)
+    names = {model.joint(j).name for j in range(model.njnt)}  # mimic fingers are welded by load_robot
+    vmax = {j: v for j, v in _urdf_velocity_limits(urdf).items() if j in names}
     conf = mink.Configuration(model)
     q = conf.q.copy()
     qadr = [model.jnt_qposadr[model.joint(j).id] for j in arm.joint_names]
