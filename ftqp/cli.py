@@ -317,6 +317,18 @@ def _sigterm_as_interrupt():
         signal.signal(signal.SIGTERM, prev)
 
 
+def _interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt (Ctrl-C, or SIGTERM as :class:`_Terminated`) `exc` is or comes from."""
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return None
+
+
 def cmd_run(args) -> int:
     from ftqp.runner import default_out, run
 
@@ -327,8 +339,14 @@ def cmd_run(args) -> int:
     except BaseException as exc:
         # the staging folder is moved into place also when a run stops early (ftqp.outdir.run_folder)
         where = getattr(exc, "partial_results", None)
-        stopped = isinstance(exc, KeyboardInterrupt)
-        what = "terminated (SIGTERM)" if isinstance(exc, _Terminated) else "interrupted" if stopped else "stopped early"
+        stopped = _interrupt_in(exc)  # also when it hit an import ("ImportError: initialization failed")
+        what = (
+            "terminated (SIGTERM)"
+            if isinstance(stopped, _Terminated)
+            else "interrupted"
+            if stopped
+            else "stopped early"
+        )
         if where is not None:
             said = (
                 "summary.json: completed false"
@@ -341,7 +359,7 @@ def cmd_run(args) -> int:
         elif stopped:
             err_console.print(f"{what} before any step was computed", highlight=False)
         if stopped:
-            return 143 if isinstance(exc, _Terminated) else 130
+            return 143 if isinstance(stopped, _Terminated) else 130
         raise
     table = Table(
         title=f"ftqp run {summary['name']}: {summary['robot']}, {summary['steps']} steps of {summary['dt']} s"
