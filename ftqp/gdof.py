@@ -20,7 +20,9 @@ outboard side (the paper's "others held" model does not apply there).
 
 from __future__ import annotations
 
+import ctypes
 from collections.abc import Sequence
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -35,6 +37,27 @@ _FREE = int(mujoco.mjtJoint.mjJNT_FREE)
 _TYPE_NAMES = {_HINGE: "hinge", _SLIDE: "slide", _BALL: "ball", _FREE: "free"}
 
 _FIELDS = ("g", "dg", "mii", "dmii", "a", "da", "swing", "dswing")
+
+
+def _mj_kinematics_address() -> int:
+    """Address of ``mj_kinematics`` in the MuJoCo library the Python bindings use (0 when it
+    cannot be found: the kernel then runs after a Python call of ``mujoco.mj_kinematics``)."""
+    global _MJ_KIN
+    if _MJ_KIN is None:
+        _MJ_KIN = 0
+        libs = sorted(Path(mujoco.__file__).parent.glob("libmujoco.so*")) + sorted(
+            Path(mujoco.__file__).parent.glob("libmujoco*.dylib")
+        )
+        if libs:
+            try:
+                fn = ctypes.CDLL(str(libs[0])).mj_kinematics
+                _MJ_KIN = int(ctypes.cast(fn, ctypes.c_void_p).value or 0)
+            except (OSError, AttributeError):
+                _MJ_KIN = 0
+    return _MJ_KIN
+
+
+_MJ_KIN: int | None = None
 
 
 def _name(m: mujoco.MjModel, obj: mujoco.mjtObj, i: int) -> str:
@@ -179,8 +202,16 @@ class GeneralModel:
             idx = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists]) if ptr[-1] else np.zeros(1, np.int64)
             return ptr, np.ascontiguousarray(idx, dtype=np.int64)
 
+        zeros = [sorted(set(range(nv)) - set(a) - set(o)) for a, o in zip(anc, out, strict=True)]
         anc_ptr, anc_idx = csr(anc)
-        out_ptr, out_idx = csr(out)
+        # a subtree's bodies have consecutive ids and dofs follow bodies: outboard dofs are a range
+        out_rng = np.zeros((max(len(out), 1), 2), dtype=np.int64)
+        for i, x in enumerate(out):
+            if x:
+                if x != list(range(x[0], x[-1] + 1)):
+                    raise RobotError("internal: a joint's outboard dofs are not consecutive in this model")
+                out_rng[i] = (x[0], x[-1] + 1)
+        z_ptr, z_idx = csr(zeros)
         nm = len(ids)
         self.gup = np.ascontiguousarray(-np.array(m.opt.gravity, dtype=float))
         arm = np.array([m.dof_armature[d] for d in self.dofs], dtype=float) if armature else np.zeros(nm)
@@ -205,26 +236,39 @@ class GeneralModel:
             gk.G_MBODY: np.array([m.jnt_bodyid[j] for j in ids], dtype=np.int64),
             gk.G_ANCPTR: anc_ptr,
             gk.G_ANCIDX: anc_idx,
-            gk.G_OUTPTR: out_ptr,
-            gk.G_OUTIDX: out_idx,
+            gk.G_OUTRNG: out_rng,
             gk.G_GUP: self.gup,
             gk.G_ARM: np.ascontiguousarray(arm),
             gk.G_BM: np.zeros(nb),
             gk.G_BF: np.zeros((nb, 3)),
             gk.G_BJ: np.zeros((nb, 6)),
-            gk.G_OMEGA: np.zeros((nv, 3)),
-            gk.G_DELTA: np.zeros((nv, 3)),
-            gk.G_AK: np.zeros((nv, 7)),
-            gk.G_PK: np.zeros((nv, 3)),
+            gk.G_OMEGA: np.zeros((3, nv)),
+            gk.G_DELTA: np.zeros((3, nv)),
+            gk.G_AK: np.zeros((6, nv)),
             gk.G_QPOS: d.qpos,
+            gk.G_ZPTR: z_ptr,
+            gk.G_ZIDX: z_idx,
+            gk.G_ROOT: np.array(m.body_rootid, dtype=np.int64),
+            gk.G_MJFN: None,
+            gk.G_MJMODEL: None,
+            gk.G_MJDATA: None,
         }
         ints = {gk.G_PARENT, gk.G_DKIND, gk.G_DJNT, gk.G_DBODY, gk.G_DAX, gk.G_DNEED, gk.G_MJNT, gk.G_MTYPE}
-        ints |= {gk.G_MBODY, gk.G_ANCPTR, gk.G_ANCIDX, gk.G_OUTPTR, gk.G_OUTIDX}
+        ints |= {gk.G_MBODY, gk.G_ANCPTR, gk.G_ANCIDX, gk.G_OUTRNG, gk.G_ZPTR, gk.G_ZIDX, gk.G_ROOT}
         if len(arrays) != gk.N_GPTR:
             raise RuntimeError("internal: address table incomplete")
-        self._keep = list(arrays.values())
+        self._keep = [a for a in arrays.values() if a is not None]
         self.ptr = np.zeros(gk.N_GPTR, dtype=np.int64)
+        # one compiled call (q, kinematics, measures) when MuJoCo's C entry point is reachable
+        fn = _mj_kinematics_address()
+        addr_m, addr_d = getattr(m, "_address", 0), getattr(self.data, "_address", 0)
+        self.fused = bool(fn and addr_m and addr_d)
+        self.ptr[gk.G_MJFN], self.ptr[gk.G_MJMODEL], self.ptr[gk.G_MJDATA] = (
+            (fn, addr_m, addr_d) if self.fused else (0, 0, 0)
+        )
         for slot, arr in arrays.items():
+            if arr is None:
+                continue
             want = np.int64 if slot in ints else np.float64
             if arr.dtype != want or not arr.flags.c_contiguous:
                 raise RuntimeError(f"internal: kernel buffer {slot} must be C-contiguous {want.__name__}")
@@ -237,9 +281,10 @@ class GeneralModel:
         self.dims[gk.D_NV] = nv
         self.dims[gk.D_M] = nm
         self.dims[gk.D_NANC] = anc_ptr[-1]
-        self.dims[gk.D_NOUT] = out_ptr[-1]
+        self.dims[gk.D_NOUT] = sum(len(x) for x in out)
         self.dims[gk.D_NQ] = m.nq
         self.dims[gk.D_NJNT] = m.njnt
+        self.dims[gk.D_NZERO] = z_ptr[-1]
         self.m = nm
 
     def _joint_id(self, j: str | int) -> int:
@@ -258,8 +303,17 @@ class GeneralModel:
         return GeneralJointwise.empty(self.m, self.nv)
 
     def compute(self, q: np.ndarray, out: GeneralJointwise) -> GeneralJointwise:
-        """Hot path: kinematics at q (length nq, MuJoCo's qpos layout) and the measures into
-        `out` (from :meth:`empty`); nothing is allocated."""
+        """Hot path: kinematics at q (length nq, MuJoCo's qpos layout, a C-contiguous float
+        array) and the measures into `out` (from :meth:`empty`); one compiled call, nothing is
+        allocated."""
+        if self.fused:
+            if gk.compute_into(self.ptr, self.dims, q, out.block) != 0:
+                raise InputError(f"q has non-finite entries: {np.asarray(q).tolist()}")
+            return out
+        return self.compute_unfused(q, out)
+
+    def compute_unfused(self, q: np.ndarray, out: GeneralJointwise) -> GeneralJointwise:
+        """:meth:`compute` with MuJoCo's kinematics called from Python between two kernels."""
         if gk.set_qpos(self.ptr, self.dims, q) != 0:
             raise InputError(f"q has non-finite entries: {np.asarray(q).tolist()}")
         mujoco.mj_kinematics(self.model, self.data)

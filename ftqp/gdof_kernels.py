@@ -21,8 +21,12 @@ from __future__ import annotations
 import math
 
 import numba as nb
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
-from ftqp.kernels import _f1, _f2, _i1
+from ftqp.kernels import _f1, _f2, _i1, _i2
 
 _OPTS = dict(cache=True, fastmath=False, nogil=True)
 
@@ -52,8 +56,7 @@ M_HINGE, M_SLIDE = 0, 1
     G_MBODY,
     G_ANCPTR,
     G_ANCIDX,
-    G_OUTPTR,
-    G_OUTIDX,
+    G_OUTRNG,
     G_GUP,
     G_ARM,
     G_BM,
@@ -62,13 +65,43 @@ M_HINGE, M_SLIDE = 0, 1
     G_OMEGA,
     G_DELTA,
     G_AK,
-    G_PK,
     G_QPOS,
-) = range(31)
-N_GPTR = 31
+    G_ZPTR,
+    G_ZIDX,
+    G_ROOT,
+    G_MJFN,
+    G_MJMODEL,
+    G_MJDATA,
+) = range(35)
+N_GPTR = 35
 # dims slots
-D_NBODY, D_NV, D_M, D_NANC, D_NOUT, D_NQ, D_NJNT = range(7)
-N_DIMS = 7
+D_NBODY, D_NV, D_M, D_NANC, D_NOUT, D_NQ, D_NJNT, D_NZERO = range(8)  # D_NOUT: informative
+N_DIMS = 8
+
+
+@intrinsic
+def _call_void2(typingctx, fn, a, b):
+    """Call the C function at address `fn` as ``void fn(void*, void*)`` (mj_kinematics(m, d))."""
+    sig = types.void(types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.VoidType(), [cgutils.voidptr_t, cgutils.voidptr_t])
+        fptr = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(fptr, [builder.inttoptr(args[1], cgutils.voidptr_t), builder.inttoptr(args[2], cgutils.voidptr_t)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@nb.njit(**_OPTS)
+def compute_into(ptr, dims, q, out):
+    """The whole call in one pass: q into qpos, MuJoCo's ``mj_kinematics`` (called through its
+    address in the table), then :func:`general_into`. Returns 0, or −1 if q is not finite."""
+    if set_qpos(ptr, dims, q) != 0:
+        return -1
+    _call_void2(ptr[G_MJFN], ptr[G_MJMODEL], ptr[G_MJDATA])
+    general_into(ptr, dims, out)
+    return 0
 
 
 @nb.njit(**_OPTS)
@@ -170,11 +203,12 @@ def general_into(ptr, dims, out):
     djnt = _i1(ptr[G_DJNT], nv)
     dbody = _i1(ptr[G_DBODY], nv)
     dax = _i1(ptr[G_DAX], nv)
+    rootb = _i1(ptr[G_ROOT], nbody)
     dneed = _i1(ptr[G_DNEED], nv)
-    omega = _f2(ptr[G_OMEGA], nv, 3)
-    delta = _f2(ptr[G_DELTA], nv, 3)
-    Ak = _f2(ptr[G_AK], nv, 7)  # 6 of A_k (xx yy zz 2xy 2xz 2yz), then δ_k·p_k
-    pk = _f2(ptr[G_PK], nv, 3)
+    # per-dof scratch, one row per component (structure of arrays: the outboard loop vectorises)
+    omega = _f2(ptr[G_OMEGA], 3, nv)
+    delta = _f2(ptr[G_DELTA], 3, nv)
+    Ak = _f2(ptr[G_AK], 6, nv)  # coefficients of z0² z1² z2² z0z1 z0z2 z1z2 in ∂M_ii
     # ---- per dof: world twist, and for dofs outboard of a measured hinge δ_k, A_k --------------
     for k in range(nv):
         kind = dkind[k]
@@ -211,18 +245,15 @@ def general_into(ptr, dims, out):
                 p2 = xpos[b, 2]
         rot = kind != K_SLIDE and kind != K_FREE_T
         if rot:
-            omega[k, 0] = a0
-            omega[k, 1] = a1
-            omega[k, 2] = a2
+            omega[0, k] = a0
+            omega[1, k] = a1
+            omega[2, k] = a2
         else:
-            omega[k, 0] = 0.0
-            omega[k, 1] = 0.0
-            omega[k, 2] = 0.0
+            omega[0, k] = 0.0
+            omega[1, k] = 0.0
+            omega[2, k] = 0.0
         if dneed[k] == 0:
             continue
-        pk[k, 0] = p0
-        pk[k, 1] = p1
-        pk[k, 2] = p2
         Mk = bM[b]
         # s_k about p_k and (rotational dofs) J_k about p_k
         e0 = p0 - xpos[b, 0]
@@ -255,36 +286,47 @@ def general_into(ptr, dims, out):
             P20 = a0 * j01 - a1 * j00
             P21 = a0 * j11 - a1 * j01
             P22 = a0 * j12 - a1 * j02
-            Ak[k, 0] = 2.0 * P00
-            Ak[k, 1] = 2.0 * P11
-            Ak[k, 2] = 2.0 * P22
-            Ak[k, 3] = 2.0 * (P01 + P10)
-            Ak[k, 4] = 2.0 * (P02 + P20)
-            Ak[k, 5] = 2.0 * (P12 + P21)
+            Ak[0, k] = 2.0 * P00
+            Ak[1, k] = 2.0 * P11
+            Ak[2, k] = 2.0 * P22
+            Ak[3, k] = 2.0 * (P01 + P10)
+            Ak[4, k] = 2.0 * (P02 + P20)
+            Ak[5, k] = 2.0 * (P12 + P21)
         else:
             # δ = M v ; A = 2(v·s)1 − (v sᵀ + s vᵀ)
             dl0 = Mk * a0
             dl1 = Mk * a1
             dl2 = Mk * a2
             vs = 2.0 * (a0 * s0 + a1 * s1 + a2 * s2)
-            Ak[k, 0] = vs - 2.0 * a0 * s0
-            Ak[k, 1] = vs - 2.0 * a1 * s1
-            Ak[k, 2] = vs - 2.0 * a2 * s2
-            Ak[k, 3] = -2.0 * (a0 * s1 + s0 * a1)
-            Ak[k, 4] = -2.0 * (a0 * s2 + s0 * a2)
-            Ak[k, 5] = -2.0 * (a1 * s2 + s1 * a2)
-        delta[k, 0] = dl0
-        delta[k, 1] = dl1
-        delta[k, 2] = dl2
-        Ak[k, 6] = dl0 * p0 + dl1 * p1 + dl2 * p2
+            Ak[0, k] = vs - 2.0 * a0 * s0
+            Ak[1, k] = vs - 2.0 * a1 * s1
+            Ak[2, k] = vs - 2.0 * a2 * s2
+            Ak[3, k] = -2.0 * (a0 * s1 + s0 * a1)
+            Ak[4, k] = -2.0 * (a0 * s2 + s0 * a2)
+            Ak[5, k] = -2.0 * (a1 * s2 + s1 * a2)
+        delta[0, k] = dl0
+        delta[1, k] = dl1
+        delta[2, k] = dl2
+        # fold the p_k terms of ∂M_ii into A_k (z unit): A_k − (δ p̃ᵀ + p̃ δᵀ) + 2(δ·p̃)1, with
+        # p̃ = p_k − r relative to the tree's root body r (the measured joint uses the same r)
+        rb = rootb[b]
+        t0 = p0 - xpos[rb, 0]
+        t1 = p1 - xpos[rb, 1]
+        t2 = p2 - xpos[rb, 2]
+        dp2 = 2.0 * (dl0 * t0 + dl1 * t1 + dl2 * t2)
+        Ak[0, k] += dp2 - 2.0 * dl0 * t0
+        Ak[1, k] += dp2 - 2.0 * dl1 * t1
+        Ak[2, k] += dp2 - 2.0 * dl2 * t2
+        Ak[3, k] -= 2.0 * (dl0 * t1 + t0 * dl1)
+        Ak[4, k] -= 2.0 * (dl0 * t2 + t0 * dl2)
+        Ak[5, k] -= 2.0 * (dl1 * t2 + t1 * dl2)
     # ---- per measured joint --------------------------------------------------------------------
     mjnt = _i1(ptr[G_MJNT], m)
     mtype = _i1(ptr[G_MTYPE], m)
     mbody = _i1(ptr[G_MBODY], m)
     anc_ptr = _i1(ptr[G_ANCPTR], m + 1)
     anc_idx = _i1(ptr[G_ANCIDX], max(dims[D_NANC], 1))
-    out_ptr = _i1(ptr[G_OUTPTR], m + 1)
-    out_idx = _i1(ptr[G_OUTIDX], max(dims[D_NOUT], 1))
+    out_rng = _i2(ptr[G_OUTRNG], m, 2)  # outboard dofs of row i: range(out_rng[i, 0], out_rng[i, 1])
     gup = _f1(ptr[G_GUP], 3)
     arm = _f1(ptr[G_ARM], m)
     gx = gup[0]
@@ -301,9 +343,17 @@ def general_into(ptr, dims, out):
     dmii = out[base + mn : base + 2 * mn]
     da = out[base + 2 * mn : base + 3 * mn]
     dsw = out[base + 3 * mn : base + 4 * mn]
-    for t in range(4 * mn):
-        dg[t] = 0.0  # the four Jacobians are contiguous: zero them all
+    z_ptr = _i1(ptr[G_ZPTR], m + 1)
+    z_idx = _i1(ptr[G_ZIDX], max(dims[D_NZERO], 1))
     for i in range(m):
+        row = i * nv
+        # every entry of the row is written once: zeros where dof k does not move X_i
+        for p in range(z_ptr[i], z_ptr[i + 1]):
+            k = z_idx[p]
+            dg[row + k] = 0.0
+            dmii[row + k] = 0.0
+            da[row + k] = 0.0
+            dsw[row + k] = 0.0
         jn = mjnt[i]
         b = mbody[i]
         zi0 = xaxis[jn, 0]
@@ -313,7 +363,6 @@ def general_into(ptr, dims, out):
         o1 = xanchor[jn, 1]
         o2 = xanchor[jn, 2]
         Mi = bM[b]
-        row = i * nv
         if mtype[i] == M_HINGE:
             e0 = o0 - xpos[b, 0]
             e1 = o1 - xpos[b, 1]
@@ -380,35 +429,42 @@ def general_into(ptr, dims, out):
                 bs2 = (zg2 * u2 - q2 * u1) / den
             # outboard torque: ∂g = δ·(ĝ × z)
             gz0, gz1, gz2 = _cross(gx, gy, gz, zi0, zi1, zi2)
-            zo = zi0 * o0 + zi1 * o1 + zi2 * o2
+            # ∂M_ii = zzᵀA_k + δ_k·w_i with w_i = 2((z·õ) z − õ), õ = o_i − r
+            rb = rootb[b]
+            ot0 = o0 - xpos[rb, 0]
+            ot1 = o1 - xpos[rb, 1]
+            ot2 = o2 - xpos[rb, 2]
+            zo = 2.0 * (zi0 * ot0 + zi1 * ot1 + zi2 * ot2)
+            wi0 = zo * zi0 - 2.0 * ot0
+            wi1 = zo * zi1 - 2.0 * ot1
+            wi2 = zo * zi2 - 2.0 * ot2
             inv = 1.0 / Mii
             inv2 = inv * inv
             for p in range(anc_ptr[i], anc_ptr[i + 1]):
                 k = anc_idx[p]
-                w0 = omega[k, 0]
-                w1 = omega[k, 1]
-                w2 = omega[k, 2]
+                w0 = omega[0, k]
+                w1 = omega[1, k]
+                w2 = omega[2, k]
                 dgk = w0 * hg0 + w1 * hg1 + w2 * hg2
                 dg[row + k] = dgk
+                dmii[row + k] = 0.0
                 da[row + k] = -dgk * inv  # (24) with ∂M_ii = 0
                 dsw[row + k] = w0 * hs0 + w1 * hs1 + w2 * hs2
-            for p in range(out_ptr[i], out_ptr[i + 1]):
-                k = out_idx[p]
-                d0 = delta[k, 0]
-                d1 = delta[k, 1]
-                d2 = delta[k, 2]
+            for k in range(out_rng[i, 0], out_rng[i, 1]):
+                d0 = delta[0, k]
+                d1 = delta[1, k]
+                d2 = delta[2, k]
                 dgk = d0 * gz0 + d1 * gz1 + d2 * gz2
-                zd = zi0 * d0 + zi1 * d1 + zi2 * d2
-                zp = zi0 * pk[k, 0] + zi1 * pk[k, 1] + zi2 * pk[k, 2] - zo
-                dpo = Ak[k, 6] - (d0 * o0 + d1 * o1 + d2 * o2)
                 dM = (
-                    Ak[k, 0] * zz0
-                    + Ak[k, 1] * zz1
-                    + Ak[k, 2] * zz2
-                    + Ak[k, 3] * zz3
-                    + Ak[k, 4] * zz4
-                    + Ak[k, 5] * zz5
-                    + 2.0 * (dpo - zd * zp)
+                    Ak[0, k] * zz0
+                    + Ak[1, k] * zz1
+                    + Ak[2, k] * zz2
+                    + Ak[3, k] * zz3
+                    + Ak[4, k] * zz4
+                    + Ak[5, k] * zz5
+                    + d0 * wi0
+                    + d1 * wi1
+                    + d2 * wi2
                 )
                 dg[row + k] = dgk
                 dmii[row + k] = dM
@@ -424,9 +480,11 @@ def general_into(ptr, dims, out):
             inv = 1.0 / Mii
             for p in range(anc_ptr[i], anc_ptr[i + 1]):
                 k = anc_idx[p]
-                dgk = omega[k, 0] * hg0 + omega[k, 1] * hg1 + omega[k, 2] * hg2
+                dgk = omega[0, k] * hg0 + omega[1, k] * hg1 + omega[2, k] * hg2
                 dg[row + k] = dgk
+                dmii[row + k] = 0.0
                 da[row + k] = -dgk * inv
+                dsw[row + k] = 0.0
         g[i] = gi
         mii[i] = Mii
         acc[i] = -gi / Mii

@@ -344,6 +344,7 @@ def test_out_buffer_reuse():
     model = floating_model(12)
     gm = GeneralModel(model)
     out = gm.empty()
+    out.block[:] = np.nan  # every entry is written by each call
     rng = np.random.default_rng(18)
     for _ in range(3):
         q = random_qpos(model, rng)
@@ -351,6 +352,11 @@ def test_out_buffer_reuse():
         assert res is out
         np.testing.assert_array_equal(out.block, jointwise_general(gm, q).block)
     assert out.dg.shape == (gm.m, model.nv)
+    # the fused call (q, mj_kinematics through its C address, measures) equals the unfused one
+    assert gm.fused
+    q = random_qpos(model, rng)
+    other = gm.empty()
+    np.testing.assert_array_equal(gm.compute(q, out).block, gm.compute_unfused(q, other).block)
     k, dk = out.measure("swing")
     assert k is out.swing and dk is out.dswing
 
