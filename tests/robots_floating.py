@@ -222,3 +222,93 @@ def mujoco_from_urdf(urdf: str, gravity: np.ndarray) -> mujoco.MjModel:
     base.add_freejoint(name="root")
     spec.option.gravity = np.asarray(gravity, dtype=float)
     return spec.compile()
+
+
+# ---------------------------------------------------------------------------------------------
+# Pinocchio model of a compiled MuJoCo model with free, ball, hinge and slide joints
+# ---------------------------------------------------------------------------------------------
+
+
+def _quat_mat(q) -> np.ndarray:
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, np.asarray(q, dtype=float) / np.linalg.norm(q))
+    return mat.reshape(3, 3)
+
+
+def pinocchio_general(m: mujoco.MjModel):
+    """A Pinocchio model of `m` rebuilt from MuJoCo's raw arrays (body_pos/quat, jnt_pos/axis,
+    body mass/ipos/iquat/inertia, gravity), the semantics of :mod:`ftqp.reference` extended to
+    ball joints (``JointModelSpherical`` at the anchor: MuJoCo maps a body B to
+    B·T(p)·R(quat)·T(−p), Pinocchio's spherical joint rotates in its child frame, as MuJoCo's
+    ball velocity) and free joints (``JointModelFreeFlyer`` at the world origin: MuJoCo's qpos is
+    the body's world pose). Pinocchio joint ``jnt{k}`` is MuJoCo joint k. Massless bodies keep
+    their rotational inertia. Armature zero."""
+    import pinocchio as pin
+
+    def se3(rot, pos):
+        return pin.SE3(np.ascontiguousarray(rot, dtype=float), np.asarray(pos, dtype=float).copy())
+
+    model = pin.Model()
+    model.gravity.linear = np.array(m.opt.gravity, dtype=float)
+    body_joint = np.zeros(m.nbody, dtype=int)
+    body_in_joint = [pin.SE3.Identity()] * m.nbody
+    for b in range(1, m.nbody):
+        p = int(m.body_parentid[b])
+        jid = int(body_joint[p])
+        frame = body_in_joint[p] * se3(_quat_mat(m.body_quat[b]), m.body_pos[b])
+        for k in range(int(m.body_jntadr[b]), int(m.body_jntadr[b] + m.body_jntnum[b])):
+            t = int(m.jnt_type[k])
+            if t == mujoco.mjtJoint.mjJNT_FREE:
+                jid = model.addJoint(jid, pin.JointModelFreeFlyer(), pin.SE3.Identity(), f"jnt{k}")
+                frame = pin.SE3.Identity()
+                continue
+            anchor = np.array(m.jnt_pos[k], dtype=float)
+            if t == mujoco.mjtJoint.mjJNT_BALL:
+                jm = pin.JointModelSpherical()
+            else:
+                axis = np.array(m.jnt_axis[k], dtype=float)
+                axis /= np.linalg.norm(axis)
+                hinge = t == mujoco.mjtJoint.mjJNT_HINGE
+                jm = pin.JointModelRevoluteUnaligned(axis) if hinge else pin.JointModelPrismaticUnaligned(axis)
+            jid = model.addJoint(jid, jm, frame * se3(np.eye(3), anchor), f"jnt{k}")
+            frame = se3(np.eye(3), -anchor)
+        body_joint[b] = jid
+        body_in_joint[b] = frame
+        if m.body_mass[b] > 0 or np.any(m.body_inertia[b] > 0):
+            inertia = pin.Inertia(float(m.body_mass[b]), np.zeros(3), np.diag(np.array(m.body_inertia[b], dtype=float)))
+            model.appendBodyToJoint(jid, inertia, frame * se3(_quat_mat(m.body_iquat[b]), m.body_ipos[b]))
+    model.armature = np.zeros(model.nv)
+    return model
+
+
+def pin_q_general(m: mujoco.MjModel, pm, q: np.ndarray) -> np.ndarray:
+    """MuJoCo qpos as the q of :func:`pinocchio_general` (quaternions wxyz → xyzw)."""
+    qp = np.zeros(pm.nq)
+    for jid in range(1, pm.njoints):
+        k = int(pm.names[jid][3:])
+        a, i = int(m.jnt_qposadr[k]), pm.joints[jid].idx_q
+        t = int(m.jnt_type[k])
+        if t == mujoco.mjtJoint.mjJNT_FREE:
+            qp[i : i + 3] = q[a : a + 3]
+            qp[i + 3 : i + 6], qp[i + 6] = q[a + 4 : a + 7], q[a + 3]
+        elif t == mujoco.mjtJoint.mjJNT_BALL:
+            qp[i : i + 3], qp[i + 3] = q[a + 1 : a + 4], q[a]
+        else:
+            qp[i] = q[a]
+    return qp
+
+
+def pin_columns_general(m: mujoco.MjModel, pm, D: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Columns of a Pinocchio tangent-space Jacobian of :func:`pinocchio_general` in MuJoCo's
+    velocity order and convention: a free joint's linear velocity is in the body frame for
+    Pinocchio and in the world frame for MuJoCo (columns D_lin Rᵀ); angular velocities of free
+    and ball joints are in the child frame for both."""
+    out = np.zeros((D.shape[0], m.nv))
+    for jid in range(1, pm.njoints):
+        k = int(pm.names[jid][3:])
+        a, i, nv = int(m.jnt_dofadr[k]), pm.joints[jid].idx_v, pm.joints[jid].nv
+        out[:, a : a + nv] = D[:, i : i + nv]
+        if int(m.jnt_type[k]) == mujoco.mjtJoint.mjJNT_FREE:
+            R = _quat_mat(q[m.jnt_qposadr[k] + 3 : m.jnt_qposadr[k] + 7])
+            out[:, a : a + 3] = D[:, i : i + 3] @ R.T
+    return out

@@ -19,7 +19,15 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
-from robots_floating import mujoco_from_urdf, random_floating_urdf, random_floating_xml, random_qpos
+from robots_floating import (
+    mujoco_from_urdf,
+    pin_columns_general,
+    pin_q_general,
+    pinocchio_general,
+    random_floating_urdf,
+    random_floating_xml,
+    random_qpos,
+)
 from robots_random import SHIPPED, random_dh_robot, random_gravity, random_q, random_tree_robot, worst_errors
 
 import ftqp
@@ -238,6 +246,33 @@ def test_pinocchio_free_flyer_rows(seed):
             assert err <= TOL_REF, (seed, name, err)
         # Pinocchio's translation columns are zero too
         assert np.max(np.abs(np.asarray(dg)[rows][:, 0:3])) <= 1e-9 * max(1.0, np.max(np.abs(jw.dg)))
+
+
+@pytest.mark.parametrize("seed", range(N_FLOATING))
+def test_pinocchio_rows_random_floating_trees_with_balls(seed):
+    """The MJCF trees with balls, rebuilt in Pinocchio (free flyer, spherical, revolute and
+    prismatic joints) from MuJoCo's raw model arrays: g, ∂g and the crba diagonal."""
+    model = floating_model(seed, floating=seed % 8 != 7)
+    pm = pinocchio_general(model)
+    pd = pm.createData()
+    gm = GeneralModel(model)
+    rows = [pm.joints[pm.getJointId(f"jnt{j}")].idx_v for j in gm.joints]
+    rng = np.random.default_rng([19, seed])
+    for _ in range(N_Q):
+        q = random_qpos(model, rng)
+        qp = pin_q_general(model, pm, q)
+        jw = jointwise_general(gm, q)
+        g = pin.computeGeneralizedGravity(pm, pd, qp)
+        dg = np.asarray(pin.computeGeneralizedGravityDerivatives(pm, pd, qp))[rows]
+        M = np.array(pin.crba(pm, pd, qp))
+        for name, x, r in (
+            ("g~pin(balls)", jw.g, g[rows]),
+            ("dg~pin(balls)", jw.dg, pin_columns_general(model, pm, dg, q)),
+            ("mii~pin.crba(balls)", jw.mii, np.diag(M)[rows]),
+        ):
+            err = rel_err(x, r)
+            _record(name, err)
+            assert err <= TOL_REF, (seed, name, err)
 
 
 # ---------------------------------------------------------------------------------------------
