@@ -159,6 +159,25 @@ def test_mujoco_rows_random_floating_trees(seed):
         np.testing.assert_array_equal(jwa.g, jw.g)
 
 
+@pytest.mark.parametrize("seed", [3, 9, 14])
+def test_far_from_the_origin(seed):
+    """Moving the floating base 1.2 km away changes no measure and no Jacobian (uniform gravity):
+    the kernel works relative to each tree's root body, so nothing cancels catastrophically."""
+    model = floating_model(seed)
+    gm = GeneralModel(model)
+    q = random_qpos(model, np.random.default_rng([20, seed]))
+    near = jointwise_general(gm, q).copy()
+    q[:3] += [1000.0, -500.0, 300.0]
+    far = jointwise_general(gm, q)
+    for f in _FIELDS:
+        a, b = getattr(near, f), getattr(far, f)
+        err = float(np.max(np.abs(a - b)) / max(1.0, float(np.max(np.abs(a)))))
+        _record("far " + f, err)
+        assert err <= 1e-9, (f, err)
+    ref = mujoco_rows(model, q)
+    assert rel_err(far.g, ref["bias"][gm.dofs]) <= TOL_REF
+
+
 def test_random_floating_trees_cover_the_brief():
     """The seeds above have 3..15 joints, free, ball, hinge and slide joints, two-joint bodies,
     a massless body with inertia in every model, second trees and a ball-jointed fixed base."""
