@@ -472,3 +472,32 @@ def test_contact_on_the_outboard_side_is_refused():
     check_contacts(model, None, ["pelvis"])
     with pytest.raises(InputError, match="contact 'hand' is not a site or body"):
         check_contacts(model, None, ["hand"])
+
+
+# ---------------------------------------------------------------------------------------------
+# the benchmark (structure only: no timing assertions)
+# ---------------------------------------------------------------------------------------------
+
+
+def test_bench_gdof_smoke(tmp_path, capsys):
+    from ftqp.bench.gdof import bench_gdof, format_markdown, main
+
+    r = bench_gdof(sizes=(6, 10), repeat=2, number=3)
+    # a floating base alone (nv = 6) has nothing to measure: only the fixed chain at 6
+    assert [(row["family"], row["nv"]) for row in r["rows"]] == [
+        ("chain", 6),
+        ("chain", 10),
+        ("floating chain", 10),
+        ("floating tree", 10),
+    ]
+    for row in r["rows"]:
+        assert row["g_agreement"] <= TOL_REF and row["fused"]
+        for v in (*row["median_us"].values(), *row["min_us"].values(), row["ratio"], row["ratio_min"]):
+            assert np.isfinite(v) and v > 0
+        assert ("ftqp.jointwise (arm kernel)" in row["median_us"]) == (row["family"] == "chain")
+    assert r["machine"]["versions"]["pin"] and r["machine"]["load_average"] is not None
+    text = format_markdown(r)
+    assert text.count("\n| ") == 1 + len(r["rows"])  # separator + rows
+    assert main(["--sizes", "10", "--repeat", "1", "--number", "2", "--out", str(tmp_path)]) == 0
+    assert "floating tree | 10" in capsys.readouterr().out
+    assert (tmp_path / "gdof.md").is_file() and (tmp_path / "gdof.json").is_file()

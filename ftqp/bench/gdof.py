@@ -172,13 +172,17 @@ def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 9, number: int =
                 for k, (fn, args) in contenders.items():
                     times[k].append(_per_call(fn, args, number))
             med = {k: float(np.median(v)) for k, v in times.items()}
+            low = {k: float(np.min(v)) for k, v in times.items()}
             rows.append(
                 {
                     "family": family,
                     "nv": n,
                     "measured_joints": gm.m,
                     "median_us": med,
+                    "min_us": low,
                     "ratio": med["ftqp.gdof"] / med["pin.computeGeneralizedGravityDerivatives"],
+                    "ratio_min": low["ftqp.gdof"] / low["pin.computeGeneralizedGravityDerivatives"],
+                    "fused": gm.fused,
                     "g_agreement": agree,
                 }
             )
@@ -187,7 +191,7 @@ def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 9, number: int =
         "repeat": repeat,
         "number": number,
         "rows": rows,
-        "machine": machine("pin"),
+        "machine": machine("pin", solvers=[]),
         "host": host(),
     }
 
@@ -195,21 +199,22 @@ def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 9, number: int =
 def format_markdown(result: dict) -> str:
     lines = [
         "| model | nv | hinges measured | ftqp.gdof (µs) | Pinocchio gravity derivatives (µs) | ratio "
-        "| ftqp.jointwise, arm kernel (µs) |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "| ratio of the minima | ftqp.jointwise, arm kernel (µs) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in result["rows"]:
         m = r["median_us"]
         arm = m.get("ftqp.jointwise (arm kernel)")
         lines.append(
             f"| {r['family']} | {r['nv']} | {r['measured_joints']} | {m['ftqp.gdof']:.2f} "
-            f"| {m['pin.computeGeneralizedGravityDerivatives']:.2f} | {r['ratio']:.2f}× "
+            f"| {m['pin.computeGeneralizedGravityDerivatives']:.2f} | {r['ratio']:.2f}× | {r['ratio_min']:.2f}× "
             f"| {'' if arm is None else f'{arm:.2f}'} |"
         )
     lines.append("")
     lines.append(
         f"Medians of {result['repeat']} interleaved repeats × {result['number']} calls (q cycling over 32 "
-        f"configurations). Machine: {machine_line(result['machine'])}"
+        f"configurations); ratio of the minima: the fastest repeat of each (less sensitive to other load). "
+        f"Load average {result['machine'].get('load_average')}. Machine: {machine_line(result['machine'])}"
     )
     return "\n".join(lines)
 
