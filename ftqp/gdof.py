@@ -330,8 +330,9 @@ class GeneralModel:
 
 
 def general_model(model, joints: Sequence[str | int] | None = None, *, armature: bool = False) -> GeneralModel:
-    """A :class:`GeneralModel` from a ``mujoco.MjModel``, an :class:`ftqp.Robot` (its model and
-    armature setting) or a GeneralModel (returned as is when `joints` is None or the same)."""
+    """A :class:`GeneralModel` from a ``mujoco.MjModel`` (built anew), an :class:`ftqp.Robot`
+    (its model and armature setting; built once per joint set and kept on the robot) or a
+    GeneralModel (returned as is when `joints` is None or the same)."""
     if isinstance(model, GeneralModel):
         if joints is None or [model._joint_id(j) for j in joints] == model.joints.tolist():
             return model
@@ -339,8 +340,14 @@ def general_model(model, joints: Sequence[str | int] | None = None, *, armature:
     if isinstance(model, mujoco.MjModel):
         return GeneralModel(model, joints, armature=armature)
     inner = getattr(model, "model", None)
-    if isinstance(inner, mujoco.MjModel):  # ftqp.Robot
-        return GeneralModel(inner, joints, armature=armature or bool(getattr(model, "armature", False)))
+    if isinstance(inner, mujoco.MjModel) and hasattr(model, "__dict__"):  # ftqp.Robot: cached on it
+        arm = armature or bool(getattr(model, "armature", False))
+        cache = model.__dict__.setdefault("_gdof", {})
+        key = (None if joints is None else tuple(joints), arm)
+        gm = cache.get(key)
+        if gm is None:
+            gm = cache[key] = GeneralModel(inner, joints, armature=arm)
+        return gm
     raise InputError(f"expected a mujoco.MjModel, an ftqp.Robot or a GeneralModel, got {type(model).__name__}")
 
 
@@ -352,8 +359,8 @@ def jointwise_general(
     column k = d/dε X(mj_integratePos(q, ε e_k)) at ε = 0.
 
     `model`: a ``mujoco.MjModel`` (a :class:`GeneralModel` is built on each call: slow), an
-    :class:`ftqp.Robot` or, for loops, a :class:`GeneralModel` built once; pass ``out`` (from
-    :meth:`GeneralModel.empty`) to reuse its buffer.
+    :class:`ftqp.Robot` (its GeneralModel is kept on it) or, for loops, a :class:`GeneralModel`
+    built once; pass ``out`` (from :meth:`GeneralModel.empty`) to reuse its buffer.
     """
     gm = general_model(model, joints)
     if type(q) is not np.ndarray or q.dtype != np.float64 or q.shape != (gm.nq,) or not q.flags.c_contiguous:

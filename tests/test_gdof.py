@@ -15,6 +15,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -32,7 +34,7 @@ from robots_random import SHIPPED, random_dh_robot, random_gravity, random_q, ra
 
 import ftqp
 from ftqp.errors import InputError, RobotError
-from ftqp.gdof import GeneralModel, check_contacts, jointwise_general
+from ftqp.gdof import GeneralModel, check_contacts, general_model, jointwise_general
 
 H = 1e-6
 TOL_FD = 1e-6
@@ -335,6 +337,12 @@ def test_robot_argument():
     robot = ftqp.load_robot(SHIPPED[0])
     q = np.array([0.3, -0.2, 0.5])
     np.testing.assert_allclose(jointwise_general(robot, q).block, ftqp.jointwise(robot, q).block, rtol=0, atol=1e-12)
+    # built once per joint set and kept on the robot; copies rebuild their own
+    assert general_model(robot) is general_model(robot)
+    assert general_model(robot, ["q2"]) is general_model(robot, ["q2"]) is not general_model(robot)
+    twin = copy.deepcopy(robot)
+    assert general_model(twin) is not general_model(robot)
+    np.testing.assert_array_equal(jointwise_general(twin, q).block, jointwise_general(robot, q).block)
 
 
 # ---------------------------------------------------------------------------------------------
