@@ -450,26 +450,42 @@ def general_into(ptr, dims, out):
                 dmii[row + k] = 0.0
                 da[row + k] = -dgk * inv  # (24) with ∂M_ii = 0
                 dsw[row + k] = w0 * hs0 + w1 * hs1 + w2 * hs2
-            for k in range(out_rng[i, 0], out_rng[i, 1]):
-                d0 = delta[0, k]
-                d1 = delta[1, k]
-                d2 = delta[2, k]
+            # outboard dofs: one contiguous range; 1-D views so the loop vectorises
+            lo = out_rng[i, 0]
+            hi = out_rng[i, 1]
+            D0 = delta[0, lo:hi]
+            D1 = delta[1, lo:hi]
+            D2 = delta[2, lo:hi]
+            A0 = Ak[0, lo:hi]
+            A1 = Ak[1, lo:hi]
+            A2 = Ak[2, lo:hi]
+            A3 = Ak[3, lo:hi]
+            A4 = Ak[4, lo:hi]
+            A5 = Ak[5, lo:hi]
+            og = dg[row + lo : row + hi]
+            om = dmii[row + lo : row + hi]
+            oa = da[row + lo : row + hi]
+            os = dsw[row + lo : row + hi]
+            for t in range(hi - lo):
+                d0 = D0[t]
+                d1 = D1[t]
+                d2 = D2[t]
                 dgk = d0 * gz0 + d1 * gz1 + d2 * gz2
                 dM = (
-                    Ak[0, k] * zz0
-                    + Ak[1, k] * zz1
-                    + Ak[2, k] * zz2
-                    + Ak[3, k] * zz3
-                    + Ak[4, k] * zz4
-                    + Ak[5, k] * zz5
+                    A0[t] * zz0
+                    + A1[t] * zz1
+                    + A2[t] * zz2
+                    + A3[t] * zz3
+                    + A4[t] * zz4
+                    + A5[t] * zz5
                     + d0 * wi0
                     + d1 * wi1
                     + d2 * wi2
                 )
-                dg[row + k] = dgk
-                dmii[row + k] = dM
-                da[row + k] = (-dgk * Mii + dM * gi) * inv2
-                dsw[row + k] = d0 * bs0 + d1 * bs1 + d2 * bs2
+                og[t] = dgk
+                om[t] = dM
+                oa[t] = (-dgk * Mii + dM * gi) * inv2
+                os[t] = d0 * bs0 + d1 * bs1 + d2 * bs2
         else:
             # slide (12), (28): g = M z·ĝ, M_ii = M; only inboard rotations change z
             zdg = zi0 * gx + zi1 * gy + zi2 * gz
