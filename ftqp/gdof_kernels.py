@@ -347,13 +347,21 @@ def general_into(ptr, dims, out):
     z_idx = _i1(ptr[G_ZIDX], max(dims[D_NZERO], 1))
     for i in range(m):
         row = i * nv
-        # every entry of the row is written once: zeros where dof k does not move X_i
-        for p in range(z_ptr[i], z_ptr[i + 1]):
-            k = z_idx[p]
-            dg[row + k] = 0.0
-            dmii[row + k] = 0.0
-            da[row + k] = 0.0
-            dsw[row + k] = 0.0
+        # zeros where dof k does not move X_i: a contiguous fill of the row (vectorised) when
+        # most of it is zero, else only the listed entries
+        if 2 * (z_ptr[i + 1] - z_ptr[i]) > nv:
+            for k in range(row, row + nv):
+                dg[k] = 0.0
+                dmii[k] = 0.0
+                da[k] = 0.0
+                dsw[k] = 0.0
+        else:
+            for p in range(z_ptr[i], z_ptr[i + 1]):
+                k = z_idx[p]
+                dg[row + k] = 0.0
+                dmii[row + k] = 0.0
+                da[row + k] = 0.0
+                dsw[row + k] = 0.0
         jn = mjnt[i]
         b = mbody[i]
         zi0 = xaxis[jn, 0]
