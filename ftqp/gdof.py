@@ -287,6 +287,11 @@ class GeneralModel:
         self.dims[gk.D_NZERO] = z_ptr[-1]
         self.m = nm
 
+    def __reduce__(self):
+        # copies and pickles are rebuilt from the constructor arguments: the address table points
+        # into this object's own buffers and MjData, which must never be shared or copied
+        return (_rebuild, (self.model, self.joints.tolist(), self.armature))
+
     def _joint_id(self, j: str | int) -> int:
         if isinstance(j, (int, np.integer)) and not isinstance(j, bool):
             if 0 <= j < self.model.njnt:
@@ -327,6 +332,10 @@ class GeneralModel:
         if not np.all(np.isfinite(arr)):
             raise InputError(f"q has non-finite entries at {np.flatnonzero(~np.isfinite(arr)).tolist()}")
         return np.ascontiguousarray(arr)
+
+
+def _rebuild(model: mujoco.MjModel, joints: list[int], armature: bool) -> GeneralModel:
+    return GeneralModel(model, joints, armature=armature)
 
 
 def general_model(model, joints: Sequence[str | int] | None = None, *, armature: bool = False) -> GeneralModel:

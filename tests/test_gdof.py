@@ -402,6 +402,21 @@ def test_errors_name_the_problem():
         jointwise_general("robot.xml", q)
 
 
+def test_copies_and_pickles_are_rebuilt():
+    """A copy has its own MjData and address table (never the original's) and the same numbers."""
+    import pickle
+
+    model = floating_model(4)
+    gm = GeneralModel(model, ["j1", "j3"], armature=True)
+    q = random_qpos(model, np.random.default_rng(21))
+    ref = jointwise_general(gm, q).copy()
+    for other in (copy.copy(gm), copy.deepcopy(gm), pickle.loads(pickle.dumps(gm))):
+        assert other.data is not gm.data and other.ptr[0] != gm.ptr[0]
+        assert other.names == gm.names and other.armature
+        np.testing.assert_array_equal(jointwise_general(other, q).block, ref.block)
+        np.testing.assert_array_equal(jointwise_general(gm, q).block, ref.block)
+
+
 def test_out_buffer_reuse():
     model = floating_model(12)
     gm = GeneralModel(model)
@@ -500,7 +515,7 @@ def test_bench_gdof_smoke(tmp_path, capsys):
     ]
     for row in r["rows"]:
         assert row["g_agreement"] <= TOL_REF and row["fused"]
-        for v in (*row["median_us"].values(), *row["min_us"].values(), row["ratio"], row["ratio_min"]):
+        for v in (*row["median_us"].values(), *row["min_us"].values(), row["ratio"], row["ratio_paired"]):
             assert np.isfinite(v) and v > 0
         assert ("ftqp.jointwise (arm kernel)" in row["median_us"]) == (row["family"] == "chain")
     assert r["machine"]["versions"]["pin"] and r["machine"]["load_average"] is not None

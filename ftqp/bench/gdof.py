@@ -1,6 +1,6 @@
 """General-dof measures against Pinocchio's gravity derivatives, n = 6 to 44 velocity coordinates.
 
-``PYTHONPATH=$PWD python -m ftqp.bench.gdof [--out DIR] [--repeat R] [--number N]``
+``PYTHONPATH=$PWD python -m ftqp.bench.gdof [--out DIR] [--repeat R] [--number N] [--sizes N ...]``
 
 Three families of models, each written once as URDF text and loaded by both libraries (MuJoCo
 with a free joint added to the root link, Pinocchio with a free-flyer root):
@@ -122,7 +122,7 @@ def _per_call(fn, args: list, number: int) -> float:
     return (time.perf_counter_ns() - t0) * 1e-3 / number
 
 
-def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 9, number: int = 2000, seed: int = 0) -> dict:
+def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 101, number: int = 200, seed: int = 0) -> dict:
     import mujoco
     import pinocchio as pin
 
@@ -182,6 +182,12 @@ def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 9, number: int =
                     "min_us": low,
                     "ratio": med["ftqp.gdof"] / med["pin.computeGeneralizedGravityDerivatives"],
                     "ratio_min": low["ftqp.gdof"] / low["pin.computeGeneralizedGravityDerivatives"],
+                    # the two timed back to back in each repeat: the ratio least moved by other load
+                    "ratio_paired": float(
+                        np.median(
+                            np.array(times["ftqp.gdof"]) / np.array(times["pin.computeGeneralizedGravityDerivatives"])
+                        )
+                    ),
                     "fused": gm.fused,
                     "g_agreement": agree,
                 }
@@ -199,7 +205,7 @@ def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 9, number: int =
 def format_markdown(result: dict) -> str:
     lines = [
         "| model | nv | hinges measured | ftqp.gdof (µs) | Pinocchio gravity derivatives (µs) | ratio "
-        "| ratio of the minima | ftqp.jointwise, arm kernel (µs) |",
+        "| paired ratio | ftqp.jointwise, arm kernel (µs) |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in result["rows"]:
@@ -207,13 +213,14 @@ def format_markdown(result: dict) -> str:
         arm = m.get("ftqp.jointwise (arm kernel)")
         lines.append(
             f"| {r['family']} | {r['nv']} | {r['measured_joints']} | {m['ftqp.gdof']:.2f} "
-            f"| {m['pin.computeGeneralizedGravityDerivatives']:.2f} | {r['ratio']:.2f}× | {r['ratio_min']:.2f}× "
+            f"| {m['pin.computeGeneralizedGravityDerivatives']:.2f} | {r['ratio']:.2f}× | {r['ratio_paired']:.2f}× "
             f"| {'' if arm is None else f'{arm:.2f}'} |"
         )
     lines.append("")
     lines.append(
         f"Medians of {result['repeat']} interleaved repeats × {result['number']} calls (q cycling over 32 "
-        f"configurations); ratio of the minima: the fastest repeat of each (less sensitive to other load). "
+        f"configurations); ratio = ratio of the medians; paired ratio = median over repeats of the ratio "
+        "within one repeat (the two timed back to back: least moved by other load). "
         f"Load average {result['machine'].get('load_average')}. Machine: {machine_line(result['machine'])}"
     )
     return "\n".join(lines)
@@ -221,8 +228,8 @@ def format_markdown(result: dict) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m ftqp.bench.gdof", description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=9)
-    ap.add_argument("--number", type=int, default=2000)
+    ap.add_argument("--repeat", type=int, default=101)
+    ap.add_argument("--number", type=int, default=200)
     ap.add_argument("--sizes", type=int, nargs="*", default=list(SIZES))
     ap.add_argument("--out", type=Path, default=None, help="folder for gdof.md and gdof.json")
     args = ap.parse_args(argv)
