@@ -127,12 +127,13 @@ class GeneralModel:
             ids = measurable
         else:
             ids = [self._joint_id(j) for j in joints]
-            bad = [self.joint_names[j] or f"#{j}" for j in ids if jtype[j] not in (_HINGE, _SLIDE)]
+            bad = [
+                f"{self.joint_names[j] or f'joint #{j}'} is {_TYPE_NAMES[jtype[j]]}"
+                for j in ids
+                if jtype[j] not in (_HINGE, _SLIDE)
+            ]
             if bad:
-                raise InputError(
-                    f"only hinge and slide joints can be measured; {', '.join(bad)} "
-                    f"{'is' if len(bad) == 1 else 'are'} {', '.join(_TYPE_NAMES[jtype[self._joint_id(b)]] for b in bad)}"
-                )
+                raise InputError(f"only hinge and slide joints can be measured; {', '.join(bad)}")
             if len(set(ids)) != len(ids):
                 raise InputError(f"joints named twice: {list(joints)}")
         if not ids:

@@ -378,6 +378,15 @@ def test_errors_name_the_problem():
     )
     with pytest.raises(InputError, match=f"{ball} is ball"):
         GeneralModel(model, [ball])
+    with pytest.raises(InputError, match=f"only hinge and slide joints can be measured; root is free, {ball} is ball"):
+        GeneralModel(model, ["root", "j1", ball])
+    unnamed = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><freejoint/><inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>'
+        '<body><joint/><inertial pos="1 0 0" mass="1" diaginertia="1 1 1"/></body></body></worldbody></mujoco>'
+    )
+    with pytest.raises(InputError, match="joint #0 is free"):
+        GeneralModel(unnamed, [0])
+    assert GeneralModel(unnamed).names == ["joint1"]
     with pytest.raises(InputError, match="no joint named 'nope'"):
         GeneralModel(model, ["nope"])
     with pytest.raises(InputError, match="joints named twice"):
