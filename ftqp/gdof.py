@@ -217,6 +217,8 @@ class GeneralModel:
         self.gup = np.ascontiguousarray(-np.array(m.opt.gravity, dtype=float))
         arm = np.array([m.dof_armature[d] for d in self.dofs], dtype=float) if armature else np.zeros(nm)
         d = self.data
+        #: world angular velocity ω_k of every dof (3, nv) at the last computed q (0 for translations)
+        self._omega = np.zeros((3, nv))
         arrays = {
             gk.G_XPOS: d.xpos,
             gk.G_XMAT: d.xmat,
@@ -243,7 +245,7 @@ class GeneralModel:
             gk.G_BM: np.zeros(nb),
             gk.G_BF: np.zeros((nb, 3)),
             gk.G_BJ: np.zeros((nb, 6)),
-            gk.G_OMEGA: np.zeros((3, nv)),
+            gk.G_OMEGA: self._omega,
             gk.G_DELTA: np.zeros((3, nv)),
             gk.G_AK: np.zeros((6, nv)),
             gk.G_QPOS: d.qpos,

@@ -180,6 +180,31 @@ def test_far_from_the_origin(seed):
     assert rel_err(far.g, ref["bias"][gm.dofs]) <= TOL_REF
 
 
+@pytest.mark.parametrize("seed", range(0, N_FLOATING, 4))
+def test_dof_axes_are_mujocos_cdof(seed):
+    """The world angular velocity the kernel gives each dof (docs/math.md §2: xaxis, columns of
+    xmat, zero for translations) is the angular part of MuJoCo's cdof after mj_comPos, and a
+    translational dof's cdof is its axis."""
+    model = floating_model(seed, floating=seed % 8 != 7)
+    gm = GeneralModel(model)
+    q = random_qpos(model, np.random.default_rng([22, seed]))
+    jointwise_general(gm, q)
+    data = mujoco.MjData(model)
+    data.qpos[:] = q
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    np.testing.assert_allclose(gm._omega.T, data.cdof[:, 0:3], rtol=0, atol=1e-12)
+    trans = np.all(data.cdof[:, 0:3] == 0.0, axis=1)
+    assert np.any(trans)
+    np.testing.assert_allclose(np.linalg.norm(data.cdof[trans, 3:6], axis=1), 1.0, rtol=0, atol=1e-12)
+    # the linear part, at the tree's centre of mass c: ω × (c − p_k), p_k the anchor of §2
+    for k in np.flatnonzero(~trans):
+        j, b = model.dof_jntid[k], model.dof_bodyid[k]
+        p = data.xpos[b] if model.jnt_type[j] == _FREE else data.xanchor[j]
+        c = data.subtree_com[model.body_rootid[b]]
+        np.testing.assert_allclose(data.cdof[k, 3:6], np.cross(gm._omega[:, k], c - p), rtol=0, atol=1e-12)
+
+
 def test_random_floating_trees_cover_the_brief():
     """The seeds above have 3..15 joints, free, ball, hinge and slide joints, two-joint bodies,
     a massless body with inertia in every model, second trees and a ball-jointed fixed base."""
