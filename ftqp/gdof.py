@@ -189,9 +189,9 @@ class GeneralModel:
                     inb.append(k)
                 elif b in ancestors[bk]:
                     outb.append(k)
-            anc.append([k for k in inb if rotational[k]])
+            anc.append(inb)
             out.append(outb if jtype[j] == _HINGE else [])
-        self.inboard = [np.array(x, dtype=np.int64) for x in anc]
+        self.inboard = [np.array([k for k in x if rotational[k]], dtype=np.int64) for x in anc]
         self.outboard = [np.array(x, dtype=np.int64) for x in out]
         dneed = np.zeros(nv, dtype=np.int64)
         for x in out:
@@ -204,7 +204,20 @@ class GeneralModel:
             return ptr, np.ascontiguousarray(idx, dtype=np.int64)
 
         zeros = [sorted(set(range(nv)) - set(a) - set(o)) for a, o in zip(anc, out, strict=True)]
-        anc_ptr, anc_idx = csr(anc)
+        # inboard dofs as runs of consecutive indices (a chain: one run); translations in a run
+        # have ω = 0 and so get zero entries
+        runs = []
+        for x in anc:
+            r = []
+            for k in sorted(x):
+                if r and r[-1][1] == k:
+                    r[-1][1] = k + 1
+                else:
+                    r.append([k, k + 1])
+            runs.append(r)
+        anc_ptr = np.zeros(len(runs) + 1, dtype=np.int64)
+        anc_ptr[1:] = np.cumsum([len(r) for r in runs])
+        anc_rng = np.array([x for r in runs for x in r] or [[0, 0]], dtype=np.int64)
         # a subtree's bodies have consecutive ids and dofs follow bodies: outboard dofs are a range
         out_rng = np.zeros((max(len(out), 1), 2), dtype=np.int64)
         for i, x in enumerate(out):
@@ -238,7 +251,7 @@ class GeneralModel:
             gk.G_MTYPE: np.array([gk.M_HINGE if jtype[j] == _HINGE else gk.M_SLIDE for j in ids], dtype=np.int64),
             gk.G_MBODY: np.array([m.jnt_bodyid[j] for j in ids], dtype=np.int64),
             gk.G_ANCPTR: anc_ptr,
-            gk.G_ANCIDX: anc_idx,
+            gk.G_ANCIDX: anc_rng,
             gk.G_OUTRNG: out_rng,
             gk.G_GUP: self.gup,
             gk.G_ARM: np.ascontiguousarray(arm),

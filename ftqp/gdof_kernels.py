@@ -325,7 +325,7 @@ def general_into(ptr, dims, out):
     mtype = _i1(ptr[G_MTYPE], m)
     mbody = _i1(ptr[G_MBODY], m)
     anc_ptr = _i1(ptr[G_ANCPTR], m + 1)
-    anc_idx = _i1(ptr[G_ANCIDX], max(dims[D_NANC], 1))
+    anc_rng = _i2(ptr[G_ANCIDX], max(dims[D_NANC], 1), 2)  # inboard dof ranges [lo, hi) of row i
     out_rng = _i2(ptr[G_OUTRNG], m, 2)  # outboard dofs of row i: range(out_rng[i, 0], out_rng[i, 1])
     gup = _f1(ptr[G_GUP], 3)
     arm = _f1(ptr[G_ARM], m)
@@ -448,16 +448,26 @@ def general_into(ptr, dims, out):
             wi2 = zo * zi2 - 2.0 * ot2
             inv = 1.0 / Mii
             inv2 = inv * inv
+            # inboard dofs: a few contiguous ranges (translations in them have ω = 0: zero entries)
             for p in range(anc_ptr[i], anc_ptr[i + 1]):
-                k = anc_idx[p]
-                w0 = omega[0, k]
-                w1 = omega[1, k]
-                w2 = omega[2, k]
-                dgk = w0 * hg0 + w1 * hg1 + w2 * hg2
-                dg[row + k] = dgk
-                dmii[row + k] = 0.0
-                da[row + k] = -dgk * inv  # (24) with ∂M_ii = 0
-                dsw[row + k] = w0 * hs0 + w1 * hs1 + w2 * hs2
+                lo = anc_rng[p, 0]
+                hi = anc_rng[p, 1]
+                W0 = omega[0, lo:hi]
+                W1 = omega[1, lo:hi]
+                W2 = omega[2, lo:hi]
+                og = dg[row + lo : row + hi]
+                om = dmii[row + lo : row + hi]
+                oa = da[row + lo : row + hi]
+                os = dsw[row + lo : row + hi]
+                for t in range(hi - lo):
+                    w0 = W0[t]
+                    w1 = W1[t]
+                    w2 = W2[t]
+                    dgk = w0 * hg0 + w1 * hg1 + w2 * hg2
+                    og[t] = dgk
+                    om[t] = 0.0
+                    oa[t] = (0.0 - dgk) * inv  # (24) with ∂M_ii = 0
+                    os[t] = w0 * hs0 + w1 * hs1 + w2 * hs2
             # outboard dofs: one contiguous range; 1-D views so the loop vectorises
             lo = out_rng[i, 0]
             hi = out_rng[i, 1]
@@ -503,12 +513,21 @@ def general_into(ptr, dims, out):
             hg0, hg1, hg2 = _cross(Mi * zi0, Mi * zi1, Mi * zi2, gx, gy, gz)
             inv = 1.0 / Mii
             for p in range(anc_ptr[i], anc_ptr[i + 1]):
-                k = anc_idx[p]
-                dgk = omega[0, k] * hg0 + omega[1, k] * hg1 + omega[2, k] * hg2
-                dg[row + k] = dgk
-                dmii[row + k] = 0.0
-                da[row + k] = -dgk * inv
-                dsw[row + k] = 0.0
+                lo = anc_rng[p, 0]
+                hi = anc_rng[p, 1]
+                W0 = omega[0, lo:hi]
+                W1 = omega[1, lo:hi]
+                W2 = omega[2, lo:hi]
+                og = dg[row + lo : row + hi]
+                om = dmii[row + lo : row + hi]
+                oa = da[row + lo : row + hi]
+                os = dsw[row + lo : row + hi]
+                for t in range(hi - lo):
+                    dgk = W0[t] * hg0 + W1[t] * hg1 + W2[t] * hg2
+                    og[t] = dgk
+                    om[t] = 0.0
+                    oa[t] = (0.0 - dgk) * inv
+                    os[t] = 0.0
         g[i] = gi
         mii[i] = Mii
         acc[i] = -gi / Mii
