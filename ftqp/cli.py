@@ -11,6 +11,7 @@ import json
 import logging
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -42,11 +43,44 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def _robot_options(args) -> dict:
+    """load_robot keyword arguments from ``--base`` and ``--compiler KEY=VALUE,...``."""
+    from ftqp.schema import load_yaml_text
+
+    opts: dict = {}
+    if getattr(args, "base", None):
+        opts["base"] = args.base
+    if getattr(args, "compiler", None):
+        comp = {}
+        for item in args.compiler.split(","):
+            key, sep, value = item.partition("=")
+            if not sep or not key.strip():
+                raise InputError(f"--compiler takes KEY=VALUE[,KEY=VALUE], e.g. balanceinertia=true; got '{item}'")
+            comp[key.strip()] = load_yaml_text(value.strip())
+        opts["compiler"] = comp
+    return opts
+
+
+def _add_robot_options(p) -> None:
+    p.add_argument(
+        "--base",
+        choices=["fixed"],
+        default=None,
+        help="fixed: weld the root to the world (needed for a URDF of a floating-base robot)",
+    )
+    p.add_argument(
+        "--compiler",
+        default=None,
+        metavar="KEY=VALUE,...",
+        help="URDF: MuJoCo compiler options, e.g. balanceinertia=true,boundmass=1e-4,boundinertia=1e-6",
+    )
+
+
 def cmd_measure(args) -> int:
     from ftqp import jointwise, load_robot
     from ftqp.weights import criterion, weights_matrix
 
-    robot = load_robot(args.robot)
+    robot = load_robot(args.robot, **_robot_options(args))
     q = robot.check_q(_floats(args.q, "--q"), "--q")
     jw = jointwise(robot, q)
     W = None
@@ -93,15 +127,19 @@ def cmd_measure(args) -> int:
 
 def cmd_figure(args) -> int:
     from ftqp import jointwise_batch, load_robot
+    from ftqp.figures import DEFAULT_OUT
     from ftqp.kinematics import FrameTask
     from ftqp.plots import figure4
     from ftqp.selfmotion import trace
     from ftqp.weights import global_max, normalized
 
+    if args.name not in DEFAULT_OUT:
+        raise InputError(f"unknown figure '{args.name}'; available: fig4, fig10")
+    args.out = args.out or str(DEFAULT_OUT[args.name])
     if args.name == "fig10":
         from ftqp.figures import figure10_12
 
-        out = args.out if args.out != "docs/fig4.png" else "docs/fig10_12.png"
+        out = args.out
         peaks = figure10_12(args.configs, args.results, out)
         for stem, peak in peaks.items():
             console.print(f"{stem}: peak |joint-2 torque| = {peak:.3f} N m")
@@ -173,14 +211,14 @@ def cmd_failure(args) -> int:
         import json
         from pathlib import Path
 
-        from ftqp.config import load_config
+        from ftqp.config import load_config, load_config_robot
 
         run_dir = Path(args.run)
         summary_path, csv_path = run_dir / "summary.json", run_dir / "trajectory.csv"
         if not summary_path.exists() or not csv_path.exists():
             raise InputError(f"{run_dir} has no summary.json and trajectory.csv (make it with ftqp run)")
         summary = json.loads(summary_path.read_text())
-        robot = load_robot(load_config(summary["config"]).robot_path)
+        robot = load_config_robot(load_config(summary["config"]))
         with csv_path.open() as fh:
             rows = list(csv.DictReader(fh))
         picks = np.unique(np.linspace(0, len(rows) - 1, args.samples).round().astype(int))
@@ -189,7 +227,7 @@ def cmd_failure(args) -> int:
             for k in picks
         ]
     else:
-        robot = load_robot(args.robot)
+        robot = load_robot(args.robot, **_robot_options(args))
         if args.q is None:
             raise InputError("--q is needed with a robot file")
         states = [(float("nan"), float("nan"), robot.check_q(_floats(args.q, "--q"), "--q"))]
@@ -208,21 +246,35 @@ def cmd_failure(args) -> int:
     ):
         table.add_column(col, justify="right")
     worst = 0.0
+    unstable = []
     for t, x, q in states:
         jw = jointwise(robot, q)
         for name in joints:
             res = simulate_failure(robot, q, name)
             i = robot.joint_names.index(name)
             worst = max(worst, res.ee_displacement)
+            mark = " (unstable eq.)" if res.unstable_equilibrium else ""
+            if res.unstable_equilibrium:
+                unstable.append((t, name, jw.swing[i]))
             table.add_row(
                 f"{t:.2f}", f"{x:.3f}", name, f"{jw.a[i]:.4g}", f"{res.first_acceleration:.4g}", f"{jw.swing[i]:.4g}",
-                f"{res.displacement:.4g}", f"{res.ee_displacement:.3g}", "yes" if res.settled else f"no ({res.time:.0f} s)",
+                f"{res.displacement:.4g}{mark}", f"{res.ee_displacement:.3g}",
+                "yes" if res.settled else f"no ({res.time:.0f} s)",
             )  # fmt: skip
     console.print(table)
     console.print(
         "a: first acceleration (rad/s²), θ: settled displacement (rad), predicted by the measures and simulated; "
         "ee moved: how far the end effector ends up (m)"
     )
+    from ftqp.failure import PERTURBATION
+
+    for t, name, swing in unstable:
+        when = "" if np.isnan(t) else f" at t = {t:.2f} s"
+        console.print(
+            f"{name}{when} is at an unstable equilibrium: its gravity torque is zero (the centre of mass it moves is "
+            f"directly above its axis), but any disturbance swings it through the predicted {swing:.4g} rad; "
+            f"simulated from a {PERTURBATION:g} rad perturbation towards that swing."
+        )
     console.print(f"largest end-effector displacement after a failure: {worst:.4g} m")
     return 0
 
@@ -272,7 +324,7 @@ def cmd_run(args) -> int:
         ),
     ]
     for name, v in summary["peak_abs_torque"].items():
-        rows.append((f"peak |τ| {name} (inverse dynamics)", f"{v:.4g}"))
+        rows.append((f"peak |τ| {name} (inverse dynamics)", "n/a" if v is None else f"{v:.4g}"))
     for r in rows:
         table.add_row(*r)
     console.print(table)
@@ -296,6 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--json", action="store_true", help="print JSON with keys g, dg, mii, dmii, a, da, swing, dswing")
     m.add_argument("--weights", help="also print f = kᵀWk: normalized | identity | focus:NAME[,NAME]")
     m.add_argument("--kind", default="torque", choices=["torque", "acceleration", "swing"])
+    _add_robot_options(m)
     m.set_defaults(func=cmd_measure)
 
     f = sub.add_parser("figure", help="make one of the paper's figures")
@@ -305,11 +358,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="fig4: f_g over the self-motion, worst and best arms; "
         "fig10: K-1207i joint-2 torques of Figs. 10 and 12 (runs the configs if their results are missing)",
     )
-    f.add_argument("--configs", default="configs", help="fig10: folder of the run configs")
-    f.add_argument("--results", default="results", help="fig10: folder of the run results")
-    f.add_argument("--robot", default="configs/robots/planar3.yaml")
-    f.add_argument("--target", default="0.6,-1.9")
-    f.add_argument("--out", default="docs/fig4.png")
+    f.add_argument("--configs", default="configs", help="fig10: folder of the run configs (default: configs)")
+    f.add_argument(
+        "--results",
+        default="results",
+        help="fig10: folder of the run results, one subfolder per config (default: results); a run that "
+        "did not complete is refused, naming the ftqp run command that completes it",
+    )
+    f.add_argument("--robot", default="configs/robots/planar3.yaml", help="fig4: the robot (default: %(default)s)")
+    f.add_argument("--target", default="0.6,-1.9", help="fig4: end-effector position x,y in m (default: %(default)s)")
+    f.add_argument(
+        "--out",
+        default=None,
+        help="image file to write (default: results/figures/fig4.png or results/figures/fig10_12.png; "
+        "the README's pictures are regenerated with --out docs/fig4.png and --out docs/fig10_12.png)",
+    )
     f.set_defaults(func=cmd_figure)
 
     b = sub.add_parser("bench", help="benchmarks (medians and ratios, with the machine)")
@@ -341,6 +404,7 @@ def build_parser() -> argparse.ArgumentParser:
     fl.add_argument("--run", default=None, help="a folder written by ftqp run: sample its trajectory")
     fl.add_argument("--joint", default=None, help="failed joint(s), comma separated (default: every revolute joint)")
     fl.add_argument("--samples", type=_positive_int, default=11, help="--run: configurations sampled along the path")
+    _add_robot_options(fl)
     fl.set_defaults(func=cmd_failure)
 
     r = sub.add_parser("run", help="run a config in closed loop: trajectory.csv, summary.json, plots")
@@ -376,6 +440,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=logging.DEBUG if args.debug else logging.WARNING, format="%(levelname)s %(name)s: %(message)s"
+    )
+    # warnings (mimic joints welded, tendons ignored, ...) as one line each, not Python's file:line form
+    warnings.showwarning = lambda message, category, *rest, **kw: err_console.print(
+        f"[yellow]warning:[/] {escape(str(message))}", highlight=False
     )
     try:
         return int(args.func(args) or 0)
