@@ -558,3 +558,49 @@ def test_bench_gdof_smoke(tmp_path, capsys):
     assert main(["--sizes", "10", "--repeat", "1", "--number", "2", "--out", str(tmp_path)]) == 0
     assert "floating tree | 10" in capsys.readouterr().out
     assert (tmp_path / "gdof.md").is_file() and (tmp_path / "gdof.json").is_file()
+
+
+# ---------------------------------------------------------------------------------------------
+# the shipped humanoid (floating base, both feet in contact, fault measure on the right arm)
+# ---------------------------------------------------------------------------------------------
+
+HUMANOID = SHIPPED[0].parent / "humanoid.xml"
+
+
+@pytest.mark.skipif(not HUMANOID.exists(), reason="configs/robots/humanoid.xml not shipped")
+def test_humanoid_right_arm():
+    model = mujoco.MjModel.from_xml_path(str(HUMANOID))
+    arm = [f"right_{j}_joint" for j in ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow")]
+    arm += [f"right_wrist_{j}_joint" for j in ("yaw", "pitch", "roll")]
+    feet = ["left_foot", "right_foot"]
+    check_contacts(model, arm, feet)  # the arm carries no foot
+    with pytest.raises(InputError, match="joint 'left_knee_joint' moves site 'left_foot'"):
+        check_contacts(model, ["left_knee_joint", *arm], feet)
+    with pytest.raises(InputError, match="joint 'left_hip_yaw_joint' moves site 'left_foot'"):
+        check_contacts(model, None, feet)  # every hinge by default: the legs are refused
+    gm = GeneralModel(model, arm)
+    rng = np.random.default_rng(23)
+    stand = model.key_qpos[0].copy()
+    for q in (stand, random_qpos(model, rng, scale=0.5), random_qpos(model, rng, scale=0.5)):
+        jw = jointwise_general(gm, q).copy()
+        ref = mujoco_rows(model, q)
+        assert rel_err(jw.g, ref["bias"][gm.dofs]) <= TOL_REF
+        assert rel_err(jw.mii, ref["mdiag"][gm.dofs] - model.dof_armature[gm.dofs]) <= TOL_REF
+        fd = fd_jacobians(gm, q)
+        # a swing of exactly 0 is the degenerate case (s ∥ z: at "stand" the hand's centre of mass
+        # is on the wrist-yaw axis), where θ̂ is discontinuous and set to 0 with a zero gradient
+        flat = jw.swing == 0.0
+        assert np.all(jw.dswing[flat] == 0.0)
+        for k in KEYS:
+            rows = ~flat if k == "swing" else slice(None)
+            err = jac_err(fd[k][rows], getattr(jw, "d" + k)[rows])
+            _record(f"humanoid fd d{k}", err)
+            assert err <= TOL_FD, (k, err)
+        # the pelvis rotation columns move the arm's gravity torques; its translation columns do not
+        assert np.all(jw.dg[:, 0:3] == 0.0) and np.max(np.abs(jw.dg[:, 3:6])) > 0.1
+        # leg joints are on other branches: zero columns
+        legs = [
+            model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)]
+            for n in ("left_knee_joint", "right_hip_yaw_joint")
+        ]
+        assert np.all(jw.dg[:, legs] == 0.0) and np.all(jw.dmii[:, legs] == 0.0)
