@@ -227,27 +227,62 @@ def cmd_failure(args) -> int:
     return 0
 
 
+def _caps_text(summary: dict) -> str:
+    caps, src = summary.get("rate_caps"), summary.get("rate_cap_source")
+    if caps is None:
+        return {"none": "none (rate_cap: none)", "unknown": "none known"}.get(src, "none")
+    known = sorted({c for c in caps if c is not None})
+    vals = "/".join(f"{c:.4g}" for c in known) if known else "none"
+    return f"{vals} ({'velocity limits' if src == 'model' else 'config'})"
+
+
+_VERDICT_STYLE = {"ok": "bold green", "degraded": "bold yellow", "failed": "bold red"}
+
+
+def print_verdict(summary: dict, con: Console | None = None) -> None:
+    """The verdict of a run and its reasons (the last lines ``ftqp run`` prints)."""
+    con = con or console
+    v = summary.get("verdict") or "failed"
+    con.print(f"verdict: [{_VERDICT_STYLE.get(v, 'bold')}]{v}[/]", highlight=False)
+    for reason in summary.get("verdict_reasons") or []:  # one line each, never wrapped
+        con.print(f"  - {escape(reason)}", highlight=False, soft_wrap=True)
+
+
 def cmd_run(args) -> int:
+    """Exit status: 0 for a run whose verdict is ok or degraded, 1 for failed (also a run that
+    stopped on an error mid-run), 2 for input errors, 130 when interrupted."""
+    from ftqp.errors import RunFailed
     from ftqp.runner import default_out, run
 
     out = args.out or default_out(args.config)
     started = time.time()
 
-    def partial() -> bool:  # did this run write a summary before it stopped?
+    def partial() -> dict | None:  # the summary this run wrote before it stopped, if any
         f = Path(out) / "summary.json"
-        return f.exists() and f.stat().st_mtime >= started - 1.0
+        if not (f.exists() and f.stat().st_mtime >= started - 1.0):
+            return None
+        try:
+            return json.loads(f.read_text())
+        except (OSError, ValueError):
+            return {}
 
     try:
         summary = run(args.config, out, horizon=args.horizon, progress=not args.no_progress)
     except KeyboardInterrupt:
-        if partial():
+        done = partial()
+        if done is not None:
             err_console.print(f"[yellow]interrupted[/]: the steps computed so far are in {escape(str(out))}/")
+            print_verdict(done, err_console)
             return 130
         raise
-    except FtqpError:
-        if partial():
-            err_console.print(f"partial results (completed: false) in {escape(str(out))}/", highlight=False)
-        raise
+    except FtqpError as exc:
+        done = partial()
+        if done is None:
+            raise
+        err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
+        err_console.print(f"partial results (completed: false) in {escape(str(out))}/", highlight=False)
+        print_verdict(done, err_console)
+        return 1 if isinstance(exc, RunFailed) else 2
     table = Table(
         title=f"ftqp run {summary['name']}: {summary['robot']}, {summary['steps']} steps of {summary['dt']} s"
     )
@@ -258,7 +293,17 @@ def cmd_run(args) -> int:
         ("mean normalised criterion", f"{summary['mean_normalized_criterion']:.2%}"),
         ("peak joint rate (rad/s)", f"{summary['peak_joint_rate']:.4g} ({summary['peak_joint_rate_at']['joint']})"),
         ("peak joint-rate norm (rad/s)", f"{summary['peak_joint_rate_norm']:.4g}"),
-        ("max task error", f"{summary['max_task_error']:.3g}"),
+        *(
+            [("max position error (m)", f"{summary['max_position_error']:.3g}")]
+            if summary.get("max_position_error") is not None
+            else []
+        ),
+        *(
+            [("max rotation error (rad)", f"{summary['max_rotation_error']:.3g}")]
+            if summary.get("max_rotation_error") is not None
+            else []
+        ),
+        ("rate caps (rad/s)", _caps_text(summary)),
         ("infeasible steps (s < 1)", str(summary["infeasible_steps"])),
         *(
             [("solver failures (arm held still)", str(summary["solver_failures"]))]
@@ -279,7 +324,8 @@ def cmd_run(args) -> int:
     if summary.get("paper"):
         console.print(f"[dim]paper:[/] {escape(summary['paper'])}", highlight=False)
     console.print(f"wrote {escape(str(out))}/: " + ", ".join(Path(f).name for f in summary["files"].values()))
-    return 0
+    print_verdict(summary)
+    return 1 if summary.get("verdict") == "failed" else 0
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -9,8 +9,21 @@
     measure: {kind: torque, weights: normalized}   # or a list of {kind, weights, scale}
     controller: {type: qp, cost: gradient, gain: 1.0, solver: daqp, rate_cap: null,
                  feedback_gain: 10.0, objective: minimize}
+    tolerance: 0.01                         # m (position axes) and rad (rotation axes)
+    singular_threshold: 1.0e-3              # least σ_min of the task Jacobian at the start
     # optional: name, description, paper (what the paper reports), horizon (s, default: the
     # path duration), damping (λ of gauss_newton), plots (see PlotsSpec)
+
+``rate_cap``: absent or ``null`` — the model's joint velocity limits
+(:attr:`ftqp.robot.Robot.velocity_limit`; when the model gives none, the run is uncapped, a warning
+says so and the verdict records it); ``none`` (the word) — no caps, on purpose; a number —
+every joint capped at it (rad/s, m/s; for ``gradient_projection`` a cap on ‖q̇‖, the paper's Fig. 8).
+
+Before the first step :func:`build` checks the start: within the joint limits, on the path
+(task error at t = 0 within ``tolerance``, else a :class:`ConfigError` naming the distance), and
+not singular for the task (σ_min of the task Jacobian ≥ ``singular_threshold``, else the verdict
+fails with that reason; the run still goes ahead, to show what happens). A task with more tracked
+axes than the robot has joints is refused.
 
 ``initial: {search: best}`` takes, among the configurations that put the end effector on the
 path's start pose (IK from ``samples`` seeded starts; with one degree of redundancy, the whole
@@ -21,6 +34,7 @@ itself, whatever the controller's objective.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +49,8 @@ from ftqp.measures import jointwise_batch
 from ftqp.robot import Robot, load_robot
 from ftqp.schema import Strict, config_error, finite_validator, read_yaml
 from ftqp.tasks import Path3, TaskSpec, load_task, parse_task, path_from_spec
+
+log = logging.getLogger("ftqp.config")
 
 
 def installed_solvers() -> list[str]:
@@ -87,9 +103,21 @@ class ControllerSpec(Strict):
     cost: Literal["gradient", "gauss_newton", "none"] = "gradient"
     gain: float = Field(default=1.0, ge=0.0)
     solver: str | None = Field(default=None, description="QP solver (type qp); default: ftqp's choice")
-    rate_cap: float | None = Field(default=None, gt=0.0, description="rad/s (m/s), per joint")
+    rate_cap: float | Literal["none"] | None = Field(
+        default=None,
+        description="rad/s (m/s), every joint; null: the model's velocity limits; none: no caps",
+    )
     feedback_gain: float = Field(default=10.0, ge=0.0, description="1/s")
     objective: Literal["minimize", "maximize"] = "minimize"
+
+    @field_validator("rate_cap")
+    @classmethod
+    def _rate_cap(cls, v: float | str | None) -> float | str | None:
+        if isinstance(v, float) and not (math.isfinite(v) and v > 0):
+            raise ValueError(
+                f"rate_cap must be a number > 0 (rad/s), null (the model's velocity limits) or none (no caps), got {v}"
+            )
+        return v
 
     @field_validator("solver")
     @classmethod
@@ -132,12 +160,18 @@ class RunConfig(Strict):
     controller: ControllerSpec = Field(default_factory=ControllerSpec)
     damping: float = Field(default=1e-6, gt=0.0, description="λ of the gauss_newton cost")
     plots: PlotsSpec = Field(default_factory=PlotsSpec)
+    tolerance: float = Field(default=0.01, gt=0.0, description="m for position axes, rad for rotation axes")
+    singular_threshold: float = Field(
+        default=1e-3, ge=0.0, description="least smallest singular value of the task Jacobian at the start"
+    )
 
     _source: Path | None = PrivateAttr(default=None)
     _task_spec: TaskSpec | None = PrivateAttr(default=None)
     _task_file: Path | None = PrivateAttr(default=None)
 
-    _finite = finite_validator("dt", "horizon", "damping", message="must be a finite number")
+    _finite = finite_validator(
+        "dt", "horizon", "damping", "tolerance", "singular_threshold", message="must be a finite number"
+    )
 
     @property
     def source(self) -> Path | None:
@@ -222,6 +256,13 @@ class Setup:
     controller: Any  # ftqp.controllers controller: .robot, .task, .params, .step(q, t), .info
     q0: np.ndarray
     initial: dict = field(default_factory=dict)  #: how q0 was found (method, candidates, f0)
+    #: per-joint rate caps of the run (inf: that joint uncapped), or None for no caps at all
+    rate_caps: np.ndarray | None = None
+    #: where the caps come from: "config" (a number), "model" (velocity limits), "none" (the
+    #: config said rate_cap: none), "unknown" (nothing known: uncapped)
+    rate_cap_source: str = "none"
+    #: the start check (:func:`start_check`): errors at t = 0, σ_min of the task Jacobian
+    start_check: dict = field(default_factory=dict)
 
 
 def _bare(exc: ConfigError) -> str:
@@ -345,6 +386,87 @@ def initial_configuration(cfg: RunConfig, task: FrameTask, path: Path3, terms) -
     }
 
 
+def resolve_rate_cap(cfg: RunConfig, robot: Robot) -> tuple[float | tuple[float, ...] | None, str]:
+    """(``ControllerParams.rate_cap``, source) of a config's ``rate_cap`` (see the module text):
+    a number; the model's velocity limits (source "model"); None with source "none" (the config
+    said ``none``) or "unknown" (nothing known: :func:`build` warns, the verdict records it)."""
+    c = cfg.controller.rate_cap
+    if c == "none":
+        return None, "none"
+    if c is not None:
+        return float(c), "config"
+    vl = np.asarray(robot.velocity_limit, dtype=float)
+    known = np.isfinite(vl)
+    if not np.any(known):
+        return None, "unknown"
+    return tuple(float(v) for v in vl), "model"
+
+
+def _warn_uncapped(robot: Robot, source: str) -> None:
+    """The one warning of a run whose rate caps are not (all) known."""
+    if source == "unknown":
+        log.warning(
+            "no joint rate cap known: robot '%s' gives no velocity limits and the config sets no rate_cap; "
+            "the run is uncapped (set controller.rate_cap to a number, or to none to say so)",
+            robot.name,
+        )
+    elif source == "model" and not np.all(np.isfinite(robot.velocity_limit)):
+        missing = [robot.joint_names[i] for i in np.flatnonzero(~np.isfinite(robot.velocity_limit))]
+        log.warning("robot '%s' gives no velocity limit for joints %s: they run uncapped", robot.name, missing)
+
+
+def start_check(cfg: RunConfig, task: FrameTask, path: Path3, q0: np.ndarray) -> dict:
+    """Check q(0) before the first step: within the joint limits and on the path (task error at
+    t = 0 within ``tolerance``, position and rotation axes each in their unit), else a
+    :class:`ConfigError` naming the distance; returns the errors and the smallest singular value
+    σ_min of the task Jacobian at q(0) (a singular start is judged by :func:`ftqp.verdict.verdict`)."""
+    robot = task.robot
+    fld = "initial.q" if cfg.initial.q is not None else "initial"
+    out = [
+        f"{robot.joint_names[i]} = {q0[i]:.6g} not in [{robot.lower[i]:.6g}, {robot.upper[i]:.6g}]"
+        for i in range(robot.nq)
+        if not (robot.lower[i] <= q0[i] <= robot.upper[i])
+    ]
+    if out:
+        raise ConfigError(f"the start is outside the joint limits: {'; '.join(out)}", file=cfg.source, field=fld)
+    pos, _, rot, _ = path.sample(0.0)
+    if task.has_rot and rot is None:
+        file, tf = _task_where(cfg, "track")
+        raise ConfigError(
+            f"the task tracks rotation axes ({', '.join(cfg.task_spec.axes())}) but its path gives no "
+            "rotation; give every path point as {pos: [...], rot: [[...], [...], [...]]}",
+            file=file,
+            field=tf,
+        )
+    task.update(q0)
+    e = task.error(pos, rot)
+    on_pos = task.axes < 3
+    pe = float(np.linalg.norm(e[on_pos]))
+    re = float(np.linalg.norm(e[~on_pos])) if task.has_rot else None
+    tol = cfg.tolerance
+    far = []
+    if pe > tol:
+        far.append(f"{pe:.4g} m from the path's start position {np.round(pos, 6).tolist()}")
+    if re is not None and re > tol:
+        far.append(f"{re:.4g} rad from the path's start rotation")
+    if far:
+        how = "q" if cfg.initial.q is not None else f"the searched start ({cfg.initial.search})"
+        raise ConfigError(
+            f"{how} = {np.round(q0, 6).tolist()} puts frame '{task.frame}' {' and '.join(far)} on the "
+            f"tracked axes {cfg.task_spec.axes()} (tolerance {tol:g}); start on the path, or use "
+            "initial: {search: best}",
+            file=cfg.source,
+            field=fld,
+        )
+    sigma = np.linalg.svd(task.jacobian(), compute_uv=False)
+    return {
+        "position_error": pe,
+        "rotation_error": re,
+        "sigma_min": float(sigma.min()) if sigma.size else 0.0,
+        "singular_threshold": cfg.singular_threshold,
+    }
+
+
 def build(config: RunConfig | str | Path) -> Setup:
     """Robot, task, path, measure terms, controller and q(0) of a config (or config file)."""
     from ftqp.controllers import ControllerParams, make_controller
@@ -360,6 +482,15 @@ def build(config: RunConfig | str | Path) -> Setup:
     except InputError as exc:
         file, fld = _task_where(cfg, "frame")
         raise ConfigError(str(exc), file=file, field=fld) from None
+    if task.m > robot.nq:
+        file, fld = _task_where(cfg, "track")
+        raise ConfigError(
+            f"the task tracks {task.m} axes ({', '.join(ts.axes())}) but robot '{robot.name}' has "
+            f"{robot.nq} joint{'s' if robot.nq != 1 else ''}: no motion can follow it; track at most "
+            f"{robot.nq} ax{'es' if robot.nq != 1 else 'is'}",
+            file=file,
+            field=fld,
+        )
     path = path_from_spec(ts.path)
     terms = measure_terms(cfg, robot)
     c = cfg.controller
@@ -369,13 +500,14 @@ def build(config: RunConfig | str | Path) -> Setup:
             file=cfg.source,
             field="plots.torque_joint",
         )
+    rate_cap, cap_source = resolve_rate_cap(cfg, robot)
     try:
         params = ControllerParams(
             type=c.type,
             cost=c.cost,
             gain=c.gain,
             solver=c.solver,
-            rate_cap=c.rate_cap,
+            rate_cap=rate_cap,
             feedback_gain=c.feedback_gain,
             objective=c.objective,
             dt=cfg.dt,
@@ -387,7 +519,10 @@ def build(config: RunConfig | str | Path) -> Setup:
     except FtqpError as exc:  # e.g. SolverNotFound: the message lists what is installed
         raise ConfigError(str(exc), file=cfg.source, field="controller") from None
     q0, how = initial_configuration(cfg, task, path, terms)
-    return Setup(cfg, robot, task, path, terms, params, ctrl, q0, how)
+    start = start_check(cfg, task, path, q0)
+    _warn_uncapped(robot, cap_source)
+    caps = None if rate_cap is None else np.array(ctrl.caps)
+    return Setup(cfg, robot, task, path, terms, params, ctrl, q0, how, caps, cap_source, start)
 
 
 def controller_from_config(config: RunConfig | str | Path):
@@ -411,4 +546,6 @@ __all__ = [
     "initial_configuration",
     "load_config",
     "parse_config",
+    "resolve_rate_cap",
+    "start_check",
 ]

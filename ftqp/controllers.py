@@ -6,8 +6,15 @@
   An infeasible step is not an error: the commanded task velocity is scaled by the largest
   feasible s ∈ [0, 1] (direction kept, one extra variable, as Drake's differential IK does).
 * :class:`GradientProjection` — the paper: q̇ = J⁺v − k(1 − J⁺J)∇f, with the Fig. 8 remedy
-  (null-space motion shrunk so ‖q̇‖ ≤ cap) when a rate cap is set.
-* :class:`MinimumNorm` — q̇ = J⁺v, no fault term.
+  (null-space motion shrunk so ‖q̇‖ ≤ cap) when a scalar rate cap is set; per-joint caps shrink
+  the null-space motion so that every |q̇_i| ≤ cap_i.
+* :class:`MinimumNorm` — q̇ = J⁺v, no fault term; with rate caps the whole step is scaled so that
+  every |q̇_i| ≤ cap_i (the task velocity scaled, direction kept, as the QP does).
+
+Rate caps (:attr:`ControllerParams.rate_cap`): None (no cap), one number (every joint; for
+gradient projection the norm ‖q̇‖, the paper's Fig. 8) or one number per joint (``inf``: that
+joint is not capped). A run config's ``rate_cap`` defaults to the model's joint velocity limits
+(:attr:`ftqp.robot.Robot.velocity_limit`), resolved by :func:`ftqp.config.build`.
 
 The measure is f = Σ_t scale_t k_tᵀ W_t k_t (2) over one or more terms, ∇f from (3).
 """
@@ -59,13 +66,19 @@ class ControllerParams:
     cost: Literal["gradient", "gauss_newton", "none"] = "gradient"
     gain: float = 1.0
     solver: str | None = None
-    rate_cap: float | None = None
+    #: rad/s (m/s): None, one number for every joint, or a tuple of one per joint (inf: uncapped)
+    rate_cap: float | tuple[float, ...] | None = None
     feedback_gain: float = 10.0
     objective: Literal["minimize", "maximize"] = "minimize"
     dt: float = 0.01
     damping: float = 1e-6
 
     def __post_init__(self):
+        if self.rate_cap is not None and not isinstance(self.rate_cap, int | float):
+            try:  # a sequence of per-joint caps: keep it as an immutable tuple of floats
+                object.__setattr__(self, "rate_cap", tuple(float(v) for v in np.ravel(self.rate_cap)))
+            except (TypeError, ValueError):
+                pass  # reported by the check below
         checks = [
             (
                 self.type in ("qp", "gradient_projection", "minimum_norm"),
@@ -77,11 +90,7 @@ class ControllerParams:
             (np.isfinite(self.gain) and self.gain >= 0, "gain", "a finite number >= 0"),
             (np.isfinite(self.feedback_gain) and self.feedback_gain >= 0, "feedback_gain", "a finite number >= 0"),
             (np.isfinite(self.dt) and self.dt > 0, "dt", "a number > 0 (s)"),
-            (
-                self.rate_cap is None or (np.isfinite(self.rate_cap) and self.rate_cap > 0),
-                "rate_cap",
-                "null or a number > 0 (rad/s)",
-            ),
+            (_valid_cap(self.rate_cap), "rate_cap", "null, a number > 0 (rad/s) or one number > 0 per joint"),
             (np.isfinite(self.damping) and self.damping > 0, "damping", "a number > 0"),
         ]
         for ok, name, allowed in checks:
@@ -94,11 +103,21 @@ class ControllerParams:
             )
 
 
+def _valid_cap(cap) -> bool:
+    if cap is None:
+        return True
+    if isinstance(cap, tuple):
+        return len(cap) > 0 and all(not np.isnan(c) and c > 0 for c in cap)
+    return isinstance(cap, int | float) and bool(np.isfinite(cap)) and cap > 0
+
+
 @dataclass
 class StepInfo:
     s: float = 1.0  #: fraction of the commanded task velocity achieved (1 = feasible step)
     f: float = 0.0  #: the measure at q
-    task_error: float = 0.0  #: ‖x_d − x‖ on the tracked axes at q
+    task_error: float = 0.0  #: ‖x_d − x‖ on the tracked axes at q (m and rad mixed)
+    position_error: float = 0.0  #: ‖x_d − x‖ on the tracked position axes (m)
+    rotation_error: float = 0.0  #: ‖rotation error‖ on the tracked rotation axes (rad)
     infeasible: bool = False
     solver: str = ""
 
@@ -148,11 +167,12 @@ class Controller:
         pr[kernels.PR_K] = params.feedback_gain
         pr[kernels.PR_GAIN] = self.sign * params.gain
         pr[kernels.PR_DT] = params.dt
-        pr[kernels.PR_CAP] = params.rate_cap if params.rate_cap is not None else -1.0
+        pr[kernels.PR_CAP] = -1.0  # unused: the caps are per joint (self.caps)
+        self.caps = rate_caps(params.rate_cap, n)
         pr[kernels.PR_DAMPING] = params.damping
         pr[kernels.PR_COST] = cost[params.cost] if self.terms else kernels.COST_NONE
         pr[kernels.PR_HASROT] = 1.0 if task.has_rot else 0.0
-        self._out = np.zeros(2)
+        self._out = np.zeros(kernels.N_OUT)
         self._grad = np.zeros(n)
         self._tmp = np.zeros(4 * n + 18)  # kernel scratch, layout in kernels.assemble
         arrays = {
@@ -178,6 +198,7 @@ class Controller:
             kernels.S_OUT: self._out,
             kernels.S_GRAD: self._grad,
             kernels.S_TMP: self._tmp,
+            kernels.S_CAPS: self.caps,
         }
         self._keep = arrays  # the kernel reads these addresses: keep the arrays alive
         self._sptr = np.zeros(kernels.N_SPTR, dtype=np.int64)
@@ -226,6 +247,8 @@ class Controller:
         kernels.assemble(self._sptr, self._sdims)
         info = self.info
         info.task_error = float(self._out[kernels.OUT_TASK_ERROR])
+        info.position_error = float(self._out[kernels.OUT_POS_ERROR])
+        info.rotation_error = float(self._out[kernels.OUT_ROT_ERROR])
         info.f = float(self._out[kernels.OUT_F])
         return self.qp.b
 
@@ -335,8 +358,33 @@ def _pinv_apply(J: np.ndarray, v: np.ndarray, g: np.ndarray | None) -> tuple[np.
     return qp_, qn
 
 
+def _box_scale(x: np.ndarray, caps: np.ndarray) -> float:
+    """Largest s ∈ [0, 1] with |s·x_i| ≤ cap_i for every i."""
+    s = 1.0
+    for i in range(len(x)):
+        xi = abs(float(x[i]))
+        if xi > caps[i]:
+            s = min(s, float(caps[i]) / xi)
+    return s
+
+
+def _box_alpha(p: np.ndarray, d: np.ndarray, caps: np.ndarray) -> float:
+    """Largest α ∈ [0, 1] with |p_i + α d_i| ≤ cap_i for every i, given |p_i| ≤ cap_i."""
+    alpha = 1.0
+    for i in range(len(p)):
+        pi, di, ci = float(p[i]), float(d[i]), float(caps[i])
+        if di > 0.0 and pi + di > ci:
+            alpha = min(alpha, (ci - pi) / di)
+        elif di < 0.0 and pi + di < -ci:
+            alpha = min(alpha, (-ci - pi) / di)
+    return max(alpha, 0.0)
+
+
 class GradientProjection(Controller):
-    """q̇ = J⁺v − k(1 − J⁺J)∇f; with a cap, the null-space part is shrunk so ‖q̇‖ ≤ cap (Fig. 8)."""
+    """q̇ = J⁺v − k(1 − J⁺J)∇f. With a scalar cap the null-space part is shrunk so ‖q̇‖ ≤ cap
+    (the paper's Fig. 8 remedy: a bound on the norm, not per joint); with per-joint caps it is
+    shrunk so every |q̇_i| ≤ cap_i, and if J⁺v alone exceeds a cap the task velocity is scaled
+    (s < 1, counted as an infeasible step)."""
 
     def step(self, q, t: float) -> np.ndarray:
         v = self._kinematics(q, t)
@@ -346,6 +394,16 @@ class GradientProjection(Controller):
         info = self.info
         info.s, info.infeasible = 1.0, False
         cap = self.params.rate_cap
+        if isinstance(cap, tuple):
+            s = _box_scale(qp_, self.caps)
+            if s < 1.0:
+                info.s, info.infeasible = s, True
+                self.infeasible_steps += 1
+                log.info(
+                    "t=%.4f: the particular solution exceeds the joint-rate caps; task velocity scaled by %.6f", t, s
+                )
+                return s * qp_
+            return qp_ + _box_alpha(qp_, qn, self.caps) * qn
         if cap is not None:
             # qp_ lies in the row space of J and qn in its null space: ‖q̇‖² = ‖qp_‖² + α²‖qn‖²
             room = cap * cap - float(qp_ @ qp_)
@@ -364,12 +422,37 @@ class GradientProjection(Controller):
 
 
 class MinimumNorm(Controller):
-    """q̇ = J⁺(ẋ_d + K e): no fault term."""
+    """q̇ = J⁺(ẋ_d + K e): no fault term. With rate caps (a scalar caps every joint) q̇ is scaled
+    by the largest s ≤ 1 that keeps every |q̇_i| ≤ cap_i (the task velocity scaled, direction kept)."""
 
     def step(self, q, t: float) -> np.ndarray:
         v = self._kinematics(q, t)
-        self.info.s, self.info.infeasible = 1.0, False
-        return _pinv_apply(self.qp.A, v, None)[0]
+        info = self.info
+        info.s, info.infeasible = 1.0, False
+        qd = _pinv_apply(self.qp.A, v, None)[0]
+        if self.params.rate_cap is not None:
+            s = _box_scale(qd, self.caps)
+            if s < 1.0:
+                info.s, info.infeasible = s, True
+                self.infeasible_steps += 1
+                log.info("t=%.4f: the minimum-norm step exceeds the joint-rate caps; scaled by %.6f", t, s)
+                qd *= s
+        return qd
+
+
+def rate_caps(cap, n: int) -> np.ndarray:
+    """Per-joint caps (n,) from :attr:`ControllerParams.rate_cap`: inf where a joint is not capped."""
+    out = np.full(n, np.inf)
+    if isinstance(cap, tuple):
+        if len(cap) != n:
+            raise ConfigError(
+                f"rate_cap has {len(cap)} entries; the robot has {n} joints (give one number per joint)",
+                field="controller.rate_cap",
+            )
+        out[:] = cap
+    elif cap is not None:
+        out[:] = float(cap)
+    return out
 
 
 def make_controller(

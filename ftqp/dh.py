@@ -80,8 +80,11 @@ class DHJoint(_Strict):
     link: Inertial
     armature: float = Field(default=0.0, ge=0.0, description="rotor inertia, kg m^2 (off by default)")
     damping: float = Field(default=0.0, ge=0.0)
+    #: rad/s (m/s for prismatic): the joint's velocity limit, a run's default rate cap
+    velocity_limit: float | None = Field(default=None, gt=0.0, description="rad/s (m/s), > 0")
 
     _finite_scalar = finite_validator("a", "alpha", "d", "theta", message="must be a finite number")
+    _finite_velocity = finite_validator("velocity_limit", message="velocity_limit must be a finite number > 0")
 
     @field_validator("limits")
     @classmethod
@@ -190,6 +193,8 @@ def build_spec(robot: DHRobot) -> mujoco.MjSpec:
             joint.range = list(j.limits)
         else:
             joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        if j.velocity_limit is not None:  # read back by ftqp.robot.model_velocity_limits
+            spec.add_numeric(name=f"velocity_limit:{j.name}", data=[j.velocity_limit])
         post = _post(j)
         _set_inertial(body, j.link, post)
         # A light capsule from the joint axis to the next frame, for pictures only (no mass).

@@ -361,12 +361,15 @@ def measures_into(ptr, dims, out, want):
 
 S_SITEPOS, S_SITEMAT, S_JAC, S_Q, S_LOWER, S_UPPER, S_H, S_C, S_A, S_B, S_LB, S_UB = range(12)
 S_W, S_BLOCK, S_REF, S_AXES, S_KINDS, S_SCALES, S_PARAMS, S_OUT, S_GRAD, S_TMP = range(12, 22)
-N_SPTR = 22
-# S_PARAMS entries
+S_CAPS = 22  #: per-joint rate caps (n), rad/s (m/s); inf where a joint is not capped
+N_SPTR = 23
+# S_PARAMS entries (PR_CAP is unused: the caps are per joint, in S_CAPS)
 PR_K, PR_GAIN, PR_DT, PR_CAP, PR_DAMPING, PR_COST, PR_HASROT = range(7)
 COST_NONE, COST_GRADIENT, COST_GAUSS_NEWTON = 0, 1, 2
-# S_OUT entries
-OUT_TASK_ERROR, OUT_F = 0, 1
+# S_OUT entries: ‖e‖ on the tracked axes, f, and ‖e‖ of the tracked position (m) and rotation
+# (rad) axes apart (the run's tolerance compares each with its own unit)
+OUT_TASK_ERROR, OUT_F, OUT_POS_ERROR, OUT_ROT_ERROR = range(4)
+N_OUT = 4
 
 
 @nb.njit(**_OPTS)
@@ -417,7 +420,7 @@ def rotation_vector(E, out):
 def assemble(ptr, dims):
     """The step QP from the current kinematics and measures (math.md §5), written in place:
 
-    A = J (tracked rows), b = ẋ_d + K (x_d − x), lb/ub = rate caps ∩ joint limits,
+    A = J (tracked rows), b = ẋ_d + K (x_d − x), lb/ub = per-joint rate caps ∩ joint limits,
     f = Σ scale kᵀWk (2), ∇f (3), and H, c of the chosen cost form.
     """
     n = dims[0]
@@ -442,12 +445,12 @@ def assemble(ptr, dims):
     kinds = _i1(ptr[S_KINDS], T)
     scales = _f1(ptr[S_SCALES], T)
     prm = _f1(ptr[S_PARAMS], 8)
-    out = _f1(ptr[S_OUT], 2)
+    out = _f1(ptr[S_OUT], N_OUT)
     grad = _f1(ptr[S_GRAD], n)
     tmp = _f1(ptr[S_TMP], 4 * n + 18)  # [gt n | wk n | GN n | · n | e 6 | rotvec 3 | R_d Rᵀ 9]
+    caps = _f1(ptr[S_CAPS], n)
     K = prm[PR_K]
     dt = prm[PR_DT]
-    cap = prm[PR_CAP]
     # task error e (6) and commanded velocity on the tracked axes
     e6 = tmp[4 * n : 4 * n + 6]
     e6[0] = ref[0] - pos[0]
@@ -469,17 +472,23 @@ def assemble(ptr, dims):
         e6[3] = 0.0
         e6[4] = 0.0
         e6[5] = 0.0
-    err2 = 0.0
+    pos2 = 0.0
+    rot2 = 0.0
     for r in range(m):
         ax = axes[r]
         er = e6[ax]
-        err2 += er * er
+        if ax < 3:
+            pos2 += er * er
+        else:
+            rot2 += er * er
         ff = ref[3 + ax] if ax < 3 else ref[15 + ax - 3]
         b[r] = ff + K * er
         for j in range(n):
             A[r, j] = jac[ax, j]
-    out[OUT_TASK_ERROR] = math.sqrt(err2)
-    # bounds: lb = max(-cap, (q_min - q)/dt), ub = min(cap, (q_max - q)/dt), never excluding 0
+    out[OUT_TASK_ERROR] = math.sqrt(pos2 + rot2)
+    out[OUT_POS_ERROR] = math.sqrt(pos2)
+    out[OUT_ROT_ERROR] = math.sqrt(rot2)
+    # bounds: lb = max(-cap_j, (q_min - q)/dt), ub = min(cap_j, (q_max - q)/dt), never excluding 0
     for j in range(n):
         lo = (lower[j] - q[j]) / dt
         hi = (upper[j] - q[j]) / dt
@@ -487,11 +496,11 @@ def assemble(ptr, dims):
             lo = 0.0
         if hi < 0.0:
             hi = 0.0
-        if cap > 0.0:
-            if lo < -cap:
-                lo = -cap
-            if hi > cap:
-                hi = cap
+        cap = caps[j]  # > 0; inf: not capped
+        if lo < -cap:
+            lo = -cap
+        if hi > cap:
+            hi = cap
         lb[j] = lo
         ub[j] = hi
     # measure f and gradient (2, 3)

@@ -42,6 +42,15 @@ class Robot:
     tree are copied into the Robot (and its workspace) when it is made; editing
     ``robot.model`` afterwards is not seen. Load or construct a new Robot after editing the
     model (e.g. ``Robot(model, name)``).
+
+    **Velocity limits** (:attr:`velocity_limit`, rad/s or m/s per joint, ``inf`` where unknown;
+    a run config's default rate caps) come from the compiled model, first found wins:
+
+    1. a custom numeric ``velocity_limit:<joint>`` with one positive number — MJCF
+       ``<custom><numeric name="velocity_limit:joint1" data="2.175"/></custom>``; :func:`load_robot`
+       writes these for a URDF's ``<limit velocity="...">`` and a DH file's ``velocity_limit``;
+    2. the ``ctrlrange`` of a ``<velocity>`` actuator on that joint (``ctrllimited``, lower < 0 <
+       upper): the smaller magnitude of the two ends.
     """
 
     model: mujoco.MjModel
@@ -115,6 +124,8 @@ class Robot:
         rng = np.array(m.jnt_range, dtype=float)
         self.lower = np.where(limited, rng[:, 0], -np.inf)
         self.upper = np.where(limited, rng[:, 1], np.inf)
+        #: joint velocity limits (rad/s, m/s), inf where the model gives none (see the class text)
+        self.velocity_limit = model_velocity_limits(m, self.joint_names, self.name)
         self.gravity = np.array(m.opt.gravity, dtype=float)
         # Views into MjData (stable buffers): read after mj_kinematics, never re-fetched per call.
         self._qpos = self.data.qpos
@@ -183,6 +194,81 @@ def _default_frame(m: mujoco.MjModel) -> str | None:
     return None
 
 
+VELOCITY_LIMIT_PREFIX = "velocity_limit:"
+
+
+def model_velocity_limits(m: mujoco.MjModel, joint_names: list[str], robot: str = "robot") -> np.ndarray:
+    """Per-joint velocity limits of a compiled model (inf where none is given): custom numerics
+    ``velocity_limit:<joint>``, else the ``ctrlrange`` of a velocity actuator on the joint."""
+    n = len(joint_names)
+    out = np.full(n, np.inf)
+    from_numeric = np.zeros(n, dtype=bool)
+    for k in range(m.nnumeric):
+        name = _name(m, mujoco.mjtObj.mjOBJ_NUMERIC, k)
+        if not name.startswith(VELOCITY_LIMIT_PREFIX):
+            continue
+        joint = name[len(VELOCITY_LIMIT_PREFIX) :]
+        if joint not in joint_names:
+            raise RobotError(
+                f"robot '{robot}': custom numeric '{name}' names no joint; joints: {', '.join(joint_names)}"
+            )
+        adr, size = int(m.numeric_adr[k]), int(m.numeric_size[k])
+        data = np.array(m.numeric_data[adr : adr + size], dtype=float)
+        if size != 1 or not (np.isfinite(data[0]) and data[0] > 0):
+            raise RobotError(
+                f"robot '{robot}': custom numeric '{name}' must hold one number > 0 (rad/s or m/s), got {data.tolist()}"
+            )
+        i = joint_names.index(joint)
+        out[i] = data[0]
+        from_numeric[i] = True
+    trn_joint = int(mujoco.mjtTrn.mjTRN_JOINT)
+    for a in range(m.nu):
+        if int(m.actuator_trntype[a]) != trn_joint or not m.actuator_ctrllimited[a]:
+            continue
+        gain, bias = m.actuator_gainprm[a], m.actuator_biasprm[a]
+        kv = float(gain[0])
+        velocity = (
+            int(m.actuator_gaintype[a]) == int(mujoco.mjtGain.mjGAIN_FIXED)
+            and int(m.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_AFFINE)
+            and kv > 0
+            and bias[0] == 0.0
+            and bias[1] == 0.0
+            and bias[2] == -kv
+        )
+        lo, hi = (float(v) for v in m.actuator_ctrlrange[a])
+        j = int(m.actuator_trnid[a, 0])
+        if velocity and lo < 0.0 < hi and 0 <= j < n and not from_numeric[j]:
+            out[j] = min(out[j], -lo, hi)
+    return out
+
+
+def urdf_velocity_limits(text: str) -> dict[str, float]:
+    """``{joint: velocity}`` from a URDF's ``<joint><limit velocity="..."/></joint>`` (positive
+    finite values only; fixed joints left out). MuJoCo's URDF import drops them."""
+    out: dict[str, float] = {}
+    for joint in ET.fromstring(text).iter("joint"):
+        lim = joint.find("limit")
+        name = joint.get("name")
+        if lim is None or name is None or joint.get("type") == "fixed":
+            continue
+        try:
+            v = float(lim.get("velocity", "nan"))
+        except ValueError:
+            continue
+        if np.isfinite(v) and v > 0:
+            out[name] = v
+    return out
+
+
+def add_velocity_limits(spec: mujoco.MjSpec, limits: dict[str, float]) -> None:
+    """Record velocity limits in a model spec as custom numerics ``velocity_limit:<joint>`` (read
+    back by :func:`model_velocity_limits`) for the joints the spec has."""
+    names = {j.name for j in spec.joints}
+    for joint, v in limits.items():
+        if joint in names:
+            spec.add_numeric(name=f"{VELOCITY_LIMIT_PREFIX}{joint}", data=[float(v)])
+
+
 def _strip_urdf_meshes(text: str) -> str:
     """URDF text without <visual>/<collision> (meshes are not needed for the measures)."""
     root = ET.fromstring(text)
@@ -207,7 +293,9 @@ def load_robot(path: str | Path, *, ee_frame: str | None = None, armature: bool 
     or ``"example-robot-data:<name>"`` for a URDF of the optional example-robot-data package.
 
     Gravity is whatever the model says (DH: its ``gravity`` key; MJCF: ``<option gravity>``;
-    URDF: MuJoCo's default, −z). ``armature=True`` adds motor armature to M_ii (and so to the
+    URDF: MuJoCo's default, −z). Joint velocity limits (:attr:`Robot.velocity_limit`, the default
+    rate caps of a run): DH ``velocity_limit`` per joint; URDF ``<limit velocity>``; MJCF a custom
+    numeric ``velocity_limit:<joint>`` or a ``<velocity>`` actuator's ``ctrlrange`` (see :class:`Robot`). ``armature=True`` adds motor armature to M_ii (and so to the
     acceleration measure); the default leaves it out, as the paper does.
 
     The Robot is not thread-safe (one ``MjData`` and workspace): use one Robot per thread;
@@ -230,7 +318,9 @@ def load_robot(path: str | Path, *, ee_frame: str | None = None, armature: bool 
         if suffix == ".xml":
             spec = mujoco.MjSpec.from_file(str(path))
         elif suffix == ".urdf":
-            spec = mujoco.MjSpec.from_string(_strip_urdf_meshes(path.read_text()))
+            text = path.read_text()
+            spec = mujoco.MjSpec.from_string(_strip_urdf_meshes(text))
+            add_velocity_limits(spec, urdf_velocity_limits(text))
         else:
             raise ConfigError(
                 f"unknown robot file type '{suffix}'; allowed: .yaml/.yml (DH), .xml (MJCF), .urdf", file=path

@@ -103,8 +103,12 @@ def _joint_rates(setup, rec, title, xs, xlabel, out_dir: Path) -> str:
     for i, name in enumerate(setup.robot.joint_names):
         ax.plot(xs, np.abs(qd[:, i]), lw=0.7, alpha=0.6, label=f"|q̇| {name}")
     ax.plot(xs, np.linalg.norm(qd, axis=1), "k-", lw=1.5, label="‖q̇‖")
-    if setup.params.rate_cap is not None:
-        ax.axhline(setup.params.rate_cap, color="r", ls="--", lw=0.8, label="per-joint cap")
+    cap = setup.params.rate_cap
+    if isinstance(cap, tuple):  # per-joint caps (the model's velocity limits): one line per value
+        for j, c in enumerate(sorted({c for c in cap if np.isfinite(c)})):
+            ax.axhline(c, color="r", ls="--", lw=0.8, label="per-joint caps" if j == 0 else None)
+    elif cap is not None:
+        ax.axhline(cap, color="r", ls="--", lw=0.8, label="per-joint cap")
     ax.set_xlabel(xlabel)
     ax.set_ylabel("joint rate (rad/s)")
     ax.set_title(f"{title}: joint rates, peak norm {np.linalg.norm(qd, axis=1).max():.3g}", fontsize=10)

@@ -13,6 +13,11 @@ executed motion by MuJoCo inverse dynamics (``mj_inverse`` at qpos = q_k, qvel =
 qacc = the central finite difference of q̇; the paper's Figs 10 and 12 are *measured* torques,
 these are the model's). Rows computed before an interruption or a failure are always written;
 ``summary.json`` then says ``"completed": false`` and why.
+
+``summary.json`` says whether the run worked: ``verdict`` (``ok``, ``degraded`` or ``failed``) and
+``verdict_reasons``, from :func:`ftqp.verdict.verdict` (the task error against the config's
+``tolerance``, the start check, stopping early, scaled steps, the rate caps used: ``rate_caps``,
+and the model's ``velocity_limits``). A failed verdict is not an exception: :func:`run` returns it.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ from ftqp.config import Setup, build, load_config
 from ftqp.errors import InputError, RunFailed
 from ftqp.provenance import host, run_versions
 from ftqp.run_plots import abscissa, projection, write_plots
+from ftqp.verdict import verdict
 
 log = logging.getLogger("ftqp.runner")
 
@@ -106,6 +112,8 @@ class Records:
         self.qd = np.zeros((steps, n))
         self.x = np.zeros((steps, 3))
         self.task_error = np.zeros(steps)
+        self.position_error = np.zeros(steps)  #: m, the tracked position axes
+        self.rotation_error = np.zeros(steps)  #: rad, the tracked rotation axes
         self.f = np.zeros(steps)
         self.s = np.zeros(steps)
         self.step_us = np.zeros(steps)
@@ -267,6 +275,8 @@ def _loop(setup: Setup, rec: Records, steps: int, progress: bool) -> None:
             rec.qd[k] = qd
             rec.x[k] = task.position()
             rec.task_error[k] = info.task_error
+            rec.position_error[k] = info.position_error
+            rec.rotation_error[k] = info.rotation_error
             rec.f[k] = info.f
             rec.s[k] = info.s
             rec.infeasible[k] = info.infeasible
@@ -315,7 +325,50 @@ def _stats(setup: Setup, rec: Records, fmax: float, tau: np.ndarray) -> dict:
         "step_us_max": float(us.max()),
         "step_us_first": float(us_all[0]),
         "peak_abs_torque": {n: float(np.max(np.abs(tau[:r, i]))) for i, n in enumerate(names)},
+        **_tracking(setup, rec),
     }
+
+
+def _finite_or_none(values) -> list:
+    return [float(v) if math.isfinite(v) else None for v in np.asarray(values, dtype=float)]
+
+
+def _tracking(setup: Setup, rec: Records) -> dict:
+    """Position and rotation errors against the tolerance, and joint rates against the model's
+    velocity limits (for :func:`ftqp.verdict.verdict`)."""
+    task, tol = setup.task, setup.config.tolerance
+    has_pos, has_rot = bool(np.any(task.axes < 3)), bool(task.has_rot)
+    pe, re = rec.view("position_error"), rec.view("rotation_error")
+    over = np.zeros(rec.rows, dtype=bool)
+    if has_pos:
+        over |= pe > tol
+    if has_rot:
+        over |= re > tol
+    first = int(np.argmax(over)) if np.any(over) else None
+    out: dict = {
+        "max_position_error": float(pe.max()) if has_pos else None,
+        "max_rotation_error": float(re.max()) if has_rot else None,
+        "tolerance_exceeded_at": None
+        if first is None
+        else {"t": float(rec.t[first]), "x": rec.x[first].tolist(), "step": first},
+    }
+    vl = setup.robot.velocity_limit
+    known = np.isfinite(vl)
+    exceeded = None
+    if np.any(known):
+        ratio = np.abs(rec.view("qd")[:, known]) / vl[known]
+        k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        if ratio[k, j] > 1.0 + 1e-6:
+            i = int(np.flatnonzero(known)[j])
+            exceeded = {
+                "joint": setup.robot.joint_names[i],
+                "rate": float(abs(rec.qd[k, i])),
+                "limit": float(vl[i]),
+                "t": float(rec.t[k]),
+                "steps_over": int(np.sum(np.any(ratio > 1.0 + 1e-6, axis=1))),
+            }
+    out["velocity_limit_exceeded"] = exceeded
+    return out
 
 
 def _limit_violation(robot, q: np.ndarray) -> float:
@@ -341,6 +394,8 @@ def _finish(setup, rec, out_dir, T, fmax, fmax_q, completed, reason, config_path
         "out": str(out_dir),
         "completed": completed,
         "reason": reason,
+        "verdict": None,  # filled in below, from the whole summary
+        "verdict_reasons": [],
         "robot": robot.name,
         "joint_names": names,
         "task": {
@@ -354,6 +409,14 @@ def _finish(setup, rec, out_dir, T, fmax, fmax_q, completed, reason, config_path
         "dt": cfg.dt,
         "horizon": T,
         "initial": {"q": setup.q0.tolist(), **setup.initial},
+        "tolerance": cfg.tolerance,
+        "start_check": setup.start_check,
+        "rate_caps": None if setup.rate_caps is None else _finite_or_none(setup.rate_caps),
+        "rate_cap_source": setup.rate_cap_source,
+        "uncapped_joints": []
+        if setup.rate_caps is None
+        else [n for n, c in zip(names, setup.rate_caps) if not math.isfinite(c)],
+        "velocity_limits": _finite_or_none(robot.velocity_limit),
         "measure": [{"kind": m.kind, "weights": m.weights, "scale": m.scale} for m in cfg.terms],
         "criterion_global_max": fmax,
         "criterion_global_max_q": np.asarray(fmax_q).tolist(),
@@ -362,7 +425,7 @@ def _finish(setup, rec, out_dir, T, fmax, fmax_q, completed, reason, config_path
             "type": p.type,
             "cost": p.cost,
             "gain": p.gain,
-            "rate_cap": p.rate_cap,
+            "rate_cap": _finite_or_none(p.rate_cap) if isinstance(p.rate_cap, tuple) else p.rate_cap,
             "feedback_gain": p.feedback_gain,
             "objective": p.objective,
             "damping": p.damping,
@@ -376,6 +439,7 @@ def _finish(setup, rec, out_dir, T, fmax, fmax_q, completed, reason, config_path
         "paper": cfg.paper,
         "files": files,
     }
+    summary["verdict"], summary["verdict_reasons"] = verdict(summary)
     if (cfg.plots.enabled if plots is None else plots) and r > 1:
         try:
             summary["files"].update(write_plots(setup, rec, fmax, tau, taug, out_dir))
