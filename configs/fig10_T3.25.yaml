@@ -23,5 +23,6 @@ dt: 0.01
 initial: {q: [-1.5707963268, 1.9365352117, 2.3783842962, 1.6177348764, -1.6156500652, 0.8086410239, -0.3008265798]}
 measure: {kind: torque, weights: {focus: [s2]}}
 # gain as fig9_min.
-controller: {type: qp, cost: gradient, gain: 0.1, solver: daqp, rate_cap: null, feedback_gain: 10.0, objective: minimize}
+# rate_cap: none - the paper's figure is uncapped (absent or null would cap at the model's velocity limits).
+controller: {type: qp, cost: gradient, gain: 0.1, solver: daqp, rate_cap: none, feedback_gain: 10.0, objective: minimize}
 plots: {torque_joint: s2}

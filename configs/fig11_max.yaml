@@ -21,5 +21,6 @@ dt: 0.01
 initial: {q: [-0.4612401319, 0.6919189211, 2.4316509170, -1.3464302810, -1.0000913179, 1.2087856072, -1.8978379047]}
 measure: {kind: torque, weights: {focus: [s2]}}
 # gain 1e-4 (f = g2^2 up to 4.3e4 N^2 m^2): a slow ascent that keeps the joint rates below 0.3 rad/s.
-controller: {type: qp, cost: gradient, gain: 1.0e-4, solver: daqp, rate_cap: null, feedback_gain: 10.0, objective: maximize}
+# rate_cap: none - the paper's figure is uncapped (absent or null would cap at the model's velocity limits).
+controller: {type: qp, cost: gradient, gain: 1.0e-4, solver: daqp, rate_cap: none, feedback_gain: 10.0, objective: maximize}
 plots: {torque_joint: s2}

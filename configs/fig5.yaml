@@ -14,4 +14,5 @@ initial: {search: best}
 measure: {kind: torque, weights: normalized}
 # gain 1: the torque criterion is O(10) (global max 72.2 with W of (46)); gain 0.3 gives a worst
 # value of 43%, gain 3 gives 38% with 9 rad/s joint-rate peaks.
-controller: {type: qp, cost: gradient, gain: 1.0, solver: daqp, rate_cap: null, feedback_gain: 10.0, objective: minimize}
+# rate_cap: none - the paper's figure is uncapped (absent or null would cap at the model's velocity limits).
+controller: {type: qp, cost: gradient, gain: 1.0, solver: daqp, rate_cap: none, feedback_gain: 10.0, objective: minimize}

@@ -15,4 +15,5 @@ measure: {kind: swing, weights: {focus: [q2]}}
 # gain 30: the swing criterion is O(0.1) (global max pi^2); at gain 1 the null-space descent is too
 # slow to follow the minimum (worst 9.2%, mean 4.3%); from gain 10 on the worst value is the 1.8% of
 # the start pose, the least on its self-motion.
-controller: {type: qp, cost: gradient, gain: 30.0, solver: daqp, rate_cap: null, feedback_gain: 10.0, objective: minimize}
+# rate_cap: none - the paper's figure is uncapped (absent or null would cap at the model's velocity limits).
+controller: {type: qp, cost: gradient, gain: 30.0, solver: daqp, rate_cap: none, feedback_gain: 10.0, objective: minimize}

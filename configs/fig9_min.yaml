@@ -24,5 +24,6 @@ initial: {q: [-1.5707963268, 1.9365352117, 2.3783842962, 1.6177348764, -1.615650
 measure: {kind: torque, weights: {focus: [s2]}}
 # gain 0.1 (f = g2^2 in N^2 m^2): keeps joint 2 vertical along the path (gain 1e-3 lets |g2| drift to
 # 3.9 N m).
-controller: {type: qp, cost: gradient, gain: 0.1, solver: daqp, rate_cap: null, feedback_gain: 10.0, objective: minimize}
+# rate_cap: none - the paper's figure is uncapped (absent or null would cap at the model's velocity limits).
+controller: {type: qp, cost: gradient, gain: 0.1, solver: daqp, rate_cap: none, feedback_gain: 10.0, objective: minimize}
 plots: {torque_joint: s2}

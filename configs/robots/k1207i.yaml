@@ -60,6 +60,12 @@
 #
 # JOINT LIMITS: not published (the paper's ref. [23], the first author's thesis, has them).
 #   Chosen: roll joints (1, 3, 5, 7) +-175 deg, pitch joints (2, 4, 6) +-160 deg.
+#
+# JOINT VELOCITY LIMITS: not published either (shared/reference/k1207i.md and the SAL K-1607 file
+#   give none). Chosen: 1 rad/s (57 deg/s) for every joint, the joint-rate bound the paper itself
+#   uses (Fig. 8, "the joint-rate norm not exceed one radian/s"), here per joint. These are the
+#   default rate caps of a run (`velocity_limit` per joint); the paper's Figs. 9-12 trajectories stay
+#   below them uncapped (peak 0.90 rad/s, joint w3, at T = 3.25 s).
 name: k1207i
 description: >-
   Robotics Research K-1207i (English & Maciejewski 1998, sec. VI-C). Published kinematics
@@ -70,6 +76,7 @@ assumptions:
   - "Gravity is -9.81 m/s^2 along x0: joint 1's axis horizontal, the path (-y0) horizontal, the approach axis of (48)-(49) pointing down; joint 2's axis is vertical at q1 = -90 or +90 deg (the Fig. 9 mechanism). The sign is not fixed by the paper's text; +x0 would put the hand above the joint-1 axis pointing up."
   - "The tool point is the origin of DH frame 7 (7 in along axis 7 from the wrist); no tool or payload mass."
   - "Joint limits are not published: roll joints +-175 deg, pitch joints +-160 deg chosen; the whole line (48)->(49) is tracked with joint 2 vertical at least 16 deg inside them."
+  - "Joint velocity limits are not published: 1 rad/s per joint chosen (the paper's own Fig. 8 joint-rate bound); the uncapped Figs. 9-12 runs peak at 0.90 rad/s."
   - "Mass properties are the K-1607 module data (RRC, Jan 1990, via SAL) scaled by geometric similarity with s = 21.5/27 (upper-arm/forearm length ratio): mass * s^3, COM offsets * s, inertia * s^5. One factor for every module, although the shoulder (4/5.625 = 0.71) and wrist (3.325/3.125 = 1.06) offsets scale differently. With mass proportional to s instead, all gravity torques would be 1.58 times larger; where joint 2's torque vanishes does not change."
   - "Units: lb * 0.45359237 = kg; lbf in s^2 * 0.112985 = kg m^2 (SAL's 0.011521 = 0.112985/g is not used: it gives implausibly small radii of gyration)."
   - "Module-to-link mapping as SAL: link 1 = J2 clevis, link 2 = J2 case + J3 roll module, link 3 = J4 clevis, link 4 = J4 case + J5 roll module, link 5 = J6 clevis, link 6 = J6 case less 0.5 kg (K-1607), link 7 = that 0.5 kg at the wrist point on axis 7 (SAL's stand-in for the tool plate)."
@@ -91,6 +98,7 @@ joints:
     d: 0.508   # 20 in
     theta: 0.0
     limits: [-3.054326, 3.054326]   # +-175 deg (chosen, not published)
+    velocity_limit: 1.0   # rad/s (chosen, not published)
     link: {mass: 12.1385, com: [-0.1016, 0.03843, 0.02023],
            inertia: [0.280347, 0.347268, 0.204382, 0.0, 0.0, 0.0]}
   # joint 2: shoulder pitch; link 2 = J2 pitch case + J3 roll module
@@ -101,6 +109,7 @@ joints:
     d: 0.0   # 0 in
     theta: 0.0
     limits: [-2.792527, 2.792527]   # +-160 deg (chosen, not published)
+    velocity_limit: 1.0   # rad/s (chosen, not published)
     link: {mass: 30.1173, com: [0.04488, -0.01246, 0.13458],
            inertia: [0.823769, 0.855161, 0.188569, 0.0159682, 0.170993, -0.0474623]}
   # joint 3: upper-arm roll; link 3 = J4 pitch clevis (+ J3 roll distal Izz)
@@ -111,6 +120,7 @@ joints:
     d: 0.5461   # 21.5 in
     theta: 0.0
     limits: [-3.054326, 3.054326]   # +-175 deg (chosen, not published)
+    velocity_limit: 1.0   # rad/s (chosen, not published)
     link: {mass: 4.3515, com: [0.11606, 0.0182, 0.01011],
            inertia: [0.0542606, 0.0759649, 0.0484728, 0.0, 0.0, 0.0]}
   # joint 4: elbow pitch; link 4 = J4 pitch case + J5 roll module
@@ -121,6 +131,7 @@ joints:
     d: 0.0   # 0 in
     theta: 0.0
     limits: [-2.792527, 2.792527]   # +-160 deg (chosen, not published)
+    velocity_limit: 1.0   # rad/s (chosen, not published)
     link: {mass: 11.5659, com: [-0.02992, -0.00751, 0.1199],
            inertia: [0.248401, 0.255404, 0.0600623, -0.00265089, -0.0379961, -0.00953598]}
   # joint 5: forearm roll; link 5 = J6 pitch clevis (+ J5 roll distal Izz, estimated)
@@ -131,6 +142,7 @@ joints:
     d: 0.5461   # 21.5 in
     theta: 0.0
     limits: [-3.054326, 3.054326]   # +-175 deg (chosen, not published)
+    velocity_limit: 1.0   # rad/s (chosen, not published)
     link: {mass: 1.7177, com: [0.1067, 0.01416, 0.00809],
            inertia: [0.0134876, 0.0172084, 0.011679, 0.0, 0.0, 0.0]}
   # joint 6: wrist pitch; link 6 = J6 pitch case (less the part moved to link 7)
@@ -141,6 +153,7 @@ joints:
     d: 0.0   # 0 in
     theta: 0.0
     limits: [-2.792527, 2.792527]   # +-160 deg (chosen, not published)
+    velocity_limit: 1.0   # rad/s (chosen, not published)
     link: {mass: 3.2975, com: [-0.05412, -0.00405, 0.00708],
            inertia: [0.0209808, 0.0224277, 0.0159165, 0.0, 0.0, 0.0]}
   # joint 7: tool roll; link 7 = tool plate (SAL's 0.5 kg) + J7 roll distal Izz
@@ -151,6 +164,7 @@ joints:
     d: 0.1778   # 7 in
     theta: 0.0
     limits: [-3.054326, 3.054326]   # +-175 deg (chosen, not published)
+    velocity_limit: 1.0   # rad/s (chosen, not published)
     link: {mass: 0.2525, com: [0.0, 0.0, -0.1778],
            inertia: [0.0002532165, 0.0002532165, 0.000506433, 0.0, 0.0, 0.0]}
 # Tool point = origin of DH frame 7 (7 in along axis 7 from the wrist, the PoE p7T).

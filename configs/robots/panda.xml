@@ -41,6 +41,11 @@
 
   Joint limits (rad, franka_description / menagerie): joint1,3,5,7 [-2.8973, 2.8973];
   joint2 [-1.7628, 1.7628]; joint4 [-3.0718, -0.0698]; joint6 [-0.0175, 3.7525].
+  Joint velocity limits (rad/s; <custom> numerics velocity_limit:<joint> at the end, read by
+  ftqp.robot as the default rate caps of a run): 2.175 for joints 1-4, 2.61 for joints 5-7, Franka
+  Emika's published limits (Franka Control Interface documentation, "Robot and interface
+  specifications", q-dot max 2.1750 / 2.6100 rad/s); the same values are the <limit velocity> of
+  example-robot-data's panda.urdf (commit above).
   Note: link1's Ixx = 0.70337, Iyy = 0.70661 kg m^2 are large for a 4.97 kg link (they are the
   values franka_ros and menagerie ship). They are kept as published. They cannot matter here
   (nor be identified): link1 only ever rotates about its own z axis (joint 1, fixed base), so
@@ -129,4 +134,15 @@
       </body>
     </body>
   </worldbody>
+
+  <!-- joint velocity limits, rad/s (Franka Emika, see the header) -->
+  <custom>
+    <numeric name="velocity_limit:joint1" data="2.175"/>
+    <numeric name="velocity_limit:joint2" data="2.175"/>
+    <numeric name="velocity_limit:joint3" data="2.175"/>
+    <numeric name="velocity_limit:joint4" data="2.175"/>
+    <numeric name="velocity_limit:joint5" data="2.61"/>
+    <numeric name="velocity_limit:joint6" data="2.61"/>
+    <numeric name="velocity_limit:joint7" data="2.61"/>
+  </custom>
 </mujoco>
