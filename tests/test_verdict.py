@@ -16,7 +16,7 @@ import yaml
 import ftqp
 import ftqp.runner as runmod
 from ftqp.cli import main
-from ftqp.config import build, load_config
+from ftqp.config import build, load_config, start_check
 from ftqp.controllers import ControllerParams, MeasureTerm, make_controller
 from ftqp.errors import RunFailed
 from ftqp.kinematics import FrameTask, exp_rotation
@@ -203,6 +203,19 @@ def test_start_off_the_path_is_refused(tmp_path):
     assert "field 'initial.q'" in err and str(cfg) in err
     assert "3.248 m from the path's start position [2.0, -1.9, 0.0]" in err and "tolerance 0.01" in err
     assert "Traceback" not in proc.stderr and not (out / "summary.json").exists()
+
+
+def test_start_outside_the_joint_limits_is_refused(tmp_path):
+    cfg = load_config(_config(tmp_path, task=_line([2.0, -1.9, 0.0], [1.0, -1.9, 0.0]), initial={"q": [3.5, 0, 0]}))
+    with pytest.raises(ftqp.ConfigError) as info:
+        build(cfg)
+    assert info.value.field == "initial.q" and "q1 = 3.5 not in [-3.14159, 3.14159]" in str(info.value)
+    # the start check itself, on a searched start (field `initial`)
+    s = build(load_config(_config(tmp_path, "searched.yaml", task=_line([2.0, -1.9, 0.0], [1.0, -1.9, 0.0]))))
+    with pytest.raises(ftqp.ConfigError) as info:
+        start_check(s.config, s.task, s.path, np.array([0.0, 3.3, 0.0]))
+    assert info.value.field == "initial" and "outside the joint limits" in str(info.value)
+    assert start_check(s.config, s.task, s.path, s.q0)["position_error"] < 1e-6
 
 
 def test_more_tracked_axes_than_joints_is_refused(tmp_path):
