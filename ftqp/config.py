@@ -3,6 +3,7 @@
 .. code-block:: yaml
 
     robot: robots/planar3.yaml              # paths are relative to this file
+    # or: robot: {path: arm.urdf, compiler: {balanceinertia: true}, base: fixed}   (RobotSpec)
     task: ../tasks/horizontal_line.yaml     # or the task itself, inline (a mapping)
     dt: 0.01                                # control period, s
     initial: {search: best}                 # {q: [...]} | {search: best} | {search: worst}
@@ -38,15 +39,15 @@ import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Field, PrivateAttr, ValidationError, field_validator, model_validator
+from pydantic import Discriminator, Field, PrivateAttr, Tag, ValidationError, field_validator, model_validator
 
 from ftqp.errors import ConfigError, FtqpError, InputError, InvalidFrame
 from ftqp.kinematics import FrameTask
 from ftqp.measures import jointwise_batch
-from ftqp.robot import Robot, load_robot
+from ftqp.robot import FloatingBase, Robot, load_robot
 from ftqp.schema import Strict, config_error, finite_validator, read_yaml
 from ftqp.tasks import Path3, TaskSpec, load_task, parse_task, path_from_spec
 
@@ -144,6 +145,25 @@ class PlotsSpec(Strict):
     torque_joint: str | None = None
 
 
+class RobotSpec(Strict):
+    """``robot: {path: ..., compiler: {...}, base: fixed}``: a robot file with load options (see
+    :func:`ftqp.robot.load_robot`); the plain string form ``robot: path`` means ``{path: path}``."""
+
+    path: str
+    #: URDF only: MuJoCo <compiler> options, e.g. {balanceinertia: true, boundmass: 1e-4}
+    compiler: dict[str, Any] | None = None
+    #: fixed: weld the root to the world (needed for a URDF that describes a floating-base robot)
+    base: Literal["fixed", "floating"] | None = None
+
+    @field_validator("compiler")
+    @classmethod
+    def _compiler(cls, v: dict[str, Any] | None) -> dict[str, Any] | None:
+        from ftqp.robot import urdf_compiler
+
+        urdf_compiler(v)  # a CompilerOptionError (a ValueError) names the option and what is allowed
+        return v
+
+
 class RunConfig(Strict):
     """Schema of a run configuration; unknown keys are errors. After :func:`load_config`, the
     robot path is absolute and the task is validated (:attr:`task_spec`)."""
@@ -151,7 +171,10 @@ class RunConfig(Strict):
     name: str | None = None
     description: str | None = None
     paper: str | None = Field(default=None, description="free text: what the paper reports")
-    robot: str
+    robot: Annotated[
+        Annotated[str, Tag("str")] | Annotated[RobotSpec, Tag("RobotSpec")],
+        Discriminator(lambda v: "str" if isinstance(v, str) else "RobotSpec"),
+    ]
     task: str | dict[str, Any]
     dt: float = Field(default=0.01, gt=0.0, description="s")
     horizon: float | None = Field(default=None, gt=0.0, description="s; default: the path duration")
@@ -173,6 +196,13 @@ class RunConfig(Strict):
         "dt", "horizon", "damping", "tolerance", "singular_threshold", message="must be a finite number"
     )
 
+    @field_validator("robot", mode="before")
+    @classmethod
+    def _robot_form(cls, v: Any) -> Any:
+        if not isinstance(v, (str, dict, RobotSpec)):
+            raise ValueError(f"robot must be a file path or a mapping {{path, compiler, base}}, got {v!r}")
+        return v
+
     @property
     def source(self) -> Path | None:
         """The config file (absolute), or None for a config built in memory."""
@@ -180,7 +210,14 @@ class RunConfig(Strict):
 
     @property
     def robot_path(self) -> Path:
-        return Path(self.robot)
+        return Path(self.robot if isinstance(self.robot, str) else self.robot.path)
+
+    @property
+    def robot_options(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`ftqp.robot.load_robot` given under ``robot:`` (compiler, base)."""
+        if isinstance(self.robot, str):
+            return {}
+        return {k: v for k, v in (("compiler", self.robot.compiler), ("base", self.robot.base)) if v is not None}
 
     @property
     def task_spec(self) -> TaskSpec:
@@ -212,12 +249,17 @@ def parse_config(raw: Any, file: Path | str | None = None, base: Path | None = N
     except ValidationError as exc:
         raise config_error(exc, file, RunConfig) from None
     base = (base if base is not None else Path.cwd()).resolve()
-    robot = (base / cfg.robot).resolve()
+    robot = (base / cfg.robot_path).resolve()
     if not robot.exists():
         raise ConfigError(
-            f"robot file {robot} does not exist (relative paths start at {base})", file=file, field="robot"
+            f"robot file {robot} does not exist (relative paths start at {base})",
+            file=file,
+            field="robot" if isinstance(cfg.robot, str) else "robot.path",
         )
-    cfg.robot = str(robot)
+    if isinstance(cfg.robot, str):
+        cfg.robot = str(robot)
+    else:
+        cfg.robot.path = str(robot)
     if isinstance(cfg.task, str):
         tfile = (base / cfg.task).resolve()
         if not tfile.exists():
@@ -238,6 +280,32 @@ def load_config(path: str | Path) -> RunConfig:
     if not path.exists():
         raise ConfigError("run config file does not exist", file=path)
     return parse_config(read_yaml(path, "run config"), path, path.resolve().parent)
+
+
+#: most control steps a run may take (10^7 rows of q, q̇, x, ...: about 1 GB for 7 joints)
+MAX_STEPS = 10_000_000
+
+
+def step_count(cfg: RunConfig, T: float) -> int:
+    """Rows of a run of `T` seconds at the config's ``dt``: ``round(T / dt) + 1`` (t = 0 included),
+    or a :class:`ConfigError` naming ``dt`` when T / dt exceeds :data:`MAX_STEPS` or is below one
+    step; checked before anything is allocated."""
+    ratio = T / cfg.dt
+    if not (math.isfinite(ratio) and ratio <= MAX_STEPS):
+        raise ConfigError(
+            f"dt = {cfg.dt:g} s gives {ratio:.3g} steps over the horizon of {T:g} s; "
+            f"allowed: at most {MAX_STEPS:.0e} steps (dt >= {T / MAX_STEPS:.3g} s)",
+            file=cfg.source,
+            field="dt",
+        )
+    if ratio < 1.0:
+        raise ConfigError(
+            f"dt = {cfg.dt:g} s gives {ratio:.3g} steps over the horizon of {T:g} s; "
+            f"allowed: at least one step (dt <= {T:g} s, the horizon)",
+            file=cfg.source,
+            field="dt",
+        )
+    return round(ratio) + 1
 
 
 # -- building a run --------------------------------------------------------------------------------
@@ -467,12 +535,26 @@ def start_check(cfg: RunConfig, task: FrameTask, path: Path3, q0: np.ndarray) ->
     }
 
 
+def load_config_robot(cfg: RunConfig) -> Robot:
+    """The robot of a config, loaded with the options under ``robot:`` (``compiler``, ``base``);
+    an error about those options names the config's field."""
+    opts = cfg.robot_options
+    try:
+        return load_robot(cfg.robot_path, **opts)
+    except FloatingBase as exc:
+        raise ConfigError(str(exc), file=cfg.source, field="robot.base" if opts.get("base") else "robot") from None
+    except ConfigError as exc:
+        if exc.field is not None and exc.field.startswith("compiler"):
+            raise ConfigError(_bare(exc), file=cfg.source, field=f"robot.{exc.field}") from None
+        raise
+
+
 def build(config: RunConfig | str | Path) -> Setup:
     """Robot, task, path, measure terms, controller and q(0) of a config (or config file)."""
     from ftqp.controllers import ControllerParams, make_controller
 
     cfg = config if isinstance(config, RunConfig) else load_config(config)
-    robot = load_robot(cfg.robot_path)
+    robot = load_config_robot(cfg)
     ts = cfg.task_spec
     try:
         task = FrameTask(robot, ts.frame, ts.track)
@@ -538,6 +620,7 @@ __all__ = [
     "InitialSpec",
     "MeasureSpec",
     "PlotsSpec",
+    "RobotSpec",
     "RunConfig",
     "Setup",
     "build",
@@ -545,7 +628,9 @@ __all__ = [
     "criterion_values",
     "initial_configuration",
     "load_config",
+    "load_config_robot",
     "parse_config",
     "resolve_rate_cap",
     "start_check",
+    "step_count",
 ]
