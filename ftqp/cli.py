@@ -329,7 +329,42 @@ def _interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
     return None
 
 
+def _caps_text(summary: dict) -> str:
+    caps, src = summary.get("rate_caps"), summary.get("rate_cap_source")
+    if caps is None:
+        return {"none": "none (rate_cap: none)", "unknown": "none known"}.get(src, "none")
+    known = sorted({c for c in caps if c is not None})
+    vals = "/".join(f"{c:.4g}" for c in known) if known else "none"
+    return f"{vals} ({'velocity limits' if src == 'model' else 'config'})"
+
+
+_VERDICT_STYLE = {"ok": "bold green", "degraded": "bold yellow", "failed": "bold red"}
+
+
+def print_verdict(summary: dict, con: Console | None = None) -> None:
+    """The verdict of a run and its reasons (the last lines ``ftqp run`` prints)."""
+    con = con or console
+    v = summary.get("verdict") or "failed"
+    con.print(f"verdict: [{_VERDICT_STYLE.get(v, 'bold')}]{v}[/]", highlight=False)
+    for reason in summary.get("verdict_reasons") or []:  # one line each, never wrapped
+        con.print(f"  - {escape(reason)}", highlight=False, soft_wrap=True)
+
+
+def _partial_summary(folder: Path) -> dict | None:
+    """The summary a run that stopped early left in `folder` ({} if unreadable), None if none."""
+    f = folder / "summary.json"
+    if not f.exists():
+        return None
+    try:
+        return strictjson.loads(f.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
 def cmd_run(args) -> int:
+    """Exit status: 0 for a run whose verdict is ok or degraded, 1 for failed (also a run that
+    stopped on an error mid-run), 2 for input errors, 130 when interrupted."""
+    from ftqp.errors import RunFailed
     from ftqp.runner import default_out, run
 
     out = args.out or default_out(args.config)
@@ -340,26 +375,26 @@ def cmd_run(args) -> int:
         # the staging folder is moved into place also when a run stops early (ftqp.outdir.run_folder)
         where = getattr(exc, "partial_results", None)
         stopped = _interrupt_in(exc)  # also when it hit an import ("ImportError: initialization failed")
-        what = (
-            "terminated (SIGTERM)"
-            if isinstance(stopped, _Terminated)
-            else "interrupted"
-            if stopped
-            else "stopped early"
-        )
-        if where is not None:
-            said = (
-                "summary.json: completed false"
-                if (Path(where) / "summary.json").exists()
-                else "no summary.json: stopped while the results were written"
-            )
-            err_console.print(
-                f"{what}: the steps computed so far are in {escape(str(where))}/ ({said})", highlight=False
-            )
-        elif stopped:
-            err_console.print(f"{what} before any step was computed", highlight=False)
-        if stopped:
-            return 143 if isinstance(stopped, _Terminated) else 130
+        if isinstance(stopped, _Terminated):
+            what = "terminated (SIGTERM)"
+        else:
+            what = "[yellow]interrupted[/]" if stopped else "stopped early"
+        if where is None:
+            if stopped:
+                err_console.print(f"{what} before any step was computed", highlight=False)
+                return 143 if isinstance(stopped, _Terminated) else 130
+            raise
+        done = _partial_summary(Path(where))
+        said = "summary.json: completed false" if done is not None else "no summary.json: stopped while writing"
+        if isinstance(exc, FtqpError) and not stopped:
+            err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
+        err_console.print(f"{what}: the steps computed so far are in {escape(str(where))}/ ({said})", highlight=False)
+        if stopped or isinstance(exc, FtqpError):
+            if done is not None:
+                print_verdict(done, err_console)
+            if stopped:
+                return 143 if isinstance(stopped, _Terminated) else 130
+            return 1 if isinstance(exc, RunFailed) else 2
         raise
     table = Table(
         title=f"ftqp run {summary['name']}: {summary['robot']}, {summary['steps']} steps of {summary['dt']} s"
@@ -371,7 +406,17 @@ def cmd_run(args) -> int:
         ("mean normalised criterion", _percent(summary, "mean_normalized_criterion")),
         ("peak joint rate (rad/s)", f"{summary['peak_joint_rate']:.4g} ({summary['peak_joint_rate_at']['joint']})"),
         ("peak joint-rate norm (rad/s)", f"{summary['peak_joint_rate_norm']:.4g}"),
-        ("max task error", f"{summary['max_task_error']:.3g}"),
+        *(
+            [("max position error (m)", f"{summary['max_position_error']:.3g}")]
+            if summary.get("max_position_error") is not None
+            else []
+        ),
+        *(
+            [("max rotation error (rad)", f"{summary['max_rotation_error']:.3g}")]
+            if summary.get("max_rotation_error") is not None
+            else []
+        ),
+        ("rate caps (rad/s)", _caps_text(summary)),
         ("infeasible steps (s < 1)", str(summary["infeasible_steps"])),
         *(
             [("solver failures (arm held still)", str(summary["solver_failures"]))]
@@ -394,7 +439,8 @@ def cmd_run(args) -> int:
     if summary.get("paper"):
         console.print(f"[dim]paper:[/] {escape(summary['paper'])}", highlight=False)
     console.print(f"wrote {escape(str(out))}/: " + ", ".join(Path(f).name for f in summary["files"].values()))
-    return 0
+    print_verdict(summary)
+    return 1 if summary.get("verdict") == "failed" else 0
 
 
 def build_parser() -> argparse.ArgumentParser:

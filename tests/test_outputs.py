@@ -189,9 +189,10 @@ def test_failed_run_says_where_its_partial_results_are(tmp_path, monkeypatch, ca
         run(FIG5, out, progress=False)
     assert ei.value.partial_results == out
     assert strict_load(out / "summary.json")["completed"] is False
-    assert main(["run", str(FIG5), "--out", str(out), "--no-progress"]) == 2
+    assert main(["run", str(FIG5), "--out", str(out), "--no-progress"]) == 1  # a failed run
     err = one_line(capsys.readouterr().err)
     assert "stopped early" in err and f"{out}/" in err and "solver exploded" in err
+    assert "completed false" in err and "verdict: failed" in err
 
 
 def test_failure_before_anything_is_written_keeps_the_previous_results(tmp_path, monkeypatch):
