@@ -1,7 +1,8 @@
 """Simulate a free-swinging failure in MuJoCo: what the measures predict, physically.
 
 At rest at q, joint i loses its torque while every other joint is held (a huge rotor inertia,
-and their positions put back every few steps); the failed joint swings under gravity with viscous
+and their positions put back every few steps: the hold of :mod:`ftqp.plants`, ``hold_joints`` and
+``pin``); the failed joint swings under gravity with viscous
 damping until it settles. The result holds the first acceleration (the acceleration measure, 22),
 the settled displacement (the swing angle, 38–39) and how far the end effector ends up from where
 it was — the damage the paper's measures are meant to limit.
@@ -25,9 +26,10 @@ import mujoco
 import numpy as np
 
 from ftqp.errors import InputError
+from ftqp.plants import HOLD_ARMATURE, hold_joints, pin
 from ftqp.robot import Robot
 
-HOLD_ARMATURE = 1e10
+__all__ = ["EQUILIBRIUM_TOL", "HOLD_ARMATURE", "PERTURBATION", "FailureResult", "simulate_failure"]
 #: rad: the disturbance that starts a joint at an unstable equilibrium swinging
 PERTURBATION = 1e-6
 #: |g_i| / (largest gravity torque of joint i over its swing) below which a joint whose predicted
@@ -87,8 +89,9 @@ def simulate_failure(
     m.dof_damping[:] = 0.0
     m.dof_frictionloss[:] = 0.0
     m.jnt_stiffness[:] = 0.0
-    m.dof_armature[:] = HOLD_ARMATURE
-    m.dof_armature[i] = 0.0
+    others = np.arange(robot.nq) != i
+    m.dof_armature[:] = 0.0
+    hold_joints(m, others)  # the hold of ftqp.plants: an infinite rotor on every other joint
     d = mujoco.MjData(m)
     d.qpos[:] = q
     mujoco.mj_forward(m, d)
@@ -117,12 +120,11 @@ def simulate_failure(
         lam = (np.sqrt(c * c + 4.0 * M_ii * stiffness) - c) / (2.0 * M_ii)
         max_time = max_time + float(np.log(1.0 / PERTURBATION) / lam)
     t, settled = 0.0, False
-    others = np.arange(robot.nq) != i
+    zeros = np.zeros(robot.nq)
     while t < max_time:
         for _ in range(50):
             mujoco.mj_step(m, d)
-        d.qpos[others] = q[others]
-        d.qvel[others] = 0.0
+        pin(d, others, q, zeros)  # back on q at rest: removes the armature hold's tiny drift
         t = float(d.time)
         if abs(d.qvel[i]) < tol and abs(d.qacc[i]) < 10 * tol / max(m.opt.timestep, 1e-9):
             settled = True

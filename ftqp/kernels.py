@@ -572,3 +572,27 @@ def accept(A, b, lb, ub, x, tol_eq, tol_box):
         elif x[j] > ub[j]:
             x[j] = ub[j]
     return True
+
+
+# Slots of the address table built by ftqp.plants.MujocoPlant (MjData buffers and the plant's own)
+V_QFRC, V_QPOS, V_BIAS, V_REF, V_HQD, V_KP, V_KDQD, V_ON = range(8)
+N_SERVO = 8
+
+
+@nb.njit(**_OPTS)
+def servo_into(ptr, n):
+    """The servo torque of one physics step, into ``qfrc_applied`` (see :mod:`ftqp.plants`):
+    τ = on·qfrc_bias + K_p,on (r − q) + K_d,on q̇_ref (the −K_d q̇ part is MuJoCo's implicit joint
+    damping); then the reference moves on, r ← r + h·q̇_ref. ``on`` is 1 for servoed joints, 0 for
+    failed or locked ones (whose K_p,on and K_d,on q̇_ref are 0 too)."""
+    f = _f1(ptr[V_QFRC], n)
+    q = _f1(ptr[V_QPOS], n)
+    bias = _f1(ptr[V_BIAS], n)
+    r = _f1(ptr[V_REF], n)
+    hqd = _f1(ptr[V_HQD], n)
+    kp = _f1(ptr[V_KP], n)
+    kdqd = _f1(ptr[V_KDQD], n)
+    on = _f1(ptr[V_ON], n)
+    for i in range(n):
+        f[i] = on[i] * bias[i] + kp[i] * (r[i] - q[i]) + kdqd[i]
+        r[i] += hqd[i]
