@@ -55,7 +55,7 @@ other joint (the ``hold`` response: rigid, not servoed). A lock is two things:
    :meth:`advance` and every 50 steps of :meth:`settle` (:func:`pin`), which removes the
    ~1e-8 rad/s² drift the finite armature leaves.
 
-The per-physics-step work (:meth:`MujocoPlant._step`) allocates nothing: every array is
+The per-physics-step work (:meth:`MujocoPlant._steps`) allocates nothing: every array is
 preallocated and every numpy call writes into its ``out``.
 """
 
@@ -508,11 +508,15 @@ class MujocoPlant(Plant):
         self.failures = {}
         self._ready = True
 
-    def _step(self) -> None:
-        """One physics step: state-dependent terms, the servo torque, integration (no allocation)."""
-        mujoco.mj_step1(self.model, self.data)  # positions, velocities, qfrc_bias, M
-        kernels.servo_into(self._ptr, self.nv)  # τ into qfrc_applied; the reference moves on
-        mujoco.mj_step2(self.model, self.data)  # forward dynamics, implicitfast integration
+    def _steps(self, k: int) -> None:
+        """`k` physics steps, each: state-dependent terms, the servo torque, integration. The hot
+        path: nothing is allocated, names are bound once."""
+        m, d, ptr, n = self.model, self.data, self._ptr, self.nv
+        step1, servo, step2 = mujoco.mj_step1, kernels.servo_into, mujoco.mj_step2
+        for _ in range(k):
+            step1(m, d)  # positions, velocities, qfrc_bias, M
+            servo(ptr, n)  # τ into qfrc_applied; the reference moves on
+            step2(m, d)  # forward dynamics, implicitfast integration
 
     def advance(self, q_ref, qd_ref, duration: float) -> None:
         """One control period: ``duration``/:attr:`timestep` physics steps (an :class:`InputError`
@@ -527,8 +531,7 @@ class MujocoPlant(Plant):
         np.multiply(qd_ref, self.timestep, out=self._hqd)
         np.multiply(qd_ref, self.kd, out=self._kdqd_on)
         np.multiply(self._kdqd_on, self._on, out=self._kdqd_on)
-        for _ in range(k):
-            self._step()
+        self._steps(k)
         if self._locked.any():
             pin(self.data, self._locked, self._lock_q, self._zeros)
 
@@ -654,7 +657,7 @@ class MujocoPlant(Plant):
         for k in range(max(0, end_steps)):
             if quiet_since is not None and run >= quiet_steps:
                 break
-            self._step()
+            self._steps(1)
             if any_locked and (k + 1) % PIN_EVERY == 0:
                 pin(self.data, self._locked, self._lock_q, self._zeros)
             if abs(qvel[dof]) < tol:

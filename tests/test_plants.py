@@ -500,3 +500,55 @@ def test_the_plant_model_is_a_copy(robots):
     assert np.all(robot.model.dof_armature == 0.0) and np.all(robot.model.dof_damping == 0.0)
     assert robot.model.opt.timestep == 0.002
     assert set(PLANTS) == {"kinematic", "mujoco"}
+
+
+def test_physics_steps_allocate_no_arrays(robots):
+    """The hot path allocates nothing: tracemalloc's peak over 3000 plant steps is no larger than over a
+    bare loop of mj_step1 + mj_step2 (a numpy temporary of 7 floats alone would add ≥ 160 bytes)."""
+    import tracemalloc
+
+    robot = robots["k1207i"]
+    plant = MujocoPlant(robot)
+    q0 = _mid(robot)
+    plant.reset(q0)
+    plant.advance(q0, np.full(7, 0.1), 0.01)
+    m, d = plant.model, plant.data
+    step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+
+    def bare(k):
+        for _ in range(k):
+            step1(m, d)
+            step2(m, d)
+
+    peaks = {}
+    for name, fn in (("bare", bare), ("plant", plant._steps)):
+        fn(10)
+        tracemalloc.start()
+        fn(3000)
+        peaks[name] = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    assert peaks["plant"] <= peaks["bare"] + 64, peaks
+
+
+def test_bench_physics_smoke(capsys, tmp_path):
+    """Structure and finite positive numbers only: no timing assertions."""
+    import json
+    import math
+
+    from ftqp.bench.physics import bench_physics, main
+
+    r = bench_physics([str(PLANAR3)], steps=20, repeat=2)
+    (row,) = r["results"]
+    assert row["robot"] == "planar3" and row["nv"] == 3
+    for key in ("us_per_step", "mj_step_us", "mj_step12_us", "best_us_per_step"):
+        assert math.isfinite(row[key]) and row[key] > 0, key
+    assert len(row["runs_us"]["plant"]) == 2
+    assert r["machine"]["versions"]["mujoco"] and r["settings"]["target_us"] == 10.0
+    assert main([str(PLANAR3), "--steps", "10", "--repeat", "1", "--json", str(tmp_path / "p.json")]) == 0
+    out = capsys.readouterr().out
+    assert "| planar3 | 3 |" in out and "Machine:" in out
+    assert json.loads((tmp_path / "p.json").read_text())["results"][0]["robot"] == "planar3"
+    assert main([str(PLANAR3), "--steps", "0"]) == 2
+    assert "steps and repeat must be >= 1" in capsys.readouterr().err
+    with pytest.raises(ftqp.InputError):
+        bench_physics([str(PLANAR3)], repeat=0)
