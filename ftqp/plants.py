@@ -17,19 +17,25 @@ Two implementations of one interface, :class:`Plant`:
   commanded rate, q_ref(t_k + s) = q_ref + s·q̇_ref, so position and rate references agree.
 
 **Default gains** (``kp=None``, ``kd=None``): every joint gets the same closed-loop natural
-frequency ω = 2π·:data:`BANDWIDTH_HZ` (30 Hz) and damping ratio :data:`DAMPING_RATIO` (1) about
+frequency ω = 2π·:data:`BANDWIDTH_HZ` (50 Hz) and damping ratio :data:`DAMPING_RATIO` (1) about
 its own inertia at the reset configuration, K_p,i = ω²·M_ii(q0), K_d,i = 2ζω·M_ii(q0) (M_ii
 with the model's motor armature, the inertia the motor actually drives). With bias
-compensation the error of joint i then obeys M_ii ë + K_d ė + K_p e ≈ −(M q̈_ref)_i, so it lags
-a reference by about q̈_ref/ω² (2.8e-5 rad per rad/s²) on every arm, whatever its size:
-planar3's 9 kg m² shoulder and the K-1207i's 5e-4 kg m² tool roll alike. One scalar gain
-cannot do that (the inertias of the shipped arms span four orders of magnitude). Why 30 Hz:
-at 20 Hz a 0.2 rad, 0.5 Hz sinusoid on every panda joint is tracked within 1.2e-3 rad (the
-coupling M_ij q̈_j adds to the lag), at 30 Hz within 6e-4 rad; and the servo stays stable with
-margin at h = 1 ms: the discrete closed loop (semi-implicit Euler, K_d implicit) with the gains
-tuned at one configuration and M at another has spectral radius ≤ 0.990 over 1200 such pairs
-on each shipped arm (still < 1 at 40 Hz), because the implicit damping absorbs the stiff
-coupled modes (M⁻¹ diag(M) has eigenvalues up to ~70 on panda).
+compensation the error of joint i then obeys M_ii ë + K_d ė + K_p e ≈ −(M q̈_ref)_i: it lags
+an acceleration by about q̈_ref/ω² (1.0e-5 rad per rad/s²) and, thanks to the K_d q̇_ref term,
+a constant rate not at all; after a jump of the commanded rate by Δv (a run that starts at
+rest on a constant-velocity path) the error is Δv·t·e^{−ωt}. The same holds on every arm,
+whatever its size: planar3's 9 kg m² shoulder and the K-1207i's 5e-4 kg m² tool roll alike;
+one scalar gain cannot do that (the inertias of the shipped arms span four orders of
+magnitude). Why 50 Hz: fig6 and fig8 start from rest into a constant-velocity path, and the
+error one control period (10 ms) later is 1.5e-3 m at 30 Hz, 1.1e-3 m at 40 Hz and 7.5e-4 m at
+50 Hz, against 6.5e-4 m and 4.5e-4 m kinematically (issue 8 allows twice the kinematic error
+or 1e-3 m); on the other shipped configs 30 Hz would do. A 0.2 rad, 0.5 Hz sinusoid on every
+panda joint is followed within 1.2e-3 rad at 20 Hz (the coupling M_ij q̈_j adds to the lag),
+6e-4 rad at 30 Hz. The servo stays stable with margin at h = 1 ms: the discrete closed loop
+(semi-implicit Euler, K_d implicit) with the gains tuned at one configuration and M at another
+has spectral radius ≤ 0.984 over 1200 such pairs on each shipped arm at 50 Hz (0.974 at
+80 Hz), because the implicit damping absorbs the stiff coupled modes (M⁻¹ diag(M) has
+eigenvalues up to ~70 on panda).
 Explicit ``kp``/``kd`` (scalar or one per joint, N m/rad and N m s/rad) replace the defaults;
 ``kd=None`` with a given ``kp`` is K_d,i = 2ζ√(K_p,i M_ii(q0)).
 
@@ -77,7 +83,7 @@ from ftqp.robot import Robot
 #: τ is τ/1e10 and its coupling into the free joints' accelerations ~1e-10 relative
 HOLD_ARMATURE = 1e10
 #: default servo bandwidth: closed-loop natural frequency of every joint, Hz
-BANDWIDTH_HZ = 30.0
+BANDWIDTH_HZ = 50.0
 #: default servo damping ratio
 DAMPING_RATIO = 1.0
 #: default physics step, s
@@ -391,6 +397,10 @@ class MujocoPlant(Plant):
     ``kp``, ``kd``: None (the defaults: `bandwidth` Hz, `damping_ratio`, scaled by each joint's
     inertia at the reset configuration), a scalar or one value per joint (N m/rad, N m s/rad;
     N/m, N s/m for slides). The gains are fixed at :meth:`reset`.
+
+    Copies (``copy.deepcopy``) and pickles are rebuilt from the constructor arguments and carry
+    the state (:meth:`snapshot`): a copy continues exactly as the original would, on its own
+    model and ``MjData``.
     """
 
     def __init__(
@@ -413,6 +423,9 @@ class MujocoPlant(Plant):
             if not math.isfinite(float(v)) or float(v) <= 0.0:
                 raise InputError(f"servo {name} must be positive and finite, got {v!r}")
         self.robot = robot
+        self._args = dict(
+            timestep=timestep, kp=kp, kd=kd, bandwidth=bandwidth, damping_ratio=damping_ratio, joint_limits=joint_limits
+        )
         m = copy.deepcopy(robot.model)
         m.opt.timestep = timestep
         m.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -463,6 +476,11 @@ class MujocoPlant(Plant):
             self._ptr[slot] = arr.ctypes.data
         self._keep = list(slots.values())
         self._ready = False
+
+    def __reduce__(self):
+        # Rebuild from the constructor arguments, then restore the state: the address table of the
+        # servo kernel (raw pointers into this plant's buffers) must never be copied.
+        return (_rebuild_mujoco, (self.robot, self._args, self.snapshot() if self._ready else None))
 
     def _gain(self, g, name: str) -> np.ndarray | None:
         if g is None:
@@ -671,6 +689,13 @@ class MujocoPlant(Plant):
         if quiet_since is not None and run >= quiet_steps:
             return quiet_since - f.time
         return None
+
+
+def _rebuild_mujoco(robot: Robot, args: dict, snap: MujocoState | None) -> MujocoPlant:
+    plant = MujocoPlant(robot, **args)
+    if snap is not None:
+        plant.restore(snap)
+    return plant
 
 
 #: plant types by name (the ``plant: {type: ...}`` of a run config)

@@ -552,3 +552,59 @@ def test_bench_physics_smoke(capsys, tmp_path):
     assert "steps and repeat must be >= 1" in capsys.readouterr().err
     with pytest.raises(ftqp.InputError):
         bench_physics([str(PLANAR3)], repeat=0)
+
+
+def _closed_loop(config: Path, plant_type: str) -> float:
+    """The run loop with a plant: the controller reads the measured q, its rate drives the plant and
+    the servo reference integrates it, q_ref ← q_ref + dt·q̇ (from q0); the largest task error."""
+    from ftqp.config import build
+
+    setup = build(config)
+    ctrl, dt = setup.controller, setup.config.dt
+    plant = PLANTS[plant_type](setup.robot)
+    plant.reset(setup.q0)
+    q_ref = setup.q0.copy()
+    worst = 0.0
+    for k in range(round(setup.path.duration / dt) + 1):
+        qd = np.asarray(ctrl.step(plant.q, k * dt), dtype=float)
+        worst = max(worst, float(ctrl.info.task_error))
+        plant.advance(q_ref, qd, dt)
+        q_ref = q_ref + dt * qd
+    return worst
+
+
+@pytest.mark.parametrize("name", ["fig6", "fig8", "fig10_T3.25"])
+def test_closed_loop_physics_tracks_like_the_kinematic_run(name):
+    """Issue 8's bound with the default servo, from rest: the physics run's largest task error is at
+    most twice the kinematic run's or 1e-3 m (fig6 and fig8 jump from rest into a constant-velocity
+    path: the servo's start transient is what the default bandwidth is chosen for)."""
+    config = ROOT / "configs" / f"{name}.yaml"
+    kinematic = _closed_loop(config, "kinematic")
+    physics = _closed_loop(config, "mujoco")
+    assert physics <= max(2 * kinematic, 1e-3), (kinematic, physics)
+    assert physics != kinematic
+
+
+def test_copies_and_pickles_continue_alike_on_their_own_buffers(robots):
+    import copy
+    import pickle
+
+    robot = robots["planar3"]
+    plant = MujocoPlant(robot, kp=[500.0, 300.0, 100.0])
+    plant.reset([0.3, 0.2, 0.1])
+    plant.advance([0.3, 0.2, 0.1], [0.1, 0.1, 0.1], 0.05)
+    plant.fail("q3", damping=0.5)
+    copies = [copy.deepcopy(plant), pickle.loads(pickle.dumps(plant))]
+    for c in copies:
+        assert c.data is not plant.data and c._ptr[0] != plant._ptr[0]
+        np.testing.assert_array_equal(c.kp, plant.kp)
+        assert set(c.failures) == {"q3"}
+    plant.advance([0.3, 0.2, 0.1], [0.1, 0.1, 0.1], 0.2)
+    for c in copies:
+        c.advance([0.3, 0.2, 0.1], [0.1, 0.1, 0.1], 0.2)
+        np.testing.assert_array_equal(c.q, plant.q)
+    copies[0].advance([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.1)  # moving a copy leaves the original alone
+    np.testing.assert_array_equal(copies[1].q, plant.q)
+    fresh = copy.deepcopy(MujocoPlant(robot))  # never reset: still needs a reset
+    with pytest.raises(ftqp.InputError, match="reset"):
+        fresh.advance([0, 0, 0], [0, 0, 0], 0.01)
