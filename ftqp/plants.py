@@ -61,8 +61,10 @@ other joint (the ``hold`` response: rigid, not servoed). A lock is two things:
    :meth:`advance` and every 50 steps of :meth:`settle` (:func:`pin`), which removes the
    ~1e-8 rad/s² drift the finite armature leaves.
 
-The per-physics-step work (:meth:`MujocoPlant._steps`) allocates nothing: every array is
-preallocated and every numpy call writes into its ``out``.
+The per-physics-step work (:meth:`MujocoPlant._steps`) allocates nothing: ``mj_step1``, one
+compiled call (:func:`ftqp.kernels.servo_into`, reading and writing preallocated buffers through
+an address table) and ``mj_step2``, names bound once per control period. ``python -m
+ftqp.bench.physics`` times it.
 """
 
 from __future__ import annotations
