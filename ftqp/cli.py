@@ -11,6 +11,7 @@ import json
 import logging
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -42,11 +43,44 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def _robot_options(args) -> dict:
+    """load_robot keyword arguments from ``--base`` and ``--compiler KEY=VALUE,...``."""
+    from ftqp.schema import load_yaml_text
+
+    opts: dict = {}
+    if getattr(args, "base", None):
+        opts["base"] = args.base
+    if getattr(args, "compiler", None):
+        comp = {}
+        for item in args.compiler.split(","):
+            key, sep, value = item.partition("=")
+            if not sep or not key.strip():
+                raise InputError(f"--compiler takes KEY=VALUE[,KEY=VALUE], e.g. balanceinertia=true; got '{item}'")
+            comp[key.strip()] = load_yaml_text(value.strip())
+        opts["compiler"] = comp
+    return opts
+
+
+def _add_robot_options(p) -> None:
+    p.add_argument(
+        "--base",
+        choices=["fixed"],
+        default=None,
+        help="fixed: weld the root to the world (needed for a URDF of a floating-base robot)",
+    )
+    p.add_argument(
+        "--compiler",
+        default=None,
+        metavar="KEY=VALUE,...",
+        help="URDF: MuJoCo compiler options, e.g. balanceinertia=true,boundmass=1e-4,boundinertia=1e-6",
+    )
+
+
 def cmd_measure(args) -> int:
     from ftqp import jointwise, load_robot
     from ftqp.weights import criterion, weights_matrix
 
-    robot = load_robot(args.robot)
+    robot = load_robot(args.robot, **_robot_options(args))
     q = robot.check_q(_floats(args.q, "--q"), "--q")
     jw = jointwise(robot, q)
     W = None
@@ -177,14 +211,14 @@ def cmd_failure(args) -> int:
         import json
         from pathlib import Path
 
-        from ftqp.config import load_config
+        from ftqp.config import load_config, load_config_robot
 
         run_dir = Path(args.run)
         summary_path, csv_path = run_dir / "summary.json", run_dir / "trajectory.csv"
         if not summary_path.exists() or not csv_path.exists():
             raise InputError(f"{run_dir} has no summary.json and trajectory.csv (make it with ftqp run)")
         summary = json.loads(summary_path.read_text())
-        robot = load_robot(load_config(summary["config"]).robot_path)
+        robot = load_config_robot(load_config(summary["config"]))
         with csv_path.open() as fh:
             rows = list(csv.DictReader(fh))
         picks = np.unique(np.linspace(0, len(rows) - 1, args.samples).round().astype(int))
@@ -193,7 +227,7 @@ def cmd_failure(args) -> int:
             for k in picks
         ]
     else:
-        robot = load_robot(args.robot)
+        robot = load_robot(args.robot, **_robot_options(args))
         if args.q is None:
             raise InputError("--q is needed with a robot file")
         states = [(float("nan"), float("nan"), robot.check_q(_floats(args.q, "--q"), "--q"))]
@@ -245,27 +279,62 @@ def cmd_failure(args) -> int:
     return 0
 
 
+def _caps_text(summary: dict) -> str:
+    caps, src = summary.get("rate_caps"), summary.get("rate_cap_source")
+    if caps is None:
+        return {"none": "none (rate_cap: none)", "unknown": "none known"}.get(src, "none")
+    known = sorted({c for c in caps if c is not None})
+    vals = "/".join(f"{c:.4g}" for c in known) if known else "none"
+    return f"{vals} ({'velocity limits' if src == 'model' else 'config'})"
+
+
+_VERDICT_STYLE = {"ok": "bold green", "degraded": "bold yellow", "failed": "bold red"}
+
+
+def print_verdict(summary: dict, con: Console | None = None) -> None:
+    """The verdict of a run and its reasons (the last lines ``ftqp run`` prints)."""
+    con = con or console
+    v = summary.get("verdict") or "failed"
+    con.print(f"verdict: [{_VERDICT_STYLE.get(v, 'bold')}]{v}[/]", highlight=False)
+    for reason in summary.get("verdict_reasons") or []:  # one line each, never wrapped
+        con.print(f"  - {escape(reason)}", highlight=False, soft_wrap=True)
+
+
 def cmd_run(args) -> int:
+    """Exit status: 0 for a run whose verdict is ok or degraded, 1 for failed (also a run that
+    stopped on an error mid-run), 2 for input errors, 130 when interrupted."""
+    from ftqp.errors import RunFailed
     from ftqp.runner import default_out, run
 
     out = args.out or default_out(args.config)
     started = time.time()
 
-    def partial() -> bool:  # did this run write a summary before it stopped?
+    def partial() -> dict | None:  # the summary this run wrote before it stopped, if any
         f = Path(out) / "summary.json"
-        return f.exists() and f.stat().st_mtime >= started - 1.0
+        if not (f.exists() and f.stat().st_mtime >= started - 1.0):
+            return None
+        try:
+            return json.loads(f.read_text())
+        except (OSError, ValueError):
+            return {}
 
     try:
         summary = run(args.config, out, horizon=args.horizon, progress=not args.no_progress)
     except KeyboardInterrupt:
-        if partial():
+        done = partial()
+        if done is not None:
             err_console.print(f"[yellow]interrupted[/]: the steps computed so far are in {escape(str(out))}/")
+            print_verdict(done, err_console)
             return 130
         raise
-    except FtqpError:
-        if partial():
-            err_console.print(f"partial results (completed: false) in {escape(str(out))}/", highlight=False)
-        raise
+    except FtqpError as exc:
+        done = partial()
+        if done is None:
+            raise
+        err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
+        err_console.print(f"partial results (completed: false) in {escape(str(out))}/", highlight=False)
+        print_verdict(done, err_console)
+        return 1 if isinstance(exc, RunFailed) else 2
     table = Table(
         title=f"ftqp run {summary['name']}: {summary['robot']}, {summary['steps']} steps of {summary['dt']} s"
     )
@@ -276,7 +345,17 @@ def cmd_run(args) -> int:
         ("mean normalised criterion", f"{summary['mean_normalized_criterion']:.2%}"),
         ("peak joint rate (rad/s)", f"{summary['peak_joint_rate']:.4g} ({summary['peak_joint_rate_at']['joint']})"),
         ("peak joint-rate norm (rad/s)", f"{summary['peak_joint_rate_norm']:.4g}"),
-        ("max task error", f"{summary['max_task_error']:.3g}"),
+        *(
+            [("max position error (m)", f"{summary['max_position_error']:.3g}")]
+            if summary.get("max_position_error") is not None
+            else []
+        ),
+        *(
+            [("max rotation error (rad)", f"{summary['max_rotation_error']:.3g}")]
+            if summary.get("max_rotation_error") is not None
+            else []
+        ),
+        ("rate caps (rad/s)", _caps_text(summary)),
         ("infeasible steps (s < 1)", str(summary["infeasible_steps"])),
         *(
             [("solver failures (arm held still)", str(summary["solver_failures"]))]
@@ -297,7 +376,8 @@ def cmd_run(args) -> int:
     if summary.get("paper"):
         console.print(f"[dim]paper:[/] {escape(summary['paper'])}", highlight=False)
     console.print(f"wrote {escape(str(out))}/: " + ", ".join(Path(f).name for f in summary["files"].values()))
-    return 0
+    print_verdict(summary)
+    return 1 if summary.get("verdict") == "failed" else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -314,6 +394,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--json", action="store_true", help="print JSON with keys g, dg, mii, dmii, a, da, swing, dswing")
     m.add_argument("--weights", help="also print f = kᵀWk: normalized | identity | focus:NAME[,NAME]")
     m.add_argument("--kind", default="torque", choices=["torque", "acceleration", "swing"])
+    _add_robot_options(m)
     m.set_defaults(func=cmd_measure)
 
     f = sub.add_parser("figure", help="make one of the paper's figures")
@@ -369,6 +450,7 @@ def build_parser() -> argparse.ArgumentParser:
     fl.add_argument("--run", default=None, help="a folder written by ftqp run: sample its trajectory")
     fl.add_argument("--joint", default=None, help="failed joint(s), comma separated (default: every revolute joint)")
     fl.add_argument("--samples", type=_positive_int, default=11, help="--run: configurations sampled along the path")
+    _add_robot_options(fl)
     fl.set_defaults(func=cmd_failure)
 
     r = sub.add_parser("run", help="run a config in closed loop: trajectory.csv, summary.json, plots")
@@ -404,6 +486,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=logging.DEBUG if args.debug else logging.WARNING, format="%(levelname)s %(name)s: %(message)s"
+    )
+    # warnings (mimic joints welded, tendons ignored, ...) as one line each, not Python's file:line form
+    warnings.showwarning = lambda message, category, *rest, **kw: err_console.print(
+        f"[yellow]warning:[/] {escape(str(message))}", highlight=False
     )
     try:
         return int(args.func(args) or 0)
