@@ -335,6 +335,9 @@ def test_locked_joint_stops_and_stays_while_the_others_track(robots):
     assert plant.model.dof_armature[3] == HOLD_ARMATURE
     err = np.abs(plant.q - q_ref)[free]
     assert np.max(err) < 2e-3  # the servoed joints still follow their references
+    t = plant.time
+    assert plant.settle("joint4", window=0.2) == pytest.approx(t - plant.failures["joint4"].time, abs=1e-9)
+    assert plant.time == pytest.approx(t + 0.2, abs=1e-9)  # still from the call on, for the window
 
 
 def test_hold_others_stops_a_moving_arm_and_only_the_failed_joint_moves(robots):
