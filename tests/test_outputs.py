@@ -403,6 +403,22 @@ def test_bench_json_is_strict(tmp_path):
     strict_load(Path(res["files"]["json"]))
 
 
+def test_every_json_writer_in_ftqp_is_strict():
+    """Each json.dump(s) call in the package says allow_nan=False, or goes through ftqp.strictjson."""
+    loose = []
+    for f in sorted((ROOT / "ftqp").rglob("*.py")):
+        if f.name == "strictjson.py":
+            continue
+        for m in re.finditer(r"\bjson\.dumps?\(", src := f.read_text()):
+            depth, i = 1, m.end()
+            while depth and i < len(src):
+                depth += {"(": 1, ")": -1}.get(src[i], 0)
+                i += 1
+            if "allow_nan=False" not in src[m.end() : i]:
+                loose.append(f"{f.relative_to(ROOT)}:{src.count(chr(10), 0, m.start()) + 1}")
+    assert loose == [], f"JSON written without allow_nan=False: {loose}"
+
+
 def test_cli_measure_json_is_strict(capsys):
     assert main(["measure", str(ROOT / "configs/robots/planar3.yaml"), "--q", "0.3,0.2,-0.5", "--json"]) == 0
     out = capsys.readouterr().out

@@ -19,12 +19,12 @@ repeat times every contender once); medians per call; ratios from the same run.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
+from ftqp import strictjson
 from ftqp.provenance import host, machine, machine_line
 
 SIZES = (6, 10, 14, 20, 26, 32, 38, 44)
@@ -239,7 +239,7 @@ def main(argv=None) -> int:
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "gdof.md").write_text(text + "\n")
-        (args.out / "gdof.json").write_text(json.dumps(result, indent=2) + "\n")
+        (args.out / "gdof.json").write_text(strictjson.dumps(result, indent=2) + "\n")  # NaN/inf: null
     return 0
 
 

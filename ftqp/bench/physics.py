@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import gc
-import json
 import statistics
 import sys
 import time
@@ -27,6 +26,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from ftqp import strictjson
 from ftqp.bench.measures import shipped_robots
 from ftqp.errors import FtqpError, InputError
 from ftqp.plants import MujocoPlant
@@ -162,7 +162,7 @@ def main(argv=None) -> int:
         return 2
     print(format_markdown(result))
     if args.json:
-        args.json.write_text(json.dumps(result, indent=2) + "\n")
+        args.json.write_text(strictjson.dumps(result, indent=2) + "\n")  # NaN/inf: null
     return 0
 
 
