@@ -1,5 +1,9 @@
 """ftqp: fault-tolerant control of kinematically redundant arms (English & Maciejewski 1998) by QP."""
 
+# First, before anything below imports numba: its cache goes to a per-user folder, not the package.
+import ftqp._numba_cache  # noqa: F401  (sets NUMBA_CACHE_DIR on import)
+
+# isort: split
 from ftqp.errors import ConfigError, FtqpError, InputError, InvalidFrame, RobotError, WeightsError
 from ftqp.measures import Jointwise, JointwiseBatch, jointwise, jointwise_batch
 from ftqp.robot import Robot, load_robot

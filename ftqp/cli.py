@@ -1,4 +1,4 @@
-"""Command line: ``ftqp measure``, ``ftqp figure``, ``ftqp bench``, ``ftqp run``.
+"""Command line: ``ftqp measure``, ``ftqp figure``, ``ftqp bench``, ``ftqp run``, ``ftqp configs``.
 
 A thin layer over the library: parses arguments, configures logging and progress display, and
 turns every ftqp error into one clear line (never a bare traceback; ``--debug`` shows it).
@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 import time
 from pathlib import Path
@@ -20,8 +21,57 @@ from rich.table import Table
 
 from ftqp.errors import FtqpError, InputError
 
-console = Console()
-err_console = Console(stderr=True)
+#: columns of the tables and text when the output is not a terminal and COLUMNS is not set
+PIPE_WIDTH = 100
+
+
+def _width(stream) -> int | None:
+    """None (rich takes the terminal's width, or COLUMNS) on a terminal or with COLUMNS set; else
+    :data:`PIPE_WIDTH`."""
+    tty = getattr(stream, "isatty", None)
+    return None if os.environ.get("COLUMNS") or (tty is not None and tty()) else PIPE_WIDTH
+
+
+console = Console(width=_width(sys.stdout))
+err_console = Console(stderr=True, width=_width(sys.stderr))
+
+
+def _print_table(table: Table, **kwargs) -> None:
+    """Print `table` within the console width without cutting anything.
+
+    A table wider than the console gets fixed column widths: each column at least as wide as its
+    longest word (numbers never break; headers wrap at spaces), the rest of the width shared in
+    proportion to what each column would need on one line. When even the longest words do not
+    fit, the table first drops its outer border and edge padding, then its cell padding; a cell
+    still too wide then wraps (overflow "fold") rather than being cut with an ellipsis."""
+    from rich.cells import cell_len
+
+    cols = table.columns
+    texts = [[str(col.header), *(str(c) for c in col.cells)] for col in cols]
+    longest_word = [max((cell_len(w) for t in ts for w in t.split()), default=1) for ts in texts]
+    one_line = [max((cell_len(t) for t in ts), default=1) for ts in texts]
+
+    def overhead() -> int:
+        _, right, _, left = table.padding
+        n = len(cols)
+        borders = 0 if table.box is None else (n + 1 if table.show_edge else n - 1)
+        return borders + n * (left + right) - (0 if table.pad_edge else left + right)
+
+    width = console.width
+    if sum(one_line) + overhead() > width:
+        if sum(longest_word) + overhead() > width:
+            table.show_edge = False
+            table.pad_edge = False
+        if sum(longest_word) + overhead() > width:
+            table.padding = (0, 0)
+        spare = width - overhead() - sum(longest_word)
+        want = [w1 - w0 for w0, w1 in zip(longest_word, one_line)]
+        if spare >= 0 and sum(want) > 0:
+            for col, w0, d in zip(cols, longest_word, want):
+                col.width = w0 + min(d, spare * d // sum(want))
+    for col in cols:
+        col.overflow = "fold"
+    console.print(table, **kwargs)
 
 
 def _floats(text: str, what: str) -> np.ndarray:
@@ -82,7 +132,7 @@ def cmd_measure(args) -> int:
             f"{jw.a[i]:.6g}",
             f"{jw.swing[i]:.6g}",
         )
-    console.print(table)
+    _print_table(table)
     console.print(escape("Jacobians dX[i, j] = ∂X_i/∂q_j are in --json (dg, dmii, da, dswing)."))
     if W is not None:
         k, dk = jw.measure(args.kind)
@@ -200,10 +250,10 @@ def cmd_failure(args) -> int:
         "x (m)",
         "joint",
         "a_i (22)",
-        "sim. first acc.",
+        "sim. a",
         "swing (38-39)",
-        "sim. displacement",
-        "end effector moved (m)",
+        "sim. θ",
+        "ee moved (m)",
         "settled",
     ):
         table.add_column(col, justify="right")
@@ -218,7 +268,7 @@ def cmd_failure(args) -> int:
                 f"{t:.2f}", f"{x:.3f}", name, f"{jw.a[i]:.4g}", f"{res.first_acceleration:.4g}", f"{jw.swing[i]:.4g}",
                 f"{res.displacement:.4g}", f"{res.ee_displacement:.3g}", "yes" if res.settled else f"no ({res.time:.0f} s)",
             )  # fmt: skip
-    console.print(table)
+    _print_table(table)
     console.print(
         "a: first acceleration (rad/s²), θ: settled displacement (rad), predicted by the measures and simulated; "
         "ee moved: how far the end effector ends up (m)"
@@ -275,27 +325,70 @@ def cmd_run(args) -> int:
         rows.append((f"peak |τ| {name} (inverse dynamics)", f"{v:.4g}"))
     for r in rows:
         table.add_row(*r)
-    console.print(table)
+    _print_table(table)
     if summary.get("paper"):
         console.print(f"[dim]paper:[/] {escape(summary['paper'])}", highlight=False)
     console.print(f"wrote {escape(str(out))}/: " + ", ".join(Path(f).name for f in summary["files"].values()))
     return 0
 
 
+def cmd_configs(args) -> int:
+    from ftqp import shipped
+
+    rows = shipped.describe_configs()
+    if not rows:
+        raise InputError("this installation has no shipped configs (no configs/ folder found)")
+    table = Table(title=f"shipped run configs ({shipped.configs_dir()})")
+    table.add_column("name")
+    table.add_column("description")
+    for name, description, _ in rows:
+        table.add_row(name, description)
+    _print_table(table, highlight=False)
+    console.print(f"robots: {', '.join(shipped.robot_files())} (in {shipped.robots_dir()})", highlight=False)
+    console.print(
+        "run one with: ftqp run NAME (e.g. ftqp run fig5); a robot by name: ftqp measure planar3 --q 0,0,0",
+        highlight=False,
+    )
+    return 0
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows "(default: ...)" after an option's help when it has a real default (not None or
+    False) that the help text does not already state."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if action.default in (None, False, argparse.SUPPRESS) or "default" in text or action.option_strings == []:
+            return text
+        return super()._get_help_string(action)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="ftqp",
         description="Fault-tolerant control of redundant arms (English & Maciejewski 1998) by QP.",
+        epilog="Shipped configs and robots can be named instead of given as files: ftqp run fig5, "
+        "ftqp measure planar3 --q 0,0,0 (a file that exists wins); ftqp configs lists them.",
+        formatter_class=_HelpFormatter,
     )
     p.add_argument("--debug", action="store_true", help="show full tracebacks and debug logs")
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, help="ftqp COMMAND --help shows its options")
 
     m = sub.add_parser("measure", help="jointwise measures and Jacobians of a robot at a configuration")
-    m.add_argument("robot", help="robot file: DH .yaml, MJCF .xml or .urdf")
+    m.add_argument(
+        "robot",
+        help="robot file (DH .yaml, MJCF .xml or .urdf), a shipped robot's name (planar3, k1207i, panda) "
+        "or example-robot-data:NAME",
+    )
     m.add_argument("--q", required=True, help="joint values, comma separated (rad / m), e.g. 0.3,0.2,-0.5")
     m.add_argument("--json", action="store_true", help="print JSON with keys g, dg, mii, dmii, a, da, swing, dswing")
     m.add_argument("--weights", help="also print f = kᵀWk: normalized | identity | focus:NAME[,NAME]")
-    m.add_argument("--kind", default="torque", choices=["torque", "acceleration", "swing"])
+    m.add_argument(
+        "--kind",
+        default="torque",
+        choices=["torque", "acceleration", "swing"],
+        help="which measure k the criterion f = kᵀWk of --weights uses",
+    )
     m.set_defaults(func=cmd_measure)
 
     f = sub.add_parser("figure", help="make one of the paper's figures")
@@ -307,9 +400,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     f.add_argument("--configs", default="configs", help="fig10: folder of the run configs")
     f.add_argument("--results", default="results", help="fig10: folder of the run results")
-    f.add_argument("--robot", default="configs/robots/planar3.yaml")
-    f.add_argument("--target", default="0.6,-1.9")
-    f.add_argument("--out", default="docs/fig4.png")
+    f.add_argument("--robot", default="planar3", help="fig4: the planar robot (file or shipped name)")
+    f.add_argument("--target", default="0.6,-1.9", help="fig4: hand position x,y in m whose self-motion is drawn")
+    f.add_argument("--out", default="docs/fig4.png", help="image file to write (fig10: docs/fig10_12.png)")
     f.set_defaults(func=cmd_figure)
 
     b = sub.add_parser("bench", help="benchmarks (medians and ratios, with the machine)")
@@ -320,10 +413,14 @@ def build_parser() -> argparse.ArgumentParser:
         "compare: run configs under every controller and solver",
     )
     b.add_argument(
-        "targets", nargs="*", help="robot files (measures, step; default: the 7-DOF arms) or run configs (compare)"
+        "targets",
+        nargs="*",
+        help="robot files or shipped names (measures, step; default: k1207i panda) or run configs (compare)",
     )
     b.add_argument("--repeat", type=_positive_int, default=7, help="timing repeats (median reported)")
-    b.add_argument("--number", type=_positive_int, default=None, help="calls per repeat (measures 2000, step 300)")
+    b.add_argument(
+        "--number", type=_positive_int, default=None, help="calls per repeat (default: measures 2000, step 300)"
+    )
     b.add_argument("--solvers", default=None, help="comma-separated QP solvers (default: every installed one)")
     b.add_argument("--horizon", type=float, default=None, help="compare: seconds of each run (default: full)")
     b.add_argument(
@@ -332,19 +429,26 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="step: joint-rate cap in rad/s (default 1.0; lower it to press on the bounds)",
     )
-    b.add_argument("--out", default=None, help="write Markdown + JSON into this folder")
+    b.add_argument(
+        "--out",
+        default=None,
+        help="write Markdown + JSON into this folder (default: measures, step print only; "
+        "compare writes results/bench-compare)",
+    )
     b.set_defaults(func=cmd_bench)
 
     fl = sub.add_parser("failure", help="simulate free-swinging failures in MuJoCo (at q, or along a run)")
-    fl.add_argument("robot", nargs="?", default=None, help="robot file (with --q)")
-    fl.add_argument("--q", default=None, help="joint values, comma separated")
+    fl.add_argument("robot", nargs="?", default=None, help="robot file or shipped robot name (with --q)")
+    fl.add_argument("--q", default=None, help="joint values, comma separated (rad / m)")
     fl.add_argument("--run", default=None, help="a folder written by ftqp run: sample its trajectory")
     fl.add_argument("--joint", default=None, help="failed joint(s), comma separated (default: every revolute joint)")
     fl.add_argument("--samples", type=_positive_int, default=11, help="--run: configurations sampled along the path")
     fl.set_defaults(func=cmd_failure)
 
     r = sub.add_parser("run", help="run a config in closed loop: trajectory.csv, summary.json, plots")
-    r.add_argument("config", help="run config (YAML), e.g. configs/fig5.yaml")
+    r.add_argument(
+        "config", help="run config (YAML file) or a shipped config's name, e.g. fig5 (ftqp configs lists them)"
+    )
     r.add_argument("--out", default=None, help="output folder (default: results/<config stem>/)")
     r.add_argument(
         "--horizon", type=float, default=None, help="seconds to run (default: the config's, else the path duration)"
@@ -353,6 +457,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)"
     )
     r.set_defaults(func=cmd_run)
+
+    c = sub.add_parser("configs", help="list the shipped run configs and robots (usable by name)")
+    c.set_defaults(func=cmd_configs)
+
+    for sp in sub.choices.values():
+        sp.formatter_class = _HelpFormatter
     return p
 
 

@@ -34,6 +34,7 @@ from ftqp.kinematics import FrameTask
 from ftqp.measures import jointwise_batch
 from ftqp.robot import Robot, load_robot
 from ftqp.schema import Strict, config_error, finite_validator, read_yaml
+from ftqp.shipped import resolve_config
 from ftqp.tasks import Path3, TaskSpec, load_task, parse_task, path_from_spec
 
 
@@ -199,10 +200,9 @@ def parse_config(raw: Any, file: Path | str | None = None, base: Path | None = N
 
 
 def load_config(path: str | Path) -> RunConfig:
-    """Read and validate a run config; the robot and task paths resolve against its folder."""
-    path = Path(path)
-    if not path.exists():
-        raise ConfigError("run config file does not exist", file=path)
+    """Read and validate a run config (a file, or the name of a shipped config such as ``fig5``:
+    :func:`ftqp.shipped.resolve_config`); the robot and task paths resolve against its folder."""
+    path = resolve_config(path)
     return parse_config(read_yaml(path, "run config"), path, path.resolve().parent)
 
 

@@ -19,6 +19,7 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+# cache=True: compiled code goes to NUMBA_CACHE_DIR, which ftqp/_numba_cache.py points at a per-user folder
 _OPTS = dict(cache=True, fastmath=False, nogil=True)
 
 HINGE = 0

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from ftqp.errors import ConfigError, FtqpError, InputError, InvalidFrame, RobotError
+from ftqp.shipped import resolve_robot
 
 HINGE = 0
 SLIDE = 1
@@ -204,6 +205,7 @@ def _strip_urdf_meshes(text: str) -> str:
 
 def load_robot(path: str | Path, *, ee_frame: str | None = None, armature: bool = False) -> Robot:
     """Load a robot from a DH YAML (``.yaml``/``.yml``), MJCF (``.xml``) or URDF (``.urdf``) file,
+    the name of a shipped robot (``"planar3"``, ``"k1207i"``, ``"panda"``; a path that exists wins),
     or ``"example-robot-data:<name>"`` for a URDF of the optional example-robot-data package.
 
     Gravity is whatever the model says (DH: its ``gravity`` key; MJCF: ``<option gravity>``;
@@ -218,9 +220,7 @@ def load_robot(path: str | Path, *, ee_frame: str | None = None, armature: bool 
 
     if isinstance(path, str) and path.startswith(ERD_PREFIX):
         return load_robot(example_robot_data_urdf(path[len(ERD_PREFIX) :]), ee_frame=ee_frame, armature=armature)
-    path = Path(path)
-    if not path.exists():
-        raise ConfigError("robot file does not exist", file=path)
+    path = Path(resolve_robot(path))  # a file, or a shipped robot's name ("planar3", "k1207i", "panda")
     suffix = path.suffix.lower()
     try:
         if suffix in (".yaml", ".yml"):

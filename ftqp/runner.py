@@ -221,6 +221,7 @@ def run(
     if horizon is not None and not (math.isfinite(horizon) and horizon > 0):
         raise InputError(f"horizon must be a number of seconds > 0, got {horizon}")
     cfg = load_config(config_path)
+    config_path = cfg.source or config_path  # a shipped config's name ("fig5") -> its file
     setup = build(cfg)
     T = float(horizon if horizon is not None else (cfg.horizon if cfg.horizon is not None else setup.path.duration))
     out_dir = Path(out) if out is not None else default_out(config_path)

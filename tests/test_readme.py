@@ -1,11 +1,13 @@
-"""The README's front door stays true: its test command is the one CI runs, its commands exist."""
+"""The README's front door stays true: CI runs its quick start verbatim, its commands exist."""
 
 from __future__ import annotations
 
 import re
+import subprocess
 from pathlib import Path
 
 from ftqp.cli import build_parser
+from ftqp.shipped import resolve_config
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
@@ -19,17 +21,26 @@ def _quick_start() -> list[str]:
 
 
 def test_quick_start_is_exactly_two_commands():
+    """The first line makes a venv, installs ftqp and runs a shipped config (a path or a name);
+    the second is the test command."""
     lines = _quick_start()
     assert len(lines) == 2, lines
-    assert "ftqp run configs/" in lines[0] and "pip install ." in lines[0]
+    assert lines[0].startswith("python3 -m venv .venv && . .venv/bin/activate && ")
+    assert "pip install . && ftqp run " in lines[0]
     config = lines[0].split("ftqp run ", 1)[1].split()[0]
-    assert (ROOT / config).exists(), config
+    assert resolve_config(config).resolve() == (ROOT / "configs/fig5.yaml").resolve()
+    assert lines[1] == 'pip install -e ".[test,solvers]" && pytest -q'
 
 
-def test_ci_runs_the_readme_test_command():
-    test_cmd = _quick_start()[1].strip()
-    ci = (ROOT / ".ci/run").read_text().splitlines()
-    assert test_cmd in [ln.strip() for ln in ci], f"{test_cmd!r} is not a line of .ci/run"
+def test_ci_runs_the_readme_quick_start_verbatim():
+    """.ci/run runs exactly the README quick-start lines, in order (it reads them from README.md
+    with the same extraction that `--print` shows), after deleting an old .venv."""
+    proc = subprocess.run(["bash", str(ROOT / ".ci/run"), "--print"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines() == _quick_start()
+    ci = (ROOT / ".ci/run").read_text()
+    assert ci.index("rm -rf .venv") < ci.index('eval "$line"')
+    assert ci.index('eval "$line"') < ci.index("ruff check ftqp tests") < ci.index("ruff format --check ftqp tests")
 
 
 def test_readme_ftqp_commands_parse():

@@ -16,25 +16,26 @@ import numpy as np
 
 from ftqp.errors import ConfigError, InputError
 from ftqp.provenance import machine, machine_line
+from ftqp.shipped import robot_files, shipped_root
 
-#: the repository root next to the package (where ``configs/`` is in a source checkout)
-ROOT = Path(__file__).resolve().parents[2]
-#: the shipped 7-DOF arms, relative to the working directory or to :data:`ROOT`
+#: the shipped 7-DOF arms, relative to the working directory or to the shipped files' root
 DEFAULT_ROBOTS = ("configs/robots/k1207i.yaml", "configs/robots/panda.xml")
 
 
 def shipped_robots(names=DEFAULT_ROBOTS) -> list[Path]:
     """The shipped robot files `names` (relative paths): each from the working directory if it
-    is there, else from the repository root next to the package; a :class:`ConfigError` naming
-    both paths tried if a robot is in neither (``ftqp bench measures`` and ``bench step``)."""
+    is there, else from :func:`ftqp.shipped.shipped_root` (the repository root in a checkout,
+    ``ftqp/_shipped`` in an installed wheel); a :class:`ConfigError` naming the paths tried if a
+    robot is in neither (``ftqp bench measures`` and ``bench step``)."""
+    root = shipped_root()
     found = []
     for name in names:
-        tried = [Path.cwd() / name, ROOT / name]
+        tried = [Path.cwd() / name] + ([root / name] if root is not None else [])
         path = next((p for p in tried if p.is_file()), None)
         if path is None:
             raise ConfigError(
                 f"default robot not found; tried {' and '.join(map(str, tried))} "
-                "(run from the repository root or name robot files)",
+                f"(name robot files, or shipped robots by name: {', '.join(robot_files())})",
                 file=name,
             )
         found.append(path)
