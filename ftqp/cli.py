@@ -181,6 +181,7 @@ def cmd_figure(args) -> int:
     from ftqp.kinematics import FrameTask
     from ftqp.plots import figure4
     from ftqp.selfmotion import trace
+    from ftqp.shipped import configs_dir as shipped_configs_dir
     from ftqp.weights import global_max, normalized
 
     if args.name not in DEFAULT_OUT:
@@ -190,7 +191,8 @@ def cmd_figure(args) -> int:
         from ftqp.figures import figure10_12
 
         out = args.out
-        peaks = figure10_12(args.configs, args.results, out)
+        configs = args.configs or ("configs" if Path("configs").is_dir() else shipped_configs_dir())
+        peaks = figure10_12(configs, args.results, out)
         for stem, peak in peaks.items():
             console.print(f"{stem}: peak |joint-2 torque| = {peak:.3f} N m")
         console.print(f"wrote {out}")
@@ -451,7 +453,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="fig4: f_g over the self-motion, worst and best arms; "
         "fig10: K-1207i joint-2 torques of Figs. 10 and 12 (runs the configs if their results are missing)",
     )
-    f.add_argument("--configs", default="configs", help="fig10: folder of the run configs (default: configs)")
+    f.add_argument(
+        "--configs",
+        default=None,
+        help="fig10: folder of the run configs (default: ./configs if there is one, else the shipped configs)",
+    )
     f.add_argument(
         "--results",
         default="results",

@@ -282,6 +282,18 @@ def test_failure_and_bench_take_robot_names(tmp_path, capsys, monkeypatch):
     assert "planar4" in err and "k1207i, panda, planar3" in err
 
 
+def test_figure10_defaults_to_the_shipped_configs(tmp_path, capsys, monkeypatch):
+    """No configs/ in the working folder: ftqp figure fig10 takes the K-1207i configs from the
+    shipped ones (here it refuses an incomplete run, naming the shipped config that completes it)."""
+    monkeypatch.chdir(tmp_path)
+    run_dir = tmp_path / "results" / "fig9_min"
+    run_dir.mkdir(parents=True)
+    (run_dir / "summary.json").write_text('{"completed": false, "reason": "interrupted"}')
+    assert main(["figure", "fig10"]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert f"ftqp run {shipped.configs_dir() / 'fig9_min.yaml'}" in err
+
+
 # -- the wheel ----------------------------------------------------------------------------------
 
 
