@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from ftqp.errors import ConfigError, FtqpError, InputError, InvalidFrame, RobotError
+from ftqp.shipped import resolve_robot
 
 HINGE = 0
 SLIDE = 1
@@ -595,6 +596,7 @@ def load_robot(
     base: str | None = None,
 ) -> Robot:
     """Load a robot from a DH YAML (``.yaml``/``.yml``), MJCF (``.xml``) or URDF (``.urdf``) file,
+    the name of a shipped robot (``"planar3"``, ``"k1207i"``, ``"panda"``; a path that exists wins),
     or ``"example-robot-data:<name>"`` for a URDF of the optional example-robot-data package.
 
     Gravity is whatever the model says (DH: its ``gravity`` key; MJCF: ``<option gravity>``;
@@ -629,9 +631,7 @@ def load_robot(
             compiler=compiler,
             base=base,
         )
-    path = Path(path)
-    if not path.exists():
-        raise ConfigError("robot file does not exist", file=path)
+    path = Path(resolve_robot(path))  # a file, or a shipped robot's name ("planar3", "k1207i", "panda")
     if base not in (None, *BASES):
         raise InputError(f"base must be one of {', '.join(BASES)} (or None), got {base!r}")
     if base == "floating":

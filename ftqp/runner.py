@@ -332,6 +332,7 @@ def run(
     if horizon is not None and not (math.isfinite(horizon) and horizon > 0):
         raise InputError(f"horizon must be a number of seconds > 0, got {horizon}")
     cfg = load_config(config_path)
+    config_path = cfg.source or config_path  # a shipped config's name ("fig5") -> its file
     out_dir = Path(out) if out is not None else default_out(config_path)
     # locked, checked and staged before anything is computed; moved into place at the end (ftqp.outdir)
     with run_folder(out_dir) as stage:
