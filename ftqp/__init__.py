@@ -5,8 +5,8 @@ import ftqp._numba_cache  # noqa: F401  (sets NUMBA_CACHE_DIR on import)
 
 # isort: split
 from ftqp.errors import ConfigError, FtqpError, InputError, InvalidFrame, RobotError, WeightsError
-from ftqp.measures import Jointwise, JointwiseBatch, jointwise, jointwise_batch
-from ftqp.robot import Robot, load_robot
+from ftqp.measures.jointwise import Jointwise, JointwiseBatch, jointwise, jointwise_batch
+from ftqp.model.robot import Robot, load_robot
 
 __version__ = "0.1.0"
 
@@ -14,11 +14,11 @@ __version__ = "0.1.0"
 def __getattr__(name: str):
     # run-level entry points import matplotlib and the solvers: load them on first use
     if name == "run":
-        from ftqp.runner import run
+        from ftqp.experiment.runner import run
 
         return run
     if name == "controller_from_config":
-        from ftqp.config import controller_from_config
+        from ftqp.experiment.config import controller_from_config
 
         return controller_from_config
     raise AttributeError(f"module 'ftqp' has no attribute {name!r}")

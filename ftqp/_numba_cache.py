@@ -1,6 +1,6 @@
 """Where numba keeps ftqp's compiled kernels: a per-user cache folder, never the package itself.
 
-``ftqp.kernels`` compiles with ``cache=True``. Left alone, numba writes its ``.nbi``/``.nbc``
+``ftqp.measures.kernels`` compiles with ``cache=True``. Left alone, numba writes its ``.nbi``/``.nbc``
 files into ``ftqp/__pycache__`` next to the source: inside ``site-packages`` after ``pip install .``.
 A later ``pip install -e .`` removes the package's files but not those, and the leftover folder
 turns ``ftqp`` into a namespace package whose imports fail. A read-only ``site-packages`` cannot

@@ -1,7 +1,7 @@
 """Reading YAML inputs and turning pydantic validation errors into one :class:`ConfigError`.
 
-Shared by the robot (:mod:`ftqp.dh`), task (:mod:`ftqp.tasks`) and run-config
-(:mod:`ftqp.config`) schemas: every error names the file, the dotted field
+Shared by the robot (:mod:`ftqp.model.dh`), task (:mod:`ftqp.trajectory.paths`) and run-config
+(:mod:`ftqp.experiment.config`) schemas: every error names the file, the dotted field
 (``joints.2.link.mass``) and, for an unknown key, the keys allowed there.
 """
 

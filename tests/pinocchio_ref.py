@@ -1,17 +1,17 @@
 """Independent Pinocchio references for the tests (a helper module, not a test file).
 
-* :func:`pinocchio_from_mujoco` (from :mod:`ftqp.reference`, shared with ``ftqp bench measures``) rebuilds a compiled MuJoCo model of hinge and slide joints as a
+* :func:`pinocchio_from_mujoco` (from :mod:`ftqp.integrations.pinocchio`, shared with ``ftqp bench measures``) rebuilds a compiled MuJoCo model of hinge and slide joints as a
   Pinocchio model, from MuJoCo's raw model arrays only (body_pos/body_quat, jnt_pos/jnt_axis,
   body_mass/body_ipos/body_iquat/body_inertia, opt.gravity). Nothing of ftqp is used.
 * :func:`pinocchio_from_dh` builds a Pinocchio model straight from a DH dict (the schema of
-  :class:`ftqp.dh.DHRobot`), without MuJoCo: an independent check of the DH → MuJoCo
-  conversion in ``ftqp/dh.py`` as well.
+  :class:`ftqp.model.dh.DHRobot`), without MuJoCo: an independent check of the DH → MuJoCo
+  conversion in ``ftqp/model/dh.py`` as well.
 * :func:`pinocchio_from_urdf` is Pinocchio's own URDF parser (``buildModelFromXML``): an
   independent check of ftqp's URDF loading (through MuJoCo's URDF importer).
 
 All return a :class:`PinRef` whose methods take q in the robot's (MuJoCo's) joint order.
 
-The MuJoCo body/joint semantics that the rebuild reproduces are described in :mod:`ftqp.reference`.
+The MuJoCo body/joint semantics that the rebuild reproduces are described in :mod:`ftqp.integrations.pinocchio`.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ftqp.reference import PinRef, _se3, pinocchio_from_mujoco
+from ftqp.integrations.pinocchio import PinRef, _se3, pinocchio_from_mujoco
 
 __all__ = ["PinRef", "pinocchio_from_dh", "pinocchio_from_mujoco", "pinocchio_from_urdf"]
 
@@ -55,7 +55,7 @@ def _dh_const(j: dict) -> pin.SE3:
 
 
 def pinocchio_from_dh(params: dict) -> PinRef:
-    """A Pinocchio model of a DH robot dict (:class:`ftqp.dh.DHRobot` schema), in the paper's
+    """A Pinocchio model of a DH robot dict (:class:`ftqp.model.dh.DHRobot` schema), in the paper's
     convention: joint i moves about z_{i-1} of frame i-1; link i (mass, com, inertia about the
     com) and the payload are given in frame i / frame n."""
     model = pin.Model()

@@ -237,7 +237,7 @@ def _quat_mat(q) -> np.ndarray:
 
 def pinocchio_general(m: mujoco.MjModel):
     """A Pinocchio model of `m` rebuilt from MuJoCo's raw arrays (body_pos/quat, jnt_pos/axis,
-    body mass/ipos/iquat/inertia, gravity), the semantics of :mod:`ftqp.reference` extended to
+    body mass/ipos/iquat/inertia, gravity), the semantics of :mod:`ftqp.integrations.pinocchio` extended to
     ball joints (``JointModelSpherical`` at the anchor: MuJoCo maps a body B to
     B·T(p)·R(quat)·T(−p), Pinocchio's spherical joint rotates in its child frame, as MuJoCo's
     ball velocity) and free joints (``JointModelFreeFlyer`` at the world origin: MuJoCo's qpos is

@@ -3,7 +3,7 @@
 Two families, both with physical mass properties and a random gravity vector:
 
 * :func:`random_dh_params` / :func:`random_dh_robot`: serial arms written as DH YAML files
-  (schema :class:`ftqp.dh.DHRobot`), revolute and prismatic joints mixed, optional payload;
+  (schema :class:`ftqp.model.dh.DHRobot`), revolute and prismatic joints mixed, optional payload;
 * :func:`random_tree_xml` / :func:`random_tree_robot`: branched MJCF trees of hinge and slide
   joints with random axes and anchors, bodies with random ``pos``/``quat``, explicit
   ``<inertial fullinertia>``, some bodies carrying two joints and some none (welded to
@@ -31,7 +31,7 @@ import pytest
 import yaml
 
 import ftqp
-from ftqp.robot import Robot, robot_from_xml
+from ftqp.model.robot import Robot, robot_from_xml
 
 G0 = 9.81
 
@@ -189,7 +189,7 @@ def random_dh_params(
     snap_prob: float = 0.3,
     name: str = "random_dh",
 ) -> dict:
-    """A random serial DH robot as a dict following :class:`ftqp.dh.DHRobot`.
+    """A random serial DH robot as a dict following :class:`ftqp.model.dh.DHRobot`.
 
     n: joints (default uniform 2..12). Each joint is prismatic with probability
     `prismatic_prob`; a, d in ±0.6 m, alpha, theta in ±π, with probability `snap_prob` each of

@@ -9,7 +9,7 @@ import io
 import pytest
 from rich.console import Console
 
-import ftqp.cli as cli
+import ftqp.cli.main as cli
 
 
 def _parsers() -> dict[str, argparse.ArgumentParser]:

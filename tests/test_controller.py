@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 import ftqp
-from ftqp.controllers import ControllerParams, MeasureTerm, make_controller
-from ftqp.kinematics import FrameTask
-from ftqp.selfmotion import trace
-from ftqp.solvers import SolverNotFound, available_solvers
-from ftqp.weights import focus, normalized
+from ftqp.control.controllers import ControllerParams, MeasureTerm, make_controller
+from ftqp.control.selfmotion import trace
+from ftqp.measures.weights import focus, normalized
+from ftqp.model.kinematics import FrameTask
+from ftqp.solvers.backends import SolverNotFound, available_solvers
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANAR = ROOT / "configs/robots/planar3.yaml"
@@ -251,7 +251,7 @@ K1207I = ROOT / "configs/robots/k1207i.yaml"
 def test_stuck_on_two_limits_scales_to_zero_not_an_error(solver):
     """Regression: K-1207i with s1 exactly on and e1 4.5e-13 below their upper limits (reached
     by a maximising run); the task cannot move on, the step scales (s ≈ 0), no solver fails."""
-    from ftqp.tasks import load_task, path_from_spec
+    from ftqp.trajectory.paths import load_task, path_from_spec
 
     robot = ftqp.load_robot(K1207I)
     spec = load_task(ROOT / "tasks/k1207i_line_T13.yaml")

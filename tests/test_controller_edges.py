@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 import ftqp
-from ftqp.controllers import ControllerParams, MeasureTerm, make_controller
-from ftqp.kinematics import FrameTask
-from ftqp.qp import StepQP
-from ftqp.robot import robot_from_xml
-from ftqp.weights import criterion, normalized
+from ftqp.control.controllers import ControllerParams, MeasureTerm, make_controller
+from ftqp.control.qp import StepQP
+from ftqp.measures.weights import criterion, normalized
+from ftqp.model.kinematics import FrameTask
+from ftqp.model.robot import robot_from_xml
 
 TWO_LINK = """<mujoco><option gravity="0 -9.81 0"/><worldbody>
 <body name="l1"><joint name="j1" type="hinge" axis="0 0 1"/><inertial pos="0.5 0 0" mass="1" diaginertia="0.01 0.1 0.1"/>

@@ -1,4 +1,4 @@
-"""ftqp.failure: the simulated failure agrees with the measures; the CLI samples a run."""
+"""ftqp.sim.failure: the simulated failure agrees with the measures; the CLI samples a run."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import ftqp
-from ftqp.cli import main
-from ftqp.failure import simulate_failure
-from ftqp.runner import run
+from ftqp.cli.main import main
+from ftqp.experiment.runner import run
+from ftqp.sim.failure import simulate_failure
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANAR = ROOT / "configs/robots/planar3.yaml"

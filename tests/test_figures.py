@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ftqp.figures import FIG10_12, figure10_12
+from ftqp.viz.figures import FIG10_12, figure10_12
 
 
 def test_figure10_12_from_csvs(tmp_path):

@@ -1,4 +1,4 @@
-"""General-dof measures (:mod:`ftqp.gdof`): floating bases, ball, hinge and slide joints, nq ≠ nv.
+"""General-dof measures (:mod:`ftqp.measures.general`): floating bases, ball, hinge and slide joints, nq ≠ nv.
 
 * Jacobians vs central finite differences along ``mj_integratePos`` (h = 1e-6) on 32 seeded
   random floating trees (3–15 joints, balls, hinges, slides, two-joint bodies, a massless body
@@ -34,7 +34,7 @@ from robots_random import SHIPPED, random_dh_robot, random_gravity, random_q, ra
 
 import ftqp
 from ftqp.errors import InputError, RobotError
-from ftqp.gdof import GeneralModel, check_contacts, general_model, jointwise_general
+from ftqp.measures.general import GeneralModel, check_contacts, general_model, jointwise_general
 
 H = 1e-6
 TOL_FD = 1e-6

@@ -12,8 +12,8 @@ import pytest
 import yaml
 
 import ftqp
-from ftqp.cli import main
-from ftqp.weights import check_weights, focus, normalized, weights_matrix
+from ftqp.cli.main import main
+from ftqp.measures.weights import check_weights, focus, normalized, weights_matrix
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANAR = ROOT / "configs/robots/planar3.yaml"
@@ -192,7 +192,7 @@ def test_eq46_normalized_weights(planar):
 def test_eq47_focus_and_criterion_gradient(planar):
     W = weights_matrix(planar, {"focus": ["q2"]})
     np.testing.assert_array_equal(W, np.diag([0.0, 1.0, 0.0]))
-    from ftqp.weights import criterion
+    from ftqp.measures.weights import criterion
 
     q = np.array([0.3, -1.1, 0.4])
     jw = ftqp.jointwise(planar, q)
@@ -237,7 +237,10 @@ def test_cli_errors_are_one_clear_line(capsys, argv, words):
 def test_cli_process_never_prints_a_traceback(tmp_path):
     bad = _write(tmp_path, "name: [unclosed\n")
     proc = subprocess.run(
-        [sys.executable, "-m", "ftqp.cli", "measure", str(bad), "--q", "0"], capture_output=True, text=True, timeout=120
+        [sys.executable, "-m", "ftqp.cli.main", "measure", str(bad), "--q", "0"],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and str(bad) in proc.stderr

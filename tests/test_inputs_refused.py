@@ -16,11 +16,11 @@ import pytest
 import yaml
 
 import ftqp
-from ftqp.cli import main
-from ftqp.config import RunConfig, load_config, load_config_robot, step_count
+from ftqp.cli.main import main
 from ftqp.errors import ConfigError, InvalidFrame, RobotError
-from ftqp.kinematics import FrameTask
-from ftqp.robot import FloatingBase, robot_from_xml, urdf_base
+from ftqp.experiment.config import RunConfig, load_config, load_config_robot, step_count
+from ftqp.model.kinematics import FrameTask
+from ftqp.model.robot import FloatingBase, robot_from_xml, urdf_base
 from ftqp.schema import load_yaml_text
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -108,7 +108,7 @@ def test_duplicate_key_in_a_task_file_nested_mapping(tmp_path):
         "  duration: 1.0\n  duration: 2.0\n",
     )
     with pytest.raises(ConfigError, match=r"duplicate key 'duration' at line 8.*first given at line 7") as info:
-        ftqp.tasks.load_task(task)
+        ftqp.trajectory.paths.load_task(task)
     assert str(task) in str(info.value)
 
 
@@ -425,7 +425,7 @@ def test_several_leaves_and_no_frame_named_lists_the_candidates_when_a_frame_is_
     task = {"track": ["x", "z"], "path": {"type": "line", "start": [0, 0, 1], "end": [0.1, 0, 1], "duration": 1.0}}
     cfg = _run_config(tmp_path, str(path), task=task)
     with pytest.raises(ConfigError, match=r"candidates: l2, l3") as info:
-        ftqp.config.build(cfg)
+        ftqp.experiment.config.build(cfg)
     assert info.value.field == "task.frame"
 
 

@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 
 import ftqp
-from ftqp import _numba_cache, shipped
-from ftqp.cli import main
+from ftqp import _numba_cache
+from ftqp.cli.main import main
+from ftqp.experiment import shipped
 
 ROOT = Path(__file__).resolve().parents[1]
 NUMBA_SUFFIXES = (".nbi", ".nbc")
@@ -243,7 +244,7 @@ def test_describe_configs_gives_one_line_each():
 def _cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "200"}
     return subprocess.run(
-        [sys.executable, "-m", "ftqp.cli", *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=600
+        [sys.executable, "-m", "ftqp.cli.main", *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=600
     )
 
 
@@ -333,7 +334,7 @@ def test_wheel_ships_configs_and_tasks(wheel):
         for f in (ROOT / folder).rglob("*"):
             if f.is_file() and "__pycache__" not in f.parts:
                 assert f"ftqp/_shipped/{f.relative_to(ROOT).as_posix()}" in names, f
-    assert "ftqp/shipped.py" in names and "ftqp/_numba_cache.py" in names
+    assert "ftqp/experiment/shipped.py" in names and "ftqp/_numba_cache.py" in names
     assert not any(n.endswith(NUMBA_SUFFIXES) or "__pycache__" in n for n in names)
 
 
@@ -353,8 +354,8 @@ def test_installed_wheel_finds_its_configs_read_only(wheel, tmp_path):
     shutil.rmtree(site / "bin", ignore_errors=True)
     before = _files(site)
     script = (
-        "import json, ftqp, ftqp.shipped as s\n"
-        "from ftqp.config import load_config\n"
+        "import json, ftqp, ftqp.experiment.shipped as s\n"
+        "from ftqp.experiment.config import load_config\n"
         "c = load_config('fig5')\n"
         "r = ftqp.load_robot('panda')\n"
         "print(json.dumps({'root': str(s.shipped_root()), 'config': str(c.source), 'robot': c.robot,\n"
@@ -374,7 +375,7 @@ def test_installed_wheel_finds_its_configs_read_only(wheel, tmp_path):
     assert Path(out["task"]) == shipped_dir / "tasks/horizontal_line.yaml"
     assert Path(out["panda"]) == shipped_dir / "configs/robots/panda.xml"
     listing = subprocess.run(
-        _read_only(site, [sys.executable, "-m", "ftqp.cli", "configs"]),
+        _read_only(site, [sys.executable, "-m", "ftqp.cli.main", "configs"]),
         cwd=tmp_path,
         env=env,
         capture_output=True,

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 import ftqp
-from ftqp.kinematics import FrameTask
-from ftqp.mink_task import LM_DAMPING, FaultToleranceTask
-from ftqp.robot import _strip_urdf_meshes, example_robot_data_urdf
-from ftqp.selfmotion import trace
-from ftqp.weights import normalized
+from ftqp.control.selfmotion import trace
+from ftqp.integrations.mink import LM_DAMPING, FaultToleranceTask
+from ftqp.measures.weights import normalized
+from ftqp.model.kinematics import FrameTask
+from ftqp.model.robot import _strip_urdf_meshes, example_robot_data_urdf
 
 ROOT = Path(__file__).resolve().parents[1]
 PANDA = ROOT / "configs/robots/panda.xml"

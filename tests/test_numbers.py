@@ -14,10 +14,10 @@ import pytest
 import yaml
 
 import ftqp
-from ftqp.cli import main
-from ftqp.failure import simulate_failure
-from ftqp.robot import robot_from_xml
-from ftqp.runner import run
+from ftqp.cli.main import main
+from ftqp.experiment.runner import run
+from ftqp.model.robot import robot_from_xml
+from ftqp.sim.failure import simulate_failure
 
 # --------------------------------------------------------------------------------------------
 # 1. a body with zero mass but nonzero inertia
@@ -214,7 +214,7 @@ def test_peak_torques_do_not_depend_on_dt(tmp_path, name):
 
 
 def test_velocity_jumps_of_paths():
-    from ftqp.tasks import Path3, TimeLaw
+    from ftqp.trajectory.paths import Path3, TimeLaw
 
     line = [[0, 0, 0], [1, 0, 0]]
     assert Path3(line, law=TimeLaw(4.0)).velocity_jumps() == [0.0, 4.0]
@@ -226,7 +226,7 @@ def test_velocity_jumps_of_paths():
 
 
 def test_accelerations_are_not_differenced_across_a_jump():
-    from ftqp.runner import joint_accelerations, velocity_jump_rows
+    from ftqp.experiment.runner import joint_accelerations, velocity_jump_rows
 
     dt = 0.01
     t = np.arange(6) * dt
@@ -249,7 +249,7 @@ def test_accelerations_are_not_differenced_across_a_jump():
 
 
 def _fake_runs(results: Path, summaries: dict[str, dict | None]) -> None:
-    from ftqp.figures import FIG10_12
+    from ftqp.viz.figures import FIG10_12
 
     for stem, _ in FIG10_12:
         d = results / stem
@@ -272,7 +272,7 @@ def _fake_runs(results: Path, summaries: dict[str, dict | None]) -> None:
 )
 def test_figure10_refuses_incomplete_runs(tmp_path, summary, why):
     from ftqp.errors import InputError
-    from ftqp.figures import figure10_12
+    from ftqp.viz.figures import figure10_12
 
     results = tmp_path / "results"
     _fake_runs(results, {"fig10_T6.5": summary})

@@ -20,12 +20,12 @@ import numpy as np
 import pytest
 import yaml
 
-import ftqp.outdir as outdir
-import ftqp.runner as runmod
-from ftqp import strictjson
-from ftqp.cli import main
+import ftqp.experiment.outdir as outdir
+import ftqp.experiment.runner as runmod
+from ftqp.cli.main import main
 from ftqp.errors import ConfigError, InputError, OutputBusy
-from ftqp.runner import columns, run
+from ftqp.experiment import strictjson
+from ftqp.experiment.runner import columns, run
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG5 = ROOT / "configs" / "fig5.yaml"
@@ -34,7 +34,7 @@ PROGRESS = re.compile(r"^fig5: (\d+)% \((\d+)/1001 steps, \d+\.\d s\)$")
 
 
 def cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "ftqp.cli", *args]
+    return [sys.executable, "-m", "ftqp.cli.main", *args]
 
 
 def strict_load(path: Path):
@@ -260,7 +260,7 @@ def test_stale_lock_of_a_dead_process_is_taken_over(tmp_path, lock_kind, caplog)
     pid = dead_pid()
     lock = tmp_path / "fig5.lock"
     lock.write_text(json.dumps({"pid": pid, "host": socket.gethostname(), "started": "2026-01-01 00:00:00 UTC"}))
-    with caplog.at_level(logging.WARNING, logger="ftqp.outdir"):
+    with caplog.at_level(logging.WARNING, logger="ftqp.experiment.outdir"):
         s = run(FIG5, tmp_path / "fig5", horizon=0.05, progress=False, plots=False)
     assert s["completed"] is True
     warned = " ".join(r.getMessage() for r in caplog.records)
@@ -404,7 +404,7 @@ def test_bench_json_is_strict(tmp_path):
 
 
 def test_every_json_writer_in_ftqp_is_strict():
-    """Each json.dump(s) call in the package says allow_nan=False, or goes through ftqp.strictjson."""
+    """Each json.dump(s) call in the package says allow_nan=False, or goes through ftqp.experiment.strictjson."""
     loose = []
     for f in sorted((ROOT / "ftqp").rglob("*.py")):
         if f.name == "strictjson.py":

@@ -20,7 +20,7 @@ import yaml
 from robots_random import random_q
 
 import ftqp
-from ftqp.robot import robot_from_xml
+from ftqp.model.robot import robot_from_xml
 
 G = 9.81
 ROBOTS = Path(__file__).resolve().parent.parent / "configs" / "robots"

@@ -39,7 +39,7 @@ from robots_random import (
 )
 
 import ftqp
-from ftqp.dh import load_dh
+from ftqp.model.dh import load_dh
 
 HOLD_ARMATURE = 1e10
 TOL_ACC_ARMATURE = 1e-6

@@ -1,11 +1,11 @@
-"""ftqp.plants: the kinematic plant is today's integration; the MuJoCo plant holds, tracks, fails,
+"""ftqp.sim.plants: the kinematic plant is today's integration; the MuJoCo plant holds, tracks, fails,
 locks and settles as the measures predict; snapshots branch exactly; bad input is a clear error.
 
 The MuJoCo checks against the measures (section 2 of math.md):
 * first acceleration (22): at rest at q, joint i fails free-swinging with zero damping and every
   other joint is held (``hold_others``): the first physics step's qacc_i equals a_i to 1e-6
   relative (1e-7 rad/s² absolute where a_i ≈ 0: an axis along gravity or a centre of mass on the axis);
-* swing angle (38-39): with damping ratio 2 on the failed joint (as ftqp.failure) the settled
+* swing angle (38-39): with damping ratio 2 on the failed joint (as ftqp.sim.failure) the settled
   displacement equals θ̂_i to 1e-3 rad. θ̂ knows no joint limits, so these plants have
   ``joint_limits=False``; configurations have |θ̂_i| < 3 rad (away from the unstable upright).
 """
@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 import ftqp
-from ftqp import kernels
-from ftqp.plants import (
+from ftqp.measures import kernels
+from ftqp.sim.plants import (
     HOLD_ARMATURE,
     PLANTS,
     KinematicPlant,
@@ -560,7 +560,7 @@ def test_bench_physics_smoke(capsys, tmp_path):
 def _closed_loop(config: Path, plant_type: str) -> float:
     """The run loop with a plant: the controller reads the measured q, its rate drives the plant and
     the servo reference integrates it, q_ref ← q_ref + dt·q̇ (from q0); the largest task error."""
-    from ftqp.config import build
+    from ftqp.experiment.config import build
 
     setup = build(config)
     ctrl, dt = setup.controller, setup.config.dt

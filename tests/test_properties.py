@@ -6,10 +6,10 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ftqp import kernels
-from ftqp.dh import check_inertia
-from ftqp.kinematics import exp_rotation, rotation_error
-from ftqp.weights import check_weights, criterion
+from ftqp.measures import kernels
+from ftqp.measures.weights import check_weights, criterion
+from ftqp.model.dh import check_inertia
+from ftqp.model.kinematics import exp_rotation, rotation_error
 
 unit = st.floats(-1.0, 1.0, allow_nan=False)
 quats = st.tuples(unit, unit, unit, unit).filter(lambda v: 1e-3 < np.linalg.norm(v))

@@ -16,13 +16,13 @@ import pytest
 import yaml
 
 import ftqp
-from ftqp.config import build, load_config
-from ftqp.controllers import ControllerParams, MeasureTerm, make_controller
+from ftqp.control.controllers import ControllerParams, MeasureTerm, make_controller
 from ftqp.errors import ConfigError, RobotError
-from ftqp.kinematics import FrameTask
-from ftqp.robot import robot_from_xml
-from ftqp.tasks import Path3
-from ftqp.weights import normalized
+from ftqp.experiment.config import build, load_config
+from ftqp.measures.weights import normalized
+from ftqp.model.kinematics import FrameTask
+from ftqp.model.robot import robot_from_xml
+from ftqp.trajectory.paths import Path3
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANAR = ROOT / "configs/robots/planar3.yaml"
@@ -209,7 +209,7 @@ def test_no_cap_known_warns_once(tmp_path, caplog):
     }
     p = tmp_path / "planar.yaml"
     p.write_text(yaml.safe_dump(cfg))
-    with caplog.at_level(logging.WARNING, logger="ftqp.config"):
+    with caplog.at_level(logging.WARNING, logger="ftqp.experiment.config"):
         s = build(load_config(p))
     assert s.rate_cap_source == "unknown" and s.rate_caps is None
     hits = [r for r in caplog.records if "no joint rate cap known" in r.getMessage()]

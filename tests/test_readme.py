@@ -6,8 +6,8 @@ import re
 import subprocess
 from pathlib import Path
 
-from ftqp.cli import build_parser
-from ftqp.shipped import resolve_config
+from ftqp.cli.main import build_parser
+from ftqp.experiment.shipped import resolve_config
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()

@@ -7,7 +7,7 @@
        Pinocchio's ``crba`` diagonal (Pinocchio armature zero).
 
 The Pinocchio models are rebuilt from MuJoCo's raw model arrays (``pinocchio_ref``), and for DH
-robots also straight from the DH parameters without MuJoCo (which checks ``ftqp/dh.py`` too);
+robots also straight from the DH parameters without MuJoCo (which checks ``ftqp/model/dh.py`` too);
 URDF robots are also compared with Pinocchio's own URDF parser.
 
 Error measure: err(x, ref) = max|x − ref| / max|ref| (the scale of the reference values),

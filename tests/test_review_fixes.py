@@ -16,17 +16,17 @@ import numpy as np
 import pytest
 
 import ftqp
-import ftqp.mink_task as mink_task_module
+import ftqp.integrations.mink as mink_task_module
 from ftqp.bench import measures as bench_measures_module
 from ftqp.bench import step as bench_step_module
 from ftqp.bench.measures import bench_measures, shipped_robots
-from ftqp.cli import main
+from ftqp.cli.main import main
 from ftqp.errors import ConfigError, InputError
-from ftqp.kinematics import exp_rotation, rotation_error
-from ftqp.mink_task import FaultToleranceTask
-from ftqp.robot import Robot, load_robot
-from ftqp.tasks import Path3, TimeLaw
-from ftqp.weights import normalized
+from ftqp.integrations.mink import FaultToleranceTask
+from ftqp.measures.weights import normalized
+from ftqp.model.kinematics import exp_rotation, rotation_error
+from ftqp.model.robot import Robot, load_robot
+from ftqp.trajectory.paths import Path3, TimeLaw
 
 ROOT = Path(__file__).resolve().parents[1]
 PANDA = ROOT / "configs" / "robots" / "panda.xml"
@@ -226,7 +226,7 @@ def test_path_samples_are_fresh_arrays():
 
 
 def test_rotation_maths_have_one_home():
-    import ftqp.tasks as tasks
+    import ftqp.trajectory.paths as tasks
 
     for name in ("rotvec", "exp_rot"):
         assert not hasattr(tasks, name)
@@ -364,7 +364,7 @@ def test_mink_task_measure_computed_once_per_configuration(monkeypatch):
 
 
 def test_summary_reports_solver_failures(tmp_path, monkeypatch, capsys):
-    from ftqp import runner
+    from ftqp.experiment import runner
 
     cfg = ROOT / "configs" / "fig5.yaml"
     real_build = runner.build

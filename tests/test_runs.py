@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 import yaml
 
-import ftqp.runner as runmod
-from ftqp.cli import main
-from ftqp.measures import jointwise
-from ftqp.runner import RunFailed, columns, run
+import ftqp.experiment.runner as runmod
+from ftqp.cli.main import main
+from ftqp.experiment.runner import RunFailed, columns, run
+from ftqp.measures.jointwise import jointwise
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ftqp import kernels
-from ftqp.qp import StepQP
-from ftqp.solvers import (
+from ftqp.control.qp import StepQP
+from ftqp.measures import kernels
+from ftqp.solvers.backends import (
     _DIRECT,
     ClarabelBackend,
     DaqpBackend,

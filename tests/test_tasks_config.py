@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import yaml
 
-from ftqp.config import build, installed_solvers, load_config, parse_config
 from ftqp.errors import ConfigError
-from ftqp.kinematics import exp_rotation, rotation_error
-from ftqp.tasks import Path3, TimeLaw, load_task, parse_task, path_from_spec
+from ftqp.experiment.config import build, installed_solvers, load_config, parse_config
+from ftqp.model.kinematics import exp_rotation, rotation_error
+from ftqp.trajectory.paths import Path3, TimeLaw, load_task, parse_task, path_from_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = ROOT / "configs" / "robots"

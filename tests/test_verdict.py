@@ -14,15 +14,15 @@ import pytest
 import yaml
 
 import ftqp
-import ftqp.runner as runmod
-from ftqp.cli import main
-from ftqp.config import build, load_config, start_check
-from ftqp.controllers import ControllerParams, MeasureTerm, make_controller
+import ftqp.experiment.runner as runmod
+from ftqp.cli.main import main
+from ftqp.control.controllers import ControllerParams, MeasureTerm, make_controller
 from ftqp.errors import RunFailed
-from ftqp.kinematics import FrameTask, exp_rotation
-from ftqp.tasks import Path3
-from ftqp.verdict import verdict
-from ftqp.weights import normalized
+from ftqp.experiment.config import build, load_config, start_check
+from ftqp.experiment.verdict import verdict
+from ftqp.measures.weights import normalized
+from ftqp.model.kinematics import FrameTask, exp_rotation
+from ftqp.trajectory.paths import Path3
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANAR = ROOT / "configs/robots/planar3.yaml"
@@ -49,7 +49,7 @@ def _line(start, end, duration=5.0) -> dict:
 def _cli(*args: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "200"}
     return subprocess.run(
-        [sys.executable, "-m", "ftqp.cli", *args], capture_output=True, text=True, timeout=600, env=env
+        [sys.executable, "-m", "ftqp.cli.main", *args], capture_output=True, text=True, timeout=600, env=env
     )
 
 
@@ -135,7 +135,7 @@ def test_verdict_tolerance_is_inclusive_and_failures_come_first():
     assert verdict({**GOOD, "rate_cap_source": "none"}) == ("ok", [])
 
 
-# -- the four cases of issue 6 §2, through `python -m ftqp.cli run` --------------------------------------
+# -- the four cases of issue 6 §2, through `python -m ftqp.cli.main run` --------------------------------------
 
 
 def test_line_partly_outside_the_workspace_fails(tmp_path):

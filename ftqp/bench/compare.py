@@ -5,7 +5,7 @@ Each run config is loaded once; for every controller a copy of it is written to
 ``out_dir/configs/<config>__<controller>[_<solver>].yaml`` with the ``controller`` block's
 ``type`` (and ``solver`` for ``qp``) replaced, every other setting kept (cost, gain, rate cap,
 feedback gain, objective, start, measure), absolute robot and task paths and plots off. The copy
-is run by :func:`ftqp.runner.run` into ``out_dir/runs/<same name>/``, so every row of the table can
+is run by :func:`ftqp.experiment.runner.run` into ``out_dir/runs/<same name>/``, so every row of the table can
 be rerun alone. Writes ``compare.md`` (one Markdown table) and ``compare.json`` (rows, machine,
 versions) to ``out_dir``.
 """
@@ -20,14 +20,14 @@ from typing import Any
 
 from qpsolvers.warnings import SparseConversionWarning
 
-from ftqp import strictjson
 from ftqp.bench.step import machine_info
 from ftqp.errors import FtqpError, InputError
-from ftqp.solvers import chosen_solvers
+from ftqp.experiment import strictjson
+from ftqp.solvers.backends import chosen_solvers
 
 CONTROLLERS = ("qp", "gradient_projection", "minimum_norm")
 
-#: summary keys of :func:`ftqp.runner.run` reported, in table order, with their column titles
+#: summary keys of :func:`ftqp.experiment.runner.run` reported, in table order, with their column titles
 COLUMNS = {
     "worst_normalized_criterion": "worst f / f_max",
     "mean_normalized_criterion": "mean f / f_max",
@@ -59,7 +59,7 @@ def variant_name(stem: str, type_: str, solver: str | None) -> str:
 
 
 def variant_config(cfg, type_: str, solver: str | None, name: str) -> dict:
-    """A loaded :class:`ftqp.config.RunConfig` as a mapping with the controller type and solver
+    """A loaded :class:`ftqp.experiment.config.RunConfig` as a mapping with the controller type and solver
     replaced, the robot and task as absolute paths (a task given inline stays inline) and plots off."""
     raw = cfg.model_dump(mode="json", exclude_none=True)
     raw["name"] = name
@@ -76,9 +76,9 @@ def variant_config(cfg, type_: str, solver: str | None, name: str) -> dict:
 
 def _default_runner() -> Callable[..., dict]:
     try:
-        from ftqp.runner import run
-    except ImportError as exc:  # pragma: no cover - ftqp.runner ships with ftqp
-        raise InputError(f"bench compare needs ftqp.runner.run ({exc})") from None
+        from ftqp.experiment.runner import run
+    except ImportError as exc:  # pragma: no cover - ftqp.experiment.runner ships with ftqp
+        raise InputError(f"bench compare needs ftqp.experiment.runner.run ({exc})") from None
     return run
 
 
@@ -104,14 +104,14 @@ def bench_compare(
     """Run every config under every controller; write ``compare.md`` and ``compare.json``.
 
     ``horizon`` (s) shortens every run (default: each config's own). ``runner`` is
-    :func:`ftqp.runner.run` unless given; it is called as ``runner(variant_yaml, run_out,
+    :func:`ftqp.experiment.runner.run` unless given; it is called as ``runner(variant_yaml, run_out,
     horizon=horizon, progress=False)`` and returns the summary dict. A run that fails with an
     ftqp error is recorded with its message and the others go on. Returns
     ``{"machine", "settings", "rows", "files"}``.
     """
     import yaml
 
-    from ftqp.config import load_config
+    from ftqp.experiment.config import load_config
 
     if not configs:
         raise InputError("give at least one run config")

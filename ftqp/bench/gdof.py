@@ -11,7 +11,7 @@ with a free joint added to the root link, Pinocchio with a free-flyer root):
 * ``floating tree``: a free base and four limbs of (n − 6)/4 revolute joints (a humanoid's shape).
 
 Per call, ftqp sets q, runs MuJoCo's kinematics and computes g, M_ii, a and θ̂ of every hinge
-with their (m, nv) Jacobians (:meth:`ftqp.gdof.GeneralModel.compute`); Pinocchio's
+with their (m, nv) Jacobians (:meth:`ftqp.measures.general.GeneralModel.compute`); Pinocchio's
 ``computeGeneralizedGravityDerivatives`` computes g and ∂g only. Timings are interleaved (each
 repeat times every contender once); medians per call; ratios from the same run.
 """
@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ftqp import strictjson
+from ftqp.experiment import strictjson
 from ftqp.provenance import host, machine, machine_line
 
 SIZES = (6, 10, 14, 20, 26, 32, 38, 44)
@@ -127,7 +127,7 @@ def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 101, number: int
     import pinocchio as pin
 
     import ftqp
-    from ftqp.gdof import GeneralModel
+    from ftqp.measures.general import GeneralModel
 
     rows = []
     for family in families:
@@ -155,7 +155,7 @@ def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 101, number: int
             rows_pin = [pm.joints[pm.getJointId(nm)].idx_v for nm in gm.names]
             agree = float(np.max(np.abs(out.g - g_pin[rows_pin])) / np.max(np.abs(g_pin[rows_pin])))
             contenders = {
-                "ftqp.gdof": (lambda q: gm.compute(q, out), qs),
+                "ftqp.measures.general": (lambda q: gm.compute(q, out), qs),
                 "pin.computeGeneralizedGravityDerivatives": (
                     lambda q: pin.computeGeneralizedGravityDerivatives(pm, pd, q),
                     qps,
@@ -180,12 +180,13 @@ def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 101, number: int
                     "measured_joints": gm.m,
                     "median_us": med,
                     "min_us": low,
-                    "ratio": med["ftqp.gdof"] / med["pin.computeGeneralizedGravityDerivatives"],
-                    "ratio_min": low["ftqp.gdof"] / low["pin.computeGeneralizedGravityDerivatives"],
+                    "ratio": med["ftqp.measures.general"] / med["pin.computeGeneralizedGravityDerivatives"],
+                    "ratio_min": low["ftqp.measures.general"] / low["pin.computeGeneralizedGravityDerivatives"],
                     # the two timed back to back in each repeat: the ratio least moved by other load
                     "ratio_paired": float(
                         np.median(
-                            np.array(times["ftqp.gdof"]) / np.array(times["pin.computeGeneralizedGravityDerivatives"])
+                            np.array(times["ftqp.measures.general"])
+                            / np.array(times["pin.computeGeneralizedGravityDerivatives"])
                         )
                     ),
                     "fused": gm.fused,
@@ -204,7 +205,7 @@ def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 101, number: int
 
 def format_markdown(result: dict) -> str:
     lines = [
-        "| model | nv | hinges measured | ftqp.gdof (µs) | Pinocchio gravity derivatives (µs) | ratio "
+        "| model | nv | hinges measured | ftqp.measures.general (µs) | Pinocchio gravity derivatives (µs) | ratio "
         "| paired ratio | ftqp.jointwise, arm kernel (µs) |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
@@ -212,7 +213,7 @@ def format_markdown(result: dict) -> str:
         m = r["median_us"]
         arm = m.get("ftqp.jointwise (arm kernel)")
         lines.append(
-            f"| {r['family']} | {r['nv']} | {r['measured_joints']} | {m['ftqp.gdof']:.2f} "
+            f"| {r['family']} | {r['nv']} | {r['measured_joints']} | {m['ftqp.measures.general']:.2f} "
             f"| {m['pin.computeGeneralizedGravityDerivatives']:.2f} | {r['ratio']:.2f}× | {r['ratio_paired']:.2f}× "
             f"| {'' if arm is None else f'{arm:.2f}'} |"
         )

@@ -1,7 +1,7 @@
-"""The cost of one physics step of :class:`ftqp.plants.MujocoPlant` (``python -m ftqp.bench.physics``).
+"""The cost of one physics step of :class:`ftqp.sim.plants.MujocoPlant` (``python -m ftqp.bench.physics``).
 
 One physics step is ``mj_step1`` (positions, velocities, ``qfrc_bias``, the mass matrix), the
-servo torque (:func:`ftqp.kernels.servo_into`) and ``mj_step2`` (forward dynamics and the
+servo torque (:func:`ftqp.measures.kernels.servo_into`) and ``mj_step2`` (forward dynamics and the
 ``implicitfast`` integration) at the 1 ms default timestep: what a physics run adds to each
 control step, ``dt``/1 ms times. The control step itself is not included.
 
@@ -26,12 +26,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ftqp import strictjson
 from ftqp.bench.measures import shipped_robots
 from ftqp.errors import FtqpError, InputError
-from ftqp.plants import MujocoPlant
+from ftqp.experiment import strictjson
+from ftqp.model.robot import load_robot
 from ftqp.provenance import host, load_average, now, versions
-from ftqp.robot import load_robot
+from ftqp.sim.plants import MujocoPlant
 
 #: the shipped arms benchmarked by default
 DEFAULT_ROBOTS = ("configs/robots/planar3.yaml", "configs/robots/k1207i.yaml", "configs/robots/panda.xml")

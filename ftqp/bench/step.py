@@ -34,13 +34,13 @@ import mujoco
 import numpy as np
 
 from ftqp.bench.measures import shipped_robots
-from ftqp.controllers import ControllerParams, MeasureTerm, QPController
+from ftqp.control.controllers import ControllerParams, MeasureTerm, QPController
 from ftqp.errors import InputError
-from ftqp.kinematics import FrameTask, exp_rotation
+from ftqp.measures.weights import weights_matrix
+from ftqp.model.kinematics import FrameTask, exp_rotation
+from ftqp.model.robot import Robot, load_robot
 from ftqp.provenance import machine
-from ftqp.robot import Robot, load_robot
-from ftqp.solvers import chosen_solvers
-from ftqp.weights import weights_matrix
+from ftqp.solvers.backends import chosen_solvers
 
 #: the shipped 7-DOF arms benchmarked by default (found by :func:`ftqp.bench.measures.shipped_robots`)
 DEFAULT_ROBOTS = ("configs/robots/panda.xml", "configs/robots/k1207i.yaml")
@@ -307,12 +307,12 @@ def step_breakdown(prob: StepProblem, solver: str, *, repeat: int = 7, number: i
     """Median µs of the parts of ``QPController.step``, each timed alone on the same states.
 
     Parts: MuJoCo kinematics and the frame Jacobian (``FrameTask.update`` + ``jacobian``), the
-    jointwise measures with their Jacobians (``ftqp.measures.compute``, which includes its own
+    jointwise measures with their Jacobians (``ftqp.measures.jointwise.compute``, which includes its own
     kinematics), ``build`` (everything before the solver), ``backend.solve``, the acceptance
     check, the whole ``step``, and for daqp the bare library call on prebuilt arrays. ``other``
     is step − build − solve − check (Python between them).
     """
-    from ftqp.measures import Jointwise, compute, workspace
+    from ftqp.measures.jointwise import Jointwise, compute, workspace
 
     ctrl = prob.controller(solver)
     states = prob.closed_loop(solver)
@@ -329,7 +329,7 @@ def step_breakdown(prob: StepProblem, solver: str, *, repeat: int = 7, number: i
 
     parts: dict[str, Callable] = {
         "kinematics + Jacobian (mj_kinematics, mj_comPos, mj_jacSite)": kinematics,
-        "measures + Jacobians (ftqp.measures.compute, incl. kinematics)": lambda q: compute(ws, q, jw.block),
+        "measures + Jacobians (ftqp.measures.jointwise.compute, incl. kinematics)": lambda q: compute(ws, q, jw.block),
         "build (everything before the solver)": lambda q: ctrl.build(q, 0.0),
         f"backend.solve ({solver})": lambda q: backend.solve(qp),
     }

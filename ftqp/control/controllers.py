@@ -1,0 +1,505 @@
+"""Controllers with one interface: ``step(q, t) -> q̇``.
+
+* :class:`QPController` — ``math.md`` §5: minimise ½q̇ᵀHq̇ + cᵀq̇ s.t. J q̇ = ẋ_d + K(x_d − x),
+  lb ≤ q̇ ≤ ub. Cost forms: ``gradient`` (H = 1, c = k∇f: with no bound active this *is* the
+  paper's gradient projection), ``gauss_newton`` (H = k dt² DkᵀWDk + λ1, c = k dt DkᵀWk), ``none``.
+  An infeasible step is not an error: the commanded task velocity is scaled by the largest
+  feasible s ∈ [0, 1] (direction kept, one extra variable, as Drake's differential IK does).
+* :class:`GradientProjection` — the paper: q̇ = J⁺v − k(1 − J⁺J)∇f, with the Fig. 8 remedy
+  (null-space motion shrunk so ‖q̇‖ ≤ cap) when a scalar rate cap is set; per-joint caps shrink
+  the null-space motion so that every |q̇_i| ≤ cap_i.
+* :class:`MinimumNorm` — q̇ = J⁺v, no fault term; with rate caps the whole step is scaled so that
+  every |q̇_i| ≤ cap_i (the task velocity scaled, direction kept, as the QP does).
+
+Rate caps (:attr:`ControllerParams.rate_cap`): None (no cap), one number (every joint; for
+gradient projection the norm ‖q̇‖, the paper's Fig. 8) or one number per joint (``inf``: that
+joint is not capped). A run config's ``rate_cap`` defaults to the model's joint velocity limits
+(:attr:`ftqp.model.robot.Robot.velocity_limit`), resolved by :func:`ftqp.experiment.config.build`.
+
+The measure is f = Σ_t scale_t k_tᵀ W_t k_t (2) over one or more terms, ∇f from (3).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from dataclasses import dataclass
+from typing import Literal
+
+import mujoco
+import numpy as np
+
+from ftqp.control.qp import StepQP
+from ftqp.errors import ConfigError, InputError
+from ftqp.measures import kernels
+from ftqp.measures.jointwise import WANT_ACCELERATION, WANT_SWING, WANT_TORQUE, Jointwise, workspace
+from ftqp.measures.weights import check_weights
+from ftqp.model.kinematics import FrameTask
+from ftqp.model.robot import Robot
+from ftqp.solvers.backends import default_solver, make_backend
+
+log = logging.getLogger("ftqp.controller")
+
+_WANT = {"torque": WANT_TORQUE, "acceleration": WANT_ACCELERATION, "swing": WANT_SWING}
+_SLICE = {"torque": (0, 0), "acceleration": (2, 2), "swing": (3, 3)}  # (vector slot, matrix slot)
+
+
+@dataclass(frozen=True)
+class MeasureTerm:
+    """One term scale·kᵀWk of the comprehensive measure (2)."""
+
+    kind: str
+    W: np.ndarray
+    scale: float = 1.0
+
+    def __post_init__(self):
+        if self.kind not in _WANT:
+            raise ConfigError(
+                f"unknown measure kind '{self.kind}'; allowed: torque, acceleration, swing", field="measure.kind"
+            )
+        if not (np.isfinite(self.scale) and self.scale >= 0):
+            raise ConfigError(f"scale must be a finite number >= 0, got {self.scale}", field="measure.scale")
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    type: Literal["qp", "gradient_projection", "minimum_norm"] = "qp"
+    cost: Literal["gradient", "gauss_newton", "none"] = "gradient"
+    gain: float = 1.0
+    solver: str | None = None
+    #: rad/s (m/s): None, one number for every joint, or a tuple of one per joint (inf: uncapped)
+    rate_cap: float | tuple[float, ...] | None = None
+    feedback_gain: float = 10.0
+    objective: Literal["minimize", "maximize"] = "minimize"
+    dt: float = 0.01
+    damping: float = 1e-6
+
+    def __post_init__(self):
+        if self.rate_cap is not None and not isinstance(self.rate_cap, int | float):
+            try:  # a sequence of per-joint caps: keep it as an immutable tuple of floats
+                object.__setattr__(self, "rate_cap", tuple(float(v) for v in np.ravel(self.rate_cap)))
+            except (TypeError, ValueError):
+                pass  # reported by the check below
+        checks = [
+            (
+                self.type in ("qp", "gradient_projection", "minimum_norm"),
+                "type",
+                "qp, gradient_projection, minimum_norm",
+            ),
+            (self.cost in ("gradient", "gauss_newton", "none"), "cost", "gradient, gauss_newton, none"),
+            (self.objective in ("minimize", "maximize"), "objective", "minimize, maximize"),
+            (np.isfinite(self.gain) and self.gain >= 0, "gain", "a finite number >= 0"),
+            (np.isfinite(self.feedback_gain) and self.feedback_gain >= 0, "feedback_gain", "a finite number >= 0"),
+            (np.isfinite(self.dt) and self.dt > 0, "dt", "a number > 0 (s)"),
+            (_valid_cap(self.rate_cap), "rate_cap", "null, a number > 0 (rad/s) or one number > 0 per joint"),
+            (np.isfinite(self.damping) and self.damping > 0, "damping", "a number > 0"),
+        ]
+        for ok, name, allowed in checks:
+            if not ok:
+                raise ConfigError(f"got {getattr(self, name)!r}; allowed: {allowed}", field=f"controller.{name}")
+        if self.cost == "gauss_newton" and self.objective == "maximize":
+            raise ConfigError(
+                "gauss_newton minimises a quadratic model of f and cannot maximise; use cost: gradient",
+                field="controller.cost",
+            )
+
+
+def _valid_cap(cap) -> bool:
+    if cap is None:
+        return True
+    if isinstance(cap, tuple):
+        return len(cap) > 0 and all(not np.isnan(c) and c > 0 for c in cap)
+    return isinstance(cap, int | float) and bool(np.isfinite(cap)) and cap > 0
+
+
+@dataclass
+class StepInfo:
+    s: float = 1.0  #: fraction of the commanded task velocity achieved (1 = feasible step)
+    f: float = 0.0  #: the measure at q
+    task_error: float = 0.0  #: ‖x_d − x‖ on the tracked axes at q (m and rad mixed)
+    position_error: float = 0.0  #: ‖x_d − x‖ on the tracked position axes (m)
+    rotation_error: float = 0.0  #: ‖rotation error‖ on the tracked rotation axes (rad)
+    infeasible: bool = False
+    solver: str = ""
+
+
+def _rebuild(cls, robot, task, path, terms, params):
+    return cls(robot, task, path, terms, params)
+
+
+class Controller:
+    """Shared state: task kinematics, the measure and the step QP's data, assembled by one
+    compiled kernel (:func:`ftqp.measures.kernels.assemble`) from MuJoCo's kinematics. The controller's
+    own per-step work allocates nothing but the returned q̇ (the path's sample and the solver's
+    internals are theirs). Not thread-safe: one controller (and robot) per thread.
+
+    **Copies and pickles** (``copy.deepcopy``, ``pickle``; e.g. to ship a controller to a
+    worker process) are rebuilt from the constructor arguments — robot, task, path, terms,
+    params; the robot is itself rebuilt with its own ``MjData`` — so every buffer the compiled
+    kernels read by address belongs to the copy. The copy carries over what the next step
+    depends on: :attr:`info`, :attr:`infeasible_steps`, :attr:`q0` (and ``solver_failures``).
+    The QP solver's warm start is not copied: copying resets the original's stateful solver
+    (:attr:`ftqp.solvers.backends.Backend.stateful`) too, so after a copy at any point of a run
+    ``copy.step(q, t)`` equals ``original.step(q, t)`` bit for bit, and stepping one leaves the
+    other unchanged. ``copy.copy`` builds a new controller on the *same* robot (not independent).
+    """
+
+    solver_name = "closed-form"
+    #: attributes a copy or pickle carries over (everything else is rebuilt)
+    _CARRIED = ("info", "infeasible_steps", "q0")
+
+    def __init__(self, robot: Robot, task: FrameTask, path, terms: list[MeasureTerm], params: ControllerParams):
+        if task.robot is not robot:
+            raise InputError("the task frame belongs to another robot")
+        self.robot, self.task, self.path, self.params = robot, task, path, params
+        n, m = robot.nq, task.m
+        self.terms = [
+            MeasureTerm(t.kind, check_weights(t.W, n, f"W of the {t.kind} term"), float(t.scale)) for t in terms
+        ]
+        self.want = 0
+        for t in self.terms:
+            self.want |= _WANT[t.kind]
+        self.sign = 1.0 if params.objective == "minimize" else -1.0
+        self.qp = StepQP.empty(n, m)
+        self.info = StepInfo(solver=self.solver_name)
+        self.infeasible_steps = 0
+        self.q0: np.ndarray | None = None  #: a run's initial configuration, when built from a config
+        self._ws = workspace(robot)
+        self._jw = Jointwise.empty(n)
+        self._q = np.zeros(n)
+        self._jac = np.zeros((6, n))
+        self._jacp, self._jacr = self._jac[:3], self._jac[3:]
+        self._ref = np.zeros(18)
+        self._ref[6:15] = np.eye(3).reshape(9)
+        T = max(len(self.terms), 1)
+        self._W = np.zeros((T, n, n))
+        self._kinds = np.zeros(T, dtype=np.int64)
+        self._scales = np.zeros(T)
+        for k, term in enumerate(self.terms):
+            self._W[k] = term.W
+            self._kinds[k] = _SLICE[term.kind][0]
+            self._scales[k] = term.scale
+        cost = {"none": kernels.COST_NONE, "gradient": kernels.COST_GRADIENT, "gauss_newton": kernels.COST_GAUSS_NEWTON}
+        self._params = np.zeros(8)
+        pr = self._params
+        pr[kernels.PR_K] = params.feedback_gain
+        pr[kernels.PR_GAIN] = self.sign * params.gain
+        pr[kernels.PR_DT] = params.dt
+        pr[kernels.PR_CAP] = -1.0  # unused: the caps are per joint (self.caps)
+        self.caps = rate_caps(params.rate_cap, n)
+        pr[kernels.PR_DAMPING] = params.damping
+        pr[kernels.PR_COST] = cost[params.cost] if self.terms else kernels.COST_NONE
+        pr[kernels.PR_HASROT] = 1.0 if task.has_rot else 0.0
+        self._out = np.zeros(kernels.N_OUT)
+        self._grad = np.zeros(n)
+        self._tmp = np.zeros(4 * n + 18)  # kernel scratch, layout in kernels.assemble
+        arrays = {
+            kernels.S_SITEPOS: task._pos,
+            kernels.S_SITEMAT: task._mat,
+            kernels.S_JAC: self._jac,
+            kernels.S_Q: self._q,
+            kernels.S_LOWER: robot.lower,
+            kernels.S_UPPER: robot.upper,
+            kernels.S_H: self.qp.H,
+            kernels.S_C: self.qp.c,
+            kernels.S_A: self.qp.A,
+            kernels.S_B: self.qp.b,
+            kernels.S_LB: self.qp.lb,
+            kernels.S_UB: self.qp.ub,
+            kernels.S_W: self._W,
+            kernels.S_BLOCK: self._jw.block,
+            kernels.S_REF: self._ref,
+            kernels.S_AXES: np.ascontiguousarray(task.axes, dtype=np.int64),
+            kernels.S_KINDS: self._kinds,
+            kernels.S_SCALES: self._scales,
+            kernels.S_PARAMS: self._params,
+            kernels.S_OUT: self._out,
+            kernels.S_GRAD: self._grad,
+            kernels.S_TMP: self._tmp,
+            kernels.S_CAPS: self.caps,
+        }
+        self._keep = arrays  # the kernel reads these addresses: keep the arrays alive
+        self._sptr = np.zeros(kernels.N_SPTR, dtype=np.int64)
+        for slot, arr in arrays.items():
+            if not arr.flags.c_contiguous:
+                raise RuntimeError(f"internal: step buffer {slot} is not C-contiguous")
+            self._sptr[slot] = arr.ctypes.data
+        self._sdims = np.array([n, m, len(self.terms)], dtype=np.int64)
+        self._mj = (robot.model, robot.data)
+        self._has_rot = task.has_rot
+        site = task.obj == mujoco.mjtObj.mjOBJ_SITE
+        self._jacfn = mujoco.mj_jacSite if site else mujoco.mj_jacBody
+        self._frame_id = task.id
+
+    def __reduce__(self):
+        self._reset_solvers()
+        state = {k: getattr(self, k) for k in self._CARRIED}
+        return (_rebuild, (type(self), self.robot, self.task, self.path, self.terms, self.params), state)
+
+    def __setstate__(self, state: dict) -> None:
+        for k, v in state.items():
+            if isinstance(v, StepInfo):
+                v = dataclasses.replace(v)  # own copy, also for copy.copy
+            elif isinstance(v, np.ndarray):
+                v = v.copy()
+            setattr(self, k, v)
+
+    def _reset_solvers(self) -> None:
+        """Make the next step independent of earlier ones (what a fresh copy does); see the class
+        docstring. Closed-form controllers keep no solver state."""
+
+    @property
+    def grad(self) -> np.ndarray:
+        """∇f at the last step's q (3)."""
+        return self._grad
+
+    def _kinematics(self, q, t: float) -> np.ndarray:
+        """Kinematics, measure and the step QP's data at (q, t); returns v = ẋ_d + K e."""
+        if type(q) is not np.ndarray or q.dtype != np.float64 or q.shape != (self.robot.nq,):
+            q = self.robot.check_q(q)
+        pos, vel, rot, omega = self.path.sample(t)
+        ref = self._ref
+        ref[0:3] = pos
+        ref[3:6] = vel
+        if rot is not None:
+            ref[6:15] = rot.reshape(9)
+        elif self._has_rot:
+            raise InputError(
+                f"the task tracks orientation ({self.task.frame}) but the path gives no rotation at t = {t}"
+            )
+        if omega is not None:
+            ref[15:18] = omega
+        ws = self._ws
+        if kernels.set_q(ws.ptr, ws.dims, q) != 0:
+            raise InputError(f"q has non-finite entries: {np.asarray(q).tolist()}")
+        self._q[:] = q
+        model, data = self._mj
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        self._jacfn(model, data, self._jacp, self._jacr, self._frame_id)
+        if self.want:
+            kernels.measures_into(ws.ptr, ws.dims, self._jw.block, self.want)
+        kernels.assemble(self._sptr, self._sdims)
+        info = self.info
+        info.task_error = float(self._out[kernels.OUT_TASK_ERROR])
+        info.position_error = float(self._out[kernels.OUT_POS_ERROR])
+        info.rotation_error = float(self._out[kernels.OUT_ROT_ERROR])
+        info.f = float(self._out[kernels.OUT_F])
+        return self.qp.b
+
+    def step(self, q, t: float) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+class QPController(Controller):
+    _CARRIED = (*Controller._CARRIED, "solver_failures")
+
+    def __init__(self, robot, task, path, terms, params):
+        super().__init__(robot, task, path, terms, params)
+        n, m = robot.nq, task.m
+        self.solver_name = params.solver or default_solver()
+        self.info.solver = self.solver_name
+        self.backend = make_backend(self.solver_name, n, m)
+        self._tol = max(self.backend.tol, 1e-9)
+        self.solver_failures = 0  #: scaled steps the solver could not solve (the arm held still)
+        # the scaled problem (q̇, s) for infeasible steps, built lazily
+        self._scaled: StepQP | None = None
+        self._scaled_backend = None
+
+    def _reset_solvers(self) -> None:
+        self.backend.reset()
+        if self._scaled_backend is not None:
+            self._scaled_backend.reset()
+
+    def build(self, q, t: float) -> StepQP:
+        """The step QP at (q, t) (also used by tests to inspect the problem)."""
+        self._kinematics(q, t)
+        return self.qp
+
+    def step(self, q, t: float) -> np.ndarray:
+        qp = self.build(q, t)
+        x = self.backend.solve(qp)
+        info = self.info
+        # solvers meet bounds to their tolerance (~1e-9); the box is a hard limit: accept() projects
+        if x is not None and kernels.accept(qp.A, qp.b, qp.lb, qp.ub, x, 1e3 * self._tol, 1e3 * self._tol):
+            info.s, info.infeasible = 1.0, False
+            return x
+        x, s = self._scaled_step(qp)
+        info.s, info.infeasible = s, True
+        self.infeasible_steps += 1
+        log.info("t=%.4f: task velocity infeasible under the bounds; scaled by s=%.6f", t, s)
+        return x
+
+    def _acceptable(self, qp: StepQP, x: np.ndarray) -> bool:
+        return bool(kernels.accept(qp.A, qp.b, qp.lb, qp.ub, x, 1e3 * self._tol, 1e3 * self._tol))
+
+    def _scaled_step(self, qp: StepQP) -> tuple[np.ndarray, float]:
+        """Largest s ∈ [0, 1] with J q̇ = s v, lb ≤ q̇ ≤ ub; then the step QP at that s.
+
+        Stage 1, in scaled variables y = q̇/σ with σ the largest finite bound magnitude (so that
+        |y| ≤ 1 and the regulariser cannot compete with s): minimise ½ε‖y‖² + ½s² − s with
+        ε = 1e-9, i.e. maximise s (to within ~nε). H is constant, so solver factorisations and
+        preconditioners stay valid. Stage 2: the step's own QP with v replaced by s v (falls back
+        to stage 1's q̇).
+        """
+        n = qp.n
+        if self._scaled is None:
+            sp = self._scaled = StepQP.empty(n + 1, qp.m)
+            sp.H[:] = 0.0
+            sp.H[np.arange(n), np.arange(n)] = 1e-9
+            sp.H[n, n] = 1.0
+            sp.c[:] = 0.0
+            sp.c[n] = -1.0
+            sp.b[:] = 0.0
+            sp.lb[n], sp.ub[n] = 0.0, 1.0
+            self._scaled_backend = make_backend(self.solver_name, n + 1, qp.m)
+            self._b_full = np.zeros(qp.m)
+        sp = self._scaled
+        finite = np.concatenate([qp.lb[np.isfinite(qp.lb)], qp.ub[np.isfinite(qp.ub)]])
+        sigma = max(1.0, float(np.max(np.abs(finite)))) if finite.size else 1.0
+        np.multiply(qp.A, sigma, out=sp.A[:, :n])
+        sp.A[:, n] = -qp.b
+        np.divide(qp.lb, sigma, out=sp.lb[:n])
+        np.divide(qp.ub, sigma, out=sp.ub[:n])
+        y = self._scaled_backend.solve(sp)
+        if y is None:
+            # q̇ = 0, s = 0 is feasible whenever q is within its limits: the arm holds still.
+            # Interior-point solvers can miss it when the box has no interior (joints on limits).
+            self.solver_failures += 1
+            log.warning("%s found no solution for the scaled step; holding still (s = 0)", self.solver_name)
+            return np.zeros(n), 0.0
+        s = float(np.clip(y[n], 0.0, 1.0)) * (1.0 - 1e-9)
+        self._b_full[:] = qp.b
+        try:
+            qp.b *= s
+            x = self.backend.solve(qp)
+            if x is None or not self._acceptable(qp, x):
+                x = y[:n] * sigma
+                np.clip(x, qp.lb, qp.ub, out=x)
+        finally:
+            qp.b[:] = self._b_full
+        return x, s
+
+
+def _pinv_apply(J: np.ndarray, v: np.ndarray, g: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+    """(J⁺v, (1 − J⁺J) g) with J⁺ = Jᵀ(JJᵀ)⁻¹ for full row rank; np.linalg.pinv when JJᵀ is
+    singular (exactly at a kinematic singularity)."""
+    try:
+        JJt = J @ J.T
+        rhs = np.empty((J.shape[0], 2 if g is not None else 1))
+        rhs[:, 0] = v
+        if g is not None:
+            rhs[:, 1] = J @ g
+        y = np.linalg.solve(JJt, rhs)
+        qp_ = J.T @ y[:, 0]
+        qn = None if g is None else g - J.T @ y[:, 1]
+    except np.linalg.LinAlgError:
+        Jp = np.linalg.pinv(J, rcond=1e-12)
+        qp_ = Jp @ v
+        qn = None if g is None else g - Jp @ (J @ g)
+    return qp_, qn
+
+
+def _box_scale(x: np.ndarray, caps: np.ndarray) -> float:
+    """Largest s ∈ [0, 1] with |s·x_i| ≤ cap_i for every i."""
+    s = 1.0
+    for i in range(len(x)):
+        xi = abs(float(x[i]))
+        if xi > caps[i]:
+            s = min(s, float(caps[i]) / xi)
+    return s
+
+
+def _box_alpha(p: np.ndarray, d: np.ndarray, caps: np.ndarray) -> float:
+    """Largest α ∈ [0, 1] with |p_i + α d_i| ≤ cap_i for every i, given |p_i| ≤ cap_i."""
+    alpha = 1.0
+    for i in range(len(p)):
+        pi, di, ci = float(p[i]), float(d[i]), float(caps[i])
+        if di > 0.0 and pi + di > ci:
+            alpha = min(alpha, (ci - pi) / di)
+        elif di < 0.0 and pi + di < -ci:
+            alpha = min(alpha, (-ci - pi) / di)
+    return max(alpha, 0.0)
+
+
+class GradientProjection(Controller):
+    """q̇ = J⁺v − k(1 − J⁺J)∇f. With a scalar cap the null-space part is shrunk so ‖q̇‖ ≤ cap
+    (the paper's Fig. 8 remedy: a bound on the norm, not per joint); with per-joint caps it is
+    shrunk so every |q̇_i| ≤ cap_i, and if J⁺v alone exceeds a cap the task velocity is scaled
+    (s < 1, counted as an infeasible step)."""
+
+    def step(self, q, t: float) -> np.ndarray:
+        v = self._kinematics(q, t)
+        g = self.sign * self.params.gain * self._grad if (self.want and self.params.cost != "none") else None
+        qp_, qn = _pinv_apply(self.qp.A, v, g)
+        qn = np.zeros_like(qp_) if qn is None else -qn
+        info = self.info
+        info.s, info.infeasible = 1.0, False
+        cap = self.params.rate_cap
+        if isinstance(cap, tuple):
+            s = _box_scale(qp_, self.caps)
+            if s < 1.0:
+                info.s, info.infeasible = s, True
+                self.infeasible_steps += 1
+                log.info(
+                    "t=%.4f: the particular solution exceeds the joint-rate caps; task velocity scaled by %.6f", t, s
+                )
+                return s * qp_
+            return qp_ + _box_alpha(qp_, qn, self.caps) * qn
+        if cap is not None:
+            # qp_ lies in the row space of J and qn in its null space: ‖q̇‖² = ‖qp_‖² + α²‖qn‖²
+            room = cap * cap - float(qp_ @ qp_)
+            nn = float(qn @ qn)
+            if room <= 0.0:
+                alpha = 0.0
+                info.infeasible = True
+                self.infeasible_steps += 1
+                log.info("t=%.4f: the particular solution alone exceeds the rate-norm cap", t)
+            elif nn > room:
+                alpha = float(np.sqrt(room / nn))
+            else:
+                alpha = 1.0
+            return qp_ + alpha * qn
+        return qp_ + qn
+
+
+class MinimumNorm(Controller):
+    """q̇ = J⁺(ẋ_d + K e): no fault term. With rate caps (a scalar caps every joint) q̇ is scaled
+    by the largest s ≤ 1 that keeps every |q̇_i| ≤ cap_i (the task velocity scaled, direction kept)."""
+
+    def step(self, q, t: float) -> np.ndarray:
+        v = self._kinematics(q, t)
+        info = self.info
+        info.s, info.infeasible = 1.0, False
+        qd = _pinv_apply(self.qp.A, v, None)[0]
+        if self.params.rate_cap is not None:
+            s = _box_scale(qd, self.caps)
+            if s < 1.0:
+                info.s, info.infeasible = s, True
+                self.infeasible_steps += 1
+                log.info("t=%.4f: the minimum-norm step exceeds the joint-rate caps; scaled by %.6f", t, s)
+                qd *= s
+        return qd
+
+
+def rate_caps(cap, n: int) -> np.ndarray:
+    """Per-joint caps (n,) from :attr:`ControllerParams.rate_cap`: inf where a joint is not capped."""
+    out = np.full(n, np.inf)
+    if isinstance(cap, tuple):
+        if len(cap) != n:
+            raise ConfigError(
+                f"rate_cap has {len(cap)} entries; the robot has {n} joints (give one number per joint)",
+                field="controller.rate_cap",
+            )
+        out[:] = cap
+    elif cap is not None:
+        out[:] = float(cap)
+    return out
+
+
+def make_controller(
+    robot: Robot, task: FrameTask, path, terms: list[MeasureTerm], params: ControllerParams
+) -> Controller:
+    """The controller named by ``params.type``."""
+    cls = {"qp": QPController, "gradient_projection": GradientProjection, "minimum_norm": MinimumNorm}[params.type]
+    return cls(robot, task, path, list(terms), params)

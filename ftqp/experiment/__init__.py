@@ -1,0 +1,1 @@
+"""Run configs, runs, records, output folders and verdicts."""

@@ -1,0 +1,108 @@
+"""Whether a run worked: its verdict (``ok``, ``degraded`` or ``failed``) and the reasons.
+
+A pure function of a run's summary (:func:`ftqp.experiment.runner.run` writes it into ``summary.json``):
+
+* **failed** — the task error exceeded the tolerance at some step (position axes in m, rotation
+  axes in rad, each against ``tolerance``); the run stopped early (interrupted, or an error
+  mid-run: ``completed: false``); the start check failed (the start configuration is singular
+  for the task: smallest singular value of the task Jacobian below ``singular_threshold``); or a
+  joint left its limits.
+* **degraded** — tracking held, but some steps were scaled (the commanded task velocity was not
+  feasible under the rate caps and joint limits), no rate cap was known for some or all joints,
+  or a joint rate exceeded the model's velocity limit.
+* **ok** — none of these.
+
+The reasons are one-line strings, failures first.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+OK, DEGRADED, FAILED = "ok", "degraded", "failed"
+
+#: a joint beyond its limit by more than this (rad or m) has left its range
+LIMIT_SLACK = 1e-9
+
+
+def _g(v: float) -> str:
+    return f"{v:.3g}"
+
+
+def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
+    """(verdict, reasons) of a run summary. Keys read (a missing key is not judged):
+
+    ``completed``, ``reason``, ``steps``; ``tolerance``, ``max_position_error``,
+    ``max_rotation_error`` (None: no such axes tracked), ``tolerance_exceeded_at`` ({t, axes});
+    ``start_check`` ({sigma_min, singular_threshold}); ``max_limit_violation``;
+    ``infeasible_steps``, ``min_task_velocity_scale``, ``solver_failures``;
+    ``rate_cap_source`` ("config" | "model" | "none" | "unknown"), ``uncapped_joints``;
+    ``velocity_limit_exceeded`` ({joint, rate, limit, t} or None).
+    """
+    failed: list[str] = []
+    degraded: list[str] = []
+
+    if s.get("completed") is False:
+        why = s.get("reason") or "no reason recorded"
+        failed.append(f"the run stopped early after {s.get('steps', 0)} steps: {why}")
+
+    tol = s.get("tolerance")
+    if tol is not None:
+        where = s.get("tolerance_exceeded_at") or {}
+        at = f" (first at t = {_g(where['t'])} s)" if "t" in where else ""
+        pe = s.get("max_position_error")
+        if pe is not None and pe > tol:
+            failed.append(f"position error {_g(pe)} m exceeded the tolerance {_g(tol)} m{at}")
+        re = s.get("max_rotation_error")
+        if re is not None and re > tol:
+            failed.append(f"rotation error {_g(re)} rad exceeded the tolerance {_g(tol)} rad{at}")
+
+    sc = s.get("start_check") or {}
+    smin, thr = sc.get("sigma_min"), sc.get("singular_threshold")
+    if smin is not None and thr is not None and smin < thr:
+        failed.append(
+            f"start check failed: the start configuration is singular for the task (smallest singular value "
+            f"of the task Jacobian {smin:.3g} < singular_threshold {thr:.3g})"
+        )
+
+    viol = s.get("max_limit_violation")
+    if viol is not None and viol > LIMIT_SLACK:
+        failed.append(f"a joint left its limits (by up to {_g(viol)} rad or m)")
+
+    n_scaled = s.get("infeasible_steps") or 0
+    if n_scaled > 0:
+        smin_task = s.get("min_task_velocity_scale")
+        low = f", lowest s = {_g(smin_task)}" if smin_task is not None else ""
+        held = s.get("solver_failures") or 0
+        held_txt = f"; {held} unsolved (arm held still)" if held else ""
+        degraded.append(
+            f"{n_scaled} of {s.get('steps', '?')} steps scaled the commanded task velocity "
+            f"(infeasible under the rate caps and joint limits{low}{held_txt})"
+        )
+
+    src = s.get("rate_cap_source")
+    if src == "unknown":
+        degraded.append(
+            "no joint rate cap known: the robot model gives no velocity limits and the config sets no "
+            "rate_cap (set a number, or rate_cap: none to run uncapped on purpose)"
+        )
+    elif src == "model" and s.get("uncapped_joints"):
+        joints = ", ".join(s["uncapped_joints"])
+        degraded.append(f"no velocity limit known for joints {joints}: they ran uncapped")
+
+    over = s.get("velocity_limit_exceeded")
+    if over:
+        degraded.append(
+            f"joint rate exceeded the model's velocity limit: {over['joint']} at {_g(over['rate'])} > "
+            f"{_g(over['limit'])} (t = {_g(over['t'])} s)"
+        )
+
+    if failed:
+        return FAILED, failed + degraded
+    if degraded:
+        return DEGRADED, degraded
+    return OK, []
+
+
+__all__ = ["DEGRADED", "FAILED", "OK", "verdict"]

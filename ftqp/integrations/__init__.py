@@ -1,0 +1,1 @@
+"""ftqp inside other libraries: mink tasks, the Pinocchio reference."""

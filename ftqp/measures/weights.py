@@ -1,0 +1,222 @@
+"""Comprehensive measure f_k = kᵀ W k (2), its gradient 2[Dk]ᵀWk (3), weight presets and maxima.
+
+Weight presets (``weights`` in a run config, or :func:`weights_matrix`):
+
+* ``normalized`` — eq (46): W = diag(1/k_max,i²) scaled so the largest entry is 1, where
+  k_max,i = max |k_i| over the joint ranges is *found numerically* (:func:`jointwise_max`);
+* ``{focus: [joint names]}`` — eq (47): ones on the chosen joints, zeros elsewhere;
+* ``{diag: [w_1, ..., w_n]}`` or a list of n numbers — a diagonal;
+* an n×n nested list — a full symmetric positive semidefinite matrix.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ftqp.errors import WeightsError
+from ftqp.measures import kernels
+from ftqp.measures.jointwise import KINDS, Jointwise, compute, jointwise_batch, workspace
+from ftqp.model.robot import Robot
+
+
+def check_weights(W, n: int, what: str = "W") -> np.ndarray:
+    """W as an n×n float array, or a :class:`WeightsError` saying why it is not symmetric PSD."""
+    try:
+        arr = np.array(W, dtype=float)
+    except (TypeError, ValueError):
+        raise WeightsError(f"{what} must be a numeric n×n matrix (n = {n}), got {W!r}") from None
+    if arr.shape != (n, n):
+        raise WeightsError(f"{what} must be {n}×{n} for this robot, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise WeightsError(f"{what} has non-finite entries")
+    scale = max(float(np.max(np.abs(arr))), 1e-300)
+    if np.max(np.abs(arr - arr.T)) > 1e-12 * scale:
+        raise WeightsError(f"{what} must be symmetric")
+    eig = np.linalg.eigvalsh(0.5 * (arr + arr.T))
+    if eig[0] < -1e-12 * scale:
+        raise WeightsError(f"{what} must be positive semidefinite; smallest eigenvalue {eig[0]:.3g}")
+    return np.ascontiguousarray(0.5 * (arr + arr.T))
+
+
+def criterion(k: np.ndarray, dk: np.ndarray, W: np.ndarray, grad: np.ndarray | None = None) -> tuple[float, np.ndarray]:
+    """f = kᵀWk (2) and ∇f = 2[Dk]ᵀWk (3)."""
+    n = k.shape[0]
+    if dk.shape != (n, n) or W.shape != (n, n) or (grad is not None and grad.shape != (n,)):
+        raise WeightsError(f"criterion needs k (n), Dk (n×n), W (n×n) with one n; got {k.shape}, {dk.shape}, {W.shape}")
+    if grad is None:
+        grad = np.empty(n)
+    tmp = np.empty(n)
+    f = kernels.criterion(k, dk, W, grad, tmp)
+    return f, grad
+
+
+def _max_abs_measure(robot: Robot, kind: str, i: int, starts: np.ndarray) -> tuple[float, np.ndarray]:
+    """max over the joint ranges of |k_i| by multi-start L-BFGS-B with the analytic gradient."""
+    lo, hi = robot.joint_ranges()
+    ws = workspace(robot)
+    out = Jointwise.empty(robot.nq)
+
+    def fun(q):
+        compute(ws, q, out.block)
+        k, dk = out.measure(kind)
+        return -0.5 * k[i] ** 2, -k[i] * dk[i]
+
+    best, best_q = 0.0, starts[0]
+    for q0 in starts:
+        v0 = float(np.sqrt(max(-2.0 * fun(q0)[0], 0.0)))
+        if v0 > best:
+            best, best_q = v0, q0
+        res = minimize(fun, q0, jac=True, method="L-BFGS-B", bounds=list(zip(lo, hi)))
+        val = float(np.sqrt(max(-2.0 * res.fun, 0.0)))
+        if val > best:
+            best, best_q = val, res.x
+    return best, best_q
+
+
+def _starts(robot: Robot, kinds_values, n_samples: int, n_starts: int, seed: int) -> np.ndarray:
+    lo, hi = robot.joint_ranges()
+    rng = np.random.default_rng(seed)
+    Q = rng.uniform(lo, hi, size=(n_samples, robot.nq))
+    vals = kinds_values(jointwise_batch(robot, Q))
+    order = np.argsort(-vals)[:n_starts]
+    return Q[order]
+
+
+def jointwise_max(
+    robot: Robot, kind: str = "torque", *, samples: int = 512, starts: int = 6, seed: int = 0
+) -> np.ndarray:
+    """k_max,i = max over the joint ranges of |k_i(q)| for every joint (the τ_max,i of eq 46).
+
+    Unlimited joints range over [−π, π] (hinges) — a full turn covers every orientation.
+    """
+    _check_kind(kind)
+    cache = robot.__dict__.setdefault("_kmax_cache", {})  # lives and dies with the robot
+    key = (kind, samples, starts, seed)
+    if key not in cache:
+        cache[key] = _jointwise_max(robot, kind, samples, starts, seed)
+    return cache[key].copy()
+
+
+def _jointwise_max(robot: Robot, kind: str, samples: int, starts: int, seed: int) -> np.ndarray:
+    kmax = np.zeros(robot.nq)
+    for i in range(robot.nq):
+        st = _starts(robot, lambda b, i=i: np.abs(getattr(b, _attr(kind))[:, i]), samples, starts, seed + i)
+        kmax[i], _ = _max_abs_measure(robot, kind, i, st)
+    return kmax
+
+
+def _attr(kind: str) -> str:
+    return {"torque": "g", "acceleration": "a", "swing": "swing"}[kind]
+
+
+def _check_kind(kind: str) -> None:
+    if kind not in KINDS:
+        raise WeightsError(f"unknown measure kind '{kind}'; allowed: {', '.join(KINDS)}")
+
+
+def normalized(robot: Robot, kind: str = "torque") -> np.ndarray:
+    """Eq (46): diag(1/k_max,i²) scaled so that its largest entry is 1.
+
+    Joints whose measure is identically zero over the range get weight 0.
+    """
+    kmax = jointwise_max(robot, kind)
+    if not np.max(kmax) > 0:
+        raise WeightsError(
+            f"normalized weights are undefined: the {kind} measure of robot '{robot.name}' is zero for every joint "
+            "over the joint ranges (e.g. swing angles with every axis parallel to gravity)"
+        )
+    scale = np.max(kmax)
+    w = np.zeros(robot.nq)
+    nz = kmax > 1e-12 * scale
+    w[nz] = 1.0 / kmax[nz] ** 2
+    return np.diag(w / np.max(w))
+
+
+def focus(robot: Robot, joints: list[str]) -> np.ndarray:
+    """Eq (47): ones on the chosen joints, zeros elsewhere."""
+    W = np.zeros((robot.nq, robot.nq))
+    for name in joints:
+        if name not in robot.joint_names:
+            raise WeightsError(f"focus: unknown joint '{name}'; joints of this robot: {', '.join(robot.joint_names)}")
+        k = robot.joint_names.index(name)
+        W[k, k] = 1.0
+    return W
+
+
+def weights_matrix(robot: Robot, spec, kind: str = "torque") -> np.ndarray:
+    """The n×n W for a weight spec: ``"normalized"``, ``"identity"``, ``{"focus": [...]}``,
+    ``{"diag": [...]}``, a list of n numbers (a diagonal) or an n×n nested list / array."""
+    _check_kind(kind)
+    n = robot.nq
+    if isinstance(spec, str):
+        if spec == "normalized":
+            return normalized(robot, kind)
+        if spec == "identity":
+            return np.eye(n)
+        raise WeightsError(
+            f"unknown weights preset '{spec}'; allowed: normalized, identity, {{focus: [...]}}, {{diag: [...]}}, a matrix"
+        )
+    if isinstance(spec, dict):
+        if set(spec) == {"focus"}:
+            joints = spec["focus"]
+            if isinstance(joints, str):
+                joints = [joints]
+            return focus(robot, list(joints))
+        if set(spec) == {"diag"}:
+            d = np.asarray(spec["diag"], dtype=float)
+            if d.shape != (n,):
+                raise WeightsError(f"diag must have {n} entries, got {d.shape}")
+            return check_weights(np.diag(d), n)
+        raise WeightsError(
+            f"weights mapping must be {{focus: [joint names]}} or {{diag: [...]}}, got keys {sorted(spec)}"
+        )
+    arr = np.asarray(spec, dtype=float) if not isinstance(spec, np.ndarray) else spec
+    if arr.ndim == 1:
+        return check_weights(np.diag(arr), n, "diag")
+    return check_weights(arr, n)
+
+
+@dataclass(frozen=True)
+class Maximum:
+    value: float
+    q: np.ndarray
+
+
+def global_max(
+    robot: Robot, kind: str, W: np.ndarray, *, samples: int = 2048, starts: int = 12, seed: int = 0
+) -> Maximum:
+    """The global maximum of f_k = kᵀWk over the joint ranges (for normalised plots, Figs 5–6):
+    best of a seeded sample, refined by multi-start L-BFGS-B with the analytic gradient (3)."""
+    _check_kind(kind)
+    W = check_weights(W, robot.nq)
+    lo, hi = robot.joint_ranges()
+    attr = _attr(kind)
+
+    def fvals(b):
+        K = getattr(b, attr)
+        return np.einsum("mi,ij,mj->m", K, W, K)
+
+    st = _starts(robot, fvals, samples, starts, seed)
+    ws = workspace(robot)
+    out = Jointwise.empty(robot.nq)
+    grad = np.empty(robot.nq)
+    tmp = np.empty(robot.nq)
+
+    def fun(q):
+        compute(ws, q, out.block)
+        k, dk = out.measure(kind)
+        f = kernels.criterion(k, dk, W, grad, tmp)
+        return -f, -grad
+
+    best = Maximum(-np.inf, st[0])
+    for q0 in st:
+        f0 = -fun(q0)[0]
+        if f0 > best.value:  # the swing measure jumps at ±π: a start can beat its local search
+            best = Maximum(float(f0), np.array(q0))
+        res = minimize(fun, q0, jac=True, method="L-BFGS-B", bounds=list(zip(lo, hi)))
+        if -res.fun > best.value:
+            best = Maximum(float(-res.fun), np.array(res.x))
+    return best

@@ -1,0 +1,1 @@
+"""Robot models: loading (DH, MJCF, URDF) onto MuJoCo, configurations, frame kinematics."""

@@ -1,0 +1,733 @@
+"""Robots: one representation (a MuJoCo model) loaded from DH YAML, MJCF or URDF.
+
+A :class:`Robot` holds the compiled ``mujoco.MjModel``, one ``mujoco.MjData`` used as a scratch
+workspace, and the per-robot index arrays the measures need (joint types, the tree relation
+between joints, the bodies each joint moves). Everything here is computed once per robot.
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+import warnings
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from ftqp.errors import ConfigError, FtqpError, InputError, InvalidFrame, RobotError
+from ftqp.experiment.shipped import resolve_robot
+
+HINGE = 0
+SLIDE = 1
+
+# rel[i, j] of :attr:`Robot.rel`
+NONE = 0  #: j and i on different branches: every partial derivative is zero
+INBOARD = 1  #: j ⪯ i: j is i or lies on the path from the root to i
+OUTBOARD = 2  #: j ≻ i: j is in the subtree moved by i
+
+
+@dataclass(eq=False)
+class Robot:
+    """A robot arm of hinge and slide joints; ``q`` is ordered as :attr:`joint_names`.
+
+    **Not thread-safe.** A Robot owns one ``MjData`` and one kernel workspace that every call on
+    it (:func:`ftqp.jointwise`, a :class:`ftqp.model.kinematics.FrameTask`, a controller) writes
+    into, so two threads using one Robot — or two controllers built on it — get each other's
+    results. Use one Robot per thread; ``copy.deepcopy(robot)`` gives an independent one.
+
+    **Copies and pickles** are rebuilt from the constructor arguments (model, name, source,
+    ee_frame, armature): a copy has its own ``MjData``, views and caches, none of the
+    original's state (``copy.copy`` shares the ``MjModel``, ``copy.deepcopy`` copies it).
+
+    **The model is read at construction.** Masses, inertias, gravity, joint limits and the
+    tree are copied into the Robot (and its workspace) when it is made; editing
+    ``robot.model`` afterwards is not seen. Load or construct a new Robot after editing the
+    model (e.g. ``Robot(model, name)``).
+
+    **Velocity limits** (:attr:`velocity_limit`, rad/s or m/s per joint, ``inf`` where unknown;
+    a run config's default rate caps) come from the compiled model, first found wins:
+
+    1. a custom numeric ``velocity_limit:<joint>`` with one positive number — MJCF
+       ``<custom><numeric name="velocity_limit:joint1" data="2.175"/></custom>``; :func:`load_robot`
+       writes these for a URDF's ``<limit velocity="...">`` and a DH file's ``velocity_limit``;
+    2. the ``ctrlrange`` of a ``<velocity>`` actuator on that joint (``ctrllimited``, lower < 0 <
+       upper): the smaller magnitude of the two ends.
+    """
+
+    model: mujoco.MjModel
+    name: str
+    source: Path | None = None
+    ee_frame: str | None = None
+    #: add each joint's motor armature (``dof_armature``) to M_ii, so a_i is the acceleration of a
+    #: joint whose rotor still turns with it; off by default, as in the paper
+    armature: bool = False
+    data: mujoco.MjData = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        m = self.model
+        if m.njnt == 0:
+            raise RobotError(f"robot '{self.name}' has no joints")
+        bad = [
+            (_name(m, mujoco.mjtObj.mjOBJ_JOINT, j), int(m.jnt_type[j]))
+            for j in range(m.njnt)
+            if int(m.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        ]
+        if bad:
+            kinds = {int(mujoco.mjtJoint.mjJNT_FREE): "free", int(mujoco.mjtJoint.mjJNT_BALL): "ball"}
+            found = [
+                f"{kinds.get(int(m.jnt_type[j]), int(m.jnt_type[j]))} joint "
+                f"{repr(jname) if (jname := _name(m, mujoco.mjtObj.mjOBJ_JOINT, j)) else '(unnamed)'}"
+                f" of {_body_label(m, int(m.jnt_bodyid[j]))}"
+                for j in range(m.njnt)
+                if int(m.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+            ]
+            free = any(t == int(mujoco.mjtJoint.mjJNT_FREE) for _, t in bad)
+            hint = (
+                '; a free joint is a floating base: load_robot(path, base="fixed") welds it to the world where '
+                "the body stands (floating bases arrive with the whole-body work, issue 7)"
+                if free
+                else ""
+            )
+            raise RobotError(
+                f"robot '{self.name}': only hinge (revolute) and slide (prismatic) joints are supported; "
+                f"found {', '.join(found)}{hint}"
+            )
+        if m.neq:
+            raise RobotError(
+                f"robot '{self.name}': equality constraints couple joints, and the measures assume each joint "
+                f"can fail alone; remove the <equality> element(s): {', '.join(_equality_label(m, e) for e in range(m.neq))}"
+            )
+        if m.ntendon:
+            tendons = [_name(m, mujoco.mjtObj.mjOBJ_TENDON, t) or f"#{t}" for t in range(m.ntendon)]
+            warnings.warn(
+                f"robot '{self.name}' has {m.ntendon} tendon(s) ({', '.join(tendons)}); ftqp's measures ignore "
+                "them (each joint is taken to fail alone, without the tendons' coupling)",
+                stacklevel=3,
+            )
+        self.data = mujoco.MjData(m)
+        n = m.njnt
+        self.nq = n
+        self.joint_names = [_name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}" for j in range(n)]
+        self.jtype = np.array(
+            [HINGE if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE) else SLIDE for j in range(n)],
+            dtype=np.int64,
+        )
+        self.jbody = np.array(m.jnt_bodyid, dtype=np.int64)
+        nb = m.nbody
+        parent = np.array(m.body_parentid, dtype=np.int64)
+        # in_subtree[b, c]: body c is b or a descendant of b
+        in_subtree = np.zeros((nb, nb), dtype=bool)
+        for c in range(nb):
+            b = c
+            while True:
+                in_subtree[b, c] = True
+                if b == 0:
+                    break
+                b = parent[b]
+        self.rel = np.zeros((n, n), dtype=np.int64)
+        for i in range(n):
+            bi = self.jbody[i]
+            for j in range(n):
+                bj = self.jbody[j]
+                if bi == bj:
+                    # joints of one body act in their listed order: earlier ones are inboard
+                    self.rel[i, j] = INBOARD if j <= i else OUTBOARD
+                elif in_subtree[bj, bi]:
+                    self.rel[i, j] = INBOARD
+                elif in_subtree[bi, bj]:
+                    self.rel[i, j] = OUTBOARD
+        # Bodies moved by each joint, as a CSR list. A body matters if it has mass (s_i (10), J_i (26))
+        # or rotational inertia (J_i (26)): a massless body with inertia (e.g. a welded rotor, or a
+        # link whose mass was lumped elsewhere) adds to M_ii and to ∂M_ii/∂q_j though not to g_i.
+        inertial = (np.asarray(m.body_mass) > 0) | np.any(np.asarray(m.body_inertia) > 0, axis=1)
+        lists = [np.flatnonzero(in_subtree[self.jbody[i]] & inertial) for i in range(n)]
+        self.sub_ptr = np.zeros(n + 1, dtype=np.int64)
+        self.sub_ptr[1:] = np.cumsum([len(x) for x in lists])
+        self.sub_idx = np.concatenate(lists).astype(np.int64) if self.sub_ptr[-1] else np.zeros(0, np.int64)
+        self.subtree_mass = np.array([m.body_subtreemass[b] for b in self.jbody], dtype=float)
+        if np.any(self.subtree_mass <= 0):
+            zero = [self.joint_names[i] for i in np.flatnonzero(self.subtree_mass <= 0)]
+            raise RobotError(f"robot '{self.name}': joints {zero} move no mass; the measures are undefined")
+        self.body_mass = np.array(m.body_mass, dtype=float)
+        self.body_inertia = np.array(m.body_inertia, dtype=float)
+        limited = np.array(m.jnt_limited, dtype=bool)
+        rng = np.array(m.jnt_range, dtype=float)
+        self.lower = np.where(limited, rng[:, 0], -np.inf)
+        self.upper = np.where(limited, rng[:, 1], np.inf)
+        #: joint velocity limits (rad/s, m/s), inf where the model gives none (see the class text)
+        self.velocity_limit = model_velocity_limits(m, self.joint_names, self.name)
+        self.gravity = np.array(m.opt.gravity, dtype=float)
+        # Views into MjData (stable buffers): read after mj_kinematics, never re-fetched per call.
+        self._qpos = self.data.qpos
+        self._xaxis = self.data.xaxis
+        self._xanchor = self.data.xanchor
+        self._xipos = self.data.xipos
+        self._ximat = self.data.ximat
+        if self.ee_frame is None:
+            self.ee_frame = _default_frame(m)
+
+    def default_frame(self) -> str:
+        """The end-effector frame used when a task names none (:attr:`ee_frame`: given, else a site
+        called ee, end_effector, attachment_site or tcp, else the only leaf body), or an
+        :class:`InvalidFrame` listing the candidates (sites and leaf bodies) when the tree has
+        several leaves and none of these names."""
+        if self.ee_frame is not None:
+            return self.ee_frame
+        cands = _frame_candidates(self.model)
+        raise InvalidFrame(
+            f"robot '{self.name}' has several leaves and no site named ee, end_effector, attachment_site or tcp: "
+            f"name the end-effector frame (a task's frame:, or ee_frame=); candidates: "
+            f"{', '.join(cands) if cands else '(no named sites or leaf bodies)'}"
+        )
+
+    def __reduce__(self):
+        # Rebuild from the constructor arguments: the MjData, the views into it (_qpos, _xaxis, …)
+        # and the cached kernel workspace (raw buffer addresses) must not be copied.
+        return (type(self), (self.model, self.name, self.source, self.ee_frame, self.armature))
+
+    # -- frames -----------------------------------------------------------------------------------
+    def frame_names(self) -> list[str]:
+        m = self.model
+        sites = [_name(m, mujoco.mjtObj.mjOBJ_SITE, i) for i in range(m.nsite)]
+        bodies = [_name(m, mujoco.mjtObj.mjOBJ_BODY, i) for i in range(1, m.nbody)]
+        return [n for n in sites + bodies if n]
+
+    def frame(self, name: str) -> tuple[mujoco.mjtObj, int]:
+        """(object type, id) of a site or body called `name`; sites win over bodies."""
+        sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, name)
+        if sid >= 0:
+            return mujoco.mjtObj.mjOBJ_SITE, sid
+        bid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name)
+        if bid >= 0:
+            return mujoco.mjtObj.mjOBJ_BODY, bid
+        raise InvalidFrame(
+            f"robot '{self.name}' has no site or body named '{name}'; valid frames: {', '.join(self.frame_names())}"
+        )
+
+    # -- configurations ---------------------------------------------------------------------------
+    def check_q(self, q: np.ndarray | list[float], what: str = "q") -> np.ndarray:
+        """``q`` as a float array of length nq with finite entries, or an :class:`InputError`."""
+        arr = np.asarray(q, dtype=float)
+        if arr.shape != (self.nq,):
+            raise InputError(
+                f"{what} must have {self.nq} entries (joints {', '.join(self.joint_names)}), got shape {arr.shape}"
+            )
+        if not np.all(np.isfinite(arr)):
+            bad = [self.joint_names[i] for i in np.flatnonzero(~np.isfinite(arr))]
+            raise InputError(f"{what} has non-finite entries for joints {bad}")
+        return arr
+
+    def joint_ranges(self, default: float = np.pi) -> tuple[np.ndarray, np.ndarray]:
+        """Joint ranges with unlimited joints replaced by [-default, default] (for sampling)."""
+        lo = np.where(np.isfinite(self.lower), self.lower, -default)
+        hi = np.where(np.isfinite(self.upper), self.upper, default)
+        return lo, hi
+
+
+def _name(m: mujoco.MjModel, obj: mujoco.mjtObj, i: int) -> str:
+    return mujoco.mj_id2name(m, obj, i) or ""
+
+
+def _body_label(m: mujoco.MjModel, b: int) -> str:
+    """``body 'name'``, or for an unnamed body its id and its parent."""
+    name = _name(m, mujoco.mjtObj.mjOBJ_BODY, b)
+    if name:
+        return f"body '{name}'"
+    parent = int(m.body_parentid[b])
+    pname = "world" if parent == 0 else (_name(m, mujoco.mjtObj.mjOBJ_BODY, parent) or f"#{parent}")
+    return f"unnamed body #{b} (child of '{pname}')"
+
+
+def _equality_label(m: mujoco.MjModel, e: int) -> str:
+    kind = mujoco.mjtEq(int(m.eq_type[e])).name.removeprefix("mjEQ_").lower()
+    name = _name(m, mujoco.mjtObj.mjOBJ_EQUALITY, e)
+    objtype = {
+        int(mujoco.mjtEq.mjEQ_JOINT): mujoco.mjtObj.mjOBJ_JOINT,
+        int(mujoco.mjtEq.mjEQ_TENDON): mujoco.mjtObj.mjOBJ_TENDON,
+    }.get(int(m.eq_type[e]), mujoco.mjtObj(int(m.eq_objtype[e])))
+    objs = [_name(m, objtype, int(i)) or f"#{int(i)}" for i in (m.eq_obj1id[e], m.eq_obj2id[e]) if int(i) >= 0]
+    label = f"{kind} '{name}'" if name else f"{kind} #{e}"
+    return label + (f" ({', '.join(objs)})" if objs else "")
+
+
+def _leaf_bodies(m: mujoco.MjModel) -> list[int]:
+    has_child = set(int(p) for p in m.body_parentid[1:])
+    return [b for b in range(1, m.nbody) if b not in has_child]
+
+
+def _frame_candidates(m: mujoco.MjModel) -> list[str]:
+    """Named sites and leaf bodies: the frames an end effector can be."""
+    sites = [_name(m, mujoco.mjtObj.mjOBJ_SITE, i) for i in range(m.nsite)]
+    leaves = [_name(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in _leaf_bodies(m)]
+    return [n for n in dict.fromkeys(sites + leaves) if n]
+
+
+def _default_frame(m: mujoco.MjModel) -> str | None:
+    """A site called ee, end_effector, attachment_site or tcp; else the only leaf body; else None
+    (several leaves: :meth:`Robot.default_frame` then lists the candidates)."""
+    names = [_name(m, mujoco.mjtObj.mjOBJ_SITE, i) for i in range(m.nsite)]
+    for cand in ("ee", "end_effector", "attachment_site", "tcp"):
+        if cand in names:
+            return cand
+    leaves = _leaf_bodies(m)
+    if len(leaves) == 1:
+        return _name(m, mujoco.mjtObj.mjOBJ_BODY, leaves[0]) or None
+    return None
+
+
+VELOCITY_LIMIT_PREFIX = "velocity_limit:"
+
+
+def model_velocity_limits(m: mujoco.MjModel, joint_names: list[str], robot: str = "robot") -> np.ndarray:
+    """Per-joint velocity limits of a compiled model (inf where none is given): custom numerics
+    ``velocity_limit:<joint>``, else the ``ctrlrange`` of a velocity actuator on the joint."""
+    n = len(joint_names)
+    out = np.full(n, np.inf)
+    from_numeric = np.zeros(n, dtype=bool)
+    for k in range(m.nnumeric):
+        name = _name(m, mujoco.mjtObj.mjOBJ_NUMERIC, k)
+        if not name.startswith(VELOCITY_LIMIT_PREFIX):
+            continue
+        joint = name[len(VELOCITY_LIMIT_PREFIX) :]
+        if joint not in joint_names:
+            raise RobotError(
+                f"robot '{robot}': custom numeric '{name}' names no joint; joints: {', '.join(joint_names)}"
+            )
+        adr, size = int(m.numeric_adr[k]), int(m.numeric_size[k])
+        data = np.array(m.numeric_data[adr : adr + size], dtype=float)
+        if size != 1 or not (np.isfinite(data[0]) and data[0] > 0):
+            raise RobotError(
+                f"robot '{robot}': custom numeric '{name}' must hold one number > 0 (rad/s or m/s), got {data.tolist()}"
+            )
+        i = joint_names.index(joint)
+        out[i] = data[0]
+        from_numeric[i] = True
+    trn_joint = int(mujoco.mjtTrn.mjTRN_JOINT)
+    for a in range(m.nu):
+        if int(m.actuator_trntype[a]) != trn_joint or not m.actuator_ctrllimited[a]:
+            continue
+        gain, bias = m.actuator_gainprm[a], m.actuator_biasprm[a]
+        kv = float(gain[0])
+        velocity = (
+            int(m.actuator_gaintype[a]) == int(mujoco.mjtGain.mjGAIN_FIXED)
+            and int(m.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_AFFINE)
+            and kv > 0
+            and bias[0] == 0.0
+            and bias[1] == 0.0
+            and bias[2] == -kv
+        )
+        lo, hi = (float(v) for v in m.actuator_ctrlrange[a])
+        j = int(m.actuator_trnid[a, 0])
+        if velocity and lo < 0.0 < hi and 0 <= j < n and not from_numeric[j]:
+            out[j] = min(out[j], -lo, hi)
+    return out
+
+
+def urdf_velocity_limits(urdf: str | ET.Element) -> dict[str, float]:
+    """``{joint: velocity}`` from a URDF's ``<joint><limit velocity="..."/></joint>`` (text or parsed
+    root; positive finite values only; fixed joints left out). MuJoCo's URDF import drops them."""
+    out: dict[str, float] = {}
+    root = ET.fromstring(urdf) if isinstance(urdf, str) else urdf
+    for joint in root.iter("joint"):
+        lim = joint.find("limit")
+        name = joint.get("name")
+        if lim is None or name is None or joint.get("type") == "fixed":
+            continue
+        try:
+            v = float(lim.get("velocity", "nan"))
+        except ValueError:
+            continue
+        if np.isfinite(v) and v > 0:
+            out[name] = v
+    return out
+
+
+def add_velocity_limits(spec: mujoco.MjSpec, limits: dict[str, float]) -> None:
+    """Record velocity limits in a model spec as custom numerics ``velocity_limit:<joint>`` (read
+    back by :func:`model_velocity_limits`) for the joints the spec has."""
+    names = {j.name for j in spec.joints}
+    for joint, v in limits.items():
+        if joint in names:
+            spec.add_numeric(name=f"{VELOCITY_LIMIT_PREFIX}{joint}", data=[float(v)])
+
+
+#: MuJoCo ``<compiler>`` attributes a URDF can be given (``load_robot(path, compiler={...})``,
+#: ``robot: {path: ..., compiler: {...}}`` in a run config), with what each accepts. ftqp removes
+#: ``<visual>`` and ``<collision>`` before import (meshes are not needed for the measures), so
+#: ``discardvisual`` and ``inertiafromgeom`` have no geometry to act on.
+URDF_COMPILER_OPTIONS: dict[str, str] = {
+    "balanceinertia": "true | false (MuJoCo moves an inertia violating A + B >= C to the nearest valid one)",
+    "boundmass": "a number >= 0 (kg): lower bound on the mass of moving bodies",
+    "boundinertia": "a number >= 0 (kg m^2): lower bound on the principal inertias of moving bodies",
+    "discardvisual": "true | false",
+    "fusestatic": "true | false (MuJoCo's URDF default true: links on fixed joints merge into their parent; "
+    "false keeps them as bodies, e.g. tool frames)",
+    "inertiafromgeom": "true | false | auto",
+    "angle": "radian (URDF angles are radians)",
+}
+
+BASES = ("fixed", "floating")
+
+
+class FloatingBase(RobotError):
+    """A floating-base robot loaded without ``base="fixed"``, or ``base="floating"`` (not yet supported)."""
+
+
+class CompilerOptionError(ValueError):
+    """A compiler option that MuJoCo's URDF import does not take, or a bad value; ``key`` names it."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(message)
+        self.key = key
+
+
+def urdf_compiler(options: Mapping[str, Any] | None) -> dict[str, str]:
+    """`options` (name -> value) as ``<compiler>`` attribute strings, or a
+    :class:`CompilerOptionError` naming the option and what is allowed (:data:`URDF_COMPILER_OPTIONS`)."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise CompilerOptionError("", f"compiler options must be a mapping of option to value, got {options!r}")
+    out: dict[str, str] = {}
+    for key, v in options.items():
+        if key not in URDF_COMPILER_OPTIONS:
+            allowed = "; ".join(f"{k}: {w}" for k, w in URDF_COMPILER_OPTIONS.items())
+            raise CompilerOptionError(str(key), f"unknown compiler option '{key}'; allowed: {allowed}")
+        what = URDF_COMPILER_OPTIONS[key]
+        if key in ("boundmass", "boundinertia"):
+            if isinstance(v, str):  # YAML 1.1 reads 1e-4 (no dot) as a string
+                try:
+                    v = float(v)
+                except ValueError:
+                    pass
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v < float("inf")
+            text = repr(float(v)) if ok else ""
+        elif key == "inertiafromgeom":
+            ok = isinstance(v, bool) or v == "auto"
+            text = ("true" if v else "false") if isinstance(v, bool) else "auto"
+        elif key == "angle":
+            ok, text = v == "radian", "radian"
+        else:
+            ok = isinstance(v, bool)
+            text = "true" if v else "false"
+        if not ok:
+            raise CompilerOptionError(str(key), f"compiler option {key} = {v!r}; allowed: {what}")
+        out[key] = text
+    return out
+
+
+_LEG_WORDS = ("leg", "hip", "knee", "ankle", "foot", "feet", "thigh", "calf", "shin")
+_FLY_WORDS = ("rotor", "propeller", "flying", "quadrotor", "multirotor", "drone")
+
+
+def _words(name: str) -> list[str]:
+    """Lower-case words of a link or joint name (split at non-letters and camelCase humps)."""
+    return [w.lower() for w in re.findall(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+", name)]
+
+
+def _has_word(names, words) -> bool:
+    return any(w == k or w.startswith(k) or w.endswith(k) for n in names for w in _words(n) for k in words)
+
+
+def urdf_base(root: ET.Element) -> tuple[str, str]:
+    """("fixed" | "floating", why): whether a URDF describes a fixed-base or a floating-base robot.
+
+    MuJoCo's URDF import attaches the root link to the world, whatever the robot, so this is
+    decided from the URDF's content, in order:
+
+    1. a joint of type ``floating`` declares a floating base;
+    2. a root link called ``world`` declares a fixed base (the URDF convention for a mounted robot);
+    3. legs: the rigid base (the root link and the links fixed to it) carries two or more
+       movable branches whose link or joint names contain leg words (leg, hip, knee, ankle,
+       foot, feet, thigh, calf, shin; as a word or a word's start or end, e.g. ``LF_HIP``,
+       ``upperleg``) -- a legged robot stands on its feet, not on its root;
+    4. flight: a link or joint name with rotor, propeller, flying, quadrotor, multirotor or drone;
+    5. otherwise fixed: arms and hands mounted at their root link, and wheeled bases described
+       from their footprint on the floor (``base_footprint``: Tiago, PR2), taken as parked.
+
+    On the 69 URDFs of example-robot-data 6.0.0 (``tests/test_urdf_zoo.py``) this agrees with the
+    ``free_flyer`` flag of that package's Python loaders wherever they have one, except PR2 (a free
+    flyer there; parked here, like Tiago, whose loader says fixed) and hector's quadrotor_base (no
+    joints and no rotor names: refused for having no joints either way); the URDFs without a
+    loader (G1, Centauro, the human model, Alexander, the small Romeos, iris, SO-ARM, xArm7, ...)
+    get what they are (legged or flying: floating; arms: fixed).
+    """
+    links = [ln.get("name", "") for ln in root.findall("link")]
+    joints = root.findall("joint")
+    for j in joints:
+        if j.get("type") == "floating":
+            return "floating", f"joint '{j.get('name')}' is of type floating"
+    child_of: dict[str, tuple[str, ET.Element]] = {}
+    kids: dict[str, list[tuple[str, ET.Element]]] = {}
+    for j in joints:
+        par, chi = j.find("parent"), j.find("child")
+        if par is None or chi is None:
+            continue
+        child_of[chi.get("link", "")] = (par.get("link", ""), j)
+        kids.setdefault(par.get("link", ""), []).append((chi.get("link", ""), j))
+    roots = [ln for ln in links if ln not in child_of]
+    if len(roots) != 1:
+        return "fixed", "no single root link"
+    if roots[0] == "world":
+        return "fixed", "its root link is 'world'"
+    base, todo, branches = {roots[0]}, [roots[0]], []
+    while todo:
+        ln = todo.pop()
+        for c, j in kids.get(ln, []):
+            if j.get("type") == "fixed":
+                base.add(c)
+                todo.append(c)
+            else:
+                branches.append((c, j))
+
+    def subtree_names(c: str, j: ET.Element) -> list[str]:
+        names, stack = [j.get("name", "")], [c]
+        while stack:
+            ln = stack.pop()
+            names.append(ln)
+            for cc, jj in kids.get(ln, []):
+                names.append(jj.get("name", ""))
+                stack.append(cc)
+        return names
+
+    legs = [c for c, j in branches if _has_word(subtree_names(c, j), _LEG_WORDS)]
+    if len(legs) >= 2:
+        return "floating", f"its base '{roots[0]}' carries {len(legs)} legs ({', '.join(legs)})"
+    names = links + [j.get("name", "") for j in joints]
+    fly = [n for n in names if _has_word([n], _FLY_WORDS)]
+    if fly:
+        return "floating", f"it flies (names {', '.join(fly[:4])}{', ...' if len(fly) > 4 else ''})"
+    return "fixed", f"its root link '{roots[0]}' is its mounting"
+
+
+def _strip_urdf_meshes(text: str, compiler: Mapping[str, str] | None = None) -> str:
+    """URDF text without <visual>/<collision> (meshes are not needed for the measures), with the
+    ``<mujoco><compiler>`` attributes `compiler` (strings, see :func:`urdf_compiler`)."""
+    return _urdf_text(ET.fromstring(text), compiler)
+
+
+def _urdf_text(root: ET.Element, compiler: Mapping[str, str] | None = None) -> str:
+    for link in root.iter("link"):
+        for tag in ("visual", "collision"):
+            for el in list(link.findall(tag)):
+                link.remove(el)
+    mj = root.find("mujoco")
+    if mj is None:
+        mj = ET.SubElement(root, "mujoco")
+    comp = mj.find("compiler")
+    if comp is None:
+        comp = ET.SubElement(mj, "compiler")
+    comp.set("discardvisual", "true")
+    for k, v in (compiler or {}).items():
+        comp.set(k, v)
+    return ET.tostring(root, encoding="unicode")
+
+
+def _weld_mimic(spec: mujoco.MjSpec, path: Path) -> list[str]:
+    """Delete the follower joint of each URDF ``<mimic>`` (MuJoCo made each a joint equality) and
+    the equality: the follower's link is then rigid with its parent at the joint's zero
+    position. Returns the followers."""
+    followers = []
+    for eq in list(spec.equalities):
+        if eq.type == mujoco.mjtEq.mjEQ_JOINT:
+            followers.append(eq.name1)
+            spec.delete(eq)
+    for name in followers:
+        j = spec.joint(name)
+        if j is not None:
+            spec.delete(j)
+    if followers:
+        warnings.warn(
+            f"{path}: joints {', '.join(followers)} mimic other joints (URDF <mimic>, usually gripper fingers); "
+            "ftqp holds them at their zero position: they are not commanded and not measured",
+            stacklevel=3,
+        )
+    return followers
+
+
+def _weld_free(spec: mujoco.MjSpec) -> None:
+    """Delete the free joints of the world's children: each such body is then welded to the world
+    where it stands (``base="fixed"``)."""
+    for j in list(spec.joints):
+        if j.type == mujoco.mjtJoint.mjJNT_FREE:
+            spec.delete(j)
+
+
+_INERTIA_HINTS = (
+    (
+        "A + B >= C",
+        'set compiler: {balanceinertia: true} (load_robot(path, compiler={"balanceinertia": True}); '
+        "--compiler balanceinertia=true)",
+    ),
+    (
+        "larger than mjMINVAL",
+        'set compiler: {boundmass: 1e-4, boundinertia: 1e-6} (load_robot(path, compiler={"boundmass": 1e-4, '
+        '"boundinertia": 1e-6}))',
+    ),
+    (
+        "positive eigenvalues",
+        "a principal moment of this inertia is zero or negative: set compiler: {boundinertia: 1e-6, "
+        "balanceinertia: true} to lift zero ones; a negative one is an error in the link's <inertia>, which no "
+        "option fixes",
+    ),
+)
+
+
+def _mujoco_error(exc: Exception, urdf: bool) -> str:
+    text = " ".join(str(exc).split())
+    if urdf:
+        for needle, hint in _INERTIA_HINTS:
+            if needle in text:
+                return f"MuJoCo cannot load this model: {text}; {hint}"
+    return f"MuJoCo cannot load this model: {text}"
+
+
+def load_robot(
+    path: str | Path,
+    *,
+    ee_frame: str | None = None,
+    armature: bool = False,
+    compiler: Mapping[str, Any] | None = None,
+    base: str | None = None,
+) -> Robot:
+    """Load a robot from a DH YAML (``.yaml``/``.yml``), MJCF (``.xml``) or URDF (``.urdf``) file,
+    the name of a shipped robot (``"planar3"``, ``"k1207i"``, ``"panda"``; a path that exists wins),
+    or ``"example-robot-data:<name>"`` for a URDF of the optional example-robot-data package.
+
+    Gravity is whatever the model says (DH: its ``gravity`` key; MJCF: ``<option gravity>``;
+    URDF: MuJoCo's default, −z). Joint velocity limits (:attr:`Robot.velocity_limit`, the default
+    rate caps of a run): DH ``velocity_limit`` per joint; URDF ``<limit velocity>``; MJCF a custom
+    numeric ``velocity_limit:<joint>`` or a ``<velocity>`` actuator's ``ctrlrange`` (see :class:`Robot`). ``armature=True`` adds motor armature to M_ii (and so to the
+    acceleration measure); the default leaves it out, as the paper does.
+
+    URDF only: ``compiler`` sets MuJoCo ``<compiler>`` options (:data:`URDF_COMPILER_OPTIONS`,
+    e.g. ``{"balanceinertia": True, "boundmass": 1e-4, "boundinertia": 1e-6}``); an inertia
+    MuJoCo refuses gives an error naming the option that fixes it. A URDF ``<mimic>`` joint
+    (MuJoCo makes it an equality) is welded at its zero position, with a warning: it is neither
+    commanded nor measured. Any other equality constraint is refused; tendons give a warning.
+
+    ``base``: ``"fixed"`` welds the root to the world (a URDF that describes a floating-base
+    robot, see :func:`urdf_base`, loads only so; an MJCF free joint of a top-level body is
+    deleted, the body welded where it stands); ``None`` (default) refuses floating bases;
+    ``"floating"`` is not supported yet (the whole-body work, issue 7).
+
+    The Robot is not thread-safe (one ``MjData`` and workspace): use one Robot per thread;
+    ``copy.deepcopy(robot)`` gives an independent one. Mass properties and gravity are read
+    here: after editing the model, load or construct a new Robot.
+    """
+    from ftqp.model.dh import load_dh
+    from ftqp.schema import read_text
+
+    if isinstance(path, str) and path.startswith(ERD_PREFIX):
+        return load_robot(
+            example_robot_data_urdf(path[len(ERD_PREFIX) :]),
+            ee_frame=ee_frame,
+            armature=armature,
+            compiler=compiler,
+            base=base,
+        )
+    path = Path(resolve_robot(path))  # a file, or a shipped robot's name ("planar3", "k1207i", "panda")
+    if base not in (None, *BASES):
+        raise InputError(f"base must be one of {', '.join(BASES)} (or None), got {base!r}")
+    if base == "floating":
+        raise FloatingBase(
+            f"{path}: base='floating' is not supported yet (floating bases arrive with the whole-body work, "
+            "issue 7); base='fixed' welds the root to the world"
+        )
+    suffix = path.suffix.lower()
+    if compiler and suffix != ".urdf":
+        raise ConfigError(
+            "compiler options apply to URDF files only (an MJCF file sets its own <compiler>; a DH file has none)",
+            file=path,
+            field="compiler",
+        )
+    try:
+        opts = urdf_compiler(compiler)
+    except CompilerOptionError as exc:
+        raise ConfigError(str(exc), file=path, field=f"compiler.{exc.key}" if exc.key else "compiler") from None
+    try:
+        if suffix in (".yaml", ".yml"):
+            dh, spec = load_dh(path)
+            model = spec.compile()
+            return Robot(model=model, name=dh.name, source=path, ee_frame=ee_frame or "ee", armature=armature)
+        if suffix == ".xml":
+            read_text(path, "MJCF robot")
+            spec = mujoco.MjSpec.from_file(str(path))
+        elif suffix == ".urdf":
+            root = ET.fromstring(read_text(path, "URDF robot"))
+            kind, why = urdf_base(root)
+            if kind == "floating" and base is None:
+                raise FloatingBase(
+                    f"{path}: this URDF describes a floating-base robot ({why}); ftqp measures fixed-base "
+                    "trees for now (floating bases arrive with the whole-body work, issue 7). To weld its root "
+                    'to the world, say so: load_robot(path, base="fixed"), robot: {path: ..., base: fixed} '
+                    "in a run config, or --base fixed"
+                )
+            spec = mujoco.MjSpec.from_string(_urdf_text(root, opts))
+            _weld_mimic(spec, path)
+            add_velocity_limits(spec, urdf_velocity_limits(root))
+        else:
+            raise ConfigError(
+                f"unknown robot file type '{suffix}'; allowed: .yaml/.yml (DH), .xml (MJCF), .urdf", file=path
+            )
+        if base == "fixed":
+            _weld_free(spec)
+        model = spec.compile()
+    except ET.ParseError as exc:
+        raise ConfigError(f"not valid XML: {exc}", file=path) from None
+    except ValueError as exc:  # MuJoCo compile / parse errors
+        if isinstance(exc, FtqpError):
+            raise
+        raise ConfigError(_mujoco_error(exc, suffix == ".urdf"), file=path) from None
+    name = spec.modelname if spec.modelname not in ("", "MuJoCo Model") else path.stem  # MuJoCo's default name
+    return Robot(model=model, name=name, source=path, ee_frame=ee_frame, armature=armature)
+
+
+ERD_PREFIX = "example-robot-data:"
+
+
+def example_robot_data_urdf(name: str) -> Path:
+    """The URDF ``<name>.urdf`` shipped by the optional package example-robot-data (``pip install
+    'ftqp[robots]'``), e.g. ``panda`` or ``ur5_robot``; ``load_robot("example-robot-data:panda")``."""
+    from importlib import metadata
+
+    try:
+        dist = metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError:
+        raise ConfigError(
+            f"robot '{ERD_PREFIX}{name}' needs the optional package example-robot-data: pip install 'ftqp[robots]'"
+        ) from None
+    urdfs = [f for f in dist.files or [] if f.name.endswith(".urdf") and "/robots/" in f"/{f}"]
+
+    def rel(f) -> str:  # the path under robots/, without .urdf: anymal_b_simple_description/robots/anymal
+        return str(f).replace("\\", "/").split("/robots/", 1)[1][: -len(".urdf")]
+
+    key = name[: -len(".urdf")] if name.endswith(".urdf") else name
+    if "/" in key:
+        hits = [f for f in urdfs if rel(f) == key.strip("/") or rel(f).endswith("/" + key.strip("/"))]
+    else:
+        hits = [f for f in urdfs if f.name == f"{key}.urdf"]
+    if len(hits) > 1:
+        choices = ", ".join(f"{ERD_PREFIX}{rel(f)}" for f in sorted(hits, key=rel))
+        raise ConfigError(
+            f"robot '{ERD_PREFIX}{name}' is ambiguous: example-robot-data has {len(hits)} files {key}.urdf; "
+            f"name one by its path: {choices}"
+        )
+    if not hits:
+        names = sorted({f.name[: -len(".urdf")] for f in urdfs})
+        stem = key.rsplit("/", 1)[-1]
+        close = [n for n in names if n.startswith(stem)] + difflib.get_close_matches(stem, names, n=5, cutoff=0.6)
+        close = list(dict.fromkeys(close))
+        near = f"; close names: {', '.join(close)}" if close else ""
+        raise ConfigError(f"example-robot-data has no robot '{name}'{near}; available: {', '.join(names)}")
+    return Path(dist.locate_file(hits[0]))
+
+
+def robot_from_xml(xml: str, name: str = "robot", ee_frame: str | None = None) -> Robot:
+    """A robot from an MJCF string (tests and examples)."""
+    return Robot(model=mujoco.MjModel.from_xml_string(xml), name=name, ee_frame=ee_frame)

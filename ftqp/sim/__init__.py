@@ -1,0 +1,1 @@
+"""Physics: plants and simulated joint failures (MuJoCo)."""

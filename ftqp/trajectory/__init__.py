@@ -1,0 +1,1 @@
+"""Task files, paths and time profiles."""
