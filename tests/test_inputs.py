@@ -121,11 +121,21 @@ def test_broken_mjcf_names_file(tmp_path):
         ftqp.load_robot(p)
 
 
-def test_ball_joint_is_rejected_by_name(tmp_path):
+def test_a_ball_joint_loads_and_a_robot_of_only_ball_joints_is_refused(tmp_path):
     xml = """<mujoco><worldbody><body name="b"><joint name="shoulder" type="ball"/>
     <inertial pos="0 0 -0.5" mass="1" diaginertia="0.1 0.1 0.1"/></body></worldbody></mujoco>"""
-    with pytest.raises(ftqp.RobotError, match="shoulder"):
+    with pytest.raises(ftqp.RobotError, match="no hinge or slide joint"):
         ftqp.load_robot(_write(tmp_path, xml, "ball.xml"))
+    elbow = xml.replace(
+        "</body></worldbody>",
+        '<body pos="0 0 -1"><joint name="elbow" axis="0 1 0"/><inertial pos="0 0 -0.5" mass="1" '
+        'diaginertia="0.1 0.1 0.1"/></body></body></worldbody>',
+    )
+    robot = ftqp.load_robot(_write(tmp_path, elbow, "arm.xml"))
+    assert (robot.nq, robot.nv, robot.base) == (5, 4, "fixed")
+    assert robot.qpos_names == ["shoulder_qw", "shoulder_qx", "shoulder_qy", "shoulder_qz", "elbow"]
+    assert robot.dof_names == ["shoulder_wx", "shoulder_wy", "shoulder_wz", "elbow"]
+    assert robot.joint_names == ["elbow"] and robot.joint_qpos.tolist() == [4] and robot.joint_dof.tolist() == [3]
 
 
 def test_urdf_with_missing_meshes_loads(tmp_path):

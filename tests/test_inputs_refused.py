@@ -451,15 +451,16 @@ def _legged_urdf() -> str:
     )
 
 
-def test_a_floating_base_urdf_loads_fixed_only_when_asked(tmp_path):
+def test_a_floating_base_urdf_loads_only_when_the_base_is_said(tmp_path):
     path = _write(tmp_path, "biped.urdf", _legged_urdf())
     with pytest.raises(FloatingBase, match=r"floating-base robot \(its base 'trunk' carries 2 legs") as info:
         ftqp.load_robot(path)
-    assert str(path) in str(info.value) and 'base="fixed"' in str(info.value)
-    with pytest.raises(FloatingBase, match="issue 7"):
-        ftqp.load_robot(path, base="floating")
+    assert str(path) in str(info.value) and 'base="fixed"' in str(info.value) and 'base="floating"' in str(info.value)
+    floating = ftqp.load_robot(path, base="floating")
+    assert (floating.nq, floating.nv, floating.base) == (11, 10, "floating")
+    assert floating.joint_names == ["left_hip", "left_knee", "right_hip", "right_knee"]
     robot = ftqp.load_robot(path, base="fixed")
-    assert robot.nq == 4
+    assert robot.nq == 4 and robot.base == "fixed"
     with pytest.raises(ftqp.InputError, match="base must be one of fixed, floating"):
         ftqp.load_robot(path, base="free")
     # in a run config: the field robot, then base: fixed under robot
@@ -537,11 +538,19 @@ FREE = """<mujoco><worldbody><body pos="0 0 1"><freejoint/><geom type="sphere" s
 </body></body></worldbody></mujoco>"""
 
 
-def test_the_free_joint_of_an_unnamed_body_names_the_body(tmp_path):
-    with pytest.raises(RobotError, match=r"free joint \(unnamed\) of unnamed body #1 \(child of 'world'\)"):
-        robot_from_xml(FREE)
-    with pytest.raises(RobotError, match=r"free joint \(unnamed\) of body 'torso'.*base=\"fixed\""):
-        robot_from_xml(FREE.replace("<body pos", '<body name="torso" pos'))
+def test_an_mjcf_free_joint_is_a_floating_base_and_two_are_refused_by_body(tmp_path):
+    robot = robot_from_xml(FREE)
+    assert (robot.base, robot.nq, robot.nv, robot.joint_names) == ("floating", 8, 7, ["j"])
+    assert robot.qpos_names[:7] == [f"floating_base_{c}" for c in ("x", "y", "z", "qw", "qx", "qy", "qz")]
+    two = FREE.replace(
+        "</worldbody>",
+        '<body name="torso" pos="1 0 1"><freejoint/><geom type="sphere" size="0.1" mass="1"/></body></worldbody>',
+    )
+    with pytest.raises(
+        RobotError,
+        match=r"2 free joints \(joint #0 of unnamed body #1 \(child of 'world'\), joint #2 of body 'torso'\)",
+    ):
+        robot_from_xml(two)
     path = _write(tmp_path, "free.xml", FREE)
     with warnings.catch_warnings():
         warnings.simplefilter("error")

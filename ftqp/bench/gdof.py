@@ -164,7 +164,7 @@ def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 101, number: int
             if not floating:
                 robot = ftqp.Robot(model, "bench")
                 jo = ftqp.Jointwise.empty(robot.nq)
-                contenders["ftqp.jointwise (arm kernel)"] = (lambda q: ftqp.jointwise(robot, q, jo), qs)
+                contenders["ftqp.jointwise (arm kernel)"] = (lambda q: ftqp.jointwise(robot, q, out=jo), qs)
             for fn, args in contenders.values():
                 _per_call(fn, args, 200)
             times: dict[str, list[float]] = {k: [] for k in contenders}

@@ -71,7 +71,7 @@ def bench_measures(robots=None, *, repeat: int = 7, number: int = 2000, batch: i
         out = Jointwise.empty(robot.nq)
         contenders = {
             "ftqp.jointwise": lambda q: jointwise(robot, q),
-            "ftqp.jointwise(out=)": lambda q: jointwise(robot, q, out),
+            "ftqp.jointwise(out=)": lambda q: jointwise(robot, q, out=out),
             "pin.computeGeneralizedGravityDerivatives": None,
             "pin.computeGeneralizedGravity": None,
         }

@@ -116,9 +116,10 @@ def _robot_options(args) -> dict:
 def _add_robot_options(p) -> None:
     p.add_argument(
         "--base",
-        choices=["fixed"],
+        choices=["fixed", "floating"],
         default=None,
-        help="fixed: weld the root to the world (needed for a URDF of a floating-base robot)",
+        help="fixed: weld the root to the world; floating: a free joint at the root (a URDF of a floating-base "
+        "robot needs one of them)",
     )
     p.add_argument(
         "--compiler",

@@ -32,6 +32,7 @@ import numpy as np
 from ftqp.control.qp import StepQP
 from ftqp.errors import ConfigError, InputError
 from ftqp.measures import kernels
+from ftqp.measures.general_kernels import set_qpos
 from ftqp.measures.jointwise import WANT_ACCELERATION, WANT_SWING, WANT_TORQUE, Jointwise, workspace
 from ftqp.measures.weights import check_weights
 from ftqp.model.kinematics import FrameTask
@@ -269,16 +270,17 @@ class Controller:
             )
         if omega is not None:
             ref[15:18] = omega
-        ws = self._ws
-        if kernels.set_q(ws.ptr, ws.dims, q) != 0:
-            raise InputError(f"q has non-finite entries: {np.asarray(q).tolist()}")
-        self._q[:] = q
         model, data = self._mj
-        mujoco.mj_kinematics(model, data)
+        if self.want:
+            # q, MuJoCo's kinematics (in the robot's MjData) and the measures: one compiled call
+            self._ws.compute_into(q, self._jw.block)
+        else:
+            if set_qpos(self._ws.ptr, self._ws.dims, q) != 0:  # the robot's qpos (checked finite)
+                raise InputError(f"q has non-finite entries: {np.asarray(q).tolist()}")
+            mujoco.mj_kinematics(model, data)
+        self._q[:] = q
         mujoco.mj_comPos(model, data)
         self._jacfn(model, data, self._jacp, self._jacr, self._frame_id)
-        if self.want:
-            kernels.measures_into(ws.ptr, ws.dims, self._jw.block, self.want)
         kernels.assemble(self._sptr, self._sdims)
         info = self.info
         info.task_error = float(self._out[kernels.OUT_TASK_ERROR])

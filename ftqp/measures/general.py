@@ -115,10 +115,19 @@ class GeneralModel:
     read at construction; build a new GeneralModel after editing it.
     """
 
-    def __init__(self, model: mujoco.MjModel, joints: Sequence[str | int] | None = None, *, armature: bool = False):
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        joints: Sequence[str | int] | None = None,
+        *,
+        armature: bool = False,
+        data: mujoco.MjData | None = None,
+    ):
         m = model
         self.model = m
-        self.data = mujoco.MjData(m)
+        #: the MjData the kinematics are computed in: its own, or `data` (an ftqp.Robot's, so one
+        #: compiled call leaves the robot's kinematics at q for its frame Jacobians)
+        self.data = mujoco.MjData(m) if data is None else data
         self.nq, self.nv, self.armature = int(m.nq), int(m.nv), bool(armature)
         jtype = np.array(m.jnt_type, dtype=int)
         self.joint_names = [_name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(m.njnt)]
@@ -327,11 +336,19 @@ class GeneralModel:
         """Hot path: kinematics at q (length nq, MuJoCo's qpos layout, a C-contiguous float
         array) and the measures into `out` (from :meth:`empty`); one compiled call, nothing is
         allocated."""
+        self.compute_into(q, out.block)
+        return out
+
+    def compute_into(self, q: np.ndarray, block: np.ndarray) -> None:
+        """:meth:`compute` into a flat block (length 4m + 4m·nv, layout of :class:`GeneralJointwise`)."""
         if self.fused:
-            if gk.compute_into(self.ptr, self.dims, q, out.block) != 0:
+            if gk.compute_into(self.ptr, self.dims, q, block) != 0:
                 raise InputError(f"q has non-finite entries: {np.asarray(q).tolist()}")
-            return out
-        return self.compute_unfused(q, out)
+            return
+        if gk.set_qpos(self.ptr, self.dims, q) != 0:
+            raise InputError(f"q has non-finite entries: {np.asarray(q).tolist()}")
+        mujoco.mj_kinematics(self.model, self.data)
+        gk.general_into(self.ptr, self.dims, block)
 
     def compute_unfused(self, q: np.ndarray, out: GeneralJointwise) -> GeneralJointwise:
         """:meth:`compute` with MuJoCo's kinematics called from Python between two kernels."""
@@ -371,7 +388,11 @@ def general_model(model, joints: Sequence[str | int] | None = None, *, armature:
         key = (None if joints is None else tuple(joints), arm)
         gm = cache.get(key)
         if gm is None:
-            gm = cache[key] = GeneralModel(inner, joints, armature=arm)
+            # the robot's own MjData: like every call on a Robot, the measures leave its kinematics at q
+            data = getattr(model, "data", None)
+            gm = cache[key] = GeneralModel(
+                inner, joints, armature=arm, data=data if isinstance(data, mujoco.MjData) else None
+            )
         return gm
     raise InputError(f"expected a mujoco.MjModel, an ftqp.Robot or a GeneralModel, got {type(model).__name__}")
 

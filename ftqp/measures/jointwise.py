@@ -9,18 +9,20 @@ For joint i (``math.md`` §2, §3):
 * swing angle ``swing_i`` (38, 39): the displacement of joint i from its position to where it
   settles after a free-swinging failure (hinges; zero for slides and degenerate cases).
 
-Every Jacobian ``dX[i, j] = ∂X_i/∂q_j`` is analytic ((11, 13–16), (24), (29–35) with the
-corrected (31) and (33), (41, 44, 45)).
+Every Jacobian ``dX[i, k] = ∂X_i/∂v_k`` is analytic ((11, 13–16), (24), (29–35) with the
+corrected (31) and (33), (41, 44, 45)), column k the derivative along velocity coordinate k,
+d/dε X(mj_integratePos(q, ε e_k)) at ε = 0; on a fixed-base arm of hinges and slides this is
+∂X_i/∂q_k. The kernel is the general-dof one (:mod:`ftqp.measures.general`, floating bases, ball
+joints): m measured joints (default all hinge/slide joints), Jacobians of shape (m, nv).
 """
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
 from ftqp.errors import InputError
-from ftqp.measures import kernels
-from ftqp.model.robot import Robot
+from ftqp.measures.general import GeneralModel, general_model
+from ftqp.model.robot import QUAT_TOL, Robot
 
 WANT_TORQUE = 1
 WANT_ACCELERATION = 3
@@ -34,32 +36,38 @@ _FIELDS = ("g", "dg", "mii", "dmii", "a", "da", "swing", "dswing")
 
 
 class Jointwise:
-    """The three jointwise measures at one configuration, with Jacobians (shape n and n×n).
+    """The three jointwise measures of m joints at one configuration: ``g, mii, a, swing`` (m)
+    and their Jacobians ``dg, dmii, da, dswing`` (m × nv; for a fixed-base arm m = n = nv).
 
-    All eight arrays are views of one flat block (see :func:`ftqp.measures.kernels.measures_into`).
+    All eight arrays are views of one flat block ``[g, mii, a, swing, dg, dmii, da, dswing]``
+    (length 4m + 4m·nv), the layout the general kernel writes
+    (:meth:`ftqp.measures.general.GeneralModel.compute_into`).
     """
 
-    __slots__ = ("a", "block", "da", "dg", "dmii", "dswing", "g", "mii", "swing")
+    __slots__ = ("a", "block", "da", "dg", "dmii", "dswing", "g", "mii", "nv", "swing")
 
-    def __init__(self, block: np.ndarray, n: int):
-        nn = n * n
+    def __init__(self, block: np.ndarray, m: int, nv: int | None = None):
+        nv = m if nv is None else nv
+        mn = m * nv
         self.block = block
-        self.g = block[0:n]
-        self.mii = block[n : 2 * n]
-        self.a = block[2 * n : 3 * n]
-        self.swing = block[3 * n : 4 * n]
-        b = 4 * n
-        self.dg = block[b : b + nn].reshape(n, n)
-        self.dmii = block[b + nn : b + 2 * nn].reshape(n, n)
-        self.da = block[b + 2 * nn : b + 3 * nn].reshape(n, n)
-        self.dswing = block[b + 3 * nn : b + 4 * nn].reshape(n, n)
+        self.nv = nv
+        self.g = block[0:m]
+        self.mii = block[m : 2 * m]
+        self.a = block[2 * m : 3 * m]
+        self.swing = block[3 * m : 4 * m]
+        b = 4 * m
+        self.dg = block[b : b + mn].reshape(m, nv)
+        self.dmii = block[b + mn : b + 2 * mn].reshape(m, nv)
+        self.da = block[b + 2 * mn : b + 3 * mn].reshape(m, nv)
+        self.dswing = block[b + 3 * mn : b + 4 * mn].reshape(m, nv)
 
     @classmethod
-    def empty(cls, n: int) -> Jointwise:
-        return cls(np.zeros(4 * n + 4 * n * n), n)
+    def empty(cls, m: int, nv: int | None = None) -> Jointwise:
+        nv = m if nv is None else nv
+        return cls(np.zeros(4 * m + 4 * m * nv), m, nv)
 
     def copy(self) -> Jointwise:
-        return Jointwise(self.block.copy(), self.g.shape[0])
+        return Jointwise(self.block.copy(), self.g.shape[0], self.nv)
 
     def measure(self, kind: str) -> tuple[np.ndarray, np.ndarray]:
         """(k, Dk) for a measure kind: ``torque``, ``acceleration`` or ``swing``."""
@@ -75,104 +83,78 @@ class Jointwise:
         return {k: getattr(self, k).tolist() for k in _FIELDS}
 
     def __repr__(self) -> str:
-        return f"Jointwise(n={self.g.shape[0]}, g={self.g}, a={self.a}, swing={self.swing})"
+        return f"Jointwise(m={self.g.shape[0]}, nv={self.nv}, g={self.g}, a={self.a}, swing={self.swing})"
 
 
-class Workspace:
-    """Per-robot scratch buffers and the address table the compiled kernels read (built once).
+#: the prepared measure model of a robot (one per joint set, kept on the robot; it shares the
+#: robot's MjData, so a call leaves the robot's kinematics at q, as every call on a Robot does)
+Workspace = GeneralModel
 
-    Every buffer whose address is in the table is owned here or by the robot, so it lives as long
-    as this workspace.
+
+def workspace(robot: Robot, joints=None) -> GeneralModel:
+    """The robot's measure model for `joints` (hinge/slide names; default all), made on first use."""
+    return general_model(robot, None if joints is None else list(joints))
+
+
+def compute(ws: GeneralModel, q: np.ndarray, block: np.ndarray, want: int = WANT_ALL) -> None:
+    """Hot path: kinematics and measures at q (length nq, C-contiguous float) into a flat block
+    (no allocation). `want` is kept for callers; the general kernel computes all three measures."""
+    ws.compute_into(q, block)
+
+
+def _measured(robot: Robot, joints) -> list[str] | None:
+    if joints is None:
+        return None
+    if isinstance(joints, str):
+        joints = [joints]
+    names = list(joints)
+    bad = [j for j in names if j not in robot.joint_names]
+    if bad:
+        raise InputError(
+            f"robot '{robot.name}' has no hinge/slide joint named {', '.join(map(repr, bad))}; "
+            f"joints: {', '.join(robot.joint_names)}"
+        )
+    return None if names == robot.joint_names else names
+
+
+def jointwise(robot: Robot, q, joints=None, out: Jointwise | None = None) -> Jointwise:
+    """All three jointwise measures of the hinge/slide `joints` (names; default all of
+    ``robot.joint_names``) and their Jacobians (m × nv) at configuration q.
+
+    ``q`` has length ``robot.nq`` in MuJoCo's qpos layout (``robot.qpos_names``; for an arm, the
+    joint angles in the order of ``robot.joint_names``), SI units, unit quaternions. Column k of
+    a Jacobian is the derivative along velocity coordinate k (``robot.dof_names``): with v = ε e_k,
+    d/dε X(robot.integrate(q, v, 1)). Pass ``out`` (from :meth:`Jointwise.empty`) to reuse its
+    buffers in a loop.
     """
-
-    def __init__(self, robot: Robot):
-        n = robot.nq
-        self.robot = robot
-        self.z = np.zeros((n, 3))
-        self.o = np.zeros((n, 3))
-        self.s = np.zeros((n, 3))
-        self.J = np.zeros((n, 3, 3))
-        self.gup = np.ascontiguousarray(-robot.gravity, dtype=float)
-        # motor armature in M_ii: off by default, as in the paper (Robot(armature=True) turns it on)
-        self.armature = np.array(robot.model.dof_armature, dtype=float) if robot.armature else np.zeros(n)
-        arrays = {
-            kernels.P_XAXIS: robot._xaxis,
-            kernels.P_XANCHOR: robot._xanchor,
-            kernels.P_XIPOS: robot._xipos,
-            kernels.P_XIMAT: robot._ximat,
-            kernels.P_BMASS: robot.body_mass,
-            kernels.P_BINERTIA: robot.body_inertia,
-            kernels.P_SUBPTR: robot.sub_ptr,
-            kernels.P_SUBIDX: robot.sub_idx if robot.sub_idx.size else np.zeros(1, np.int64),
-            kernels.P_TOTMASS: robot.subtree_mass,
-            kernels.P_GUP: self.gup,
-            kernels.P_JTYPE: robot.jtype,
-            kernels.P_REL: robot.rel,
-            kernels.P_Z: self.z,
-            kernels.P_O: self.o,
-            kernels.P_S: self.s,
-            kernels.P_J: self.J,
-            kernels.P_QPOS: robot._qpos,
-            kernels.P_ARM: self.armature,
-        }
-        self._keep = list(arrays.values())
-        self.ptr = np.zeros(kernels.N_PTR, dtype=np.int64)
-        for slot, arr in arrays.items():
-            if not arr.flags.c_contiguous:
-                raise RuntimeError("internal: kernel buffers must be C-contiguous")
-            want_dtype = (
-                np.int64 if slot in (kernels.P_SUBPTR, kernels.P_SUBIDX, kernels.P_JTYPE, kernels.P_REL) else np.float64
-            )
-            if arr.dtype != want_dtype:
-                raise RuntimeError(f"internal: kernel buffer {slot} has dtype {arr.dtype}")
-            self.ptr[slot] = arr.ctypes.data
-        self.dims = np.array([n, robot.model.nbody, max(robot.sub_idx.size, 1)], dtype=np.int64)
-        self.model = robot.model
-        self.data = robot.data
-
-
-def workspace(robot: Robot) -> Workspace:
-    """The robot's kernel workspace, made on first use."""
-    ws = robot.__dict__.get("_ws")
-    if ws is None:
-        ws = Workspace(robot)
-        robot.__dict__["_ws"] = ws
-    return ws
-
-
-def compute(ws: Workspace, q: np.ndarray, block: np.ndarray, want: int = WANT_ALL) -> None:
-    """Hot path: kinematics and measures at q into a flat block (no allocation)."""
-    if kernels.set_q(ws.ptr, ws.dims, q) != 0:
-        raise InputError(f"q has non-finite entries: {np.asarray(q).tolist()}")
-    mujoco.mj_kinematics(ws.model, ws.data)
-    kernels.measures_into(ws.ptr, ws.dims, block, want)
-
-
-def jointwise(robot: Robot, q, out: Jointwise | None = None) -> Jointwise:
-    """All three jointwise measures and all their Jacobians at configuration q.
-
-    ``q`` is in the order of ``robot.joint_names``, SI units. Pass ``out`` (from
-    :meth:`Jointwise.empty`) to reuse its buffers in a loop.
-    """
-    if type(q) is not np.ndarray or q.dtype != np.float64 or q.shape != (robot.nq,):
-        q = robot.check_q(q)
+    if isinstance(joints, Jointwise):  # the former signature jointwise(robot, q, out)
+        joints, out = None, joints
+    gm = workspace(robot, _measured(robot, joints))
+    if type(q) is not np.ndarray or q.dtype != np.float64 or q.shape != (robot.nq,) or not q.flags.c_contiguous:
+        q = np.ascontiguousarray(robot.check_q(q))
+    elif robot._quats:
+        robot.check_q(q)
     if out is None:
-        out = Jointwise.empty(robot.nq)
-    elif out.block.shape != (4 * robot.nq * (robot.nq + 1),) or not out.block.flags.c_contiguous:
-        raise InputError(f"out must be Jointwise.empty({robot.nq}) for this robot, got one of n = {out.g.shape[0]}")
-    compute(workspace(robot), q, out.block)
+        out = Jointwise.empty(gm.m, gm.nv)
+    elif out.block.shape != (4 * gm.m * (gm.nv + 1),) or out.nv != gm.nv or not out.block.flags.c_contiguous:
+        want = f"{gm.m}" if gm.m == gm.nv else f"{gm.m}, {gm.nv}"
+        raise InputError(
+            f"out must be Jointwise.empty({want}) for these joints, got one of m = {out.g.shape[0]}, nv = {out.nv}"
+        )
+    gm.compute_into(q, out.block)
     return out
 
 
 class JointwiseBatch:
-    """Measures for many configurations: attributes of shape (m, n) and (m, n, n); item k is
+    """Measures for many configurations: attributes of shape (M, m) and (M, m, nv); item k is
     the :class:`Jointwise` of row k (a view, no copy)."""
 
-    def __init__(self, blocks: np.ndarray, n: int):
-        m = blocks.shape[0]
-        self.blocks, self.n = blocks, n
-        vec = blocks[:, : 4 * n].reshape(m, 4, n)
-        mat = blocks[:, 4 * n :].reshape(m, 4, n, n)
+    def __init__(self, blocks: np.ndarray, m: int, nv: int | None = None):
+        nv = m if nv is None else nv
+        M = blocks.shape[0]
+        self.blocks, self.n, self.nv = blocks, m, nv
+        vec = blocks[:, : 4 * m].reshape(M, 4, m)
+        mat = blocks[:, 4 * m :].reshape(M, 4, m, nv)
         self.g, self.mii, self.a, self.swing = vec[:, 0], vec[:, 1], vec[:, 2], vec[:, 3]
         self.dg, self.dmii, self.da, self.dswing = mat[:, 0], mat[:, 1], mat[:, 2], mat[:, 3]
 
@@ -180,20 +162,27 @@ class JointwiseBatch:
         return self.blocks.shape[0]
 
     def __getitem__(self, k: int) -> Jointwise:
-        return Jointwise(self.blocks[k], self.n)
+        return Jointwise(self.blocks[k], self.n, self.nv)
 
 
-def jointwise_batch(robot: Robot, Q) -> JointwiseBatch:
-    """:func:`jointwise` for every row of ``Q`` (shape m × n): arrays of shape (m, n), (m, n, n)."""
+def jointwise_batch(robot: Robot, Q, joints=None) -> JointwiseBatch:
+    """:func:`jointwise` for every row of ``Q`` (shape M × nq): arrays of shape (M, m), (M, m, nv)."""
     Qa = np.ascontiguousarray(Q, dtype=float)
     if Qa.ndim != 2 or Qa.shape[1] != robot.nq:
-        raise InputError(f"Q must have shape (m, {robot.nq}), got {Qa.shape}")
+        raise InputError(f"Q must have shape (M, {robot.nq}), got {Qa.shape}")
     if not np.all(np.isfinite(Qa)):
         raise InputError("Q has non-finite entries")
-    m, n = Qa.shape
-    size = 4 * n + 4 * n * n
-    blocks = np.zeros((m, size))
-    ws = workspace(robot)
-    for k in range(m):
-        compute(ws, Qa[k], blocks[k])
-    return JointwiseBatch(blocks, n)
+    for adr, label in robot._quats:
+        norms = np.linalg.norm(Qa[:, adr : adr + 4], axis=1)
+        if np.any(np.abs(norms - 1.0) > QUAT_TOL):
+            k = int(np.argmax(np.abs(norms - 1.0)))
+            raise InputError(
+                f"Q row {k}: the quaternion of the {label} has norm {norms[k]:.9g}; it must be a unit quaternion"
+            )
+    gm = workspace(robot, _measured(robot, joints))
+    M = Qa.shape[0]
+    size = 4 * gm.m + 4 * gm.m * gm.nv
+    blocks = np.zeros((M, size))
+    for k in range(M):
+        gm.compute_into(Qa[k], blocks[k])
+    return JointwiseBatch(blocks, gm.m, gm.nv)

@@ -25,6 +25,17 @@ from ftqp.experiment.shipped import resolve_robot
 HINGE = 0
 SLIDE = 1
 
+_HINGE = int(mujoco.mjtJoint.mjJNT_HINGE)
+_SLIDE = int(mujoco.mjtJoint.mjJNT_SLIDE)
+_BALL = int(mujoco.mjtJoint.mjJNT_BALL)
+_FREE = int(mujoco.mjtJoint.mjJNT_FREE)
+
+#: a configuration's quaternions (free and ball joints) must have norm 1 within this: |‖quat‖ − 1|
+#: ≤ QUAT_TOL (:meth:`Robot.check_q`); MuJoCo normalises them in its kinematics and integration
+QUAT_TOL = 1e-6
+#: the name prefix of the floating base's coordinates in :attr:`Robot.qpos_names` / ``dof_names``
+BASE_PREFIX = "floating_base"
+
 # rel[i, j] of :attr:`Robot.rel`
 NONE = 0  #: j and i on different branches: every partial derivative is zero
 INBOARD = 1  #: j ⪯ i: j is i or lies on the path from the root to i
@@ -66,36 +77,36 @@ class Robot:
     #: add each joint's motor armature (``dof_armature``) to M_ii, so a_i is the acceleration of a
     #: joint whose rotor still turns with it; off by default, as in the paper
     armature: bool = False
+    #: ``"floating"`` (the model has a free joint: the floating base) or ``"fixed"``; None: read
+    #: from the model. A Robot is made from a compiled model, so this only checks it:
+    #: :func:`load_robot` adds or welds the free joint.
+    base: str | None = None
     data: mujoco.MjData = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         m = self.model
         if m.njnt == 0:
             raise RobotError(f"robot '{self.name}' has no joints")
-        bad = [
-            (_name(m, mujoco.mjtObj.mjOBJ_JOINT, j), int(m.jnt_type[j]))
-            for j in range(m.njnt)
-            if int(m.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-        ]
-        if bad:
-            kinds = {int(mujoco.mjtJoint.mjJNT_FREE): "free", int(mujoco.mjtJoint.mjJNT_BALL): "ball"}
-            found = [
-                f"{kinds.get(int(m.jnt_type[j]), int(m.jnt_type[j]))} joint "
-                f"{repr(jname) if (jname := _name(m, mujoco.mjtObj.mjOBJ_JOINT, j)) else '(unnamed)'}"
-                f" of {_body_label(m, int(m.jnt_bodyid[j]))}"
-                for j in range(m.njnt)
-                if int(m.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-            ]
-            free = any(t == int(mujoco.mjtJoint.mjJNT_FREE) for _, t in bad)
-            hint = (
-                '; a free joint is a floating base: load_robot(path, base="fixed") welds it to the world where '
-                "the body stands (floating bases arrive with the whole-body work, issue 7)"
-                if free
-                else ""
-            )
+        free = [j for j in range(m.njnt) if int(m.jnt_type[j]) == _FREE]
+        if len(free) > 1:
             raise RobotError(
-                f"robot '{self.name}': only hinge (revolute) and slide (prismatic) joints are supported; "
-                f"found {', '.join(found)}{hint}"
+                f"robot '{self.name}' has {len(free)} free joints "
+                f"({', '.join(_joint_label(m, j) for j in free)}); a robot has at most one floating base "
+                "(other free bodies belong to a scene, not to the robot)"
+            )
+        for j in free:
+            if int(m.body_parentid[m.jnt_bodyid[j]]) != 0:  # MuJoCo refuses this too; kept for clarity
+                raise RobotError(f"robot '{self.name}': the free {_joint_label(m, j)} is not on a child of the world")
+        kind = "floating" if free else "fixed"
+        if self.base is None:
+            self.base = kind
+        elif self.base not in BASES:
+            raise InputError(f"base must be one of {', '.join(BASES)}, got {self.base!r}")
+        elif self.base != kind:
+            raise RobotError(
+                f"robot '{self.name}': base={self.base!r} but the model "
+                + ("has a free joint (a floating base)" if free else "has no free joint (a fixed base)")
+                + "; load_robot(path, base=...) adds or welds the free joint"
             )
         if m.neq:
             raise RobotError(
@@ -109,15 +120,34 @@ class Robot:
                 "them (each joint is taken to fail alone, without the tendons' coupling)",
                 stacklevel=3,
             )
+        jt = [int(t) for t in m.jnt_type]
+        #: MuJoCo joint ids of the hinge and slide joints (the measurable ones), in model order
+        self.joint_ids = np.array([j for j in range(m.njnt) if jt[j] in (_HINGE, _SLIDE)], dtype=np.int64)
+        if self.joint_ids.size == 0:
+            raise RobotError(f"robot '{self.name}' has no hinge or slide joint")
+        ids = self.joint_ids
         self.data = mujoco.MjData(m)
-        n = m.njnt
-        self.nq = n
-        self.joint_names = [_name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}" for j in range(n)]
-        self.jtype = np.array(
-            [HINGE if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE) else SLIDE for j in range(n)],
-            dtype=np.int64,
-        )
-        self.jbody = np.array(m.jnt_bodyid, dtype=np.int64)
+        n = int(ids.size)
+        #: number of position coordinates (len(q), MuJoCo's qpos layout) and of velocity coordinates
+        self.nq = int(m.nq)
+        self.nv = int(m.nv)
+        #: the hinge and slide joints: what the measures, rate caps and joint tasks speak of
+        self.joint_names = [_name(m, mujoco.mjtObj.mjOBJ_JOINT, int(j)) or f"joint{int(j)}" for j in ids]
+        #: joint i's position in q (qpos address) and in v (dof address)
+        self.joint_qpos = np.array([m.jnt_qposadr[j] for j in ids], dtype=np.int64)
+        self.joint_dof = np.array([m.jnt_dofadr[j] for j in ids], dtype=np.int64)
+        self.qpos_names, self.dof_names = _coordinate_names(m)
+        #: the free joint's qpos and dof addresses (None on a fixed base)
+        self.base_qpos = int(m.jnt_qposadr[free[0]]) if free else None
+        self.base_dof = int(m.jnt_dofadr[free[0]]) if free else None
+        #: (qpos address, joint name) of every quaternion in q (free and ball joints)
+        self._quats = [
+            (int(m.jnt_qposadr[j]) + (3 if jt[j] == _FREE else 0), _joint_label(m, j))
+            for j in range(m.njnt)
+            if jt[j] in (_FREE, _BALL)
+        ]
+        self.jtype = np.array([HINGE if jt[j] == _HINGE else SLIDE for j in ids], dtype=np.int64)
+        self.jbody = np.array([m.jnt_bodyid[j] for j in ids], dtype=np.int64)
         nb = m.nbody
         parent = np.array(m.body_parentid, dtype=np.int64)
         # in_subtree[b, c]: body c is b or a descendant of b
@@ -129,18 +159,6 @@ class Robot:
                 if b == 0:
                     break
                 b = parent[b]
-        self.rel = np.zeros((n, n), dtype=np.int64)
-        for i in range(n):
-            bi = self.jbody[i]
-            for j in range(n):
-                bj = self.jbody[j]
-                if bi == bj:
-                    # joints of one body act in their listed order: earlier ones are inboard
-                    self.rel[i, j] = INBOARD if j <= i else OUTBOARD
-                elif in_subtree[bj, bi]:
-                    self.rel[i, j] = INBOARD
-                elif in_subtree[bi, bj]:
-                    self.rel[i, j] = OUTBOARD
         # Bodies moved by each joint, as a CSR list. A body matters if it has mass (s_i (10), J_i (26))
         # or rotational inertia (J_i (26)): a massless body with inertia (e.g. a welded rotor, or a
         # link whose mass was lumped elsewhere) adds to M_ii and to ∂M_ii/∂q_j though not to g_i.
@@ -155,12 +173,21 @@ class Robot:
             raise RobotError(f"robot '{self.name}': joints {zero} move no mass; the measures are undefined")
         self.body_mass = np.array(m.body_mass, dtype=float)
         self.body_inertia = np.array(m.body_inertia, dtype=float)
-        limited = np.array(m.jnt_limited, dtype=bool)
-        rng = np.array(m.jnt_range, dtype=float)
+        limited = np.array([m.jnt_limited[j] for j in ids], dtype=bool)
+        rng = np.array([m.jnt_range[j] for j in ids], dtype=float).reshape(n, 2)
+        #: position limits of the hinge/slide joints (length n; -inf/inf where unlimited)
         self.lower = np.where(limited, rng[:, 0], -np.inf)
         self.upper = np.where(limited, rng[:, 1], np.inf)
+        #: the same per velocity coordinate (length nv): free and ball dofs are never given one (±inf)
+        self.dof_lower = np.full(self.nv, -np.inf)
+        self.dof_upper = np.full(self.nv, np.inf)
+        self.dof_lower[self.joint_dof] = self.lower
+        self.dof_upper[self.joint_dof] = self.upper
         #: joint velocity limits (rad/s, m/s), inf where the model gives none (see the class text)
-        self.velocity_limit = model_velocity_limits(m, self.joint_names, self.name)
+        self.velocity_limit = model_velocity_limits(m, self.joint_names, self.name, ids)
+        #: the same per velocity coordinate (length nv; inf on free and ball dofs)
+        self.dof_velocity_limit = np.full(self.nv, np.inf)
+        self.dof_velocity_limit[self.joint_dof] = self.velocity_limit
         self.gravity = np.array(m.opt.gravity, dtype=float)
         # Views into MjData (stable buffers): read after mj_kinematics, never re-fetched per call.
         self._qpos = self.data.qpos
@@ -188,7 +215,7 @@ class Robot:
     def __reduce__(self):
         # Rebuild from the constructor arguments: the MjData, the views into it (_qpos, _xaxis, …)
         # and the cached kernel workspace (raw buffer addresses) must not be copied.
-        return (type(self), (self.model, self.name, self.source, self.ee_frame, self.armature))
+        return (type(self), (self.model, self.name, self.source, self.ee_frame, self.armature, self.base))
 
     # -- frames -----------------------------------------------------------------------------------
     def frame_names(self) -> list[str]:
@@ -211,16 +238,75 @@ class Robot:
 
     # -- configurations ---------------------------------------------------------------------------
     def check_q(self, q: np.ndarray | list[float], what: str = "q") -> np.ndarray:
-        """``q`` as a float array of length nq with finite entries, or an :class:`InputError`."""
+        """``q`` as a float array of length :attr:`nq` (MuJoCo's qpos layout, :attr:`qpos_names`)
+        with finite entries and unit quaternions (free and ball joints: |‖quat‖ − 1| ≤
+        :data:`QUAT_TOL`, as left by :meth:`integrate`), or an :class:`InputError`."""
         arr = np.asarray(q, dtype=float)
         if arr.shape != (self.nq,):
-            raise InputError(
-                f"{what} must have {self.nq} entries (joints {', '.join(self.joint_names)}), got shape {arr.shape}"
-            )
+            names = self.qpos_names if len(self.qpos_names) <= 12 else [*self.qpos_names[:12], "..."]
+            raise InputError(f"{what} must have nq = {self.nq} entries ({', '.join(names)}), got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
-            bad = [self.joint_names[i] for i in np.flatnonzero(~np.isfinite(arr))]
-            raise InputError(f"{what} has non-finite entries for joints {bad}")
+            bad = [self.qpos_names[i] for i in np.flatnonzero(~np.isfinite(arr))]
+            raise InputError(f"{what} has non-finite entries for {bad}")
+        for adr, label in self._quats:
+            norm = float(np.linalg.norm(arr[adr : adr + 4]))
+            if abs(norm - 1.0) > QUAT_TOL:
+                raise InputError(
+                    f"{what}: the quaternion of the {label} ({', '.join(self.qpos_names[adr : adr + 4])}) has norm "
+                    f"{norm:.9g}; it must be a unit quaternion (|norm - 1| <= {QUAT_TOL:g}); normalise it, "
+                    "or move q with robot.integrate"
+                )
         return arr
+
+    def integrate(self, q, v, dt: float = 1.0, out: np.ndarray | None = None) -> np.ndarray:
+        """The configuration reached from ``q`` (length nq) moving with velocity ``v`` (length nv,
+        :attr:`dof_names`) for time ``dt`` (MuJoCo's ``mj_integratePos``: quaternions move on the
+        sphere and stay unit). ``out`` (length nq, may be ``q`` itself) avoids allocating."""
+        va = np.asarray(v, dtype=float)
+        if va.shape != (self.nv,):
+            raise InputError(f"v must have nv = {self.nv} entries, got shape {va.shape}")
+        if out is None:
+            out = np.array(q, dtype=float)
+            if out.shape != (self.nq,):
+                raise InputError(f"q must have nq = {self.nq} entries, got shape {out.shape}")
+        elif out is not q:
+            out[:] = q
+        if out.dtype != np.float64 or out.shape != (self.nq,) or not out.flags.c_contiguous:
+            raise InputError(f"out must be a C-contiguous float array of length nq = {self.nq}")
+        mujoco.mj_integratePos(self.model, out, np.ascontiguousarray(va), float(dt))
+        return out
+
+    def difference(self, q1, q2, out: np.ndarray | None = None) -> np.ndarray:
+        """The velocity v (length nv) with ``integrate(q1, v, 1) = q2`` (MuJoCo's
+        ``mj_differentiatePos``; a rotation's difference is in the body frame of ``q1``)."""
+        a = np.ascontiguousarray(q1, dtype=float)
+        b = np.ascontiguousarray(q2, dtype=float)
+        if a.shape != (self.nq,) or b.shape != (self.nq,):
+            raise InputError(f"q1 and q2 must have nq = {self.nq} entries, got shapes {a.shape} and {b.shape}")
+        if out is None:
+            out = np.zeros(self.nv)
+        mujoco.mj_differentiatePos(self.model, out, 1.0, a, b)
+        return out
+
+    def keyframe_names(self) -> list[str]:
+        """Names of the model's keyframes (MJCF ``<keyframe><key name=...>``)."""
+        return [_name(self.model, mujoco.mjtObj.mjOBJ_KEY, k) for k in range(self.model.nkey)]
+
+    def keyframe(self, name: str) -> np.ndarray:
+        """The configuration (qpos, length nq) of the keyframe called `name`, or an
+        :class:`InputError` listing the keyframes."""
+        k = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, str(name))
+        if k < 0:
+            names = [n or "(unnamed)" for n in self.keyframe_names()]
+            raise InputError(
+                f"robot '{self.name}' has no keyframe named '{name}'; keyframes: "
+                f"{', '.join(names) if names else '(none)'}"
+            )
+        return np.array(self.model.key_qpos[k], dtype=float)
+
+    def neutral(self) -> np.ndarray:
+        """The model's reference configuration ``qpos0`` (length nq)."""
+        return np.array(self.model.qpos0, dtype=float)
 
     def joint_ranges(self, default: float = np.pi) -> tuple[np.ndarray, np.ndarray]:
         """Joint ranges with unlimited joints replaced by [-default, default] (for sampling)."""
@@ -231,6 +317,34 @@ class Robot:
 
 def _name(m: mujoco.MjModel, obj: mujoco.mjtObj, i: int) -> str:
     return mujoco.mj_id2name(m, obj, i) or ""
+
+
+def _joint_label(m: mujoco.MjModel, j: int) -> str:
+    """``joint 'name'`` (or ``joint #j``) ``of body ...``."""
+    jname = _name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
+    return f"joint {repr(jname) if jname else f'#{j}'} of {_body_label(m, int(m.jnt_bodyid[j]))}"
+
+
+def _coordinate_names(m: mujoco.MjModel) -> tuple[list[str], list[str]]:
+    """One name per position coordinate and one per velocity coordinate: the free joint
+    ``floating_base_x, _y, _z, _qw, _qx, _qy, _qz`` / ``floating_base_vx, vy, vz, wx, wy, wz``
+    (world-frame position, orientation; velocities as MuJoCo's free-joint dofs), a ball joint
+    ``NAME_qw..qz`` / ``NAME_wx..wz``, a hinge or slide joint its name."""
+    qn: list[str] = []
+    dn: list[str] = []
+    for j in range(m.njnt):
+        t = int(m.jnt_type[j])
+        name = _name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
+        if t == _FREE:
+            qn += [f"{BASE_PREFIX}_{c}" for c in ("x", "y", "z", "qw", "qx", "qy", "qz")]
+            dn += [f"{BASE_PREFIX}_{c}" for c in ("vx", "vy", "vz", "wx", "wy", "wz")]
+        elif t == _BALL:
+            qn += [f"{name}_{c}" for c in ("qw", "qx", "qy", "qz")]
+            dn += [f"{name}_{c}" for c in ("wx", "wy", "wz")]
+        else:
+            qn.append(name)
+            dn.append(name)
+    return qn, dn
 
 
 def _body_label(m: mujoco.MjModel, b: int) -> str:
@@ -283,10 +397,14 @@ def _default_frame(m: mujoco.MjModel) -> str | None:
 VELOCITY_LIMIT_PREFIX = "velocity_limit:"
 
 
-def model_velocity_limits(m: mujoco.MjModel, joint_names: list[str], robot: str = "robot") -> np.ndarray:
+def model_velocity_limits(
+    m: mujoco.MjModel, joint_names: list[str], robot: str = "robot", joint_ids=None
+) -> np.ndarray:
     """Per-joint velocity limits of a compiled model (inf where none is given): custom numerics
-    ``velocity_limit:<joint>``, else the ``ctrlrange`` of a velocity actuator on the joint."""
+    ``velocity_limit:<joint>``, else the ``ctrlrange`` of a velocity actuator on the joint.
+    `joint_ids`: the MuJoCo ids of `joint_names` (default 0, 1, ...)."""
     n = len(joint_names)
+    index = {int(j): i for i, j in enumerate(range(n) if joint_ids is None else joint_ids)}
     out = np.full(n, np.inf)
     from_numeric = np.zeros(n, dtype=bool)
     for k in range(m.nnumeric):
@@ -322,7 +440,7 @@ def model_velocity_limits(m: mujoco.MjModel, joint_names: list[str], robot: str 
             and bias[2] == -kv
         )
         lo, hi = (float(v) for v in m.actuator_ctrlrange[a])
-        j = int(m.actuator_trnid[a, 0])
+        j = index.get(int(m.actuator_trnid[a, 0]), -1)
         if velocity and lo < 0.0 < hi and 0 <= j < n and not from_numeric[j]:
             out[j] = min(out[j], -lo, hi)
     return out
@@ -375,7 +493,8 @@ BASES = ("fixed", "floating")
 
 
 class FloatingBase(RobotError):
-    """A floating-base robot loaded without ``base="fixed"``, or ``base="floating"`` (not yet supported)."""
+    """A floating-base URDF loaded without saying ``base``, or a model ``base="floating"`` cannot
+    give a free joint."""
 
 
 class CompilerOptionError(ValueError):
@@ -558,6 +677,50 @@ def _weld_free(spec: mujoco.MjSpec) -> None:
             spec.delete(j)
 
 
+def _add_free(spec: mujoco.MjSpec, path: Path) -> None:
+    """``base="floating"``: give the robot's root body a free joint named ``floating_base`` (its
+    initial pose is where the body stands), unless a top-level body already has one. The root is
+    the world's only child that carries joints; several such children are an error."""
+    tops = []
+    b = spec.worldbody.first_body()
+    while b is not None:
+        tops.append(b)
+        b = spec.worldbody.next_body(b)
+    for b in tops:
+        if any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in b.joints):
+            return
+
+    def has_joints(body) -> bool:
+        if len(body.joints):
+            return True
+        c = body.first_body()
+        while c is not None:
+            if has_joints(c):
+                return True
+            c = body.next_body(c)
+        return False
+
+    roots = [b for b in tops if has_joints(b)]
+    if len(roots) != 1:
+        names = ", ".join(repr(b.name) for b in roots) or "(none)"
+        raise FloatingBase(
+            f"{path}: base='floating' needs one root body (a child of the world carrying the joints) to put the "
+            f"free joint on; found {len(roots)}: {names}"
+        )
+    root = roots[0]
+    if len(root.joints):
+        raise FloatingBase(
+            f"{path}: base='floating': the root body '{root.name}' has joints of its own; a free joint must be its "
+            "body's only joint: add a parent body with a free joint in the model"
+        )
+    if spec.keys:
+        raise FloatingBase(
+            f"{path}: base='floating' adds 7 position coordinates, which the model's keyframes do not have; add the "
+            'free joint (<freejoint name="floating_base"/>) to the model and its keyframes instead'
+        )
+    root.add_freejoint(name=BASE_PREFIX)
+
+
 _INERTIA_HINTS = (
     (
         "A + B >= C",
@@ -611,10 +774,12 @@ def load_robot(
     (MuJoCo makes it an equality) is welded at its zero position, with a warning: it is neither
     commanded nor measured. Any other equality constraint is refused; tendons give a warning.
 
-    ``base``: ``"fixed"`` welds the root to the world (a URDF that describes a floating-base
-    robot, see :func:`urdf_base`, loads only so; an MJCF free joint of a top-level body is
-    deleted, the body welded where it stands); ``None`` (default) refuses floating bases;
-    ``"floating"`` is not supported yet (the whole-body work, issue 7).
+    ``base``: ``"floating"`` gives the root body a free joint named ``floating_base`` (URDF: the
+    root link; MJCF or DH: the world's only child carrying joints) unless the model has one;
+    ``"fixed"`` welds the root to the world (an MJCF free joint of a top-level body is deleted,
+    the body welded where it stands); ``None`` (default) takes the model as it is (an MJCF free
+    joint is a floating base), except for a URDF that describes a floating-base robot (see
+    :func:`urdf_base`; MuJoCo's import would attach it to the world): that needs ``base`` said.
 
     The Robot is not thread-safe (one ``MjData`` and workspace): use one Robot per thread;
     ``copy.deepcopy(robot)`` gives an independent one. Mass properties and gravity are read
@@ -634,11 +799,6 @@ def load_robot(
     path = Path(resolve_robot(path))  # a file, or a shipped robot's name ("planar3", "k1207i", "panda")
     if base not in (None, *BASES):
         raise InputError(f"base must be one of {', '.join(BASES)} (or None), got {base!r}")
-    if base == "floating":
-        raise FloatingBase(
-            f"{path}: base='floating' is not supported yet (floating bases arrive with the whole-body work, "
-            "issue 7); base='fixed' welds the root to the world"
-        )
     suffix = path.suffix.lower()
     if compiler and suffix != ".urdf":
         raise ConfigError(
@@ -653,8 +813,12 @@ def load_robot(
     try:
         if suffix in (".yaml", ".yml"):
             dh, spec = load_dh(path)
+            if base == "floating":
+                _add_free(spec, path)
             model = spec.compile()
-            return Robot(model=model, name=dh.name, source=path, ee_frame=ee_frame or "ee", armature=armature)
+            return Robot(
+                model=model, name=dh.name, source=path, ee_frame=ee_frame or "ee", armature=armature, base=base
+            )
         if suffix == ".xml":
             read_text(path, "MJCF robot")
             spec = mujoco.MjSpec.from_file(str(path))
@@ -663,10 +827,10 @@ def load_robot(
             kind, why = urdf_base(root)
             if kind == "floating" and base is None:
                 raise FloatingBase(
-                    f"{path}: this URDF describes a floating-base robot ({why}); ftqp measures fixed-base "
-                    "trees for now (floating bases arrive with the whole-body work, issue 7). To weld its root "
-                    'to the world, say so: load_robot(path, base="fixed"), robot: {path: ..., base: fixed} '
-                    "in a run config, or --base fixed"
+                    f"{path}: this URDF describes a floating-base robot ({why}), and MuJoCo's URDF import "
+                    'attaches its root to the world: say which you mean, load_robot(path, base="floating") '
+                    '(a free joint at the root) or base="fixed" (the root welded to the world); in a run config '
+                    "robot: {path: ..., base: floating | fixed}; on the command line --base floating or --base fixed"
                 )
             spec = mujoco.MjSpec.from_string(_urdf_text(root, opts))
             _weld_mimic(spec, path)
@@ -677,6 +841,8 @@ def load_robot(
             )
         if base == "fixed":
             _weld_free(spec)
+        elif base == "floating":
+            _add_free(spec, path)
         model = spec.compile()
     except ET.ParseError as exc:
         raise ConfigError(f"not valid XML: {exc}", file=path) from None
@@ -685,7 +851,7 @@ def load_robot(
             raise
         raise ConfigError(_mujoco_error(exc, suffix == ".urdf"), file=path) from None
     name = spec.modelname if spec.modelname not in ("", "MuJoCo Model") else path.stem  # MuJoCo's default name
-    return Robot(model=model, name=name, source=path, ee_frame=ee_frame, armature=armature)
+    return Robot(model=model, name=name, source=path, ee_frame=ee_frame, armature=armature, base=base)
 
 
 ERD_PREFIX = "example-robot-data:"

@@ -145,16 +145,14 @@ def simulate_failure(
 def _restoring(robot: Robot, q: np.ndarray, i: int) -> float:
     """|s_i × z_i|·|ĝ × z_i|: the largest gravity torque of hinge i over its swing (the pendulum's
     stiffness about the hanging position)."""
-    from ftqp.measures.jointwise import workspace
-
-    ws = workspace(robot)
     robot._qpos[:] = q
     mujoco.mj_kinematics(robot.model, robot.data)
-    z = robot.data.xaxis[i]
+    j = int(robot.joint_ids[i])  # MuJoCo's joint id of hinge/slide joint i
+    z = robot.data.xaxis[j]
     # first moment of the bodies moved by joint i about its anchor
     bodies = robot.sub_idx[robot.sub_ptr[i] : robot.sub_ptr[i + 1]]
-    s = (robot.body_mass[bodies, None] * (robot.data.xipos[bodies] - robot.data.xanchor[i])).sum(axis=0)
-    return float(np.linalg.norm(np.cross(s, z)) * np.linalg.norm(np.cross(ws.gup, z)))
+    s = (robot.body_mass[bodies, None] * (robot.data.xipos[bodies] - robot.data.xanchor[j])).sum(axis=0)
+    return float(np.linalg.norm(np.cross(s, z)) * np.linalg.norm(np.cross(-robot.gravity, z)))
 
 
 def _ee_point(robot: Robot, m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray | None:
