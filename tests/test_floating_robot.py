@@ -240,3 +240,34 @@ def test_fixed_arms_equal_the_retired_arm_kernel(name):
     for q, block in zip(ref["q"], ref["block"], strict=True):
         got = ftqp.jointwise(robot, np.array(q)).block
         np.testing.assert_allclose(got, block, rtol=0, atol=1e-12 * max(1.0, np.max(np.abs(block))))
+
+
+def test_weights_on_a_joint_subset():
+    from ftqp.measures.weights import weights_matrix
+
+    panda = ftqp.load_robot("panda")
+    full = np.diag(weights_matrix(panda, "normalized"))
+    sub = weights_matrix(panda, "normalized", joints=["joint2", "joint4"])
+    w = full[[1, 3]]
+    np.testing.assert_allclose(sub, np.diag(w / w.max()), rtol=1e-12)
+    np.testing.assert_array_equal(weights_matrix(panda, "normalized", joints=panda.joint_names), np.diag(full))
+    assert weights_matrix(panda, {"focus": ["joint4"]}, joints=["joint2", "joint4"]).tolist() == [[0, 0], [0, 1]]
+    assert weights_matrix(panda, [1, 2], joints=["joint2", "joint4"]).tolist() == [[1, 0], [0, 2]]
+    with pytest.raises(ftqp.WeightsError, match=r"focus: joints \['joint1'\] are not measured"):
+        weights_matrix(panda, {"focus": ["joint1"]}, joints=["joint2", "joint4"])
+    with pytest.raises(ftqp.WeightsError, match="2×2"):
+        weights_matrix(panda, np.eye(3), joints=["joint2", "joint4"])
+
+
+def test_normalized_weights_on_a_floating_base_use_the_base_fixed_at_qpos0(tmp_path):
+    from ftqp.measures.weights import weights_matrix
+
+    path = tmp_path / "biped.urdf"
+    path.write_text(BIPED)
+    r = ftqp.load_robot(path, base="floating")
+    fixed = ftqp.load_robot(path, base="fixed")
+    legs = ["left_hip", "left_knee"]
+    W = weights_matrix(r, "normalized", joints=legs)
+    np.testing.assert_allclose(W, weights_matrix(fixed, "normalized", joints=legs), rtol=1e-12)
+    assert W.shape == (2, 2) and W.max() == 1.0
+    assert weights_matrix(r, "identity").shape == (4, 4)  # default: every hinge

@@ -146,11 +146,115 @@ def focus(robot: Robot, joints: list[str]) -> np.ndarray:
     return W
 
 
-def weights_matrix(robot: Robot, spec, kind: str = "torque") -> np.ndarray:
-    """The n×n W for a weight spec: ``"normalized"``, ``"identity"``, ``{"focus": [...]}``,
-    ``{"diag": [...]}``, a list of n numbers (a diagonal) or an n×n nested list / array."""
+def weights_matrix(robot: Robot, spec, kind: str = "torque", joints=None) -> np.ndarray:
+    """The m×m W for a weight spec over the measured hinge/slide `joints` (names; default all n
+    of ``robot.joint_names``, then m = n): ``"normalized"``, ``"identity"``, ``{"focus": [...]}``
+    (names among `joints`), ``{"diag": [...]}``, a list of m numbers (a diagonal) or an m×m
+    nested list / array.
+
+    ``normalized`` (46) on a joint subset is the full robot's normalized W restricted to the
+    subset and rescaled so its largest entry is 1 (k_max,i is a property of joint i over the
+    joint ranges, whichever joints are measured). On a floating base, k_max,i is taken with the
+    base (and any ball joint) at the model's reference pose ``qpos0``, the hinges and slides over
+    their ranges: the robot standing as written in its file.
+    """
     _check_kind(kind)
-    n = robot.nq
+    names = _subset(robot, joints)
+    if names is None:
+        return _weights_all(robot, spec, kind)
+    m = len(names)
+    rows = [robot.joint_names.index(j) for j in names]
+    if isinstance(spec, str):
+        if spec == "normalized":
+            kmax = _kmax_rows(_fixed_twin(robot), kind, rows)
+            scale = float(np.max(kmax))
+            w = np.zeros(m)
+            nz = kmax > 1e-12 * scale
+            w[nz] = 1.0 / kmax[nz] ** 2
+            if not scale > 0:
+                raise WeightsError(
+                    f"normalized weights are undefined: the {kind} measure of joints {', '.join(names)} is zero over "
+                    "the joint ranges"
+                )
+            return np.diag(w / np.max(w))
+        if spec == "identity":
+            return np.eye(m)
+    if isinstance(spec, dict) and set(spec) == {"focus"}:
+        chosen = [spec["focus"]] if isinstance(spec["focus"], str) else list(spec["focus"])
+        bad = [j for j in chosen if j not in names]
+        if bad:
+            raise WeightsError(f"focus: joints {bad} are not measured; measured joints: {', '.join(names)}")
+        return np.diag([1.0 if j in chosen else 0.0 for j in names])
+    if isinstance(spec, (str, dict)):
+        return _weights_all(robot, spec, kind, m)
+    arr = np.asarray(spec, dtype=float) if not isinstance(spec, np.ndarray) else spec
+    if arr.ndim == 1:
+        return check_weights(np.diag(arr), m, "diag")
+    return check_weights(arr, m)
+
+
+def _kmax_rows(robot: Robot, kind: str, rows: list[int]) -> np.ndarray:
+    """k_max,i of :func:`jointwise_max` (same samples, starts and seeds) for the joints `rows` only."""
+    cache = robot.__dict__.get("_kmax_cache", {})
+    full = cache.get((kind, 512, 6, 0))
+    if full is not None:
+        return full[rows].copy()
+    out = np.zeros(len(rows))
+    for r, i in enumerate(rows):
+        st = _starts(robot, lambda b, i=i: np.abs(getattr(b, _attr(kind))[:, i]), 512, 6, i)
+        out[r], _ = _max_abs_measure(robot, kind, i, st)
+    return out
+
+
+def _subset(robot: Robot, joints) -> list[str] | None:
+    """`joints` as a list of hinge/slide names, None for all of them (on a fixed-base arm)."""
+    if joints is None:
+        if robot.nq == robot.nv == len(robot.joint_names):
+            return None
+        joints = robot.joint_names
+    names = [joints] if isinstance(joints, str) else list(joints)
+    bad = [j for j in names if j not in robot.joint_names]
+    if bad:
+        raise WeightsError(f"joints {bad} are not hinge/slide joints of this robot: {', '.join(robot.joint_names)}")
+    if len(set(names)) != len(names):
+        raise WeightsError(f"joints named twice: {names}")
+    return None if names == robot.joint_names and robot.nq == len(names) else names
+
+
+def _fixed_twin(robot: Robot) -> Robot:
+    """The robot itself on a fixed base of hinges and slides; on a floating base, the robot
+    loaded again with ``base="fixed"`` (the root welded where it stands: the free joint at
+    qpos0), kept on the robot."""
+    if robot.nq == robot.nv == len(robot.joint_names):
+        return robot
+    twin = robot.__dict__.get("_fixed_twin")
+    if twin is None:
+        load = robot.__dict__.get("_load")
+        if robot.base != "floating" or load is None:
+            raise WeightsError(
+                f"normalized weights of robot '{robot.name}' need k_max over the joint ranges, found on the robot "
+                "with its base fixed at qpos0; "
+                + (
+                    "this robot has ball joints: give the weights as identity, {focus: [...]}, {diag: [...]} or a matrix"
+                    if robot.base != "floating"
+                    else "this robot was not loaded from a file (ftqp.load_robot): give identity, focus, diag or a matrix"
+                )
+            )
+        from ftqp.model.robot import load_robot
+
+        path, kwargs = load
+        twin = load_robot(path, **{**kwargs, "base": "fixed"})
+        if twin.nq != len(twin.joint_names) or twin.joint_names != robot.joint_names:
+            raise WeightsError(
+                f"normalized weights of robot '{robot.name}': with the base fixed the robot still has ball joints; "
+                "give identity, focus, diag or a matrix"
+            )
+        robot.__dict__["_fixed_twin"] = twin
+    return twin
+
+
+def _weights_all(robot: Robot, spec, kind: str, n: int | None = None) -> np.ndarray:
+    n = robot.nq if n is None else n
     if isinstance(spec, str):
         if spec == "normalized":
             return normalized(robot, kind)

@@ -1,8 +1,10 @@
 """Robots: one representation (a MuJoCo model) loaded from DH YAML, MJCF or URDF.
 
 A :class:`Robot` holds the compiled ``mujoco.MjModel``, one ``mujoco.MjData`` used as a scratch
-workspace, and the per-robot index arrays the measures need (joint types, the tree relation
-between joints, the bodies each joint moves). Everything here is computed once per robot.
+workspace, its coordinates (nq positions, nv velocities: a floating base and ball joints make
+them differ) with their names and the address maps of its hinge/slide joints, and per-joint
+data (types, limits, velocity limits, the bodies each joint moves). Everything here is computed
+once per robot.
 """
 
 from __future__ import annotations
@@ -36,15 +38,24 @@ QUAT_TOL = 1e-6
 #: the name prefix of the floating base's coordinates in :attr:`Robot.qpos_names` / ``dof_names``
 BASE_PREFIX = "floating_base"
 
-# rel[i, j] of :attr:`Robot.rel`
-NONE = 0  #: j and i on different branches: every partial derivative is zero
-INBOARD = 1  #: j ⪯ i: j is i or lies on the path from the root to i
-OUTBOARD = 2  #: j ≻ i: j is in the subtree moved by i
-
 
 @dataclass(eq=False)
 class Robot:
-    """A robot arm of hinge and slide joints; ``q`` is ordered as :attr:`joint_names`.
+    """A robot: a tree of hinge, slide and ball joints, on a fixed or a floating base (a free
+    joint at the root, :attr:`base`).
+
+    **Coordinates.** ``q`` is MuJoCo's qpos (length :attr:`nq`, one name per entry in
+    :attr:`qpos_names`: the free joint ``floating_base_x, _y, _z, _qw, _qx, _qy, _qz``, a ball
+    ``NAME_qw..qz``, a hinge/slide its name); velocities have length :attr:`nv`
+    (:attr:`dof_names`: ``floating_base_vx, vy, vz, wx, wy, wz``, ``NAME_wx..wz``). Move q only
+    with :meth:`integrate` (``mj_integratePos``) and compare with :meth:`difference`. For a
+    fixed-base arm of hinges and slides nq = nv = n and q is ordered as :attr:`joint_names`.
+
+    **Joints.** :attr:`joint_names` are the hinge and slide joints, the ones the measures, rate
+    caps and joint tasks speak of; :attr:`joint_qpos` / :attr:`joint_dof` give each one's index
+    in q and in v; :attr:`lower`, :attr:`upper`, :attr:`velocity_limit` are per joint, and
+    :attr:`dof_lower`, :attr:`dof_upper`, :attr:`dof_velocity_limit` the same per velocity
+    coordinate with ±inf on free and ball dofs (never silently given a limit).
 
     **Not thread-safe.** A Robot owns one ``MjData`` and one kernel workspace that every call on
     it (:func:`ftqp.jointwise`, a :class:`ftqp.model.kinematics.FrameTask`, a controller) writes
@@ -52,7 +63,7 @@ class Robot:
     results. Use one Robot per thread; ``copy.deepcopy(robot)`` gives an independent one.
 
     **Copies and pickles** are rebuilt from the constructor arguments (model, name, source,
-    ee_frame, armature): a copy has its own ``MjData``, views and caches, none of the
+    ee_frame, armature, base): a copy has its own ``MjData``, views and caches, none of the
     original's state (``copy.copy`` shares the ``MjModel``, ``copy.deepcopy`` copies it).
 
     **The model is read at construction.** Masses, inertias, gravity, joint limits and the
@@ -672,6 +683,24 @@ def _weld_mimic(spec: mujoco.MjSpec, path: Path) -> list[str]:
 def _weld_free(spec: mujoco.MjSpec) -> None:
     """Delete the free joints of the world's children: each such body is then welded to the world
     where it stands (``base="fixed"``)."""
+    if not any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in spec.joints):
+        return
+    if len(spec.keys):
+        # keyframes lose the free joints' coordinates (7 positions, 6 velocities each); the
+        # spec's joints are in qpos order
+        size = {mujoco.mjtJoint.mjJNT_FREE: (7, 6), mujoco.mjtJoint.mjJNT_BALL: (4, 3)}
+        qdrop, vdrop, qa, va = [], [], 0, 0
+        for j in spec.joints:
+            nq, nv = size.get(j.type, (1, 1))
+            if j.type == mujoco.mjtJoint.mjJNT_FREE:
+                qdrop += range(qa, qa + 7)
+                vdrop += range(va, va + 6)
+            qa, va = qa + nq, va + nv
+        for key in spec.keys:
+            if len(key.qpos) == qa:
+                key.qpos = np.delete(np.asarray(key.qpos, dtype=float), qdrop)
+            if len(key.qvel) == va:
+                key.qvel = np.delete(np.asarray(key.qvel, dtype=float), vdrop)
     for j in list(spec.joints):
         if j.type == mujoco.mjtJoint.mjJNT_FREE:
             spec.delete(j)
@@ -851,7 +880,10 @@ def load_robot(
             raise
         raise ConfigError(_mujoco_error(exc, suffix == ".urdf"), file=path) from None
     name = spec.modelname if spec.modelname not in ("", "MuJoCo Model") else path.stem  # MuJoCo's default name
-    return Robot(model=model, name=name, source=path, ee_frame=ee_frame, armature=armature, base=base)
+    robot = Robot(model=model, name=name, source=path, ee_frame=ee_frame, armature=armature, base=base)
+    # how it was loaded (weights on a floating base load it again with base="fixed")
+    robot.__dict__["_load"] = (path, {"ee_frame": ee_frame, "armature": armature, "compiler": compiler})
+    return robot
 
 
 ERD_PREFIX = "example-robot-data:"
