@@ -13,7 +13,7 @@ from ftqp.control.controllers import ControllerParams, MeasureTerm, make_control
 from ftqp.control.selfmotion import trace
 from ftqp.measures.weights import focus, normalized
 from ftqp.model.kinematics import FrameTask
-from ftqp.solvers.backends import SolverNotFound, available_solvers
+from ftqp.solvers import SolverNotFound, available_solvers
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANAR = ROOT / "configs/robots/planar3.yaml"

@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ftqp import solvers
 from ftqp.control.controllers import make_controller
 from ftqp.experiment.config import build
-from ftqp.solvers import backends as solvers
-from ftqp.solvers.backends import make_backend
+from ftqp.solvers import make_backend
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 SOLVERS = [s for s in ("daqp", "proxqp", "osqp", "quadprog", "piqp", "clarabel") if s in solvers.available_solvers()]

@@ -8,18 +8,12 @@ import pytest
 
 from ftqp.control.qp import StepQP
 from ftqp.measures import kernels
-from ftqp.solvers.backends import (
-    _DIRECT,
-    ClarabelBackend,
-    DaqpBackend,
-    PiqpBackend,
-    QpsolversBackend,
-    QuadprogBackend,
-    SolverFailed,
-    SolverNotFound,
-    available_solvers,
-    make_backend,
-)
+from ftqp.solvers import SolverFailed, SolverNotFound, available_solvers, backend_class, make_backend
+from ftqp.solvers.clarabel import ClarabelBackend
+from ftqp.solvers.daqp import DaqpBackend
+from ftqp.solvers.piqp import PiqpBackend
+from ftqp.solvers.qpsolvers_fallback import QpsolversBackend
+from ftqp.solvers.quadprog import QuadprogBackend
 
 SOLVERS = available_solvers()
 SHAPES = [(3, 2), (5, 3), (7, 6), (8, 4), (7, 3)]  # (n, m)
@@ -137,7 +131,7 @@ def test_direct_backends_are_registered(name):
         pytest.skip(f"{name} not installed")
     backend = make_backend(name, 5, 3)
     assert type(backend) is {"quadprog": QuadprogBackend, "piqp": PiqpBackend, "clarabel": ClarabelBackend}[name]
-    assert backend.name == name and _DIRECT[name][1] is type(backend)
+    assert backend.name == name and backend_class(name) is type(backend)
 
 
 def test_qpsolvers_fallback_still_solves():

@@ -40,7 +40,7 @@ from ftqp.measures.weights import weights_matrix
 from ftqp.model.kinematics import FrameTask, exp_rotation
 from ftqp.model.robot import Robot, load_robot
 from ftqp.provenance import machine
-from ftqp.solvers.backends import chosen_solvers
+from ftqp.solvers import chosen_solvers
 
 #: the shipped 7-DOF arms benchmarked by default (found by :func:`ftqp.bench.measures.shipped_robots`)
 DEFAULT_ROBOTS = ("configs/robots/panda.xml", "configs/robots/k1207i.yaml")

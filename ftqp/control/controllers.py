@@ -36,7 +36,7 @@ from ftqp.measures.jointwise import WANT_ACCELERATION, WANT_SWING, WANT_TORQUE, 
 from ftqp.measures.weights import check_weights
 from ftqp.model.kinematics import FrameTask
 from ftqp.model.robot import Robot
-from ftqp.solvers.backends import default_solver, make_backend
+from ftqp.solvers import default_solver, make_backend
 
 log = logging.getLogger("ftqp.controller")
 
@@ -139,7 +139,7 @@ class Controller:
     kernels read by address belongs to the copy. The copy carries over what the next step
     depends on: :attr:`info`, :attr:`infeasible_steps`, :attr:`q0` (and ``solver_failures``).
     The QP solver's warm start is not copied: copying resets the original's stateful solver
-    (:attr:`ftqp.solvers.backends.Backend.stateful`) too, so after a copy at any point of a run
+    (:attr:`ftqp.solvers.base.Backend.stateful`) too, so after a copy at any point of a run
     ``copy.step(q, t)`` equals ``original.step(q, t)`` bit for bit, and stepping one leaves the
     other unchanged. ``copy.copy`` builds a new controller on the *same* robot (not independent).
     """

@@ -58,7 +58,7 @@ log = logging.getLogger("ftqp.experiment.config")
 def installed_solvers() -> list[str]:
     """QP solvers ftqp can use here (ftqp's own registry when present, else qpsolvers')."""
     try:
-        from ftqp.solvers.backends import available_solvers
+        from ftqp.solvers import available_solvers
     except ImportError:  # pragma: no cover - the registry ships with ftqp
         import qpsolvers
 

@@ -1,0 +1,35 @@
+"""The ``daqp`` backend: DAQP called directly on kept buffers (bounds as simple bounds, equalities by ``sense``);
+each solve starts cold — on these small problems it takes ~4 µs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ftqp.control.qp import StepQP
+from ftqp.solvers.base import Backend
+
+
+class DaqpBackend(Backend):
+    name = "daqp"
+
+    def __init__(self, n: int, m: int):
+        import daqp
+
+        self._solve = daqp.solve
+        self.bu = np.zeros(n + m)
+        self.bl = np.zeros(n + m)
+        self.sense = np.zeros(n + m, dtype=np.int32)
+        self.sense[n:] = 5  # equality rows
+        self.n, self.m = n, m
+
+    def solve(self, qp: StepQP) -> np.ndarray | None:
+        n = self.n
+        self.bu[:n] = qp.ub
+        self.bl[:n] = qp.lb
+        self.bu[n:] = qp.b
+        self.bl[n:] = qp.b
+        x, _, flag, _ = self._solve(qp.H, qp.c, qp.A, self.bu, self.bl, self.sense, primal_tol=1e-9)
+        if flag < 1:
+            return None
+        return np.array(x, dtype=float)
