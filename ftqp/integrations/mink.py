@@ -6,19 +6,28 @@ mink minimises Σ ‖J Δq + α e‖²_cost over the displacement Δq. With
 
 the task's term is ‖W½(k + Dk Δq)‖² ≈ f_k(q + Δq) = kᵀWk at the displaced configuration (2) —
 the Gauss–Newton model of the measure, the ``gauss_newton`` cost of ftqp's own controller with
-Δq = dt q̇. Measures and Jacobians come from :func:`ftqp.jointwise` on the ftqp robot; joints are
-matched to the mink configuration by name, so the robot may be an arm inside a larger mink model
-(the measure then sees the arm as if its base were fixed).
+Δq = dt q̇.
+
+The measures are taken on the mink model itself, the whole tree, with the general-dof kernel
+:mod:`ftqp.measures.general`: k holds the measures of the named hinge/slide joints (an arm
+inside a humanoid, say) and Dk has one column per velocity coordinate of the mink model, column
+j = d/dε k(mj_integratePos(q, ε e_j)) — mink's own tangent space (``Configuration.integrate``
+is ``mj_integratePos``; its task Jacobians are (k, nv) in the same coordinates). On a floating
+model the base's rotation columns are therefore the true ones: rolling the pelvis turns gravity
+relative to the arm and changes its torques, and the IK sees it.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import mink
 import mujoco
 import numpy as np
 
 from ftqp.errors import InputError
-from ftqp.measures.jointwise import KINDS, Jointwise, compute, workspace
+from ftqp.measures.general import GeneralJointwise, GeneralModel, general_model
+from ftqp.measures.jointwise import KINDS
 from ftqp.measures.weights import check_weights
 from ftqp.model.robot import Robot
 
@@ -26,12 +35,32 @@ from ftqp.model.robot import Robot
 LM_DAMPING = 1.0
 
 
+def compute(gm: GeneralModel, q: np.ndarray, out: GeneralJointwise) -> GeneralJointwise:
+    """The measures of `gm`'s joints at q into `out` (the task's one kernel call per configuration)."""
+    return gm.compute(q, out)
+
+
+def _joint_names(model: mujoco.MjModel, joints: Sequence[str] | None) -> list[str]:
+    """The named joints (checked against `model`), default all its hinge and slide joints."""
+    hinge_slide = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+    if joints is None:
+        return [model.joint(j).name for j in range(model.njnt) if int(model.jnt_type[j]) in hinge_slide]
+    names = [str(j) for j in joints]
+    for name in names:
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) < 0:
+            raise InputError(f"the model has no joint '{name}'")
+    return names
+
+
 class FaultToleranceTask(mink.Task):
     """Minimise f_k = kᵀWk (2) (kind: ``torque``, ``acceleration`` or ``swing``) as a mink task.
 
     Args:
-        robot: the ftqp robot whose joints the measure is taken on (matched by name in the
-            mink model).
+        robot: what names the measured joints: an ftqp :class:`~ftqp.model.robot.Robot` (its
+            joints, matched by name in the mink model, and its ``armature`` setting), or a mink
+            ``Configuration`` / ``mujoco.MjModel`` with `joints`. Either way the measures are
+            computed on the model of the configuration mink passes (the whole tree: a floating
+            base and the joints inboard of the named ones count; the others are held).
         kind: ``torque``, ``acceleration`` or ``swing``.
         W: n × n symmetric positive semidefinite weights (e.g. eq (46),
             :func:`ftqp.measures.weights.normalized`).
@@ -44,6 +73,15 @@ class FaultToleranceTask(mink.Task):
             μ‖Δq‖² with μ = λ‖cαe‖² = λc²α²f(q), so (without other tasks or constraints) the step
             solves (DkᵀWDk + λα²f I) Δq = −α DkᵀWk. μ grows with f, so λ does not depend on
             the scale of W or on ``cost``.
+        joints: names of the measured hinge/slide joints (default: the robot's joints, or every
+            hinge and slide joint of the model). W is len(joints) × len(joints), in this order.
+        armature: add ``dof_armature`` to M_ii (default: the robot's setting, else False).
+
+    **Floating models.** On a mink model with a free joint (a humanoid), Dk's columns for the
+    base's six velocity coordinates are the true derivatives along ``mj_integratePos``: zero for
+    the translations, non-zero for the rotations (gravity turns relative to the arm). The
+    measures assume each measured joint's load comes through its inboard side, so measure arms,
+    not stance legs (:func:`ftqp.measures.general.check_contacts` refuses the latter).
 
     **Why λ = 1 by default.** f does not vanish at its minimum over the self-motion (gravity
     torques stay), so the Gauss–Newton curvature h_GN = 2‖W½Dk t‖² along a self-motion direction
@@ -69,11 +107,35 @@ class FaultToleranceTask(mink.Task):
     """
 
     def __init__(
-        self, robot: Robot, kind: str, W, cost: float = 1.0, gain: float = 1.0, lm_damping: float = LM_DAMPING
+        self,
+        robot: Robot | mink.Configuration | mujoco.MjModel,
+        kind: str,
+        W,
+        cost: float = 1.0,
+        gain: float = 1.0,
+        lm_damping: float = LM_DAMPING,
+        *,
+        joints: Sequence[str] | None = None,
+        armature: bool | None = None,
     ):
         if kind not in KINDS:
             raise InputError(f"unknown measure kind '{kind}'; allowed: {', '.join(KINDS)}")
-        W = check_weights(W, robot.nq)
+        if isinstance(robot, Robot):
+            names = list(robot.joint_names) if joints is None else _joint_names(robot.model, joints)
+            arm = robot.armature if armature is None else bool(armature)
+            self.robot: Robot | None = robot
+        elif isinstance(robot, (mink.Configuration, mujoco.MjModel)):
+            model = robot.model if isinstance(robot, mink.Configuration) else robot
+            names = _joint_names(model, joints)
+            arm = bool(armature)
+            self.robot = None
+        else:
+            raise InputError(
+                f"expected an ftqp Robot, a mink Configuration or a mujoco.MjModel, got {type(robot).__name__}"
+            )
+        if not names:
+            raise InputError("no joint to measure")
+        W = check_weights(W, len(names))
         lam, V = np.linalg.eigh(W)
         keep = lam > 1e-12 * max(float(lam.max()), 1e-300)
         self.W_half = np.sqrt(lam[keep])[:, None] * V[:, keep].T  # r × n, W_halfᵀ W_half = W
@@ -81,40 +143,40 @@ class FaultToleranceTask(mink.Task):
         if r == 0:
             raise InputError("W is zero: the task would do nothing")
         super().__init__(cost=np.full(r, float(cost)), gain=gain, lm_damping=lm_damping)
-        self.robot, self.kind, self.W = robot, kind, W
-        self._jw = Jointwise.empty(robot.nq)
-        self._ws = workspace(robot)
-        # (model, qpos addresses, dof addresses) of the last mink model seen: compared with `is`,
-        # and the model is kept alive with its map (an id() key could be reused by another model)
-        self._map_cache: tuple[mujoco.MjModel, np.ndarray, np.ndarray] | None = None
-        # configuration (model, copy of q) of the measure in self._jw: mink asks for the error
-        # and then the Jacobian at the same q; the measure is computed once for both
-        self._at: tuple[mujoco.MjModel, np.ndarray] | None = None
+        self.kind, self.W, self.joint_names, self.armature = kind, W, names, arm
+        # (model, its GeneralModel, output buffer, q of the measure in the buffer) of the last
+        # mink model seen: compared with `is`, and the model is kept alive with its map (an id()
+        # key could be reused by another model). mink asks for the error and then the Jacobian at
+        # the same q: the measure is computed once for both.
+        self._map_cache: tuple[mujoco.MjModel, GeneralModel, GeneralJointwise, np.ndarray] | None = None
+        self._valid = False  # the buffer holds the measure at the cached q
 
-    def _map(self, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
-        """qpos and dof addresses, in the configuration's model, of the robot's joints."""
+    def _map(self, model: mujoco.MjModel) -> tuple[GeneralModel, GeneralJointwise, np.ndarray]:
+        """The general-dof model of the measured joints in the configuration's model."""
         cache = self._map_cache
         if cache is None or cache[0] is not model:
-            qadr, vadr = [], []
-            for name in self.robot.joint_names:
-                jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-                if jid < 0:
-                    raise InputError(f"the mink model has no joint '{name}' (a joint of robot '{self.robot.name}')")
-                qadr.append(model.jnt_qposadr[jid])
-                vadr.append(model.jnt_dofadr[jid])
-            cache = self._map_cache = (model, np.array(qadr), np.array(vadr))
-        return cache[1], cache[2]
+            for name in self.joint_names:
+                if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) < 0:
+                    of = f" (a joint of robot '{self.robot.name}')" if self.robot is not None else ""
+                    raise InputError(f"the mink model has no joint '{name}'{of}")
+            if self.robot is not None and model is self.robot.model and self.armature == self.robot.armature:
+                gm = general_model(self.robot, self.joint_names)  # kept on the robot
+            else:
+                gm = GeneralModel(model, self.joint_names, armature=self.armature)
+            self._valid = False
+            cache = self._map_cache = (model, gm, gm.empty(), np.zeros(model.nq))
+        return cache[1], cache[2], cache[3]
 
     def _measure(self, configuration: mink.Configuration) -> tuple[np.ndarray, np.ndarray]:
-        """(k, Dk) at the configuration; recomputed only when its model or q changed."""
-        model, q = configuration.model, configuration.q
-        at = self._at
-        if at is None or at[0] is not model or not np.array_equal(at[1], q):
-            self._at = None  # a failed compute leaves no stale cache
-            qadr, _ = self._map(model)
-            compute(self._ws, np.ascontiguousarray(q[qadr]), self._jw.block)
-            self._at = (model, np.array(q, dtype=float, copy=True))
-        return self._jw.measure(self.kind)
+        """(k, Dk) at the configuration, Dk with nv columns; recomputed only when its model or q changed."""
+        gm, out, q_at = self._map(configuration.model)
+        q = configuration.q
+        if not self._valid or not np.array_equal(q_at, q):
+            self._valid = False  # a failed compute leaves no stale cache
+            compute(gm, np.ascontiguousarray(q, dtype=float), out)
+            q_at[:] = q
+            self._valid = True
+        return out.measure(self.kind)
 
     def compute_error(self, configuration: mink.Configuration) -> np.ndarray:
         """e = W½ k(q)."""
@@ -122,12 +184,9 @@ class FaultToleranceTask(mink.Task):
         return self.W_half @ k
 
     def compute_jacobian(self, configuration: mink.Configuration) -> np.ndarray:
-        """J = W½ Dk(q), placed in the configuration's tangent space (nv columns)."""
+        """J = W½ Dk(q), in the configuration's tangent space (nv columns, a floating base's included)."""
         _, dk = self._measure(configuration)
-        _, vadr = self._map(configuration.model)
-        J = np.zeros((self.W_half.shape[0], configuration.model.nv))
-        J[:, vadr] = self.W_half @ dk
-        return J
+        return self.W_half @ dk
 
     def criterion(self, configuration: mink.Configuration) -> float:
         """f_k = kᵀWk at the configuration."""
