@@ -6,6 +6,7 @@ The truth used here is MuJoCo's own: at rest the torque measure g of the measure
 
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -222,3 +223,27 @@ def test_inputs_refused():
     every = FaultToleranceTask(model, "torque", np.eye(model.njnt - 1))  # default: every hinge
     assert every.joint_names == [model.joint(j).name for j in range(1, model.njnt)]
     assert every.compute_jacobian(conf).shape == (model.njnt - 1, model.nv)
+
+
+def test_readme_floating_snippet(monkeypatch):
+    """The README's second mink block (after the first, as a reader runs them): the feet and hand
+    hold, the true f of the arm falls to a fraction, the pelvis stays within 1° of upright."""
+    section = (ROOT / "README.md").read_text().split("## Python", 1)[1].split("\n## ", 1)[0]
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "FaultToleranceTask" in b]
+    assert len(blocks) == 2 and "humanoid.xml" in blocks[1]
+    monkeypatch.chdir(ROOT)
+    ns: dict = {}
+    exec(compile(blocks[0], "README.md (mink block 1)", "exec"), ns)
+    model = mujoco.MjModel.from_xml_path(str(HUMANOID))
+    q0 = model.key("stand").qpos.copy()
+    probe = mink.Configuration(model)
+    probe.update(q0)
+    sites = [probe.get_transform_frame_to_world(s, "site").translation().copy() for s in ("left_foot", "right_foot")]
+    exec(compile(blocks[1], "README.md (mink block 2)", "exec"), ns)
+    conf, arm = ns["configuration"], ns["arm"]
+    g0, g1 = _true_g(model, q0, arm), _true_g(model, conf.q, arm)
+    assert g1 @ g1 < 0.2 * (g0 @ g0)
+    assert ns["fault"].criterion(conf) == pytest.approx(float(g1 @ g1), rel=1e-9)
+    for s, p in zip(("left_foot", "right_foot"), sites, strict=True):
+        assert np.linalg.norm(conf.get_transform_frame_to_world(s, "site").translation() - p) < 1e-3
+    assert _tilt_deg(conf) < 1.0

@@ -210,7 +210,7 @@ def test_readme_mink_snippet_runs_and_settles(monkeypatch):
     held, f lower, the arm at rest at the end."""
     section = (ROOT / "README.md").read_text().split("## Python", 1)[1].split("\n## ", 1)[0]
     blocks = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "FaultToleranceTask" in b]
-    assert len(blocks) == 1, "one mink block in the README's Python section"
+    assert len(blocks) == 2, "two mink blocks in the README's Python section: an arm, a floating model"
     code = blocks[0]
     monkeypatch.chdir(ROOT)
     ns: dict = {}
