@@ -551,7 +551,7 @@ def test_bench_gdof_smoke(tmp_path, capsys):
         assert row["g_agreement"] <= TOL_REF and row["fused"]
         for v in (*row["median_us"].values(), *row["min_us"].values(), row["ratio"], row["ratio_paired"]):
             assert np.isfinite(v) and v > 0
-        assert ("ftqp.jointwise (arm kernel)" in row["median_us"]) == (row["family"] == "chain")
+        assert ("ftqp.jointwise" in row["median_us"]) == (row["family"] == "chain")
     assert r["machine"]["versions"]["pin"] and r["machine"]["load_average"] is not None
     text = format_markdown(r)
     assert text.count("\n| ") == 1 + len(r["rows"])  # separator + rows

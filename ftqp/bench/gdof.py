@@ -164,7 +164,7 @@ def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 101, number: int
             if not floating:
                 robot = ftqp.Robot(model, "bench")
                 jo = ftqp.Jointwise.empty(robot.nq)
-                contenders["ftqp.jointwise (arm kernel)"] = (lambda q: ftqp.jointwise(robot, q, out=jo), qs)
+                contenders["ftqp.jointwise"] = (lambda q: ftqp.jointwise(robot, q, out=jo), qs)
             for fn, args in contenders.values():
                 _per_call(fn, args, 200)
             times: dict[str, list[float]] = {k: [] for k in contenders}
@@ -206,12 +206,12 @@ def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 101, number: int
 def format_markdown(result: dict) -> str:
     lines = [
         "| model | nv | hinges measured | ftqp.measures.general (µs) | Pinocchio gravity derivatives (µs) | ratio "
-        "| paired ratio | ftqp.jointwise, arm kernel (µs) |",
+        "| paired ratio | ftqp.jointwise (µs) |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in result["rows"]:
         m = r["median_us"]
-        arm = m.get("ftqp.jointwise (arm kernel)")
+        arm = m.get("ftqp.jointwise")
         lines.append(
             f"| {r['family']} | {r['nv']} | {r['measured_joints']} | {m['ftqp.measures.general']:.2f} "
             f"| {m['pin.computeGeneralizedGravityDerivatives']:.2f} | {r['ratio']:.2f}× | {r['ratio_paired']:.2f}× "
