@@ -495,6 +495,29 @@ def cmd_run(args) -> int:
     return 1 if summary.get("verdict") == "failed" else 0
 
 
+def cmd_render(args) -> int:
+    """Offscreen MuJoCo movie of a run folder (ftqp.viz.render)."""
+    from ftqp.experiment.runner import _progress
+    from ftqp.viz.render import render_run
+
+    out = Path(args.out) if args.out else Path(args.run_dir) / "render.gif"
+    with _progress(not args.no_progress) as bar:
+        job = None
+
+        def tick(done: int, total: int) -> None:
+            nonlocal job
+            if job is None:
+                job = bar.add_task(f"render {Path(args.run_dir).name}", total=total)
+            bar.update(job, completed=done)
+
+        res = render_run(
+            args.run_dir, out, camera=args.camera, beside=args.beside, fps=args.fps, width=args.width,
+            height=args.height, progress=tick,
+        )  # fmt: skip
+    console.print(f"{res.out}: {res.frames} frames, {res.width}×{res.height}, {res.fps:.3g} fps", highlight=False)
+    return 0
+
+
 def cmd_configs(args) -> int:
     from ftqp.experiment import shipped
 
@@ -636,6 +659,23 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)"
     )
     r.set_defaults(func=cmd_run)
+
+    rd = sub.add_parser("render", help="offscreen MuJoCo movie (GIF or MP4) of a run folder written by ftqp run")
+    rd.add_argument("run_dir", help="a folder written by ftqp run (summary.json, trajectory.csv)")
+    rd.add_argument(
+        "--out", default=None, help="FILE.gif or FILE.mp4 (MP4 needs ftqp[render]) (default: RUN_DIR/render.gif)"
+    )
+    rd.add_argument(
+        "--camera", default=None, help="a camera of the robot's model by name (default: one framing the whole run)"
+    )
+    rd.add_argument("--beside", default=None, metavar="RUN_DIR2", help="a second run folder, drawn to the right")
+    rd.add_argument("--fps", type=float, default=30.0, help="frames per second of run time: plays in real time")
+    rd.add_argument("--width", type=_positive_int, default=320, help="width of one run's picture, pixels")
+    rd.add_argument("--height", type=_positive_int, default=240, help="height, pixels")
+    rd.add_argument(
+        "--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)"
+    )
+    rd.set_defaults(func=cmd_render)
 
     c = sub.add_parser("configs", help="list the shipped run configs and robots (usable by name)")
     c.set_defaults(func=cmd_configs)

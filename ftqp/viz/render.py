@@ -478,15 +478,20 @@ class _GifWriter:
         self.fh.close()
 
 
+def _mp4_modules():
+    try:
+        import imageio.v2 as imageio
+        import imageio_ffmpeg  # noqa: F401 - the ffmpeg binary imageio uses
+    except ImportError:
+        raise RenderError(
+            "MP4 output needs imageio and imageio-ffmpeg (pip install 'ftqp[render]'); or write a .gif"
+        ) from None
+    return imageio
+
+
 class _Mp4Writer:
     def __init__(self, out: Path, fps: float):
-        try:
-            import imageio.v2 as imageio
-            import imageio_ffmpeg  # noqa: F401 - the ffmpeg binary imageio uses
-        except ImportError:
-            raise RenderError(
-                "MP4 output needs imageio and imageio-ffmpeg (pip install 'ftqp[render]'); or write a .gif"
-            ) from None
+        imageio = _mp4_modules()
         self.w = imageio.get_writer(str(out), fps=fps, codec="libx264", macro_block_size=2, quality=7)
 
     def append(self, im) -> None:
@@ -504,6 +509,8 @@ def _writer(out: Path, fps: float):
         raise InputError(f"--out {out} is a folder; give a .gif or .mp4 file")
     if not out.parent.exists():
         raise InputError(f"--out {out}: folder {out.parent} does not exist")
+    if suffix == ".mp4":
+        _mp4_modules()  # before anything is written
     try:
         out.open("ab").close()
     except OSError as exc:
