@@ -95,7 +95,8 @@ def load_run(run_dir: str | Path) -> RunData:
     robot = load_config_robot(cfg)
     t, qpos = _read_trajectory(csv_path, robot.model)
     ctrl = summary.get("controller") or {}
-    title = str(ctrl.get("type") or summary.get("name") or run_dir.name)
+    kind, name = ctrl.get("type"), summary.get("name") or run_dir.name
+    title = f"{name}: {kind}" if kind else str(name)
     failures = [f for f in (summary.get("failures") or []) if isinstance(f, dict) and "joint" in f]
     return RunData(run_dir, summary, robot, t, qpos, title, failures, _task_path(cfg, t))
 
