@@ -163,6 +163,38 @@ def test_bad_inputs(runs, tmp_path):
     with pytest.raises(InputError, match="--width"):
         render_run(runs["short"], tmp_path / "x.gif", width=4)
     assert not list(tmp_path.glob("x.*"))
+    # a failed render leaves an existing movie alone and no partial file behind
+    keep = tmp_path / "keep.gif"
+    keep.write_bytes(b"old")
+    with pytest.raises(InputError, match="unknown camera"):
+        render_run(runs["short"], keep, camera="nope", max_frames=1)
+    assert keep.read_bytes() == b"old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty", "file.txt", "keep.gif"]
+
+
+ARM_WITH_CAMERA = """<mujoco model="cam3"><option gravity="0 -9.81 0"/><worldbody>
+  <camera name="close" pos="2 -1.9 1.5" xyaxes="1 0 0 0 1 0"/>
+  <body name="l1"><joint name="q1" axis="0 0 1"/><geom type="capsule" fromto="0 0 0 1 0 0" size=".05" mass="1"/>
+  <body name="l2" pos="1 0 0"><joint name="q2" axis="0 0 1"/><geom type="capsule" fromto="0 0 0 1 0 0" size=".05" mass="1"/>
+  <body name="l3" pos="1 0 0"><joint name="q3" axis="0 0 1"/><geom type="capsule" fromto="0 0 0 1 0 0" size=".05" mass="1"/>
+  <site name="ee" pos="1 0 0"/></body></body></body></worldbody></mujoco>"""
+
+
+def test_named_camera(tmp_path):
+    """--camera NAME renders from the model's camera (here close to the path's start), not the default."""
+    (tmp_path / "arm.xml").write_text(ARM_WITH_CAMERA)
+    (tmp_path / "cfg.yaml").write_text(
+        f"name: cam\nrobot: arm.xml\ntask: {ROOT / 'tasks' / 'horizontal_line.yaml'}\ndt: 0.01\n"
+        "initial: {q: [-0.37, -0.95, 0.71]}\nmeasure: {kind: torque, weights: normalized}\n"
+        "controller: {type: qp, gain: 1.0, solver: daqp, rate_cap: none}\n"
+    )
+    run(tmp_path / "cfg.yaml", tmp_path / "run", horizon=0.05, progress=False, plots=False)
+    render_run(tmp_path / "run", tmp_path / "d.gif", width=W, height=H, max_frames=1)
+    render_run(tmp_path / "run", tmp_path / "c.gif", camera="close", width=W, height=H, max_frames=1)
+    default, close = next(iter_frames(tmp_path / "d.gif")), next(iter_frames(tmp_path / "c.gif"))
+    assert np.abs(default.astype(int) - close.astype(int)).mean() > 10.0
+    with pytest.raises(InputError, match="cameras: default, close"):
+        render_run(tmp_path / "run", tmp_path / "e.gif", camera="far", max_frames=1)
 
 
 def test_mp4_without_imageio_is_a_clear_error(runs, tmp_path, monkeypatch):

@@ -502,7 +502,7 @@ class _Mp4Writer:
         self.w.close()
 
 
-def _writer(out: Path, fps: float):
+def _check_out(out: Path) -> None:
     suffix = out.suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise InputError(f"--out {out}: give a .gif or .mp4 file")
@@ -512,11 +512,21 @@ def _writer(out: Path, fps: float):
         raise InputError(f"--out {out}: folder {out.parent} does not exist")
     if suffix == ".mp4":
         _mp4_modules()  # before anything is written
+
+
+def _partial(out: Path) -> Path:
+    """Where the movie is written before it is complete (then renamed to `out`, which an error
+    never touches)."""
+    return out.with_name(f".{out.stem}.partial{out.suffix}")
+
+
+def _writer(out: Path, fps: float):
+    part = _partial(out)
     try:
-        out.open("ab").close()
+        part.open("wb").close()
     except OSError as exc:
         raise InputError(f"--out {out}: cannot write it ({exc.strerror or exc})") from None
-    return _GifWriter(out, fps) if suffix == ".gif" else _Mp4Writer(out, fps)
+    return _GifWriter(part, fps) if out.suffix.lower() == ".gif" else _Mp4Writer(part, fps)
 
 
 def frame_rows(t: np.ndarray, times: np.ndarray) -> np.ndarray:
@@ -545,22 +555,26 @@ def render_run(
     """
     if not (isinstance(width, int) and isinstance(height, int) and 16 <= width <= 4096 and 16 <= height <= 4096):
         raise InputError(f"--width and --height must be whole numbers of pixels from 16 to 4096, got {width}×{height}")
+    from PIL import Image
+
     if not (math.isfinite(fps) and 0 < fps <= 120):
         raise InputError(f"--fps must be in (0, 120], got {fps}")
     out = Path(out)
     runs = [load_run(run_dir)] + ([load_run(beside)] if beside is not None else [])
-    writer = _writer(out, fps)
-    if isinstance(writer, _GifWriter):
-        fps = 1000.0 / writer.duration
-    t0 = min(float(r.t[0]) for r in runs)
-    t1 = max(float(r.t[-1]) for r in runs)
-    times = t0 + np.arange(math.floor((t1 - t0) * fps + 1e-9) + 1) / fps
-    if max_frames is not None:
-        times = times[: max(1, int(max_frames))]
+    _check_out(out)
     panels: list[_Panel] = []
+    writer = None
     try:
         for r in runs:
             panels.append(_Panel(r, width, height, camera))
+        writer = _writer(out, fps)
+        if isinstance(writer, _GifWriter):
+            fps = 1000.0 / writer.duration
+        t0 = min(float(r.t[0]) for r in runs)
+        t1 = max(float(r.t[-1]) for r in runs)
+        times = t0 + np.arange(math.floor((t1 - t0) * fps + 1e-9) + 1) / fps
+        if max_frames is not None:
+            times = times[: max(1, int(max_frames))]
         rows = [frame_rows(p.run.t, times) for p in panels]
         for n in range(len(times)):
             imgs = []
@@ -569,19 +583,19 @@ def render_run(
                 failed = any(float(p.run.t[k]) >= at for at, _ in p.fail)
                 imgs.append(np.asarray(_label(p.frame(k), p.run.title, float(p.run.t[k]), failed)))
             frame = np.concatenate(imgs, axis=1) if len(imgs) > 1 else imgs[0]
-            from PIL import Image
-
             writer.append(Image.fromarray(frame))
             if progress is not None:
                 progress(n + 1, len(times))
+        writer.close()
+        os.replace(_partial(out), out)
     except BaseException:
-        _close_quietly(writer)
-        out.unlink(missing_ok=True)
+        if writer is not None:
+            _close_quietly(writer)
+            _partial(out).unlink(missing_ok=True)
         raise
     finally:
         for p in panels:
             p.close()
-    writer.close()
     return RenderResult(out, len(times), width * len(runs), height, fps)
 
 
