@@ -238,6 +238,12 @@ def cmd_bench(args) -> int:
         )  # fmt: skip
         result.setdefault("benchmark", "step")
         text = bs.format_markdown(result)
+    elif args.which == "physics":
+        from ftqp.bench import physics as bp
+
+        result = bp.bench_physics(args.targets or None, steps=args.number or 2000, repeat=args.repeat)
+        result.setdefault("benchmark", "physics")
+        text = bp.format_markdown(result)
     else:
         from ftqp.bench import compare as bc
 
@@ -422,7 +428,18 @@ def cmd_run(args) -> int:
     out = args.out or default_out(args.config)
     try:
         with _sigterm_as_interrupt():
-            summary = run(args.config, out, horizon=args.horizon, progress=not args.no_progress)
+            summary = run(
+                args.config,
+                out,
+                horizon=args.horizon,
+                progress=not args.no_progress,
+                plant=args.plant,
+                fail=args.fail,
+                mode=args.mode,
+                damping=args.damping,
+                detect_delay=args.detect_delay,
+                response=args.response,
+            )
     except BaseException as exc:
         # the staging folder is moved into place also when a run stops early (ftqp.experiment.outdir.run_folder)
         where = getattr(exc, "partial_results", None)
@@ -493,6 +510,27 @@ def cmd_run(args) -> int:
     console.print(f"wrote {escape(str(out))}/: " + ", ".join(Path(f).name for f in summary["files"].values()))
     print_verdict(summary)
     return 1 if summary.get("verdict") == "failed" else 0
+
+
+def _add_failure_options(r) -> None:
+    r.add_argument("--plant", default=None, choices=["kinematic", "mujoco"], help="override the config's plant.type")
+    r.add_argument(
+        "--fail",
+        action="append",
+        default=None,
+        metavar="JOINT@TIME",
+        help="a joint fails at a time (s), e.g. q2@4.25 (repeatable; replaces the config's failures)",
+    )
+    r.add_argument("--response", default=None, choices=["hold", "brake_then_continue", "continue"])
+    r.add_argument("--mode", default=None, choices=["free_swinging", "locked"], help="failure mode of --fail")
+    r.add_argument("--damping", type=float, default=None, help="N m s/rad on a --fail joint after its failure")
+    r.add_argument("--detect-delay", type=float, default=None, help="s before the controller knows of a --fail")
+
+
+def cmd_failure_sweep(args) -> int:
+    from ftqp.experiment.sweep import cli_sweep
+
+    return cli_sweep(args, console, err_console)
 
 
 def cmd_configs(args) -> int:
@@ -586,9 +624,9 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="benchmarks (medians and ratios, with the machine)")
     b.add_argument(
         "which",
-        choices=["measures", "step", "compare"],
+        choices=["measures", "step", "compare", "physics"],
         help="measures: one jointwise call vs Pinocchio; step: one control step vs mink.solve_ik; "
-        "compare: run configs under every controller and solver",
+        "compare: run configs under every controller and solver; physics: µs per 1 ms MuJoCo plant step",
     )
     b.add_argument(
         "targets",
@@ -635,7 +673,26 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)"
     )
+    _add_failure_options(r)
     r.set_defaults(func=cmd_run)
+
+    fs = sub.add_parser(
+        "failure-sweep",
+        help="a joint fails at N times along a run's path, in MuJoCo; damage per controller (sweep.csv, plot, table)",
+    )
+    fs.add_argument("config", help="run config (YAML file) or a shipped config's name")
+    fs.add_argument("--joint", required=True, help="failed joint(s), comma separated (one sweep each)")
+    fs.add_argument("--times", type=_positive_int, default=40, help="N failure times t_k = (k + 1/2)·T/N")
+    fs.add_argument(
+        "--controllers", default="qp,minimum_norm", help="controller types, comma separated (qp, minimum_norm, ...)"
+    )
+    fs.add_argument("--response", default="hold", choices=["hold", "brake_then_continue", "continue"])
+    fs.add_argument("--mode", default="free_swinging", choices=["free_swinging", "locked"])
+    fs.add_argument("--damping", type=float, default=0.0, help="N m s/rad on the failed joint")
+    fs.add_argument("--detect-delay", type=float, default=0.0, help="s before the controller knows")
+    fs.add_argument("--out", default=None, help="output folder (default: results/<config stem>-sweep-<joint>)")
+    fs.add_argument("--no-progress", action="store_true", help="no progress display")
+    fs.set_defaults(func=cmd_failure_sweep)
 
     c = sub.add_parser("configs", help="list the shipped run configs and robots (usable by name)")
     c.set_defaults(func=cmd_configs)

@@ -146,7 +146,7 @@ class Controller:
 
     solver_name = "closed-form"
     #: attributes a copy or pickle carries over (everything else is rebuilt)
-    _CARRIED = ("info", "infeasible_steps", "q0")
+    _CARRIED = ("info", "infeasible_steps", "q0", "failed_joints")
 
     def __init__(self, robot: Robot, task: FrameTask, path, terms: list[MeasureTerm], params: ControllerParams):
         if task.robot is not robot:
@@ -164,6 +164,11 @@ class Controller:
         self.info = StepInfo(solver=self.solver_name)
         self.infeasible_steps = 0
         self.q0: np.ndarray | None = None  #: a run's initial configuration, when built from a config
+        #: joints that have failed (:meth:`fail_joint`): name -> mode
+        self.failed_joints: dict[str, str] = {}
+        self._fidx = np.zeros(0, dtype=np.int64)  # their indices
+        self._fpassive = np.zeros(0, dtype=bool)  # free-swinging (rate measured) or locked (0)
+        self._frate = np.zeros(0)  # their rates this step
         self._ws = workspace(robot)
         self._jw = Jointwise.empty(n)
         self._q = np.zeros(n)
@@ -238,11 +243,67 @@ class Controller:
 
     def __setstate__(self, state: dict) -> None:
         for k, v in state.items():
+            if k == "failed_joints":
+                continue
             if isinstance(v, StepInfo):
                 v = dataclasses.replace(v)  # own copy, also for copy.copy
             elif isinstance(v, np.ndarray):
                 v = v.copy()
             setattr(self, k, v)
+        for name, mode in state.get("failed_joints", {}).items():
+            if name not in self.failed_joints:
+                self.fail_joint(name, mode)
+
+    # -- failures (issue 8) ---------------------------------------------------------------------------
+    def fail_joint(self, name: str, mode: str = "free_swinging") -> None:
+        """Joint `name` has failed: from the next step on it leaves the decision variable.
+
+        ``locked``: its rate is fixed to zero. ``free_swinging``: its rate is a passive
+        disturbance, the measured rate given to :meth:`step` (``qd=``): the task velocity it
+        causes, J_i q̇_i, is taken off the commanded one and the remaining joints track the rest.
+        Either way its column leaves the task Jacobian (A_i = 0, lb_i = ub_i = the fixed rate),
+        and the measure (2) keeps running over the remaining joints only (the rows and columns
+        of W of the failed joint zeroed), so the arm keeps preparing for a second failure.
+        """
+        names = list(self.robot.joint_names)
+        if name not in names:
+            raise InputError(f"unknown joint '{name}'; joints: {', '.join(names)}")
+        if mode not in ("free_swinging", "locked"):
+            raise InputError(f"unknown failure mode '{mode}'; allowed: free_swinging, locked")
+        if name in self.failed_joints:
+            raise InputError(f"joint '{name}' has already failed ({self.failed_joints[name]})")
+        i = names.index(name)
+        self.failed_joints[name] = mode
+        self._W[:, i, :] = 0.0
+        self._W[:, :, i] = 0.0
+        self._fidx = np.array([names.index(n) for n in self.failed_joints], dtype=np.int64)
+        self._fpassive = np.array([m == "free_swinging" for m in self.failed_joints.values()], dtype=bool)
+        self._frate = np.zeros(len(self._fidx))
+
+    def _restrict(self, qd) -> None:
+        """Take the failed joints out of the step QP just assembled (see :meth:`fail_joint`)."""
+        if not len(self._fidx):
+            return
+        if self._fpassive.any():
+            if qd is None:
+                raise InputError("a free-swinging joint has failed: step(q, t, qd=...) needs the measured rates")
+            rates = np.asarray(qd, dtype=float)
+            for k, i in enumerate(self._fidx):
+                self._frate[k] = rates[i] if self._fpassive[k] else 0.0
+        qp = self.qp
+        for k, i in enumerate(self._fidx):
+            r = self._frate[k]
+            if r != 0.0:
+                qp.b -= qp.A[:, i] * r
+            qp.A[:, i] = 0.0
+            qp.lb[i] = qp.ub[i] = r
+            self._grad[i] = 0.0
+
+    def _fixed(self, x: np.ndarray) -> np.ndarray:
+        """The step with the failed joints' rates put in (zero, or the measured passive rate)."""
+        if len(self._fidx):
+            x[self._fidx] = self._frate
+        return x
 
     def _reset_solvers(self) -> None:
         """Make the next step independent of earlier ones (what a fresh copy does); see the class
@@ -287,7 +348,9 @@ class Controller:
         info.f = float(self._out[kernels.OUT_F])
         return self.qp.b
 
-    def step(self, q, t: float) -> np.ndarray:  # pragma: no cover - interface
+    def step(self, q, t: float, qd=None) -> np.ndarray:  # pragma: no cover - interface
+        """The joint rates at measured joint positions q (and measured rates qd: needed once a
+        joint swings free, see :meth:`fail_joint`) at time t."""
         raise NotImplementedError
 
 
@@ -311,24 +374,25 @@ class QPController(Controller):
         if self._scaled_backend is not None:
             self._scaled_backend.reset()
 
-    def build(self, q, t: float) -> StepQP:
+    def build(self, q, t: float, qd=None) -> StepQP:
         """The step QP at (q, t) (also used by tests to inspect the problem)."""
         self._kinematics(q, t)
+        self._restrict(qd)
         return self.qp
 
-    def step(self, q, t: float) -> np.ndarray:
-        qp = self.build(q, t)
+    def step(self, q, t: float, qd=None) -> np.ndarray:
+        qp = self.build(q, t, qd)
         x = self.backend.solve(qp)
         info = self.info
         # solvers meet bounds to their tolerance (~1e-9); the box is a hard limit: accept() projects
         if x is not None and kernels.accept(qp.A, qp.b, qp.lb, qp.ub, x, 1e3 * self._tol, 1e3 * self._tol):
             info.s, info.infeasible = 1.0, False
-            return x
+            return self._fixed(x)
         x, s = self._scaled_step(qp)
         info.s, info.infeasible = s, True
         self.infeasible_steps += 1
         log.info("t=%.4f: task velocity infeasible under the bounds; scaled by s=%.6f", t, s)
-        return x
+        return self._fixed(x)
 
     def _acceptable(self, qp: StepQP, x: np.ndarray) -> bool:
         return bool(kernels.accept(qp.A, qp.b, qp.lb, qp.ub, x, 1e3 * self._tol, 1e3 * self._tol))
@@ -428,8 +492,12 @@ class GradientProjection(Controller):
     shrunk so every |q̇_i| ≤ cap_i, and if J⁺v alone exceeds a cap the task velocity is scaled
     (s < 1, counted as an infeasible step)."""
 
-    def step(self, q, t: float) -> np.ndarray:
+    def step(self, q, t: float, qd=None) -> np.ndarray:
+        return self._fixed(self._gp_step(q, t, qd))
+
+    def _gp_step(self, q, t: float, qd) -> np.ndarray:
         v = self._kinematics(q, t)
+        self._restrict(qd)
         g = self.sign * self.params.gain * self._grad if (self.want and self.params.cost != "none") else None
         qp_, qn = _pinv_apply(self.qp.A, v, g)
         qn = np.zeros_like(qp_) if qn is None else -qn
@@ -467,19 +535,20 @@ class MinimumNorm(Controller):
     """q̇ = J⁺(ẋ_d + K e): no fault term. With rate caps (a scalar caps every joint) q̇ is scaled
     by the largest s ≤ 1 that keeps every |q̇_i| ≤ cap_i (the task velocity scaled, direction kept)."""
 
-    def step(self, q, t: float) -> np.ndarray:
+    def step(self, q, t: float, qd=None) -> np.ndarray:
         v = self._kinematics(q, t)
+        self._restrict(qd)
         info = self.info
         info.s, info.infeasible = 1.0, False
-        qd = _pinv_apply(self.qp.A, v, None)[0]
+        out = _pinv_apply(self.qp.A, v, None)[0]
         if self.params.rate_cap is not None:
-            s = _box_scale(qd, self.caps)
+            s = _box_scale(out, self.caps)
             if s < 1.0:
                 info.s, info.infeasible = s, True
                 self.infeasible_steps += 1
                 log.info("t=%.4f: the minimum-norm step exceeds the joint-rate caps; scaled by %.6f", t, s)
-                qd *= s
-        return qd
+                out *= s
+        return self._fixed(out)
 
 
 def rate_caps(cap, n: int) -> np.ndarray:

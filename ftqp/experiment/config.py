@@ -146,6 +146,45 @@ class PlotsSpec(Strict):
     torque_joint: str | None = None
 
 
+class ServoSpec(Strict):
+    """Servo gains of the mujoco plant (:class:`ftqp.sim.plants.MujocoPlant`): None (the default:
+    50 Hz, damping ratio 1, scaled by each joint's inertia), a number or one per joint."""
+
+    kp: float | list[float] | None = Field(default=None, description="N m/rad (N/m for slides)")
+    kd: float | list[float] | None = Field(default=None, description="N m s/rad (N s/m)")
+
+
+class PlantSpec(Strict):
+    """What the controller's rates act on: ``kinematic`` (q ← q + dt·q̇, the default) or
+    ``mujoco`` (the robot's model stepped at ``timestep``, PD servo plus bias compensation)."""
+
+    type: Literal["kinematic", "mujoco"] = "kinematic"
+    timestep: float = Field(default=0.001, gt=0.0, description="s, physics step of the mujoco plant")
+    servo: ServoSpec = Field(default_factory=ServoSpec)
+    #: the model's joint limits in the physics (off by default: θ̂ (38–39) and the paper's
+    #: measures know no limits, and the controller keeps the servoed joints inside them)
+    joint_limits: bool = False
+
+    _finite = finite_validator("timestep", message="must be a finite number")
+
+
+#: failure responses (issue 8): see :mod:`ftqp.experiment.failures`
+RESPONSES = ("hold", "brake_then_continue", "continue")
+
+
+class FailureSpec(Strict):
+    """One joint failure of a run (:mod:`ftqp.experiment.failures`)."""
+
+    joint: str
+    at: float = Field(ge=0.0, description="s")
+    mode: Literal["free_swinging", "locked"] = "free_swinging"
+    damping: float = Field(default=0.0, ge=0.0, description="N m s/rad on the failed joint after the failure")
+    detect_delay: float = Field(default=0.0, ge=0.0, description="s before the controller knows")
+    response: Literal["hold", "brake_then_continue", "continue"] = "hold"
+
+    _finite = finite_validator("at", "damping", "detect_delay", message="must be a finite number")
+
+
 class RobotSpec(Strict):
     """``robot: {path: ..., compiler: {...}, base: fixed}``: a robot file with load options (see
     :func:`ftqp.model.robot.load_robot`); the plain string form ``robot: path`` means ``{path: path}``."""
@@ -188,13 +227,22 @@ class RunConfig(Strict):
     singular_threshold: float = Field(
         default=1e-3, ge=0.0, description="least smallest singular value of the task Jacobian at the start"
     )
+    plant: PlantSpec = Field(default_factory=PlantSpec)
+    failures: list[FailureSpec] = Field(default_factory=list)
+    settle_timeout: float = Field(default=30.0, gt=0.0, description="s after a failure, at most")
 
     _source: Path | None = PrivateAttr(default=None)
     _task_spec: TaskSpec | None = PrivateAttr(default=None)
     _task_file: Path | None = PrivateAttr(default=None)
 
     _finite = finite_validator(
-        "dt", "horizon", "damping", "tolerance", "singular_threshold", message="must be a finite number"
+        "dt",
+        "horizon",
+        "damping",
+        "tolerance",
+        "singular_threshold",
+        "settle_timeout",
+        message="must be a finite number",
     )
 
     @field_validator("robot", mode="before")
@@ -272,7 +320,31 @@ def parse_config(raw: Any, file: Path | str | None = None, base: Path | None = N
     else:
         cfg._task_spec = parse_task(cfg.task, file, prefix="task")
     cfg._source = file.resolve() if file is not None else None
+    check_plant(cfg)
     return cfg
+
+
+def check_plant(cfg: RunConfig) -> None:
+    """Cross-field checks of ``plant`` and ``failures`` (the joint names are checked against the
+    robot by :func:`ftqp.experiment.failures.check_failures`)."""
+    file = cfg.source
+    if cfg.plant.type == "mujoco":
+        k = round(cfg.dt / cfg.plant.timestep)
+        if k < 1 or abs(k * cfg.plant.timestep - cfg.dt) > 1e-9:
+            raise ConfigError(
+                f"dt = {cfg.dt:g} s is not a multiple of plant.timestep = {cfg.plant.timestep:g} s; "
+                f"allowed: dt = k·timestep (k = 1, 2, ...), e.g. dt = {max(k, 1) * cfg.plant.timestep:g}",
+                file=file,
+                field="plant.timestep",
+            )
+    for i, f in enumerate(cfg.failures):
+        if cfg.plant.type == "kinematic" and f.mode == "free_swinging":
+            raise ConfigError(
+                f"a free_swinging failure of joint '{f.joint}' needs physics: the kinematic plant has no mass; "
+                "allowed: mode locked, or plant: {type: mujoco} (ftqp run --plant mujoco)",
+                file=file,
+                field=f"failures.{i}.mode",
+            )
 
 
 def load_config(path: str | Path) -> RunConfig:
@@ -617,13 +689,17 @@ def controller_from_config(config: RunConfig | str | Path):
 
 __all__ = [
     "ControllerSpec",
+    "FailureSpec",
     "InitialSpec",
     "MeasureSpec",
+    "PlantSpec",
     "PlotsSpec",
     "RobotSpec",
     "RunConfig",
+    "ServoSpec",
     "Setup",
     "build",
+    "check_plant",
     "controller_from_config",
     "criterion_values",
     "initial_configuration",

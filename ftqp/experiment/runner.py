@@ -49,7 +49,7 @@ import mujoco
 import numpy as np
 
 from ftqp.errors import InputError, RunFailed
-from ftqp.experiment import strictjson
+from ftqp.experiment import failures, strictjson
 from ftqp.experiment.config import Setup, build, load_config, step_count
 from ftqp.experiment.outdir import run_folder
 from ftqp.experiment.verdict import verdict
@@ -313,6 +313,9 @@ def run(
     horizon: float | None = None,
     progress: bool = True,
     plots: bool | None = None,
+    plant: str | None = None,
+    fail=None,
+    **fail_spec,
 ) -> dict:
     """Run a config in closed loop; write ``trajectory.csv``, ``summary.json`` and plots to `out`
     (default ``results/<config stem>/``) and return the summary.
@@ -328,10 +331,16 @@ def run(
     make (:class:`~ftqp.errors.InputError`, before anything is computed), written in a staging
     folder beside it and moved into place at the end, replacing a previous run completely.
     ``summary.json`` is strict JSON: a non-finite number is ``null``, with its reason under ``nulls``.
+
+    ``plant`` (kinematic | mujoco) and ``fail`` (a list of ``JOINT@TIME``, with ``fail_spec``:
+    mode, damping, detect_delay, response) override the config's ``plant.type`` and
+    ``failures`` (:func:`ftqp.experiment.failures.apply_overrides`).
     """
     if horizon is not None and not (math.isfinite(horizon) and horizon > 0):
         raise InputError(f"horizon must be a number of seconds > 0, got {horizon}")
     cfg = load_config(config_path)
+    if plant is not None or fail:  # ftqp run --plant mujoco --fail q2@4.25 --response hold
+        failures.apply_overrides(cfg, plant, fail, **fail_spec)
     config_path = cfg.source or config_path  # a shipped config's name ("fig5") -> its file
     out_dir = Path(out) if out is not None else default_out(config_path)
     # locked, checked and staged before anything is computed; moved into place at the end (ftqp.experiment.outdir)
@@ -343,19 +352,31 @@ def run(
             fmax = float("nan")  # a criterion identically zero cannot be normalised
         steps = step_count(cfg, T)
         rec = Records(steps, setup.robot.nq)
+        # a mujoco plant or failures: the plant loop of ftqp.experiment.failures
+        prun = failures.plant_run(setup, T, steps) if failures.in_loop(cfg) else None
         try:
-            _loop(setup, rec, steps, progress)
+            if prun is None:
+                _loop(setup, rec, steps, progress)
+            else:
+                failures.loop(prun, progress)
+                rec = prun.records()
         except BaseException as exc:  # interrupted or failed: write what exists, say why, propagate
+            if prun is not None:
+                rec = prun.records()
             reason = (
                 "interrupted (KeyboardInterrupt)"
                 if isinstance(exc, KeyboardInterrupt)
                 else f"{type(exc).__name__}: {exc}"
             )
-            _finish(setup, rec, stage, T, fmax, fmax_q, False, reason, Path(config_path), plots, final=out_dir)
+            _finish(
+                setup, rec, stage, T, fmax, fmax_q, False, reason, Path(config_path), plots, final=out_dir, prun=prun
+            )
             if hasattr(exc, "add_note"):
                 exc.add_note(f"ftqp: the {rec.rows} steps computed are written to {out_dir}")
             raise
-        return _finish(setup, rec, stage, T, fmax, fmax_q, True, None, Path(config_path), plots, final=out_dir)
+        return _finish(
+            setup, rec, stage, T, fmax, fmax_q, True, None, Path(config_path), plots, final=out_dir, prun=prun
+        )
 
 
 def _loop(setup: Setup, rec: Records, steps: int, progress: bool) -> None:
@@ -491,8 +512,12 @@ def _limit_violation(robot, q: np.ndarray) -> float:
     return float(max(0.0, np.max(over))) if over.size else 0.0
 
 
-def _finish(setup, rec, out_dir, T, fmax, fmax_q, completed, reason, config_path, plots=None, final=None) -> dict:
-    """Write the files into `out_dir` (the staging folder); paths in the summary name `final`."""
+def _finish(
+    setup, rec, out_dir, T, fmax, fmax_q, completed, reason, config_path, plots=None, final=None, prun=None
+) -> dict:
+    """Write the files into `out_dir` (the staging folder); paths in the summary name `final`.
+    `prun`: the :class:`ftqp.experiment.failures.FailureRun` of a plant run (adds ``plant`` and
+    ``failures`` to the summary, and the failure plots)."""
     cfg, robot = setup.config, setup.robot
     names = robot.joint_names
     r = rec.rows
@@ -560,10 +585,14 @@ def _finish(setup, rec, out_dir, T, fmax, fmax_q, completed, reason, config_path
         "paper": cfg.paper,
         "files": files,
     }
+    if prun is not None:
+        summary.update(failures.summary_part(prun))
     summary["verdict"], summary["verdict_reasons"] = verdict(summary)
     if (cfg.plots.enabled if plots is None else plots) and r > 1:
         try:
             drawn = write_plots(setup, rec, fmax, tau, taug, out_dir)
+            if prun is not None:
+                drawn.update(failures.write_failure_plots(prun, out_dir))
             summary["files"].update({k: str(final / Path(v).name) for k, v in drawn.items()})
         except (ValueError, RuntimeError, OSError) as exc:  # pictures are extras: keep the data
             log.warning("plots not written: %s", exc)

@@ -212,6 +212,11 @@ class Plant(ABC):
         """The ``hold`` response: every joint but the failed one is locked where it is."""
 
     @abstractmethod
+    def brake(self, joint: str | int) -> None:
+        """The ``brake_then_continue`` response: failed joint `joint` is braked to a stop now and
+        stays locked (an ideal brake, as :meth:`fail` with ``locked``)."""
+
+    @abstractmethod
     def settle(self, joint: str | int, tol: float = 1e-3, window: float = 0.5, timeout: float = 30.0) -> float | None:
         """Run on until failed joint `joint` has settled (|q̇| < `tol` for `window` s) or `timeout` s
         after its failure; the settle time (from the failure to the start of the quiet window)
@@ -374,6 +379,9 @@ class KinematicPlant(Plant):
         self._failed(failed_joint)  # a kinematic failure is locked: every joint is now still
         self._locked[:] = True
         self._qd[:] = 0.0
+
+    def brake(self, joint: str | int) -> None:
+        self._failed(joint)  # a kinematic failure is locked already
 
     def settle(self, joint: str | int, tol: float = 1e-3, window: float = 0.5, timeout: float = 30.0) -> float | None:
         """A kinematic failure is ``locked``: the joint is still from its failure on, settle time 0."""
@@ -650,6 +658,15 @@ class MujocoPlant(Plant):
         f = self._failed(failed_joint)
         mask = np.ones(self.nv, dtype=bool)
         mask[int(self.model.jnt_dofadr[f.index])] = False
+        self._lock(mask)
+
+    def brake(self, joint: str | int) -> None:
+        """Lock failed joint `joint` now: the momentum-conserving brake impulse and the hold of
+        :meth:`fail` ``locked`` (a free-swinging joint braked into a locked one, English &
+        Maciejewski 2001)."""
+        f = self._failed(joint)
+        mask = np.zeros(self.nv, dtype=bool)
+        mask[int(self.model.jnt_dofadr[f.index])] = True
         self._lock(mask)
 
     def settle(self, joint: str | int, tol: float = 1e-3, window: float = 0.5, timeout: float = 30.0) -> float | None:
