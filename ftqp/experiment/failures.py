@@ -106,9 +106,10 @@ def events_from_config(cfg) -> list[FailureEvent]:
     ]
 
 
-def check_failures(cfg, robot, events=None) -> list[FailureEvent]:
+def check_failures(cfg, robot, events=None, *, once: bool = True) -> list[FailureEvent]:
     """The failures of `cfg` (or `events`) checked against `robot`: a ConfigError naming the
-    field and the joints for an unknown or twice-failed joint, or a slide/hinge mix-up."""
+    field and what is allowed (an unknown joint lists the joints). `once`: a joint may fail only
+    once in the run (a sweep's failures are alternatives, each in its own branch)."""
     events = events_from_config(cfg) if events is None else list(events)
     seen = set()
     for i, e in enumerate(events):
@@ -119,7 +120,7 @@ def check_failures(cfg, robot, events=None) -> list[FailureEvent]:
                 file=cfg.source,
                 field=f"{fld}.joint",
             )
-        if e.joint in seen:
+        if once and e.joint in seen:
             raise ConfigError(f"joint '{e.joint}' fails twice; a joint can fail once", file=cfg.source, field=fld)
         seen.add(e.joint)
         if e.mode not in ("free_swinging", "locked"):

@@ -1,0 +1,304 @@
+"""Failure sweeps along a path (issue 8 §4): a joint fails at N times along a run, in MuJoCo.
+
+The run is simulated once per controller; each failure branches from a snapshot of the physics
+and controller state at its time (:meth:`ftqp.experiment.failures.FailureRun.snapshot`; the
+branch's controller is a copy, see :class:`ftqp.control.controllers.Controller` on copies), runs to
+its end (the failed joint settled or ``settle_timeout``) and the main run goes on from the
+snapshot. A branch equals a fresh run with that failure (to 1e-9 relative; bit for bit with a
+stateless QP solver such as daqp, the default: a stateful one is reset by the copy).
+
+Failure times: t_k = (k + ½)·T/N, k = 0 … N − 1, strictly inside the path (T its duration or the
+config's horizon), each rounded down to the physics timestep.
+
+:func:`failure_sweep` returns one dict per (controller, failure): ``controller``, ``joint``,
+``time``, every metric of :data:`ftqp.experiment.failures.METRICS` and ``verdict`` (a failed
+verdict — the arm left its path — is a result here, not an error). :func:`write_sweep` writes
+``sweep.csv``, ``sweep.png`` (peak and settled displacement along the path per controller) and
+``sweep.md`` (median and worst per controller and joint). ``ftqp failure-sweep`` does both.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import sys
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+import numpy as np
+
+from ftqp.errors import InputError
+from ftqp.experiment.config import RunConfig, build, load_config, step_count
+from ftqp.experiment.failures import (
+    METRICS,
+    FailureEvent,
+    FailureRun,
+    check_failures,
+    light_verdict,
+    make_plant,
+)
+
+#: sweep.csv columns
+COLUMNS = ("controller", "joint", "time", *[m for m in METRICS if m not in ("joint", "at")], "verdict")
+CONTROLLERS = ("qp", "gradient_projection", "minimum_norm")
+
+
+def sweep_times(T: float, n: int) -> list[float]:
+    """t_k = (k + ½)·T/N, k = 0 … N − 1."""
+    if not (isinstance(n, int) and n >= 1):
+        raise InputError(f"the number of failure times must be an integer >= 1, got {n!r}")
+    return [(k + 0.5) * T / n for k in range(n)]
+
+
+def _events(joints, times, failures, mode, damping, detect_delay, response) -> list[FailureEvent]:
+    if failures is not None:
+        out = []
+        for f in failures:
+            if isinstance(f, FailureEvent):
+                out.append(f)
+            elif isinstance(f, dict):
+                try:
+                    out.append(FailureEvent(**f))
+                except TypeError as exc:
+                    raise InputError(
+                        f"a failure spec has the keys joint, at, mode, damping, detect_delay, response; got {f!r}"
+                    ) from exc
+            else:
+                out.append(
+                    FailureEvent(f.joint, float(f.at), f.mode, float(f.damping), float(f.detect_delay), f.response)
+                )
+        return out
+    js = [joints] if isinstance(joints, str) else list(joints or [])
+    if not js:
+        raise InputError("give the joint(s) to fail (joints=...) or a list of failure specs (failures=...)")
+    return [FailureEvent(j, float(t), mode, float(damping), float(detect_delay), response) for j in js for t in times]
+
+
+def _config(config) -> RunConfig:
+    if isinstance(config, RunConfig):
+        return config.model_copy(deep=True)
+    return load_config(config)
+
+
+def failure_sweep(
+    config,
+    joints: str | Iterable[str] | None = None,
+    times: int | Iterable[float] = 40,
+    *,
+    controllers: Iterable[str] = ("qp", "minimum_norm"),
+    response: str = "hold",
+    mode: str = "free_swinging",
+    damping: float = 0.0,
+    detect_delay: float = 0.0,
+    failures=None,
+    horizon: float | None = None,
+    progress: Callable[[dict], None] | None = None,
+) -> list[dict]:
+    """Failures along the path of `config` (a file, a shipped name or a :class:`RunConfig`),
+    branched from one run per controller (see the module docstring).
+
+    `joints` × `times` (N evenly spaced times, or a list of times in s) with one `mode`,
+    `damping`, `detect_delay` and `response`; or `failures`: a list of failure specs
+    (:class:`FailureEvent`, dicts with its fields, or :class:`ftqp.experiment.config.FailureSpec`),
+    one branch each. The plant is the config's when it is ``mujoco``, else the default mujoco
+    plant. `progress` is called after each branch with its row.
+    """
+    base = _config(config)
+    if base.plant.type != "mujoco":
+        base.plant.type = "mujoco"
+    base.failures = []
+    ctrls = [controllers] if isinstance(controllers, str) else list(controllers)
+    for c in ctrls:
+        if c not in CONTROLLERS:
+            raise InputError(f"unknown controller '{c}'; allowed: {', '.join(CONTROLLERS)}")
+    if not ctrls:
+        raise InputError(f"no controllers given; allowed: {', '.join(CONTROLLERS)}")
+    rows: list[dict] = []
+    for c in ctrls:
+        cfg = base.model_copy(deep=True)
+        cfg.controller.type = c
+        if c != "qp":
+            cfg.controller.solver = None
+        cfg._source, cfg._task_spec, cfg._task_file = base.source, base._task_spec, base._task_file
+        setup = build(cfg)
+        T = float(horizon if horizon is not None else (cfg.horizon if cfg.horizon is not None else setup.path.duration))
+        if isinstance(times, int):
+            ts = sweep_times(T, times)
+        else:
+            ts = [float(t) for t in times]
+        events = _events(joints, ts, failures, mode, damping, detect_delay, response)
+        check_failures(cfg, setup.robot, events, once=False)
+        plant = make_plant(cfg, setup.robot)
+        steps = step_count(cfg, T)
+        main = FailureRun(setup, plant, (), horizon=T, steps=steps, settle_timeout=cfg.settle_timeout)
+        for e in sorted(events, key=lambda e: e.at):
+            rows.append(_branch(main, e, c))
+            if progress is not None:
+                progress(rows[-1])
+    return rows
+
+
+def _branch(main: FailureRun, e: FailureEvent, controller: str) -> dict:
+    main.run_to(round(e.at / main.h) * main.h)
+    snap = main.snapshot()
+    try:
+        main.fork()
+        main.add(e)
+        main.finish()
+        m = main.metrics()[0]
+        v, reasons = light_verdict(main)
+    finally:
+        main.restore(snap)
+    row = {"controller": controller, "time": m.pop("at"), **m, "verdict": v, "verdict_reasons": reasons}
+    return row
+
+
+def fresh_failure_run(config, event: FailureEvent, controller: str | None = None, horizon: float | None = None):
+    """A fresh run of `config` (on the mujoco plant) with the one failure `event`, to its end:
+    what a sweep branch must equal. Returns the :class:`FailureRun`."""
+    cfg = _config(config)
+    cfg.plant.type = "mujoco"
+    cfg.failures = []
+    if controller is not None:
+        cfg.controller.type = controller
+        if controller != "qp":
+            cfg.controller.solver = None
+    setup = build(cfg)
+    T = float(horizon if horizon is not None else (cfg.horizon if cfg.horizon is not None else setup.path.duration))
+    check_failures(cfg, setup.robot, [event])
+    run = FailureRun(
+        setup,
+        make_plant(cfg, setup.robot),
+        [event],
+        horizon=T,
+        steps=step_count(cfg, T),
+        settle_timeout=cfg.settle_timeout,
+    )
+    return run.finish()
+
+
+# -- writing ------------------------------------------------------------------------------------------
+def _cell(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ""
+    return str(v)
+
+
+def _stats(vals: list) -> tuple[float | None, float | None]:
+    x = np.array([v for v in vals if v is not None and math.isfinite(v)], dtype=float)
+    return (float(np.median(x)), float(np.max(x))) if x.size else (None, None)
+
+
+def table(rows: list[dict]) -> str:
+    """Markdown: per controller and joint, median and worst peak and settled displacement, the
+    settled runs, the completed tasks and the verdicts."""
+
+    def g(v):
+        return "n/a" if v is None else f"{v:.3g}"
+
+    lines = [
+        "| controller | joint | runs | peak displacement median (m) | worst (m) | settled displacement median (m) "
+        "| worst (m) | settled | task completed | verdict failed |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    keys = list(dict.fromkeys((r["controller"], r["joint"]) for r in rows))
+    for c, j in keys:
+        rs = [r for r in rows if r["controller"] == c and r["joint"] == j]
+        pm, pw = _stats([r["peak_ee_displacement"] for r in rs])
+        sm, sw = _stats([r["settled_ee_displacement"] for r in rs])
+        settled = sum(r["settle_time"] is not None for r in rs)
+        done = sum(bool(r["task_completed"]) for r in rs)
+        failed = sum(r["verdict"] == "failed" for r in rs)
+        lines.append(
+            f"| {c} | {j} | {len(rs)} | {g(pm)} | {g(pw)} | {g(sm)} | {g(sw)} | {settled} | {done} | {failed} |"
+        )
+    return "\n".join(lines)
+
+
+def write_sweep(rows: list[dict], folder: str | Path, title: str = "") -> dict:
+    """``sweep.csv``, ``sweep.md`` and ``sweep.png`` into `folder` (which exists); their paths."""
+    folder = Path(folder)
+    csv_path, md_path, png_path = folder / "sweep.csv", folder / "sweep.md", folder / "sweep.png"
+    with csv_path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(COLUMNS)
+        for r in rows:
+            w.writerow([_cell(r.get(k)) for k in COLUMNS])
+    md_path.write_text((f"{title}\n\n" if title else "") + table(rows) + "\n")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    joints = list(dict.fromkeys(r["joint"] for r in rows))
+    fig, axes = plt.subplots(len(joints), 1, figsize=(8, 3.2 * len(joints)), squeeze=False)
+    for ax, j in zip(axes[:, 0], joints):
+        for i, c in enumerate(dict.fromkeys(r["controller"] for r in rows)):
+            rs = sorted((r for r in rows if r["controller"] == c and r["joint"] == j), key=lambda r: r["time"])
+            t = [r["time"] for r in rs]
+            ax.plot(t, [r["peak_ee_displacement"] for r in rs], "o-", color=f"C{i}", ms=3, label=f"{c}: peak")
+            settled = [np.nan if r["settled_ee_displacement"] is None else r["settled_ee_displacement"] for r in rs]
+            ax.plot(t, settled, "s--", color=f"C{i}", ms=3, alpha=0.7, label=f"{c}: settled")
+        ax.set_title(f"{title} joint {j} fails".strip())
+        ax.set_xlabel("failure time along the path (s)")
+        ax.set_ylabel("end-effector displacement (m)")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(png_path, dpi=110)
+    plt.close(fig)
+    return {"csv": csv_path, "md": md_path, "png": png_path}
+
+
+def cli_sweep(args, console, err_console) -> int:
+    """``ftqp failure-sweep``: run, write, print the table. Exit 0 (failed verdicts are results)."""
+    from ftqp.experiment.outdir import run_folder
+
+    cfg = load_config(args.config)
+    joints = [j.strip() for j in args.joint.split(",") if j.strip()]
+    ctrls = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    stem = cfg.source.stem if cfg.source is not None else (cfg.name or "run")
+    out = Path(args.out) if args.out else Path("results") / f"{stem}-sweep-{'-'.join(joints)}"
+    total = len(joints) * args.times * len(ctrls)
+    done = [0]
+    t0 = time.monotonic()
+    show = not args.no_progress
+
+    def progress(row: dict) -> None:
+        done[0] += 1
+        if not show:
+            return
+        el = time.monotonic() - t0
+        eta = el / done[0] * (total - done[0])
+        pk = row["peak_ee_displacement"]
+        msg = (
+            f"[{done[0]}/{total}] {row['controller']} {row['joint']} at {row['time']:.3f} s: "
+            f"peak {pk:.3g} m, {row['verdict']}  ({el:.0f} s, ~{eta:.0f} s left)"
+        )
+        err_console.print(msg, highlight=False, markup=False)
+        sys.stderr.flush()
+
+    with run_folder(out, kind="sweep") as stage:
+        rows = failure_sweep(
+            cfg,
+            joints,
+            args.times,
+            controllers=ctrls,
+            response=args.response,
+            mode=args.mode,
+            damping=args.damping,
+            detect_delay=args.detect_delay,
+            progress=progress,
+        )
+        title = f"{stem}: {args.mode}, {args.response}, damping {args.damping:g}, {args.times} times"
+        files = write_sweep(rows, stage, title)
+    print(table(rows))
+    console.print(f"wrote {out}/: " + ", ".join(p.name for p in files.values()))
+    return 0
+
+
+__all__ = ["COLUMNS", "failure_sweep", "fresh_failure_run", "sweep_times", "table", "write_sweep"]
