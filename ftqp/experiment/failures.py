@@ -297,9 +297,9 @@ class FailureRun:
                     for g in ((f.t_on,) if f.state == "pending" else (f.t_detect,) if f.state == "failed" else ())
                     if t + 1e-12 < g < t_end - 1e-12
                 ]
-                seg = (min(nxt) if nxt else t_end) - t
-            seg = max(self.h, round(seg / self.h) * self.h) if self.physics else seg
-            seg = min(seg, self.dt - done) if self.physics else seg
+                seg = (min(nxt) - t) if nxt else self.dt - done  # exactly dt when nothing splits the period
+            if self.physics:
+                seg = min(max(self.h, round(seg / self.h) * self.h), self.dt - done)
             if seg <= 1e-12:
                 break
             self.plant.advance(self.q_ref + done * qd, qd, seg)
