@@ -347,3 +347,15 @@ def test_failure_sweep_cli(tmp_path):
     assert [float(r["time"]) for r in rows[:2]] == pytest.approx([0.25, 0.75])
     assert "median" in (out / "sweep.md").read_text()
     assert (out / "sweep.png").stat().st_size > 1000
+
+
+def test_bench_physics_cli(tmp_path, capsys):
+    """ftqp bench physics: the Markdown table (µs per physics step) and its JSON, for one robot."""
+    robot = str(ROOT / "configs" / "robots" / "planar3.yaml")
+    code = main(["bench", "physics", robot, "--number", "50", "--repeat", "2", "--out", str(tmp_path)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "physics step" in text and "planar3" in text
+    r = json.loads((tmp_path / "physics.json").read_text())
+    (row,) = r["results"]
+    assert row["us_per_step"] > 0 and r["settings"]["steps"] == 50

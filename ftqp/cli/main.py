@@ -690,6 +690,10 @@ def build_parser() -> argparse.ArgumentParser:
     fs.add_argument("--mode", default="free_swinging", choices=["free_swinging", "locked"])
     fs.add_argument("--damping", type=float, default=0.0, help="N m s/rad on the failed joint")
     fs.add_argument("--detect-delay", type=float, default=0.0, help="s before the controller knows")
+    fs.add_argument(
+        "--settle-timeout", type=float, default=None, help="s after a failure at most (default: the config's, 30)"
+    )
+    fs.add_argument("--horizon", type=float, default=None, help="seconds of path (default: the config's)")
     fs.add_argument("--out", default=None, help="output folder (default: results/<config stem>-sweep-<joint>)")
     fs.add_argument("--no-progress", action="store_true", help="no progress display")
     fs.set_defaults(func=cmd_failure_sweep)

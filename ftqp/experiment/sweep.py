@@ -244,7 +244,7 @@ def write_sweep(rows: list[dict], folder: str | Path, title: str = "") -> dict:
             ax.plot(t, [r["peak_ee_displacement"] for r in rs], "o-", color=f"C{i}", ms=3, label=f"{c}: peak")
             settled = [np.nan if r["settled_ee_displacement"] is None else r["settled_ee_displacement"] for r in rs]
             ax.plot(t, settled, "s--", color=f"C{i}", ms=3, alpha=0.7, label=f"{c}: settled")
-        ax.set_title(f"{title} joint {j} fails".strip())
+        ax.set_title(f"{title}\njoint {j} fails" if title else f"joint {j} fails", fontsize=10)
         ax.set_xlabel("failure time along the path (s)")
         ax.set_ylabel("end-effector displacement (m)")
         ax.legend(fontsize=8)
@@ -259,6 +259,12 @@ def cli_sweep(args, console, err_console) -> int:
     from ftqp.experiment.outdir import run_folder
 
     cfg = load_config(args.config)
+    if args.settle_timeout is not None:
+        if not (math.isfinite(args.settle_timeout) and args.settle_timeout > 0):
+            raise InputError(f"--settle-timeout must be a number of seconds > 0, got {args.settle_timeout}")
+        cfg.settle_timeout = float(args.settle_timeout)
+    if args.horizon is not None and not (math.isfinite(args.horizon) and args.horizon > 0):
+        raise InputError(f"--horizon must be a number of seconds > 0, got {args.horizon}")
     joints = [j.strip() for j in args.joint.split(",") if j.strip()]
     ctrls = [c.strip() for c in args.controllers.split(",") if c.strip()]
     stem = cfg.source.stem if cfg.source is not None else (cfg.name or "run")
@@ -292,9 +298,13 @@ def cli_sweep(args, console, err_console) -> int:
             mode=args.mode,
             damping=args.damping,
             detect_delay=args.detect_delay,
+            horizon=args.horizon,
             progress=progress,
         )
-        title = f"{stem}: {args.mode}, {args.response}, damping {args.damping:g}, {args.times} times"
+        title = (
+            f"{stem}: {args.mode}, {args.response}, damping {args.damping:g}, {args.times} times, "
+            f"settle_timeout {cfg.settle_timeout:g} s"
+        )
         files = write_sweep(rows, stage, title)
     print(table(rows))
     console.print(f"wrote {out}/: " + ", ".join(p.name for p in files.values()))
