@@ -521,7 +521,13 @@ def _add_failure_options(r) -> None:
         metavar="JOINT@TIME",
         help="a joint fails at a time (s), e.g. q2@4.25 (repeatable; replaces the config's failures)",
     )
-    r.add_argument("--response", default=None, choices=["hold", "brake_then_continue", "continue"])
+    r.add_argument(
+        "--response",
+        default=None,
+        choices=["hold", "brake_then_continue", "continue"],
+        help="response to a --fail: hold (others locked), brake_then_continue (failed joint braked, task goes on), "
+        "continue (others keep tracking while it swings; experimental)",
+    )
     r.add_argument("--mode", default=None, choices=["free_swinging", "locked"], help="failure mode of --fail")
     r.add_argument("--damping", type=float, default=None, help="N m s/rad on a --fail joint after its failure")
     r.add_argument("--detect-delay", type=float, default=None, help="s before the controller knows of a --fail")
@@ -686,8 +692,15 @@ def build_parser() -> argparse.ArgumentParser:
     fs.add_argument(
         "--controllers", default="qp,minimum_norm", help="controller types, comma separated (qp, minimum_norm, ...)"
     )
-    fs.add_argument("--response", default="hold", choices=["hold", "brake_then_continue", "continue"])
-    fs.add_argument("--mode", default="free_swinging", choices=["free_swinging", "locked"])
+    fs.add_argument(
+        "--response",
+        default="hold",
+        choices=["hold", "brake_then_continue", "continue"],
+        help="response to each failure (hold: every other joint locked)",
+    )
+    fs.add_argument(
+        "--mode", default="free_swinging", choices=["free_swinging", "locked"], help="failure mode of the joint"
+    )
     fs.add_argument("--damping", type=float, default=0.0, help="N m s/rad on the failed joint")
     fs.add_argument("--detect-delay", type=float, default=0.0, help="s before the controller knows")
     fs.add_argument(
