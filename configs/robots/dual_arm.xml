@@ -23,7 +23,7 @@
   elbow -1.2: forearms about horizontal and turned inward, hands in front of the chest.
   The shared workspace (points both palm points reach) includes the box x 0.20..0.32 m,
   y -0.05..0.05 m, z 0.85..1.00 m (world frame, the chest spans z 0.83..1.09): checked by
-  position IK within the joint ranges in tests/test_dual_arm_model.py. Reach of a straight arm,
+  position IK within the joint ranges in tests/model/test_dual_arm_model.py. Reach of a straight arm,
   shoulder centre to palm point: 0.438 m.
 
   ACTUATORS: one <motor> per hinge, gear 1, ctrlrange = +-G1 effort (N m).

@@ -29,7 +29,7 @@
     0.038, wrist pitch to wrist roll 0.046 (G1's wrist offsets); palm point 0.070 beyond the
     wrist roll axis (straight arm: shoulder to palm point 0.438). Head centre 0.406 above the
     waist pitch axis (G1 head link centre of mass). At q = 0 the hip roll, knee, ankle and
-    shoulder roll axes lie within 2 mm of G1's (tests/test_humanoid_model.py, when
+    shoulder roll axes lie within 2 mm of G1's (tests/model/test_humanoid_model.py, when
     example-robot-data is installed).
 
   MASSES (kg, [G1] link masses, lumped by position in the chain; total 34.39 kg, the G1 with
@@ -63,7 +63,7 @@
 
   CONTACT: only the two foot boxes collide (contype 1, conaffinity 0: with a floor of the usual
   conaffinity 1, never with each other); every other geom is visual (contype = conaffinity = 0).
-  No floor in this file: add one for simulation (tests/test_humanoid_model.py does with MjSpec).
+  No floor in this file: add one for simulation (tests/model/test_humanoid_model.py does with MjSpec).
 
   SITES: left_foot / right_foot at the sole centre (axes as the foot: z is the sole normal, up
   when the foot is flat); left_foot_c0..c3 / right_foot_c0..c3 the sole corners, counter-clockwise

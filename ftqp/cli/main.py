@@ -178,10 +178,10 @@ def cmd_measure(args) -> int:
 
 
 def cmd_figure(args) -> int:
-    from ftqp import jointwise_batch, load_robot
+    from ftqp import load_robot
     from ftqp.control.selfmotion import trace
     from ftqp.experiment.shipped import configs_dir as shipped_configs_dir
-    from ftqp.measures.weights import global_max, normalized
+    from ftqp.measures.weights import Term, criterion_values, global_max, normalized
     from ftqp.model.kinematics import FrameTask
     from ftqp.viz.figures import DEFAULT_OUT
     from ftqp.viz.plots import figure4
@@ -209,8 +209,7 @@ def cmd_figure(args) -> int:
     pos = np.array([target[0], target[1], 0.0])
     Q = trace(task, pos)
     W = normalized(robot, "torque")
-    B = jointwise_batch(robot, Q)
-    f = np.einsum("mi,ij,mj->m", B.g, W, B.g)
+    f = criterion_values(robot, [Term("torque", W)], Q)
     fmax = global_max(robot, "torque", W).value
     path = figure4(robot, target, Q, f, fmax, args.out)
     iw, ib = int(np.argmax(f)), int(np.argmin(f))

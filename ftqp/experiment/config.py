@@ -46,7 +46,7 @@ from pydantic import Discriminator, Field, PrivateAttr, Tag, ValidationError, fi
 
 from ftqp.errors import ConfigError, FtqpError, InputError, InvalidFrame
 from ftqp.experiment.shipped import resolve_config
-from ftqp.measures.jointwise import jointwise_batch
+from ftqp.measures.weights import criterion_values
 from ftqp.model.kinematics import FrameTask
 from ftqp.model.robot import FloatingBase, Robot, load_robot
 from ftqp.schema import Strict, config_error, finite_validator, read_yaml
@@ -363,16 +363,6 @@ def measure_terms(cfg: RunConfig, robot: Robot) -> list:
             raise ConfigError(str(exc), file=cfg.source, field=f"{where}.weights") from None
         out.append(MeasureTerm(m.kind, W, m.scale))
     return out
-
-
-def criterion_values(robot: Robot, terms, Q: np.ndarray) -> np.ndarray:
-    """f(q) = Σ scale·kᵀWk for every row of Q."""
-    B = jointwise_batch(robot, Q)
-    f = np.zeros(len(Q))
-    for t in terms:
-        K = {"torque": B.g, "acceleration": B.a, "swing": B.swing}[t.kind]
-        f += t.scale * np.einsum("mi,ij,mj->m", K, t.W, K)
-    return f
 
 
 def _trace_branches(task: FrameTask, pos, rot, seeds: np.ndarray, tol: float = 0.05) -> np.ndarray:

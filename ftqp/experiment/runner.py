@@ -52,6 +52,7 @@ from ftqp.errors import InputError, RunFailed
 from ftqp.experiment import strictjson
 from ftqp.experiment.config import Setup, build, load_config, step_count
 from ftqp.experiment.outdir import run_folder
+from ftqp.experiment.records import Records
 from ftqp.experiment.verdict import verdict
 from ftqp.provenance import host, run_versions
 from ftqp.viz.run_plots import abscissa, projection, write_plots
@@ -74,72 +75,18 @@ def criterion_max(robot, terms) -> tuple[float, np.ndarray]:
     kinds use the same method (seeded sample, then multi-start L-BFGS-B with the analytic
     gradient (3)) on the weighted sum.
     """
-    from ftqp.measures.weights import global_max
+    from ftqp.measures.weights import global_max, mixed_max
 
     kinds = {t.kind for t in terms}
     if len(kinds) == 1:
         W = sum(t.scale * t.W for t in terms)
         best = global_max(robot, terms[0].kind, W)
-        return best.value, best.q
-    return _mixed_max(robot, terms)
-
-
-def _mixed_max(robot, terms, samples: int = 2048, starts: int = 12, seed: int = 0) -> tuple[float, np.ndarray]:
-    from scipy.optimize import minimize
-
-    from ftqp.experiment.config import criterion_values
-    from ftqp.measures.jointwise import Jointwise, compute, workspace
-    from ftqp.measures.weights import criterion
-
-    lo, hi = robot.joint_ranges()
-    rng = np.random.default_rng(seed)
-    Q = rng.uniform(lo, hi, size=(samples, robot.nq))
-    st = Q[np.argsort(-criterion_values(robot, terms, Q))[:starts]]
-    ws, out = workspace(robot), Jointwise.empty(robot.nq)
-
-    def fun(q):
-        compute(ws, q, out.block)
-        f, g = 0.0, np.zeros(robot.nq)
-        for t in terms:
-            k, dk = out.measure(t.kind)
-            ft, gt = criterion(k, dk, t.W)
-            f += t.scale * ft
-            g += t.scale * gt
-        return -f, -g
-
-    best_f, best_q = -np.inf, st[0]
-    for q0 in st:
-        f0 = -fun(q0)[0]
-        if f0 > best_f:
-            best_f, best_q = f0, np.array(q0)
-        res = minimize(fun, q0, jac=True, method="L-BFGS-B", bounds=list(zip(lo, hi)))
-        if -res.fun > best_f:
-            best_f, best_q = float(-res.fun), np.array(res.x)
-    return float(best_f), best_q
+    else:
+        best = mixed_max(robot, terms)
+    return best.value, best.q
 
 
 # -- records ------------------------------------------------------------------------------------------
-
-
-class Records:
-    """Pre-allocated per-step arrays; ``rows`` of them are filled."""
-
-    def __init__(self, steps: int, n: int):
-        self.rows = 0
-        self.t = np.zeros(steps)
-        self.q = np.zeros((steps, n))
-        self.qd = np.zeros((steps, n))
-        self.x = np.zeros((steps, 3))
-        self.task_error = np.zeros(steps)
-        self.position_error = np.zeros(steps)  #: m, the tracked position axes
-        self.rotation_error = np.zeros(steps)  #: rad, the tracked rotation axes
-        self.f = np.zeros(steps)
-        self.s = np.zeros(steps)
-        self.step_us = np.zeros(steps)
-        self.infeasible = np.zeros(steps, dtype=bool)
-
-    def view(self, name: str) -> np.ndarray:
-        return getattr(self, name)[: self.rows]
 
 
 def velocity_jump_rows(t: np.ndarray, q: np.ndarray, jumps=(), lower=None, upper=None) -> list[int]:

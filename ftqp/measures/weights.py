@@ -11,14 +11,14 @@ Weight presets (``weights`` in a run config, or :func:`weights_matrix`):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ftqp.errors import WeightsError
 from ftqp.measures import kernels
 from ftqp.measures.jointwise import KINDS, Jointwise, compute, jointwise_batch, workspace
+from ftqp.measures.maxima import Maximum, multistart_max
 from ftqp.model.robot import Robot
 
 
@@ -53,38 +53,6 @@ def criterion(k: np.ndarray, dk: np.ndarray, W: np.ndarray, grad: np.ndarray | N
     return f, grad
 
 
-def _max_abs_measure(robot: Robot, kind: str, i: int, starts: np.ndarray) -> tuple[float, np.ndarray]:
-    """max over the joint ranges of |k_i| by multi-start L-BFGS-B with the analytic gradient."""
-    lo, hi = robot.joint_ranges()
-    ws = workspace(robot)
-    out = Jointwise.empty(robot.nq)
-
-    def fun(q):
-        compute(ws, q, out.block)
-        k, dk = out.measure(kind)
-        return -0.5 * k[i] ** 2, -k[i] * dk[i]
-
-    best, best_q = 0.0, starts[0]
-    for q0 in starts:
-        v0 = float(np.sqrt(max(-2.0 * fun(q0)[0], 0.0)))
-        if v0 > best:
-            best, best_q = v0, q0
-        res = minimize(fun, q0, jac=True, method="L-BFGS-B", bounds=list(zip(lo, hi)))
-        val = float(np.sqrt(max(-2.0 * res.fun, 0.0)))
-        if val > best:
-            best, best_q = val, res.x
-    return best, best_q
-
-
-def _starts(robot: Robot, kinds_values, n_samples: int, n_starts: int, seed: int) -> np.ndarray:
-    lo, hi = robot.joint_ranges()
-    rng = np.random.default_rng(seed)
-    Q = rng.uniform(lo, hi, size=(n_samples, robot.nq))
-    vals = kinds_values(jointwise_batch(robot, Q))
-    order = np.argsort(-vals)[:n_starts]
-    return Q[order]
-
-
 def jointwise_max(
     robot: Robot, kind: str = "torque", *, samples: int = 512, starts: int = 6, seed: int = 0
 ) -> np.ndarray:
@@ -101,10 +69,23 @@ def jointwise_max(
 
 
 def _jointwise_max(robot: Robot, kind: str, samples: int, starts: int, seed: int) -> np.ndarray:
+    """k_max,i = max |k_i| for each joint i: :func:`~ftqp.measures.maxima.multistart_max` of ½k_i²."""
     kmax = np.zeros(robot.nq)
+    ws = workspace(robot)
+    out = Jointwise.empty(robot.nq)
+    attr = _attr(kind)
     for i in range(robot.nq):
-        st = _starts(robot, lambda b, i=i: np.abs(getattr(b, _attr(kind))[:, i]), samples, starts, seed + i)
-        kmax[i], _ = _max_abs_measure(robot, kind, i, st)
+
+        def half_square(q, i=i):
+            compute(ws, q, out.block)
+            k, dk = out.measure(kind)
+            return 0.5 * k[i] ** 2, k[i] * dk[i]
+
+        def abs_values(Q, i=i):
+            return np.abs(getattr(jointwise_batch(robot, Q), attr)[:, i])
+
+        best = multistart_max(robot, half_square, abs_values, samples=samples, starts=starts, seed=seed + i)
+        kmax[i] = np.sqrt(max(2.0 * best.value, 0.0))
     return kmax
 
 
@@ -179,44 +160,60 @@ def weights_matrix(robot: Robot, spec, kind: str = "torque") -> np.ndarray:
     return check_weights(arr, n)
 
 
-@dataclass(frozen=True)
-class Maximum:
-    value: float
-    q: np.ndarray
-
-
 def global_max(
     robot: Robot, kind: str, W: np.ndarray, *, samples: int = 2048, starts: int = 12, seed: int = 0
 ) -> Maximum:
     """The global maximum of f_k = kᵀWk over the joint ranges (for normalised plots, Figs 5–6):
-    best of a seeded sample, refined by multi-start L-BFGS-B with the analytic gradient (3)."""
+    :func:`~ftqp.measures.maxima.multistart_max` with the analytic gradient (3)."""
     _check_kind(kind)
     W = check_weights(W, robot.nq)
-    lo, hi = robot.joint_ranges()
-    attr = _attr(kind)
+    return mixed_max(robot, [Term(kind, W)], samples=samples, starts=starts, seed=seed)
 
-    def fvals(b):
-        K = getattr(b, attr)
-        return np.einsum("mi,ij,mj->m", K, W, K)
 
-    st = _starts(robot, fvals, samples, starts, seed)
+class Term(NamedTuple):
+    """One term scale·kᵀWk of the comprehensive measure (2) (the fields of
+    :class:`ftqp.control.controllers.MeasureTerm`, which the functions here accept too)."""
+
+    kind: str
+    W: np.ndarray
+    scale: float = 1.0
+
+
+def criterion_batch(batch, kind: str, W: np.ndarray) -> np.ndarray:
+    """f_k = kᵀWk (2) at every row of a :class:`~ftqp.measures.jointwise.JointwiseBatch`."""
+    K = getattr(batch, _attr(kind))
+    return np.einsum("mi,ij,mj->m", K, W, K)
+
+
+def criterion_values(robot: Robot, terms, Q: np.ndarray) -> np.ndarray:
+    """f(q) = Σ_t scale_t·k_tᵀ W_t k_t (2) at every row of Q (`terms`: objects with kind, W, scale)."""
+    b = jointwise_batch(robot, Q)
+    f = np.zeros(len(Q))
+    for t in terms:
+        f += t.scale * criterion_batch(b, t.kind, t.W)
+    return f
+
+
+def mixed_max(robot: Robot, terms, *, samples: int = 2048, starts: int = 12, seed: int = 0) -> Maximum:
+    """The global maximum of f = Σ_t scale_t·k_tᵀ W_t k_t over the joint ranges (`terms`: objects with
+    kind, W, scale): :func:`~ftqp.measures.maxima.multistart_max` with the analytic gradient (3)."""
     ws = workspace(robot)
     out = Jointwise.empty(robot.nq)
     grad = np.empty(robot.nq)
     tmp = np.empty(robot.nq)
 
-    def fun(q):
+    def f_and_grad(q):
         compute(ws, q, out.block)
-        k, dk = out.measure(kind)
-        f = kernels.criterion(k, dk, W, grad, tmp)
-        return -f, -grad
+        if len(terms) == 1 and terms[0].scale == 1.0:  # one term (global_max): f and ∇f as they are
+            k, dk = out.measure(terms[0].kind)
+            return kernels.criterion(k, dk, terms[0].W, grad, tmp), grad.copy()
+        f, g = 0.0, np.zeros(robot.nq)
+        for t in terms:
+            k, dk = out.measure(t.kind)
+            f += t.scale * kernels.criterion(k, dk, t.W, grad, tmp)
+            g += t.scale * grad
+        return f, g
 
-    best = Maximum(-np.inf, st[0])
-    for q0 in st:
-        f0 = -fun(q0)[0]
-        if f0 > best.value:  # the swing measure jumps at ±π: a start can beat its local search
-            best = Maximum(float(f0), np.array(q0))
-        res = minimize(fun, q0, jac=True, method="L-BFGS-B", bounds=list(zip(lo, hi)))
-        if -res.fun > best.value:
-            best = Maximum(float(-res.fun), np.array(res.x))
-    return best
+    return multistart_max(
+        robot, f_and_grad, lambda Q: criterion_values(robot, terms, Q), samples=samples, starts=starts, seed=seed
+    )

@@ -450,7 +450,7 @@ def urdf_base(root: ET.Element) -> tuple[str, str]:
     5. otherwise fixed: arms and hands mounted at their root link, and wheeled bases described
        from their footprint on the floor (``base_footprint``: Tiago, PR2), taken as parked.
 
-    On the 69 URDFs of example-robot-data 6.0.0 (``tests/test_urdf_zoo.py``) this agrees with the
+    On the 69 URDFs of example-robot-data 6.0.0 (``tests/model/test_urdf_zoo.py``) this agrees with the
     ``free_flyer`` flag of that package's Python loaders wherever they have one, except PR2 (a free
     flyer there; parked here, like Tiago, whose loader says fixed) and hector's quadrotor_base (no
     joints and no rotor names: refused for having no joints either way); the URDFs without a

@@ -15,7 +15,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from ftqp.experiment.config import Setup
-    from ftqp.experiment.runner import Records
+    from ftqp.experiment.records import Records
 
 _AX = "xyz"
 
