@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import re
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import mink
 import mujoco
@@ -19,8 +18,8 @@ import ftqp
 from ftqp.integrations.mink import FaultToleranceTask
 from ftqp.measures.general import jointwise_general
 from ftqp.model.robot import _strip_urdf_meshes, example_robot_data_urdf
+from tests.conftest import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 HUMANOID = ROOT / "configs/robots/humanoid.xml"
 ARM = [
     f"left_{n}_joint"
