@@ -23,6 +23,7 @@ from rich.table import Table
 
 from ftqp.errors import FtqpError, InputError
 from ftqp.experiment import strictjson
+from ftqp.measures.kinds import KINDS
 
 #: columns of the tables and text when the output is not a terminal and COLUMNS is not set
 PIPE_WIDTH = 100
@@ -548,7 +549,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument(
         "--kind",
         default="torque",
-        choices=["torque", "acceleration", "swing"],
+        choices=list(KINDS),
         help="which measure k the criterion f = kᵀWk of --weights uses",
     )
     _add_robot_options(m)

@@ -32,16 +32,14 @@ import numpy as np
 from ftqp.control.qp import StepQP
 from ftqp.errors import ConfigError, InputError
 from ftqp.measures import kernels
-from ftqp.measures.jointwise import WANT_ACCELERATION, WANT_SWING, WANT_TORQUE, Jointwise, workspace
+from ftqp.measures.jointwise import Jointwise, workspace
+from ftqp.measures.kinds import MEASURE_KINDS, measure_kind
 from ftqp.measures.weights import check_weights
 from ftqp.model.kinematics import FrameTask
 from ftqp.model.robot import Robot
 from ftqp.solvers import default_solver, make_backend
 
 log = logging.getLogger("ftqp.controller")
-
-_WANT = {"torque": WANT_TORQUE, "acceleration": WANT_ACCELERATION, "swing": WANT_SWING}
-_SLICE = {"torque": (0, 0), "acceleration": (2, 2), "swing": (3, 3)}  # (vector slot, matrix slot)
 
 
 @dataclass(frozen=True)
@@ -53,10 +51,7 @@ class MeasureTerm:
     scale: float = 1.0
 
     def __post_init__(self):
-        if self.kind not in _WANT:
-            raise ConfigError(
-                f"unknown measure kind '{self.kind}'; allowed: torque, acceleration, swing", field="measure.kind"
-            )
+        measure_kind(self.kind, ConfigError, field="measure.kind")
         if not (np.isfinite(self.scale) and self.scale >= 0):
             raise ConfigError(f"scale must be a finite number >= 0, got {self.scale}", field="measure.scale")
 
@@ -158,7 +153,7 @@ class Controller:
         ]
         self.want = 0
         for t in self.terms:
-            self.want |= _WANT[t.kind]
+            self.want |= MEASURE_KINDS[t.kind].want
         self.sign = 1.0 if params.objective == "minimize" else -1.0
         self.qp = StepQP.empty(n, m)
         self.info = StepInfo(solver=self.solver_name)
@@ -177,7 +172,7 @@ class Controller:
         self._scales = np.zeros(T)
         for k, term in enumerate(self.terms):
             self._W[k] = term.W
-            self._kinds[k] = _SLICE[term.kind][0]
+            self._kinds[k] = MEASURE_KINDS[term.kind].slot
             self._scales[k] = term.scale
         cost = {"none": kernels.COST_NONE, "gradient": kernels.COST_GRADIENT, "gauss_newton": kernels.COST_GAUSS_NEWTON}
         self._params = np.zeros(8)

@@ -27,7 +27,7 @@ import numpy as np
 
 from ftqp.errors import InputError
 from ftqp.measures.general import GeneralJointwise, GeneralModel, general_model
-from ftqp.measures.jointwise import KINDS
+from ftqp.measures.kinds import measure_kind
 from ftqp.measures.weights import check_weights
 from ftqp.model.robot import Robot
 
@@ -118,8 +118,7 @@ class FaultToleranceTask(mink.Task):
         joints: Sequence[str] | None = None,
         armature: bool | None = None,
     ):
-        if kind not in KINDS:
-            raise InputError(f"unknown measure kind '{kind}'; allowed: {', '.join(KINDS)}")
+        measure_kind(kind, InputError)
         if isinstance(robot, Robot):
             names = list(robot.joint_names) if joints is None else _joint_names(robot.model, joints)
             arm = robot.armature if armature is None else bool(armature)

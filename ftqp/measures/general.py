@@ -29,6 +29,7 @@ import numpy as np
 
 from ftqp.errors import InputError, RobotError
 from ftqp.measures import general_kernels as gk
+from ftqp.measures.kinds import measure_kind
 
 _HINGE = int(mujoco.mjtJoint.mjJNT_HINGE)
 _SLIDE = int(mujoco.mjtJoint.mjJNT_SLIDE)
@@ -93,10 +94,8 @@ class GeneralJointwise:
 
     def measure(self, kind: str) -> tuple[np.ndarray, np.ndarray]:
         """(k, Dk) for ``torque``, ``acceleration`` or ``swing``."""
-        table = {"torque": (self.g, self.dg), "acceleration": (self.a, self.da), "swing": (self.swing, self.dswing)}
-        if kind not in table:
-            raise InputError(f"unknown measure kind '{kind}'; allowed: {', '.join(table)}")
-        return table[kind]
+        spec = measure_kind(kind, InputError)
+        return getattr(self, spec.value), getattr(self, spec.jacobian)
 
     def as_dict(self) -> dict[str, list]:
         return {k: getattr(self, k).tolist() for k in _FIELDS}

@@ -20,15 +20,10 @@ import numpy as np
 
 from ftqp.errors import InputError
 from ftqp.measures import kernels
+
+# the kind table and its want bits live in ftqp.measures.kinds (re-exported here)
+from ftqp.measures.kinds import KINDS, WANT_ACCELERATION, WANT_ALL, WANT_SWING, WANT_TORQUE, measure_kind  # noqa: F401
 from ftqp.model.robot import Robot
-
-WANT_TORQUE = 1
-WANT_ACCELERATION = 3
-WANT_SWING = 4
-WANT_ALL = 7
-
-KINDS = ("torque", "acceleration", "swing")
-
 
 _FIELDS = ("g", "dg", "mii", "dmii", "a", "da", "swing", "dswing")
 
@@ -63,13 +58,8 @@ class Jointwise:
 
     def measure(self, kind: str) -> tuple[np.ndarray, np.ndarray]:
         """(k, Dk) for a measure kind: ``torque``, ``acceleration`` or ``swing``."""
-        if kind == "torque":
-            return self.g, self.dg
-        if kind == "acceleration":
-            return self.a, self.da
-        if kind == "swing":
-            return self.swing, self.dswing
-        raise ValueError(f"unknown measure kind '{kind}'; allowed: {', '.join(KINDS)}")
+        spec = measure_kind(kind)
+        return getattr(self, spec.value), getattr(self, spec.jacobian)
 
     def as_dict(self) -> dict[str, list]:
         return {k: getattr(self, k).tolist() for k in _FIELDS}

@@ -17,7 +17,8 @@ import numpy as np
 
 from ftqp.errors import WeightsError
 from ftqp.measures import kernels
-from ftqp.measures.jointwise import KINDS, Jointwise, compute, jointwise_batch, workspace
+from ftqp.measures.jointwise import Jointwise, compute, jointwise_batch, workspace
+from ftqp.measures.kinds import measure_kind
 from ftqp.measures.maxima import Maximum, multistart_max
 from ftqp.model.robot import Robot
 
@@ -90,12 +91,11 @@ def _jointwise_max(robot: Robot, kind: str, samples: int, starts: int, seed: int
 
 
 def _attr(kind: str) -> str:
-    return {"torque": "g", "acceleration": "a", "swing": "swing"}[kind]
+    return measure_kind(kind, WeightsError).value
 
 
 def _check_kind(kind: str) -> None:
-    if kind not in KINDS:
-        raise WeightsError(f"unknown measure kind '{kind}'; allowed: {', '.join(KINDS)}")
+    measure_kind(kind, WeightsError)
 
 
 def normalized(robot: Robot, kind: str = "torque") -> np.ndarray:
