@@ -27,6 +27,7 @@ from ftqp.errors import ConfigError, InputError, OutputBusy
 from ftqp.experiment import strictjson
 from ftqp.experiment.runner import columns, run
 from tests.conftest import ROOT
+from tests.helpers.runs import patch_step
 
 FIG5 = ROOT / "configs" / "fig5.yaml"
 ENV = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "300"}
@@ -58,26 +59,6 @@ def dead_pid() -> int:
     p = subprocess.Popen([sys.executable, "-c", "pass"])
     p.wait()
     return p.pid
-
-
-def _patch_step(monkeypatch, fail_at: int, exc: BaseException):
-    real = runmod.build
-
-    def build(config):
-        setup = real(config)
-        inner = setup.controller.step
-        calls = {"n": 0}
-
-        def step(q, t):
-            if calls["n"] == fail_at:
-                raise exc
-            calls["n"] += 1
-            return inner(q, t)
-
-        setup.controller.step = step
-        return setup
-
-    monkeypatch.setattr(runmod, "build", build)
 
 
 # -- staging, replace, refuse -------------------------------------------------------------------------
@@ -167,7 +148,7 @@ def test_interrupted_rerun_moves_partial_results_into_place(tmp_path, monkeypatc
     out = tmp_path / "fig5"
     run(FIG5, out, horizon=0.1, progress=False, plots=True)
     assert (out / "criterion.png").exists()
-    _patch_step(monkeypatch, 1, KeyboardInterrupt())  # one row: no plots this time
+    patch_step(monkeypatch, 1, KeyboardInterrupt())  # one row: no plots this time
     rc = main(["run", str(FIG5), "--out", str(out), "--no-progress"])
     assert rc == 130
     err = one_line(capsys.readouterr().err)
@@ -184,7 +165,7 @@ def test_failed_run_says_where_its_partial_results_are(tmp_path, monkeypatch, ca
     from ftqp.errors import RunFailed
 
     out = tmp_path / "fig5"
-    _patch_step(monkeypatch, 3, RunFailed("solver exploded"))
+    patch_step(monkeypatch, 3, RunFailed("solver exploded"))
     with pytest.raises(RunFailed) as ei:
         run(FIG5, out, progress=False)
     assert ei.value.partial_results == out

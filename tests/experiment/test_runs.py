@@ -15,6 +15,7 @@ from ftqp.cli.main import main
 from ftqp.experiment.runner import RunFailed, columns, run
 from ftqp.measures.jointwise import jointwise
 from tests.conftest import ROOT
+from tests.helpers.runs import patch_step
 
 CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
 
@@ -103,28 +104,8 @@ def test_default_out_dir(tmp_path, monkeypatch):
     assert (tmp_path / "results" / "mine" / "trajectory.csv").exists()
 
 
-def _patch_step(monkeypatch, fail_at: int, exc: BaseException):
-    real = runmod.build
-
-    def build(config):
-        setup = real(config)
-        inner = setup.controller.step
-        calls = {"n": 0}
-
-        def step(q, t):
-            if calls["n"] == fail_at:
-                raise exc
-            calls["n"] += 1
-            return inner(q, t)
-
-        setup.controller.step = step
-        return setup
-
-    monkeypatch.setattr(runmod, "build", build)
-
-
 def test_interrupted_run_writes_rows_so_far(tmp_path, monkeypatch):
-    _patch_step(monkeypatch, 7, KeyboardInterrupt())
+    patch_step(monkeypatch, 7, KeyboardInterrupt())
     with pytest.raises(KeyboardInterrupt):
         run(ROOT / "configs" / "fig8.yaml", tmp_path, progress=False)
     header, data = read_csv(tmp_path / "trajectory.csv")
@@ -136,7 +117,7 @@ def test_interrupted_run_writes_rows_so_far(tmp_path, monkeypatch):
 
 
 def test_failed_run_writes_rows_and_reason(tmp_path, monkeypatch):
-    _patch_step(monkeypatch, 3, RuntimeError("solver exploded"))
+    patch_step(monkeypatch, 3, RuntimeError("solver exploded"))
     with pytest.raises(RuntimeError, match="exploded"):
         run(ROOT / "configs" / "fig6.yaml", tmp_path, progress=False)
     s = json.loads((tmp_path / "summary.json").read_text())
@@ -145,7 +126,7 @@ def test_failed_run_writes_rows_and_reason(tmp_path, monkeypatch):
 
 
 def test_interrupt_before_first_step(tmp_path, monkeypatch):
-    _patch_step(monkeypatch, 0, KeyboardInterrupt())
+    patch_step(monkeypatch, 0, KeyboardInterrupt())
     with pytest.raises(KeyboardInterrupt):
         run(ROOT / "configs" / "fig6.yaml", tmp_path, progress=False)
     header, _ = read_csv(tmp_path / "trajectory.csv")
