@@ -8,7 +8,6 @@ import os
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -19,8 +18,8 @@ from ftqp.errors import InputError
 from ftqp.experiment.runner import run
 from ftqp.viz import render as R
 from ftqp.viz.render import RenderError, iter_frames, render_run
+from tests.conftest import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 W, H = 96, 72
 
 
