@@ -200,7 +200,7 @@ class _Rows:
         return _Rows(**{k: list(v) for k, v in self.__dict__.items()})
 
     def records(self, n: int):
-        from ftqp.experiment.runner import Records
+        from ftqp.experiment.records import Records
 
         rec = Records(len(self.t), n)
         for k, v in self.__dict__.items():

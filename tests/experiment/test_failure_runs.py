@@ -25,8 +25,8 @@ from ftqp.experiment.runner import Records, _loop, run
 from ftqp.experiment.sweep import failure_sweep, fresh_failure_run, sweep_times
 from ftqp.measures.jointwise import jointwise
 from ftqp.sim.plants import KinematicPlant, MujocoPlant
+from tests.conftest import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
 
 
