@@ -361,16 +361,21 @@ class _Terminated(KeyboardInterrupt):
 
 @contextlib.contextmanager
 def _sigterm_as_interrupt():
+    """Yields a list that gets an entry when SIGTERM arrived. The exception the handler raises is
+    lost when the signal lands inside a ctypes callback (numba compiling, for one); the caller then
+    finds the entry after a run that went on to its end."""
+    got: list[int] = []
     if not hasattr(signal, "SIGTERM") or threading.current_thread() is not threading.main_thread():
-        yield
+        yield got
         return
 
     def terminate(signum, frame):
+        got.append(signum)
         raise _Terminated()
 
     prev = signal.signal(signal.SIGTERM, terminate)
     try:
-        yield
+        yield got
     finally:
         signal.signal(signal.SIGTERM, prev)
 
@@ -427,7 +432,7 @@ def cmd_run(args) -> int:
 
     out = args.out or default_out(args.config)
     try:
-        with _sigterm_as_interrupt():
+        with _sigterm_as_interrupt() as terminated:
             summary = run(
                 args.config,
                 out,
@@ -465,6 +470,13 @@ def cmd_run(args) -> int:
                 return 143 if isinstance(stopped, _Terminated) else 130
             return 1 if isinstance(exc, RunFailed) else 2
         raise
+    if terminated:  # the handler's exception was swallowed (see _sigterm_as_interrupt): say so, exit as SIGTERM
+        err_console.print(
+            f"terminated (SIGTERM) while a compiled call could not be interrupted; the run went on to its end "
+            f"and its results are in {escape(str(out))}/",
+            highlight=False,
+        )
+        return 143
     table = Table(
         title=f"ftqp run {summary['name']}: {summary['robot']}, {summary['steps']} steps of {summary['dt']} s"
     )
