@@ -1,0 +1,542 @@
+"""Running a campaign: in-process (``serial``) or on Dask, into a resumable store.
+
+:func:`run_campaign` takes a validated :class:`~ftqp.experiment.campaign.schema.Campaign`:
+
+1. opens the store (locked; :class:`~ftqp.experiment.campaign.store.Store`) and skips every run
+   whose key is already there (and says how many);
+2. groups the other runs (:func:`ftqp.experiment.campaign.spec.groups`: runs sharing a config and
+   every override, at most ``chunk`` per group) and runs each group as one task,
+   :func:`execute_group`, which calls the runner once for the group: the production runner
+   (:func:`sweep_runner`) hands the group's failures to :func:`ftqp.experiment.sweep.failure_sweep`,
+   one simulated run whose failures branch from its snapshots;
+3. stores the rows as they arrive (at least every 10 rows or 10 s), shows progress (runs done,
+   errors, failed verdicts, runs per minute, ETA, the Dask dashboard when there is one), and
+   writes ``STORE/report.md`` (:mod:`ftqp.experiment.campaign.report`) at the end.
+
+**Where.** ``serial=True``: in this process, no Dask, worker ``serial``. ``scheduler=ADDRESS``
+(or the ``DASK_SCHEDULER_ADDRESS`` environment variable): an existing Dask cluster (its workers
+must run the same ftqp version, checked first, and see the configs at the same paths or by
+their shipped names). Otherwise a ``distributed.LocalCluster`` of ``workers`` processes (default:
+the CPU count), one thread each. Serial and Dask run the same groups through the same
+:func:`execute_group`, so their rows are the same, bit for bit (a test).
+
+**Worker-local cache.** Each process (a Dask worker, or this one in serial) builds the robot and
+controller of each base config (config + overrides + plant) once (:func:`cached_setup`) and keeps
+it; every group gets a deep copy of the pristine setup, so no state (solver warm starts) leaks
+from one group to the next and results do not depend on which worker ran what. A config that
+cannot be built (e.g. its start is unreachable) is cached as its error: every run of it becomes
+an error row at once.
+
+**Errors.** A group whose runner raises is run again one run at a time, so only the runs that
+raise become error rows (``verdict`` ``error``, ``error`` = the exception's type and message); a
+task lost with its worker (``KilledWorker``) gives error rows for its runs. Neither ends the
+campaign. :class:`CampaignFailed` (exit status 1) is for the campaign itself: the cluster cannot
+start or be reached, workers run another ftqp, or runs are left without a row.
+
+**Testing.** ``runner=`` replaces the production runner: a picklable callable taking a
+:class:`~ftqp.experiment.campaign.spec.RunGroup` and returning one metrics dict per run (keys of
+:data:`~ftqp.experiment.campaign.store.METRICS` and ``verdict``), or raising. The tests use it
+to drive the store, resume and Dask mechanics with fast, controllable runs; everything else
+(grouping, caching of errors, rows, store, progress) is the production path.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import math
+import os
+import sys
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ftqp.errors import FtqpError, RunFailed
+from ftqp.experiment.campaign.schema import Campaign, run_config_raw
+from ftqp.experiment.campaign.spec import DEFAULT_CHUNK, RunGroup, RunSpec, file_digest, groups
+from ftqp.experiment.campaign.store import METRICS, Store
+
+log = logging.getLogger("ftqp.experiment.campaign")
+
+#: base setups a process keeps (least recently used dropped beyond this)
+CACHE_SIZE = 16
+SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
+
+
+class CampaignFailed(RunFailed):
+    """The campaign itself could not finish (exit status 1): no cluster, mismatched workers, or
+    runs left without a row."""
+
+
+class SetupFailed(FtqpError):
+    """The base config of a group could not be built: every run of it is an error row."""
+
+
+# -- worker side ------------------------------------------------------------------------------------
+
+_CACHE: OrderedDict[str, Any] = OrderedDict()
+_CACHE_LOCK = threading.Lock()
+#: (builds, hits) of this process's cache, for tests and the bench
+CACHE_STATS = {"builds": 0, "hits": 0}
+
+
+def _config_file(spec: RunSpec) -> Path:
+    """The spec's config file here: its recorded path, else the shipped config of its name; its
+    digest must match (a worker that sees another file refuses)."""
+    from ftqp.experiment.shipped import resolve_config
+
+    p = Path(spec.config_path)
+    if not p.exists():
+        p = resolve_config(spec.config)
+    return p
+
+
+def build_setup(spec: RunSpec):
+    """The :class:`~ftqp.experiment.config.Setup` of a spec's base (config, overrides, plant)."""
+    from ftqp.experiment.config import build, parse_config
+
+    path = _config_file(spec)
+    raw = run_config_raw(path, spec.override_dict, spec.plant_dict)
+    cfg = parse_config(raw, path, path.parent)
+    files = [path, cfg.robot_path, cfg.task_file]
+    if file_digest(*sorted(str(f) for f in files if f is not None)) != spec.config_digest:
+        raise SetupFailed(
+            f"config {spec.config} at {path} (or its robot or task file) differs from the one the campaign was made "
+            "from; give every worker the same files"
+        )
+    return build(cfg)
+
+
+def cached_setup(spec: RunSpec):
+    """A fresh deep copy of this process's pristine setup of `spec`'s base, built on first use;
+    a base that cannot be built raises :class:`SetupFailed` (remembered, not retried)."""
+    key = spec.base_key
+    with _CACHE_LOCK:
+        hit = _CACHE.get(key)
+        if hit is not None:
+            _CACHE.move_to_end(key)
+            CACHE_STATS["hits"] += 1
+    if hit is None:
+        CACHE_STATS["builds"] += 1
+        try:
+            hit = build_setup(spec)
+        except SetupFailed as exc:
+            hit = exc
+        except Exception as exc:
+            hit = SetupFailed(f"config {spec.config} cannot be built: {type(exc).__name__}: {exc}")
+        with _CACHE_LOCK:
+            _CACHE[key] = hit
+            while len(_CACHE) > CACHE_SIZE:
+                _CACHE.popitem(last=False)
+    if isinstance(hit, BaseException):
+        raise hit
+    return copy.deepcopy(hit)
+
+
+def clear_cache() -> None:
+    with _CACHE_LOCK:
+        _CACHE.clear()
+        CACHE_STATS.update(builds=0, hits=0)
+
+
+def sweep_runner(group: RunGroup) -> list[dict]:
+    """The production runner: the group's failures on one simulated run of its base config, by
+    :func:`ftqp.experiment.sweep.failure_sweep` (issue 8, section 4); one metrics dict per run."""
+    from ftqp.experiment.sweep import failure_sweep
+
+    setup = cached_setup(group.first)
+    return list(failure_sweep(setup, [s.failure() for s in group.specs]))
+
+
+def worker_name() -> str:
+    """The Dask worker's address, or ``serial`` outside a worker."""
+    if "distributed" not in sys.modules:  # no Dask loaded: not on a worker (and no slow import)
+        return "serial"
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().address)
+    except (ImportError, ValueError):
+        return "serial"
+
+
+def row_of(spec: RunSpec, result: dict | None, error: str, wall_s: float, worker: str) -> dict:
+    """The store row of one run (``result``: its metrics and verdict; None for an error row)."""
+    row: dict[str, Any] = {
+        "key": spec.key,
+        **spec.override_dict,
+        "config": spec.config,
+        "joint": spec.joint,
+        "time": spec.time,
+        "response": spec.response,
+        "mode": spec.mode,
+    }
+    for m in METRICS:
+        v = None if result is None else result.get(m)
+        if isinstance(v, float) and not math.isfinite(v):
+            v = None if math.isnan(v) else v
+        row[m] = v
+    row["verdict"] = "error" if error else (None if result is None else result.get("verdict"))
+    row["error"] = error
+    row["wall_s"] = float(wall_s)
+    row["worker"] = worker
+    return row
+
+
+def _error_text(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}".strip()
+
+
+def _call(runner: Callable, group: RunGroup) -> list[dict]:
+    out = list(runner(group))
+    if len(out) != len(group):
+        raise RunFailed(f"the runner returned {len(out)} results for {len(group)} runs")
+    return out
+
+
+def execute_group(group: RunGroup, runner: Callable | None = None) -> list[dict]:
+    """Run one group (one task) and return its store rows; never raises for a run's failure.
+
+    The runner is called once for the whole group; if it raises, each run is tried alone so
+    that only the runs that raise become error rows (a :class:`SetupFailed` base fails them all
+    at once). ``wall_s`` of a run is the time of its call divided by the runs it served (the
+    shared simulated run spread over them)."""
+    runner = runner or sweep_runner
+    worker = worker_name()
+    t0 = time.perf_counter()
+    try:
+        results = _call(runner, group)
+    except SetupFailed as exc:
+        wall = (time.perf_counter() - t0) / len(group)
+        return [row_of(s, None, _error_text(exc), wall, worker) for s in group.specs]
+    except Exception as exc:
+        if len(group) == 1:
+            return [row_of(group.first, None, _error_text(exc), time.perf_counter() - t0, worker)]
+        rows = []
+        for i in range(len(group)):
+            t1 = time.perf_counter()
+            try:
+                (res,) = _call(runner, group.single(i))
+                rows.append(row_of(group.specs[i], res, "", time.perf_counter() - t1, worker))
+            except Exception as exc1:
+                rows.append(row_of(group.specs[i], None, _error_text(exc1), time.perf_counter() - t1, worker))
+        log.debug("group of %d runs raised %s; run one by one", len(group), _error_text(exc))
+        return rows
+    wall = (time.perf_counter() - t0) / len(group)
+    return [row_of(s, r, "", wall, worker) for s, r in zip(group.specs, results)]
+
+
+def _ftqp_version() -> str:
+    import ftqp
+
+    return ftqp.__version__
+
+
+# -- progress -----------------------------------------------------------------------------------------
+
+
+class Progress:
+    """Runs done, errors, failed verdicts, runs per minute and ETA: a rich bar on a terminal,
+    else a plain line at every 10 % (and at least every 30 s) and at the end."""
+
+    def __init__(self, name: str, total: int, *, enabled: bool = True, stream=None):
+        self.name, self.total, self.enabled = name, total, enabled
+        self.stream = stream if stream is not None else sys.stderr
+        self.done = self.errors = self.failed = 0
+        self.t0 = time.perf_counter()
+        self._bar = None
+        self._last_tenth, self._last_line = -1, 0.0
+
+    def say(self, text: str) -> None:
+        if self.enabled:
+            if self._bar is not None:
+                self._bar.console.print(text, highlight=False, markup=False)
+            else:
+                print(text, file=self.stream, flush=True)
+
+    def start(self) -> None:
+        self.t0 = time.perf_counter()
+        if not self.enabled or self.total == 0:
+            return
+        isatty = getattr(self.stream, "isatty", None)
+        if isatty is not None and isatty():
+            from rich.console import Console
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self._bar = Progress(
+                TextColumn("[bold]{task.description}"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("{task.fields[info]}"),
+                TimeElapsedColumn(),
+                console=Console(file=self.stream),
+                transient=False,
+            )
+            self._bar.start()
+            self._job = self._bar.add_task(self.name, total=self.total, info="")
+
+    def rate(self) -> float:
+        """Runs per minute so far (runs computed by this invocation)."""
+        dt = time.perf_counter() - self.t0
+        return 60.0 * self.done / dt if dt > 0 and self.done else 0.0
+
+    def line(self) -> str:
+        rate = self.rate()
+        left = self.total - self.done
+        eta = f"{left / rate:.1f} min" if rate > 0 else "?"
+        return (
+            f"{self.name}: {self.done}/{self.total} runs, {self.errors} errors, {self.failed} failed verdicts, "
+            f"{rate:.1f} runs/min, ETA {eta if left else '0 min'}"
+        )
+
+    def update(self, rows: list[dict]) -> None:
+        self.done += len(rows)
+        self.errors += sum(1 for r in rows if r.get("error"))
+        self.failed += sum(1 for r in rows if r.get("verdict") == "failed")
+        if not self.enabled or self.total == 0:
+            return
+        if self._bar is not None:
+            rate = self.rate()
+            left = self.total - self.done
+            info = f"{self.errors} err, {self.failed} failed, {rate:.1f}/min, ETA " + (
+                f"{left / rate:.1f} min" if rate > 0 else "?"
+            )
+            self._bar.update(self._job, completed=self.done, info=info)
+            return
+        tenth = 10 * self.done // self.total
+        now = time.perf_counter()
+        if tenth > self._last_tenth or now - self._last_line >= 30 or self.done == self.total:
+            self._last_tenth, self._last_line = tenth, now
+            print(self.line(), file=self.stream, flush=True)
+
+    def stop(self) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+            self._bar = None
+
+
+# -- the campaign -------------------------------------------------------------------------------------
+
+
+@dataclass
+class CampaignResult:
+    """What :func:`run_campaign` did."""
+
+    name: str
+    store: Path
+    where: str  #: "serial", "LocalCluster(N workers)" or the scheduler's address
+    total: int  #: runs of the campaign
+    skipped: int  #: already in the store
+    computed: int  #: rows written by this invocation
+    errors: int  #: error rows among them
+    failed: int  #: rows with verdict failed among them
+    wall_s: float  #: this invocation, from the first task to the last row (without cluster start)
+    startup_s: float = 0.0  #: starting or connecting to the cluster
+    dashboard: str | None = None
+    report: Path | None = None
+    workers: int = 1
+    missing: int = 0  #: runs of the campaign still without a row (0 when it finished)
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def runs_per_minute(self) -> float:
+        return 60.0 * self.computed / self.wall_s if self.wall_s > 0 and self.computed else 0.0
+
+
+def _local_cluster(workers: int):
+    from distributed import LocalCluster
+
+    try:
+        import bokeh  # noqa: F401  (the dashboard needs it)
+
+        dash: str | None = ":0"
+    except ImportError:
+        dash = None
+    return LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=dash,
+        silence_logs=logging.ERROR,
+    )
+
+
+def _connect(workers: int | None, scheduler: str | None):
+    """(client, cluster or None, description, dashboard)."""
+    from distributed import Client
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except Exception as exc:  # OSError, TimeoutError, ...
+            raise CampaignFailed(f"cannot connect to the Dask scheduler at {scheduler}: {_error_text(exc)}") from None
+        versions = client.run(_ftqp_version)
+        mine = _ftqp_version()
+        other = {w: v for w, v in versions.items() if v != mine}
+        if not versions:
+            client.close()
+            raise CampaignFailed(f"the Dask cluster at {scheduler} has no workers")
+        if other:
+            client.close()
+            raise CampaignFailed(
+                f"workers run another ftqp version than this one ({mine}): "
+                + ", ".join(f"{w}: {v}" for w, v in sorted(other.items()))
+            )
+        return client, None, scheduler, _dashboard(client), len(versions)
+    n = workers or os.cpu_count() or 1
+    try:
+        cluster = _local_cluster(n)
+        client = Client(cluster)
+    except Exception as exc:
+        raise CampaignFailed(f"cannot start a Dask LocalCluster of {n} workers: {_error_text(exc)}") from None
+    return client, cluster, f"LocalCluster({n} worker{'s' if n != 1 else ''})", _dashboard(client), n
+
+
+def _dashboard(client) -> str | None:
+    try:
+        import bokeh  # noqa: F401
+    except ImportError:
+        return None
+    try:
+        return client.dashboard_link
+    except Exception:
+        return None
+
+
+def _run_dask(client, todo: list[RunGroup], runner, on_rows: Callable[[list[dict]], None], tick) -> None:
+    from distributed import as_completed
+
+    futures = [
+        client.submit(execute_group, g, runner, key=f"ftqp-campaign-{g.key}", pure=False, retries=0) for g in todo
+    ]
+    group_of = {f.key: g for f, g in zip(futures, todo)}
+    ac = as_completed(futures)
+    del futures
+    while not ac.is_empty():
+        batch = ac.next_batch(block=False)
+        if not batch:
+            time.sleep(0.1)
+            tick()
+            continue
+        for fut in batch:
+            g = group_of.pop(fut.key)
+            try:
+                rows = fut.result()
+            except Exception as exc:  # the task itself was lost (KilledWorker, ...): its runs are error rows
+                rows = [row_of(s, None, _error_text(exc), 0.0, "lost") for s in g.specs]
+            fut.release()
+            on_rows(rows)
+        tick()
+
+
+def run_campaign(
+    campaign: Campaign,
+    store: str | Path | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    serial: bool = False,
+    runner: Callable[[RunGroup], list[dict]] | None = None,
+    chunk: int = DEFAULT_CHUNK,
+    progress: bool = True,
+    report: bool = True,
+    flush_rows: int = 10,
+    flush_seconds: float = 10.0,
+    stream=None,
+) -> CampaignResult:
+    """Run every run of `campaign` that `store` (default ``results/campaigns/<name>``) does not
+    hold yet; see the module docstring. Raises :class:`CampaignFailed` when the campaign itself
+    cannot finish; a run that raises is an error row, not an exception."""
+    from ftqp.experiment.campaign.report import write_report
+    from ftqp.provenance import host
+
+    if workers is not None and workers < 1:
+        raise CampaignFailed(f"workers must be >= 1, got {workers}")
+    scheduler = scheduler or (None if serial else os.environ.get(SCHEDULER_ENV) or None)
+    folder = Path(store) if store is not None else Path("results") / "campaigns" / campaign.name
+    specs = campaign.runs()
+    keys = [s.key for s in specs]
+    if len(set(keys)) != len(keys):  # cannot happen with the schema's uniqueness checks
+        raise CampaignFailed("two runs of the campaign have the same key")
+    import ftqp
+
+    info = {
+        "name": campaign.name,
+        "file": str(campaign.file) if campaign.file else None,
+        "varied": campaign.varied,
+        "runs": len(specs),
+        "ftqp": ftqp.__version__,
+        "machine": host(),
+    }
+    prog = Progress(campaign.name, 0, enabled=progress, stream=stream)
+    with Store(folder, campaign.spec.vary, info, flush_rows=flush_rows, flush_seconds=flush_seconds) as st:
+        have = st.keys()
+        todo_specs = [s for s in specs if s.key not in have]
+        skipped = len(specs) - len(todo_specs)
+        prog.total = len(todo_specs)
+        if skipped:
+            prog.say(f"{campaign.name}: skipping {skipped} of {len(specs)} runs already in {folder}")
+        todo = groups(todo_specs, chunk)
+        client = cluster = None
+        where, dash, nworkers, startup = "serial", None, 1, 0.0
+        try:
+            if todo and not serial:
+                t = time.perf_counter()
+                client, cluster, where, dash, nworkers = _connect(workers, scheduler)
+                startup = time.perf_counter() - t
+            if todo:
+                prog.say(
+                    f"{campaign.name}: {len(todo_specs)} runs in {len(todo)} tasks on {where}"
+                    + (f"; dashboard {dash}" if dash else "")
+                )
+            prog.start()
+
+            def on_rows(rows: list[dict]) -> None:
+                st.add(rows)
+                prog.update(rows)
+
+            t0 = time.perf_counter()
+            if client is None:
+                for g in todo:
+                    on_rows(execute_group(g, runner))
+                    st.tick()
+            else:
+                _run_dask(client, todo, runner, on_rows, st.tick)
+            wall = time.perf_counter() - t0
+        finally:
+            prog.stop()
+            if client is not None:
+                client.close()
+            if cluster is not None:
+                cluster.close()
+        st.flush()
+        stored = st.keys()
+    missing = sum(1 for k in keys if k not in stored)
+    result = CampaignResult(
+        campaign.name, folder, where, len(specs), skipped, prog.done, prog.errors, prog.failed, wall,
+        startup, dash, None, nworkers, missing,
+    )  # fmt: skip
+    if report:
+        result.report = write_report(folder, campaign, result)
+    if missing:
+        raise CampaignFailed(f"{missing} of {len(specs)} runs have no row in {folder}; run the campaign again")
+    return result
+
+
+__all__ = [
+    "CACHE_STATS",
+    "CampaignFailed",
+    "CampaignResult",
+    "Progress",
+    "SetupFailed",
+    "cached_setup",
+    "clear_cache",
+    "execute_group",
+    "row_of",
+    "run_campaign",
+    "sweep_runner",
+]
