@@ -240,7 +240,9 @@ def resolve_campaign(name_or_path: str | Path) -> Path:
     hit = files.get(str(name_or_path)) or next((f for f in files.values() if f.name == str(name_or_path)), None)
     if hit is None:
         names = ", ".join(files) or "none"
-        raise ConfigError(f"campaign file does not exist, and no shipped campaign has that name; shipped: {names}", file=p)
+        raise ConfigError(
+            f"campaign file does not exist, and no shipped campaign has that name; shipped: {names}", file=p
+        )
     return hit
 
 
@@ -326,7 +328,7 @@ def _check_config(file: Path | None, i: int, entry: ConfigEntry, variant: dict, 
         msg = _bare(exc)
         fld = exc.field or ""
         for key, value in variant.items():
-            if fld == key or fld.startswith(key + ".") or key.startswith(fld + ".") and fld:
+            if fld == key or fld.startswith(key + ".") or (key.startswith(fld + ".") and fld):
                 raise ConfigError(
                     f"{key} = {value!r} with config {entry.given}: {msg}", file=file, field=f"vary.{key}"
                 ) from None
@@ -375,7 +377,9 @@ def parse_campaign(raw: Any, file: Path | str | None = None) -> Campaign:
                     robots[rkey] = list(load_config_robot(cfg).joint_names)
                 except ConfigError as exc:
                     raise ConfigError(
-                        f"the robot of config {entry.given} cannot be loaded: {_bare(exc)}", file=file, field=f"configs.{i}"
+                        f"the robot of config {entry.given} cannot be loaded: {_bare(exc)}",
+                        file=file,
+                        field=f"configs.{i}",
                     ) from None
             names = robots[rkey]
             for j, joint in enumerate(spec.failures.joints):

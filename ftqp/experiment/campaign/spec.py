@@ -234,9 +234,7 @@ def groups(specs: list[RunSpec], chunk: int = DEFAULT_CHUNK) -> list[RunGroup]:
     by_base: dict[str, list[RunSpec]] = {}
     for s in specs:
         by_base.setdefault(s.base_key, []).append(s)
-    per_base = [
-        [RunGroup(tuple(runs[i : i + chunk])) for i in range(0, len(runs), chunk)] for runs in by_base.values()
-    ]
+    per_base = [[RunGroup(tuple(runs[i : i + chunk])) for i in range(0, len(runs), chunk)] for runs in by_base.values()]
     out: list[RunGroup] = []
     for k in range(max((len(g) for g in per_base), default=0)):
         out += [g[k] for g in per_base if k < len(g)]

@@ -236,9 +236,7 @@ class Store:
         """Write the buffered rows as one part file (tmp + rename)."""
         if not self._rows:
             return
-        cols = {
-            f.name: [cell(r.get(f.name), f.type) for r in self._rows] for f in self.schema
-        }  # missing values: null
+        cols = {f.name: [cell(r.get(f.name), f.type) for r in self._rows] for f in self.schema}  # missing values: null
         table = pa.table(cols, schema=self.schema)
         self._seq += 1
         name = f"part-{time.time_ns():020d}-{os.getpid()}-{self._seq:05d}.parquet"
