@@ -1,4 +1,4 @@
-"""Command line: ``ftqp measure``, ``ftqp figure``, ``ftqp bench``, ``ftqp run``, ``ftqp configs``.
+"""Command line: ``ftqp measure``, ``ftqp figure``, ``ftqp bench``, ``ftqp run``, ``ftqp campaign``, ``ftqp configs``.
 
 A thin layer over the library: parses arguments, configures logging and progress display, and
 turns every ftqp error into one clear line (never a bare traceback; ``--debug`` shows it).
@@ -238,6 +238,16 @@ def cmd_bench(args) -> int:
         )  # fmt: skip
         result.setdefault("benchmark", "step")
         text = bs.format_markdown(result)
+    elif args.which == "campaign":
+        from ftqp.bench import campaign as bcamp
+
+        if len(args.targets) > 1:
+            raise InputError("bench campaign takes at most one campaign file")
+        result = bcamp.bench_campaign(
+            args.targets[0] if args.targets else None,
+            progress=lambda msg: err_console.print(msg, highlight=False, markup=False),
+        )
+        text = bcamp.format_markdown(result)
     else:
         from ftqp.bench import compare as bc
 
@@ -495,6 +505,38 @@ def cmd_run(args) -> int:
     return 1 if summary.get("verdict") == "failed" else 0
 
 
+def cmd_campaign(args) -> int:
+    """Exit status: 0 when every run of the campaign has its row (error rows included), 1 when the
+    campaign itself could not finish, 2 for a bad campaign file or argument, 130/143 when
+    interrupted (the rows stored so far are kept: run it again to resume)."""
+    from ftqp.experiment.campaign.execute import CampaignFailed, run_campaign
+    from ftqp.experiment.campaign.schema import load_campaign
+
+    campaign = load_campaign(args.file)
+    try:
+        with _sigterm_as_interrupt():
+            res = run_campaign(
+                campaign, args.store, workers=args.workers, scheduler=args.scheduler, serial=args.serial,
+                chunk=args.chunk, progress=not args.no_progress,
+            )  # fmt: skip
+    except CampaignFailed as exc:
+        err_console.print(f"[bold red]campaign could not finish:[/] {escape(str(exc))}", highlight=False)
+        return 1
+    except KeyboardInterrupt as exc:
+        what = "terminated (SIGTERM)" if isinstance(exc, _Terminated) else "interrupted"
+        err_console.print(f"{what}: the rows stored so far are kept; run the campaign again to resume", highlight=False)
+        return 143 if isinstance(exc, _Terminated) else 130
+    console.print(
+        f"campaign {escape(res.name)}: {res.total} runs; {res.skipped} already in the store (skipped), "
+        f"{res.computed} computed on {escape(res.where)} in {res.wall_s:.1f} s ({res.runs_per_minute:.1f} runs/min"
+        f"{f', cluster start {res.startup_s:.1f} s' if res.startup_s else ''}); "
+        f"{res.errors} error rows, {res.failed} failed verdicts",
+        highlight=False,
+    )
+    console.print(f"wrote {escape(str(res.store))}/runs.parquet and {escape(str(res.report))}", highlight=False)
+    return 0
+
+
 def cmd_configs(args) -> int:
     from ftqp.experiment import shipped
 
@@ -586,14 +628,16 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="benchmarks (medians and ratios, with the machine)")
     b.add_argument(
         "which",
-        choices=["measures", "step", "compare"],
+        choices=["measures", "step", "compare", "campaign"],
         help="measures: one jointwise call vs Pinocchio; step: one control step vs mink.solve_ik; "
-        "compare: run configs under every controller and solver",
+        "compare: run configs under every controller and solver; "
+        "campaign: failure runs per minute, serial vs Dask LocalCluster with 1, 2 and all workers",
     )
     b.add_argument(
         "targets",
         nargs="*",
-        help="robot files or shipped names (measures, step; default: k1207i panda) or run configs (compare)",
+        help="robot files or shipped names (measures, step; default: k1207i panda), run configs (compare) "
+        "or one campaign file (campaign; default: a small fig6 campaign)",
     )
     b.add_argument("--repeat", type=_positive_int, default=7, help="timing repeats (median reported)")
     b.add_argument(
@@ -636,6 +680,30 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)"
     )
     r.set_defaults(func=cmd_run)
+
+    cp = sub.add_parser(
+        "campaign", help="failure runs over configs, controllers, joints and times, serial or on Dask, resumable"
+    )
+    cp.add_argument("file", help="campaign file (YAML) or a shipped campaign's name, e.g. fig56")
+    cp.add_argument(
+        "--store", default=None, help="store folder (default: results/campaigns/<name>); rerun into it to resume"
+    )
+    cp.add_argument(
+        "--workers", type=_positive_int, default=None, help="LocalCluster worker processes (default: the CPU count)"
+    )
+    cp.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="connect to this Dask scheduler (tcp://host:port) instead of a LocalCluster "
+        "(default: $DASK_SCHEDULER_ADDRESS when set)",
+    )
+    cp.add_argument("--serial", action="store_true", help="run in this process, no Dask (the same results)")
+    cp.add_argument(
+        "--chunk", type=_positive_int, default=8, help="runs per task (they share one simulated run; default 8)"
+    )
+    cp.add_argument("--no-progress", action="store_true", help="no progress display")
+    cp.set_defaults(func=cmd_campaign)
 
     c = sub.add_parser("configs", help="list the shipped run configs and robots (usable by name)")
     c.set_defaults(func=cmd_configs)
