@@ -113,7 +113,11 @@ def bench_campaign(
         "benchmark": "campaign",
         "date": now(),
         "campaign": {"name": camp.name, "runs": len(camp), "file": str(camp.file) if camp.file else None},
-        "settings": {"chunk": chunk, "modes": [str(m) for m in modes], "runner": "production" if runner is None else "injected"},
+        "settings": {
+            "chunk": chunk,
+            "modes": [str(m) for m in modes],
+            "runner": "production" if runner is None else "injected",
+        },
         "machine": machine,
         "results": results,
     }
