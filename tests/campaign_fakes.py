@@ -40,3 +40,12 @@ def calls_runner(group) -> list[dict]:
     """As fake_runner, and counts calls per process (worker cache and grouping tests)."""
     calls_runner.calls = getattr(calls_runner, "calls", 0) + 1
     return fake_runner(group)
+
+
+def setup_runner(group) -> list[dict]:
+    """Builds (or takes from this process's cache) the group's setup first, as the production
+    runner does: a config that cannot be built raises SetupFailed (error rows)."""
+    from ftqp.experiment.campaign.execute import cached_setup
+
+    cached_setup(group.first)
+    return [_metrics(s) for s in group.specs]

@@ -20,7 +20,7 @@ from pathlib import Path
 from ftqp.experiment.campaign.execute import clear_cache, run_campaign
 from ftqp.experiment.campaign.schema import Campaign, load_campaign, parse_campaign
 from ftqp.experiment.campaign.store import METRICS, read_runs
-from ftqp.provenance import host, load_average, now, versions
+from ftqp.provenance import host, load_average, machine, now
 
 DEFAULT_CAMPAIGN = {
     "name": "bench_campaign",
@@ -99,16 +99,9 @@ def bench_campaign(
     base = next((r["runs_per_minute"] for r in results if r["mode"] == "serial"), None)
     for r in results:
         r["speedup_vs_serial"] = r["runs_per_minute"] / base if base else None
-    import dask
-    import distributed
-
-    machine = host()
-    machine["load_before"], machine["load_after"] = load_before, load_average()
-    machine["versions"] = {
-        **versions("ftqp", "python", "numpy", "mujoco"),
-        "dask": dask.__version__,
-        "distributed": distributed.__version__,
-    }
+    info = machine("dask", "distributed", "pyarrow", "pandas")
+    info["host"] = host()
+    info["load_before"], info["load_after"] = load_before, load_average()
     return {
         "benchmark": "campaign",
         "date": now(),
@@ -118,7 +111,7 @@ def bench_campaign(
             "modes": [str(m) for m in modes],
             "runner": "production" if runner is None else "injected",
         },
-        "machine": machine,
+        "machine": info,
         "results": results,
     }
 
@@ -143,7 +136,7 @@ def format_markdown(result: dict) -> str:
         "",
         f"Runs per minute from the first task to the last row (cluster start-up apart); {result['settings']['chunk']} "
         "runs per task. Machine: "
-        f"{m.get('cpu')}, {m.get('cores', m.get('logical_cpus', '?'))} cores, load {m.get('load_before')} -> "
+        f"{m.get('cpu')}, {m.get('cores')} cores, load {m.get('load_before')} -> "
         f"{m.get('load_after')}; {result['date']}; versions {m.get('versions')}",
     ]
     return "\n".join(lines)

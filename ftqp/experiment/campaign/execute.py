@@ -21,8 +21,9 @@ the CPU count), one thread each. Serial and Dask run the same groups through the
 :func:`execute_group`, so their rows are the same, bit for bit (a test).
 
 **Worker-local cache.** Each process (a Dask worker, or this one in serial) builds the robot and
-controller of each base config (config + overrides + plant) once (:func:`cached_setup`) and keeps
-it; every group gets a deep copy of the pristine setup, so no state (solver warm starts) leaks
+controller of each base config (config + overrides + plant) once (:func:`cached_build`, which the
+sweep's ``build`` is while :func:`sweep_runner` runs) and keeps it; every group gets a deep copy
+of the pristine setup, so no state (solver warm starts) leaks
 from one group to the next and results do not depend on which worker ran what. A config that
 cannot be built (e.g. its start is unreachable) is cached as its error: every run of it becomes
 an error row at once.
@@ -42,6 +43,7 @@ to drive the store, resume and Dask mechanics with fast, controllable runs; ever
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import logging
 import math
@@ -57,7 +59,7 @@ from typing import Any
 
 from ftqp.errors import FtqpError, RunFailed
 from ftqp.experiment.campaign.schema import Campaign, run_config_raw
-from ftqp.experiment.campaign.spec import DEFAULT_CHUNK, RunGroup, RunSpec, file_digest, groups
+from ftqp.experiment.campaign.spec import DEFAULT_CHUNK, RunGroup, RunSpec, canonical_json, file_digest, groups
 from ftqp.experiment.campaign.store import METRICS, Store
 
 log = logging.getLogger("ftqp.experiment.campaign")
@@ -95,9 +97,10 @@ def _config_file(spec: RunSpec) -> Path:
     return p
 
 
-def build_setup(spec: RunSpec):
-    """The :class:`~ftqp.experiment.config.Setup` of a spec's base (config, overrides, plant)."""
-    from ftqp.experiment.config import build, parse_config
+def base_config(spec: RunSpec):
+    """The run config of a spec's base: its config file with the overrides and the plant (no
+    failures), checked against the digest the campaign was made from."""
+    from ftqp.experiment.config import parse_config
 
     path = _config_file(spec)
     raw = run_config_raw(path, spec.override_dict, spec.plant_dict)
@@ -108,13 +111,20 @@ def build_setup(spec: RunSpec):
             f"config {spec.config} at {path} (or its robot or task file) differs from the one the campaign was made "
             "from; give every worker the same files"
         )
-    return build(cfg)
+    return cfg
 
 
-def cached_setup(spec: RunSpec):
-    """A fresh deep copy of this process's pristine setup of `spec`'s base, built on first use;
-    a base that cannot be built raises :class:`SetupFailed` (remembered, not retried)."""
-    key = spec.base_key
+def _config_key(cfg) -> str:
+    return canonical_json([str(cfg.source), cfg.model_dump(mode="json")])
+
+
+def cached_build(cfg):
+    """:func:`ftqp.experiment.config.build` of `cfg`, served from this process's cache: the
+    pristine setup is built on first use and every call gets a deep copy of it; a config that
+    cannot be built raises :class:`SetupFailed` (remembered, not retried)."""
+    from ftqp.experiment.config import build
+
+    key = _config_key(cfg)
     with _CACHE_LOCK:
         hit = _CACHE.get(key)
         if hit is not None:
@@ -123,11 +133,9 @@ def cached_setup(spec: RunSpec):
     if hit is None:
         CACHE_STATS["builds"] += 1
         try:
-            hit = build_setup(spec)
-        except SetupFailed as exc:
-            hit = exc
+            hit = build(cfg)
         except Exception as exc:
-            hit = SetupFailed(f"config {spec.config} cannot be built: {type(exc).__name__}: {exc}")
+            hit = SetupFailed(f"config {cfg.stem} cannot be built: {_error_text(exc)}")
         with _CACHE_LOCK:
             _CACHE[key] = hit
             while len(_CACHE) > CACHE_SIZE:
@@ -137,19 +145,68 @@ def cached_setup(spec: RunSpec):
     return copy.deepcopy(hit)
 
 
+def cached_setup(spec: RunSpec):
+    """The setup of a spec's base (:func:`base_config`, :func:`cached_build`)."""
+    try:
+        cfg = base_config(spec)
+    except SetupFailed:
+        raise
+    except Exception as exc:
+        raise SetupFailed(f"config {spec.config}: {_error_text(exc)}") from None
+    return cached_build(cfg)
+
+
 def clear_cache() -> None:
     with _CACHE_LOCK:
         _CACHE.clear()
         CACHE_STATS.update(builds=0, hits=0)
 
 
+@contextlib.contextmanager
+def _sweep_builds_cached(sweep_module):
+    """While the sweep runs, its ``build`` is :func:`cached_build` (this process's setups)."""
+    with _CACHE_LOCK:
+        original = sweep_module.build
+        sweep_module.build = cached_build
+    try:
+        yield
+    finally:
+        with _CACHE_LOCK:
+            sweep_module.build = original
+
+
+def _match(group: RunGroup, rows: list[dict]) -> list[dict]:
+    """The sweep's rows (sorted by failure time, each time rounded to the physics step) in the
+    order of the group's runs."""
+    if len(rows) != len(group):
+        raise RunFailed(f"the failure sweep returned {len(rows)} rows for {len(group)} failures")
+    order = sorted(range(len(group)), key=lambda i: group.specs[i].time)  # stable, as the sweep's sort
+    out: list[dict | None] = [None] * len(group)
+    for i, row in zip(order, rows):
+        s = group.specs[i]
+        if row.get("joint") != s.joint or abs(float(row.get("time", s.time)) - s.time) > 1e-2:
+            raise RunFailed(f"the failure sweep returned {row.get('joint')}@{row.get('time')} for {s.joint}@{s.time}")
+        out[i] = row
+    return out  # type: ignore[return-value]
+
+
 def sweep_runner(group: RunGroup) -> list[dict]:
     """The production runner: the group's failures on one simulated run of its base config, by
-    :func:`ftqp.experiment.sweep.failure_sweep` (issue 8, section 4); one metrics dict per run."""
-    from ftqp.experiment.sweep import failure_sweep
+    :func:`ftqp.experiment.sweep.failure_sweep` (issue 8, section 4; one run per controller, the
+    failures branching from its snapshots), the setup from this process's cache
+    (:func:`cached_build`); one metrics dict per run, in the group's order."""
+    from ftqp.experiment import sweep
 
-    setup = cached_setup(group.first)
-    return list(failure_sweep(setup, [s.failure() for s in group.specs]))
+    spec = group.first
+    try:
+        cfg = base_config(spec)
+    except SetupFailed:
+        raise
+    except Exception as exc:
+        raise SetupFailed(f"config {spec.config}: {_error_text(exc)}") from None
+    with _sweep_builds_cached(sweep):
+        rows = sweep.failure_sweep(cfg, failures=[s.failure() for s in group.specs], controllers=[cfg.controller.type])
+    return _match(group, list(rows))
 
 
 def worker_name() -> str:
@@ -353,9 +410,9 @@ def _local_cluster(workers: int):
     try:
         import bokeh  # noqa: F401  (the dashboard needs it)
 
-        dash: str | None = ":0"
-    except ImportError:
-        dash = None
+        dash = ":0"
+    except ImportError:  # no dashboard, but the HTTP server still runs: on a free port
+        dash = ":0"
     return LocalCluster(
         n_workers=workers,
         threads_per_worker=1,
@@ -365,13 +422,13 @@ def _local_cluster(workers: int):
     )
 
 
-def _connect(workers: int | None, scheduler: str | None):
-    """(client, cluster or None, description, dashboard)."""
+def _connect(workers: int | None, scheduler: str | None, timeout: float = 20.0):
+    """(client, cluster or None, description, dashboard, workers)."""
     from distributed import Client
 
     if scheduler:
         try:
-            client = Client(scheduler, timeout="20s")
+            client = Client(scheduler, timeout=f"{timeout}s")
         except Exception as exc:  # OSError, TimeoutError, ...
             raise CampaignFailed(f"cannot connect to the Dask scheduler at {scheduler}: {_error_text(exc)}") from None
         versions = client.run(_ftqp_version)
@@ -446,6 +503,7 @@ def run_campaign(
     report: bool = True,
     flush_rows: int = 10,
     flush_seconds: float = 10.0,
+    connect_timeout: float = 20.0,
     stream=None,
 ) -> CampaignResult:
     """Run every run of `campaign` that `store` (default ``results/campaigns/<name>``) does not
@@ -456,6 +514,11 @@ def run_campaign(
 
     if workers is not None and workers < 1:
         raise CampaignFailed(f"workers must be >= 1, got {workers}")
+    if runner is None:
+        import importlib.util
+
+        if importlib.util.find_spec("ftqp.experiment.sweep") is None:
+            raise CampaignFailed("failure runs need ftqp.experiment.sweep (issue 8), which this ftqp does not have")
     scheduler = scheduler or (None if serial else os.environ.get(SCHEDULER_ENV) or None)
     folder = Path(store) if store is not None else Path("results") / "campaigns" / campaign.name
     specs = campaign.runs()
@@ -486,7 +549,7 @@ def run_campaign(
         try:
             if todo and not serial:
                 t = time.perf_counter()
-                client, cluster, where, dash, nworkers = _connect(workers, scheduler)
+                client, cluster, where, dash, nworkers = _connect(workers, scheduler, connect_timeout)
                 startup = time.perf_counter() - t
             if todo:
                 prog.say(

@@ -15,6 +15,10 @@
       detect_delay: 0.0                   # s
     plant: {type: mujoco}                 # the run configs' plant: (default {type: mujoco})
 
+Any run-config key can be varied, also with one value to set it for the whole campaign (it is then
+a column of the store too): ``horizon: [2.0]``, ``settle_timeout: [5.0]``, ``plant.timestep: [...]``
+is refused (the ``plant`` section sets the plant).
+
 The campaign is every config × every combination of the ``vary`` lists × every joint × every
 response × every time: one :class:`~ftqp.experiment.campaign.spec.RunSpec` each.
 
@@ -88,8 +92,6 @@ class FailuresSpec(Strict):
     mode: Literal["free_swinging", "locked"] = "free_swinging"
     damping: float = Field(default=0.0, ge=0.0, description="N m s/rad on the failed joint after the failure")
     detect_delay: float = Field(default=0.0, ge=0.0, description="s before the controller knows")
-    #: s: the longest a failed joint may take to settle (issue 8; default: the run config's)
-    settle_timeout: float | None = Field(default=None, gt=0.0)
 
     @field_validator("joints", "responses")
     @classmethod
@@ -113,7 +115,7 @@ class FailuresSpec(Strict):
                 raise ValueError(f"times given twice: {dup}; give each once")
         return v
 
-    @field_validator("damping", "detect_delay", "settle_timeout")
+    @field_validator("damping", "detect_delay")
     @classmethod
     def _finite(cls, v: float | None) -> float | None:
         if v is not None and not math.isfinite(v):
@@ -194,7 +196,6 @@ class Campaign:
     def runs(self) -> list[RunSpec]:
         """Every run: config × variant × joint × response × time (that order, the last fastest)."""
         f = self.spec.failures
-        extra = {} if f.settle_timeout is None else {"settle_timeout": f.settle_timeout}
         out = []
         for c in self.configs:
             for var in self.variants:
@@ -205,7 +206,7 @@ class Campaign:
                                 RunSpec.make(
                                     c.given, c.path, c.digest, var, self.spec.plant,
                                     joint=joint, time=t, response=resp, mode=f.mode,
-                                    damping=f.damping, detect_delay=f.detect_delay, extra=extra,
+                                    damping=f.damping, detect_delay=f.detect_delay,
                                 )
                             )  # fmt: skip
         return out
@@ -315,8 +316,6 @@ def _check_config(file: Path | None, i: int, entry: ConfigEntry, variant: dict, 
         "detect_delay": f.detect_delay,
         "response": f.responses[0],
     }
-    if f.settle_timeout is not None:
-        failure["settle_timeout"] = f.settle_timeout
     try:
         raw = run_config_raw(entry.path, variant, spec.plant, failure)
     except ValueError as exc:
