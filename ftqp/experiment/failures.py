@@ -106,9 +106,10 @@ def events_from_config(cfg) -> list[FailureEvent]:
     ]
 
 
-def check_failures(cfg, robot, events=None) -> list[FailureEvent]:
+def check_failures(cfg, robot, events=None, *, once: bool = True) -> list[FailureEvent]:
     """The failures of `cfg` (or `events`) checked against `robot`: a ConfigError naming the
-    field and the joints for an unknown or twice-failed joint, or a slide/hinge mix-up."""
+    field and what is allowed (an unknown joint lists the joints). `once`: a joint may fail only
+    once in the run (a sweep's failures are alternatives, each in its own branch)."""
     events = events_from_config(cfg) if events is None else list(events)
     seen = set()
     for i, e in enumerate(events):
@@ -119,7 +120,7 @@ def check_failures(cfg, robot, events=None) -> list[FailureEvent]:
                 file=cfg.source,
                 field=f"{fld}.joint",
             )
-        if e.joint in seen:
+        if once and e.joint in seen:
             raise ConfigError(f"joint '{e.joint}' fails twice; a joint can fail once", file=cfg.source, field=fld)
         seen.add(e.joint)
         if e.mode not in ("free_swinging", "locked"):
@@ -296,9 +297,9 @@ class FailureRun:
                     for g in ((f.t_on,) if f.state == "pending" else (f.t_detect,) if f.state == "failed" else ())
                     if t + 1e-12 < g < t_end - 1e-12
                 ]
-                seg = (min(nxt) if nxt else t_end) - t
-            seg = max(self.h, round(seg / self.h) * self.h) if self.physics else seg
-            seg = min(seg, self.dt - done) if self.physics else seg
+                seg = (min(nxt) - t) if nxt else self.dt - done  # exactly dt when nothing splits the period
+            if self.physics:
+                seg = min(max(self.h, round(seg / self.h) * self.h), self.dt - done)
             if seg <= 1e-12:
                 break
             self.plant.advance(self.q_ref + done * qd, qd, seg)
