@@ -332,3 +332,68 @@ def test_bench_campaign_on_a_local_cluster_of_two_workers():
     assert r["results"][1]["same_as_serial"] is True and r["machine"]["cpu"] and r["machine"]["host"]["cores"]
     assert strictjson.loads(strictjson.dumps(r))["benchmark"] == "campaign"
     assert "| LocalCluster(2) | 8 | 0 |" in format_markdown(r)
+
+
+# -- the real failure sweep (short horizons) ------------------------------------------------------
+
+PHYSICS = {
+    "name": "physics",
+    "configs": ["fig6"],
+    "vary": {"controller.type": ["qp", "minimum_norm"], "horizon": [1.0], "settle_timeout": [1.0]},
+    "failures": {"joints": ["q2"], "times": [0.3, 0.6], "damping": 5.0},
+    "plant": {"type": "mujoco"},
+}
+
+
+def test_real_sweep_serial_equals_dask_and_the_sweep_itself(tmp_path, cluster):
+    from ftqp.experiment.campaign.schema import run_config_raw
+    from ftqp.experiment.config import parse_config
+    from ftqp.experiment.sweep import failure_sweep
+
+    c = parse_campaign(PHYSICS)
+    clear_cache()
+    run_campaign(c, tmp_path / "serial", serial=True, progress=False)
+    assert CACHE_STATS["builds"] == 2  # one build per controller, in this process
+    run_campaign(c, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
+    a, b = sorted_rows(tmp_path / "serial"), sorted_rows(tmp_path / "dask")
+    cols = [*SAME, "horizon", "settle_timeout"]
+    assert len(a) == 4 and (a["error"] == "").all()
+    pd.testing.assert_frame_equal(a[cols], b[cols])  # bit for bit
+    # the rows are the failure sweep's own results for the same config
+    path = ROOT / "configs" / "fig6.yaml"
+    for ctrl in ("qp", "minimum_norm"):
+        cfg = parse_config(
+            run_config_raw(path, {"controller.type": ctrl, "horizon": 1.0, "settle_timeout": 1.0}, PHYSICS["plant"]),
+            path,
+            path.parent,
+        )
+        want = failure_sweep(cfg, "q2", [0.3, 0.6], controllers=[ctrl], damping=5.0)
+        got = a[a["controller.type"] == ctrl].sort_values("time")
+        for w, (_, g) in zip(want, got.iterrows()):
+            assert [g[m] for m in ("peak_ee_displacement", "settled_angle", "first_acceleration")] == [
+                w["peak_ee_displacement"], w["settled_angle"], w["first_acceleration"]
+            ]  # fmt: skip
+            assert g["verdict"] == w["verdict"]
+
+
+def test_cli_campaign_with_the_real_sweep_and_an_unbuildable_config(tmp_path, capsys):
+    from ftqp.cli.main import main
+
+    far_task = tmp_path / "far.yaml"
+    far_task.write_text((ROOT / "tasks" / "horizontal_line.yaml").read_text().replace("-1.9", "-9.5"))
+    cfg = (ROOT / "configs" / "fig6.yaml").read_text()
+    cfg = cfg.replace("robot: robots/planar3.yaml", f"robot: {ROOT}/configs/robots/planar3.yaml")
+    (tmp_path / "far_fig6.yaml").write_text(cfg.replace("task: ../tasks/horizontal_line.yaml", f"task: {far_task}"))
+    raw = {**PHYSICS, "configs": ["far_fig6.yaml", "fig6"], "vary": {**PHYSICS["vary"], "controller.type": ["qp"]}}
+    p = write(tmp_path, raw)
+    assert main(["campaign", str(p), "--store", str(tmp_path / "s"), "--serial", "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "4 runs" in out and "2 error rows" in out
+    rows = read_runs(tmp_path / "s")
+    bad = rows[rows["config"] == "far_fig6.yaml"]
+    assert len(rows) == 4 and len(bad) == 2 and bad["error"].str.contains("not reachable").all()
+    good = rows[rows["config"] == "fig6"]
+    assert (good["error"] == "").all() and (good["peak_ee_displacement"] > 0).all()
+    # run again: everything is there already
+    assert main(["campaign", str(p), "--store", str(tmp_path / "s"), "--serial", "--no-progress"]) == 0
+    assert "4 already in the store (skipped), 0 computed" in capsys.readouterr().out

@@ -426,6 +426,10 @@ def _connect(workers: int | None, scheduler: str | None, timeout: float = 20.0):
     """(client, cluster or None, description, dashboard, workers)."""
     from distributed import Client
 
+    quiet = logging.getLogger("distributed")
+    if quiet.getEffectiveLevel() > logging.DEBUG:  # Dask's INFO lines are not ours to show (--debug shows them)
+        quiet.setLevel(logging.WARNING)
+
     if scheduler:
         try:
             client = Client(scheduler, timeout=f"{timeout}s")

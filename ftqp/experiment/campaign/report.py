@@ -40,10 +40,18 @@ def _label_columns(campaign, df) -> list[str]:
     return cols
 
 
-def _label(row, cols: list[str]) -> str:
+def _labels(df, cols: list[str]) -> list[str]:
+    """The controller label of every row (``controller.type=qp, horizon=2.0``; ``base`` if nothing varies)."""
     if not cols:
-        return "base"
-    return ", ".join(f"{c}={row[c]}" for c in cols)
+        return ["base"] * len(df)
+    parts = [[f"{c}={v}" for v in df[c].tolist()] for c in cols]
+    return [", ".join(p) for p in zip(*parts)]
+
+
+def _ordered(df, campaign):
+    """Rows in the campaign's order: config, variant, joint, response, time."""
+    order = {s.key: i for i, s in enumerate(campaign.runs())}
+    return df.assign(_order=df["key"].map(order)).sort_values("_order").drop(columns="_order")
 
 
 def _table(header: list[str], rows: list[list[str]]) -> list[str]:
@@ -77,7 +85,7 @@ def _plot(sub, labels: list[str], path: Path, title: str) -> None:
 def summary_table(df, campaign) -> list[dict]:
     """Per config, joint and controller: n, medians and worst cases (also used by the README/bench)."""
     cols = _label_columns(campaign, df)
-    df = df.assign(_label=[_label(r, cols) for _, r in df.iterrows()]) if len(df) else df
+    df = df.assign(_label=_labels(df, cols)) if len(df) else df
     out = []
     for (config, joint, lab), d in df.groupby(["config", "joint", "_label"], sort=False):
         ok = d[d["error"] == ""]
@@ -98,6 +106,12 @@ def summary_table(df, campaign) -> list[dict]:
                 "completed": f"{int(done.sum())}/{len(done)}" if len(done) else "–",
             }
         )
+    rank = (
+        {c: {v: i for i, v in enumerate(dict.fromkeys(df[c]))} for c in ("config", "joint", "_label")}
+        if len(df)
+        else {}
+    )
+    out.sort(key=lambda r: (rank["config"][r["config"]], rank["joint"][r["joint"]], rank["_label"][r["controller"]]))
     return out
 
 
@@ -106,7 +120,8 @@ def paired_table(df, campaign) -> list[dict]:
     cols = _label_columns(campaign, df)
     if not len(df):
         return []
-    df = df[df["error"] == ""].assign(_label=[_label(r, cols) for _, r in df[df["error"] == ""].iterrows()])
+    ok = df[df["error"] == ""]
+    df = ok.assign(_label=_labels(ok, cols))
     labels = list(dict.fromkeys(df["_label"]))
     if len(labels) < 2:
         return []
@@ -136,7 +151,7 @@ def write_report(folder: str | Path, campaign, result=None) -> Path:
     df = read_runs(folder)
     keys = {s.key for s in campaign.runs()}
     if len(df):
-        df = df[df["key"].isin(keys)].copy()
+        df = _ordered(df[df["key"].isin(keys)], campaign)
     plots = folder / "plots"
     plots.mkdir(exist_ok=True)
     lines = [f"# Campaign {campaign.name}", ""]
@@ -163,7 +178,7 @@ def write_report(folder: str | Path, campaign, result=None) -> Path:
         return out
 
     cols = _label_columns(campaign, df)
-    df["_label"] = [_label(r, cols) for _, r in df.iterrows()]
+    df["_label"] = _labels(df, cols)
     lines += ["## Displacement per config, joint and controller", ""]
     rows = summary_table(df.drop(columns="_label"), campaign)
     lines += _table(
