@@ -1,11 +1,12 @@
 """Failure runs per minute: serial against a Dask LocalCluster of 1, 2 and all workers (``ftqp bench campaign``).
 
 One campaign (default :data:`DEFAULT_CAMPAIGN`: fig6 under QP and minimum norm, joint q2 failing at
-8 times along the path, held, in MuJoCo: 16 runs) is run once per mode, each into a fresh store,
+16 times along the path, held, in MuJoCo: 32 runs) is run once per mode, each into a fresh store,
 in one invocation: ``serial`` (in-process, no Dask) and a ``LocalCluster`` of 1, 2 and
 ``os.cpu_count()`` worker processes (one thread each; a count already measured is not repeated).
 Per mode: the wall time from the first task to the last row (what runs per minute is computed
-from), the cluster's start-up apart, and whether every row equals the serial run's (the metrics
+from; it includes each process building its setups once), the cluster's start-up apart (starting
+the workers and importing ftqp on them), and whether every row equals the serial run's (the metrics
 and verdicts, bit for bit). The machine (:func:`ftqp.provenance.host`, its load and the versions)
 is recorded; the JSON is strict (:mod:`ftqp.experiment.strictjson`).
 """
@@ -24,13 +25,13 @@ from ftqp.provenance import host, load_average, machine, now
 
 DEFAULT_CAMPAIGN = {
     "name": "bench_campaign",
-    "description": "fig6, joint q2 failing at 8 times along the path, held, QP against minimum norm (MuJoCo plant)",
+    "description": "fig6, joint q2 failing at 16 times along the path, held, QP against minimum norm (MuJoCo plant)",
     "configs": ["fig6"],
     "vary": {"controller.type": ["qp", "minimum_norm"]},
-    "failures": {"joints": ["q2"], "times": {"from": 0.625, "to": 9.375, "count": 8}, "responses": ["hold"]},
+    "failures": {"joints": ["q2"], "times": {"from": 0.3125, "to": 9.6875, "count": 16}, "responses": ["hold"]},
     "plant": {"type": "mujoco"},
 }
-#: runs per task in the bench (4: the 16 default runs make 4 tasks, enough to keep 2 workers busy)
+#: runs per task in the bench (4: the 32 default runs make 8 tasks, enough to keep 2 workers busy)
 CHUNK = 4
 
 

@@ -293,6 +293,18 @@ def _ftqp_version() -> str:
     return ftqp.__version__
 
 
+def _warm() -> bool:
+    """On each worker before the first task: import what the runs need (counted as start-up)."""
+    import importlib.util
+
+    import ftqp.experiment.campaign.execute  # noqa: F401
+    import ftqp.experiment.config  # noqa: F401
+
+    if importlib.util.find_spec("ftqp.experiment.sweep") is not None:
+        import ftqp.experiment.sweep  # noqa: F401
+    return True
+
+
 # -- progress -----------------------------------------------------------------------------------------
 
 
@@ -554,6 +566,7 @@ def run_campaign(
             if todo and not serial:
                 t = time.perf_counter()
                 client, cluster, where, dash, nworkers = _connect(workers, scheduler, connect_timeout)
+                client.run(_warm)  # imports on every worker, before the clock of the runs starts
                 startup = time.perf_counter() - t
             if todo:
                 prog.say(
