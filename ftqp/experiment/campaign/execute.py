@@ -297,8 +297,8 @@ def _warm() -> bool:
     """On each worker before the first task: import what the runs need (counted as start-up)."""
     import importlib.util
 
-    import ftqp.experiment.campaign.execute  # noqa: F401
-    import ftqp.experiment.config  # noqa: F401
+    import ftqp.experiment.campaign.execute
+    import ftqp.experiment.config
 
     if importlib.util.find_spec("ftqp.experiment.sweep") is not None:
         import ftqp.experiment.sweep  # noqa: F401
