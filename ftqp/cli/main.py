@@ -522,6 +522,56 @@ def cmd_run(args) -> int:
     return 1 if summary.get("verdict") == "failed" else 0
 
 
+def cmd_render(args) -> int:
+    """Offscreen MuJoCo movie of a run folder (ftqp.viz.render)."""
+    from ftqp.experiment.runner import _progress
+    from ftqp.viz.render import render_run
+
+    out = Path(args.out) if args.out else Path(args.run_dir) / "render.gif"
+    with _progress(not args.no_progress) as bar:
+        job = None
+
+        def tick(done: int, total: int) -> None:
+            nonlocal job
+            if job is None:
+                job = bar.add_task(f"render {Path(args.run_dir).name}", total=total)
+            bar.update(job, completed=done)
+
+        res = render_run(
+            args.run_dir, out, camera=args.camera, beside=args.beside, fps=args.fps, width=args.width,
+            height=args.height, progress=tick,
+        )  # fmt: skip
+    console.print(f"{res.out}: {res.frames} frames, {res.width}×{res.height}, {res.fps:.3g} fps", highlight=False)
+    return 0
+
+
+def _add_failure_options(r) -> None:
+    r.add_argument("--plant", default=None, choices=["kinematic", "mujoco"], help="override the config's plant.type")
+    r.add_argument(
+        "--fail",
+        action="append",
+        default=None,
+        metavar="JOINT@TIME",
+        help="a joint fails at a time (s), e.g. q2@4.25 (repeatable; replaces the config's failures)",
+    )
+    r.add_argument(
+        "--response",
+        default=None,
+        choices=["hold", "brake_then_continue", "continue"],
+        help="response to a --fail: hold (others locked), brake_then_continue (failed joint braked, task goes on), "
+        "continue (others keep tracking while it swings; experimental)",
+    )
+    r.add_argument("--mode", default=None, choices=["free_swinging", "locked"], help="failure mode of --fail")
+    r.add_argument("--damping", type=float, default=None, help="N m s/rad on a --fail joint after its failure")
+    r.add_argument("--detect-delay", type=float, default=None, help="s before the controller knows of a --fail")
+
+
+def cmd_failure_sweep(args) -> int:
+    from ftqp.experiment.sweep import cli_sweep
+
+    return cli_sweep(args, console, err_console)
+
+
 def cmd_campaign(args) -> int:
     """Exit status: 0 when every run of the campaign has its row (error rows included), 1 when the
     campaign itself could not finish, 2 for a bad campaign file or argument, 130/143 when
@@ -551,50 +601,6 @@ def cmd_campaign(args) -> int:
         highlight=False,
     )
     console.print(f"wrote {escape(str(res.store))}/runs.parquet and {escape(str(res.report))}", highlight=False)
-    return 0
-
-
-def _add_failure_options(r) -> None:
-    r.add_argument("--plant", default=None, choices=["kinematic", "mujoco"], help="override the config's plant.type")
-    r.add_argument(
-        "--fail",
-        action="append",
-        default=None,
-        metavar="JOINT@TIME",
-        help="a joint fails at a time (s), e.g. q2@4.25 (repeatable; replaces the config's failures)",
-    )
-    r.add_argument("--response", default=None, choices=["hold", "brake_then_continue", "continue"])
-    r.add_argument("--mode", default=None, choices=["free_swinging", "locked"], help="failure mode of --fail")
-    r.add_argument("--damping", type=float, default=None, help="N m s/rad on a --fail joint after its failure")
-    r.add_argument("--detect-delay", type=float, default=None, help="s before the controller knows of a --fail")
-
-
-def cmd_failure_sweep(args) -> int:
-    from ftqp.experiment.sweep import cli_sweep
-
-    return cli_sweep(args, console, err_console)
-
-
-def cmd_render(args) -> int:
-    """Offscreen MuJoCo movie of a run folder (ftqp.viz.render)."""
-    from ftqp.experiment.runner import _progress
-    from ftqp.viz.render import render_run
-
-    out = Path(args.out) if args.out else Path(args.run_dir) / "render.gif"
-    with _progress(not args.no_progress) as bar:
-        job = None
-
-        def tick(done: int, total: int) -> None:
-            nonlocal job
-            if job is None:
-                job = bar.add_task(f"render {Path(args.run_dir).name}", total=total)
-            bar.update(job, completed=done)
-
-        res = render_run(
-            args.run_dir, out, camera=args.camera, beside=args.beside, fps=args.fps, width=args.width,
-            height=args.height, progress=tick,
-        )  # fmt: skip
-    console.print(f"{res.out}: {res.frames} frames, {res.width}×{res.height}, {res.fps:.3g} fps", highlight=False)
     return 0
 
 
@@ -743,6 +749,51 @@ def build_parser() -> argparse.ArgumentParser:
     _add_failure_options(r)
     r.set_defaults(func=cmd_run)
 
+    rd = sub.add_parser("render", help="offscreen MuJoCo movie (GIF or MP4) of a run folder written by ftqp run")
+    rd.add_argument("run_dir", help="a folder written by ftqp run (summary.json, trajectory.csv)")
+    rd.add_argument(
+        "--out", default=None, help="FILE.gif or FILE.mp4 (MP4 needs ftqp[render]) (default: RUN_DIR/render.gif)"
+    )
+    rd.add_argument(
+        "--camera", default=None, help="a camera of the robot's model by name (default: one framing the whole run)"
+    )
+    rd.add_argument("--beside", default=None, metavar="RUN_DIR2", help="a second run folder, drawn to the right")
+    rd.add_argument("--fps", type=float, default=30.0, help="frames per second of run time: plays in real time")
+    rd.add_argument("--width", type=_positive_int, default=320, help="width of one run's picture, pixels")
+    rd.add_argument("--height", type=_positive_int, default=240, help="height, pixels")
+    rd.add_argument(
+        "--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)"
+    )
+    rd.set_defaults(func=cmd_render)
+    fs = sub.add_parser(
+        "failure-sweep",
+        help="a joint fails at N times along a run's path, in MuJoCo; damage per controller (sweep.csv, plot, table)",
+    )
+    fs.add_argument("config", help="run config (YAML file) or a shipped config's name")
+    fs.add_argument("--joint", required=True, help="failed joint(s), comma separated (one sweep each)")
+    fs.add_argument("--times", type=_positive_int, default=40, help="N failure times t_k = (k + 1/2)·T/N")
+    fs.add_argument(
+        "--controllers", default="qp,minimum_norm", help="controller types, comma separated (qp, minimum_norm, ...)"
+    )
+    fs.add_argument(
+        "--response",
+        default="hold",
+        choices=["hold", "brake_then_continue", "continue"],
+        help="response to each failure (hold: every other joint locked)",
+    )
+    fs.add_argument(
+        "--mode", default="free_swinging", choices=["free_swinging", "locked"], help="failure mode of the joint"
+    )
+    fs.add_argument("--damping", type=float, default=0.0, help="N m s/rad on the failed joint")
+    fs.add_argument("--detect-delay", type=float, default=0.0, help="s before the controller knows")
+    fs.add_argument(
+        "--settle-timeout", type=float, default=None, help="s after a failure at most (default: the config's, 30)"
+    )
+    fs.add_argument("--horizon", type=float, default=None, help="seconds of path (default: the config's)")
+    fs.add_argument("--out", default=None, help="output folder (default: results/<config stem>-sweep-<joint>)")
+    fs.add_argument("--no-progress", action="store_true", help="no progress display")
+    fs.set_defaults(func=cmd_failure_sweep)
+
     cp = sub.add_parser(
         "campaign", help="failure runs over configs, controllers, joints and times, serial or on Dask, resumable"
     )
@@ -766,41 +817,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cp.add_argument("--no-progress", action="store_true", help="no progress display")
     cp.set_defaults(func=cmd_campaign)
-
-    fs = sub.add_parser(
-        "failure-sweep",
-        help="a joint fails at N times along a run's path, in MuJoCo; damage per controller (sweep.csv, plot, table)",
-    )
-    fs.add_argument("config", help="run config (YAML file) or a shipped config's name")
-    fs.add_argument("--joint", required=True, help="failed joint(s), comma separated (one sweep each)")
-    fs.add_argument("--times", type=_positive_int, default=40, help="N failure times t_k = (k + 1/2)·T/N")
-    fs.add_argument(
-        "--controllers", default="qp,minimum_norm", help="controller types, comma separated (qp, minimum_norm, ...)"
-    )
-    fs.add_argument("--response", default="hold", choices=["hold", "brake_then_continue", "continue"])
-    fs.add_argument("--mode", default="free_swinging", choices=["free_swinging", "locked"])
-    fs.add_argument("--damping", type=float, default=0.0, help="N m s/rad on the failed joint")
-    fs.add_argument("--detect-delay", type=float, default=0.0, help="s before the controller knows")
-    fs.add_argument("--out", default=None, help="output folder (default: results/<config stem>-sweep-<joint>)")
-    fs.add_argument("--no-progress", action="store_true", help="no progress display")
-    fs.set_defaults(func=cmd_failure_sweep)
-
-    rd = sub.add_parser("render", help="offscreen MuJoCo movie (GIF or MP4) of a run folder written by ftqp run")
-    rd.add_argument("run_dir", help="a folder written by ftqp run (summary.json, trajectory.csv)")
-    rd.add_argument(
-        "--out", default=None, help="FILE.gif or FILE.mp4 (MP4 needs ftqp[render]) (default: RUN_DIR/render.gif)"
-    )
-    rd.add_argument(
-        "--camera", default=None, help="a camera of the robot's model by name (default: one framing the whole run)"
-    )
-    rd.add_argument("--beside", default=None, metavar="RUN_DIR2", help="a second run folder, drawn to the right")
-    rd.add_argument("--fps", type=float, default=30.0, help="frames per second of run time: plays in real time")
-    rd.add_argument("--width", type=_positive_int, default=320, help="width of one run's picture, pixels")
-    rd.add_argument("--height", type=_positive_int, default=240, help="height, pixels")
-    rd.add_argument(
-        "--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)"
-    )
-    rd.set_defaults(func=cmd_render)
 
     c = sub.add_parser("configs", help="list the shipped run configs and robots (usable by name)")
     c.set_defaults(func=cmd_configs)
