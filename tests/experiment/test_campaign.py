@@ -1,7 +1,7 @@
 """Failure campaigns (issue 9): campaign files, run specs and keys, the store, serial and Dask
 execution on a real 2-worker LocalCluster, resume after SIGKILL, error rows, the report.
 
-The mechanics tests inject a fast run function (tests/campaign_fakes.py, ``runner=``); the
+The mechanics tests inject a fast run function (tests/helpers/campaign_fakes.py, ``runner=``); the
 physics tests at the end run the real failure sweep on short horizons.
 """
 
@@ -22,7 +22,6 @@ import pytest
 
 pytest.importorskip("distributed")
 
-import campaign_fakes  # tests/ is on sys.path (pytest rootdir insertion)
 from distributed import LocalCluster
 
 from ftqp.errors import ConfigError, InputError, OutputBusy
@@ -37,8 +36,9 @@ from ftqp.experiment.campaign.execute import (
 from ftqp.experiment.campaign.schema import load_campaign, parse_campaign
 from ftqp.experiment.campaign.spec import RunSpec, groups
 from ftqp.experiment.campaign.store import METRICS, Store, read_runs
+from tests.helpers import campaign_fakes
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 TESTS = Path(__file__).resolve().parent
 
 SMALL = {
@@ -207,7 +207,8 @@ def test_serial_equals_dask_with_error_rows_and_rerun_skips(tmp_path, cluster):
 
 KILL = textwrap.dedent(
     """
-    import sys, cloudpickle, campaign_fakes
+    import sys, cloudpickle
+    from tests.helpers import campaign_fakes
     from ftqp.experiment.campaign.schema import parse_campaign
     from ftqp.experiment.campaign.execute import run_campaign
     run_campaign(parse_campaign({raw!r}), sys.argv[1], serial=True, runner=campaign_fakes.fake_runner,
