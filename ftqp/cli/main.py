@@ -1,4 +1,4 @@
-"""Command line: ``ftqp measure``, ``ftqp figure``, ``ftqp bench``, ``ftqp run``, ``ftqp configs``.
+"""Command line: ``ftqp measure``, ``ftqp figure``, ``ftqp bench``, ``ftqp run``, ``ftqp campaign``, ``ftqp configs``.
 
 A thin layer over the library: parses arguments, configures logging and progress display, and
 turns every ftqp error into one clear line (never a bare traceback; ``--debug`` shows it).
@@ -239,6 +239,16 @@ def cmd_bench(args) -> int:
         )  # fmt: skip
         result.setdefault("benchmark", "step")
         text = bs.format_markdown(result)
+    elif args.which == "campaign":
+        from ftqp.bench import campaign as bcamp
+
+        if len(args.targets) > 1:
+            raise InputError("bench campaign takes at most one campaign file")
+        result = bcamp.bench_campaign(
+            args.targets[0] if args.targets else None,
+            progress=lambda msg: err_console.print(msg, highlight=False, markup=False),
+        )
+        text = bcamp.format_markdown(result)
     elif args.which == "physics":
         from ftqp.bench import physics as bp
 
@@ -362,16 +372,21 @@ class _Terminated(KeyboardInterrupt):
 
 @contextlib.contextmanager
 def _sigterm_as_interrupt():
+    """Yields a list that gets an entry when SIGTERM arrived. The exception the handler raises is
+    lost when the signal lands inside a ctypes callback (numba compiling, for one); the caller then
+    finds the entry after a run that went on to its end."""
+    got: list[int] = []
     if not hasattr(signal, "SIGTERM") or threading.current_thread() is not threading.main_thread():
-        yield
+        yield got
         return
 
     def terminate(signum, frame):
+        got.append(signum)
         raise _Terminated()
 
     prev = signal.signal(signal.SIGTERM, terminate)
     try:
-        yield
+        yield got
     finally:
         signal.signal(signal.SIGTERM, prev)
 
@@ -428,7 +443,7 @@ def cmd_run(args) -> int:
 
     out = args.out or default_out(args.config)
     try:
-        with _sigterm_as_interrupt():
+        with _sigterm_as_interrupt() as terminated:
             summary = run(
                 args.config,
                 out,
@@ -466,6 +481,13 @@ def cmd_run(args) -> int:
                 return 143 if isinstance(stopped, _Terminated) else 130
             return 1 if isinstance(exc, RunFailed) else 2
         raise
+    if terminated:  # the handler's exception was swallowed (see _sigterm_as_interrupt): say so, exit as SIGTERM
+        err_console.print(
+            f"terminated (SIGTERM) while a compiled call could not be interrupted; the run went on to its end "
+            f"and its results are in {escape(str(out))}/",
+            highlight=False,
+        )
+        return 143
     table = Table(
         title=f"ftqp run {summary['name']}: {summary['robot']}, {summary['steps']} steps of {summary['dt']} s"
     )
@@ -563,6 +585,38 @@ def cmd_failure_sweep(args) -> int:
     return cli_sweep(args, console, err_console)
 
 
+def cmd_campaign(args) -> int:
+    """Exit status: 0 when every run of the campaign has its row (error rows included), 1 when the
+    campaign itself could not finish, 2 for a bad campaign file or argument, 130/143 when
+    interrupted (the rows stored so far are kept: run it again to resume)."""
+    from ftqp.experiment.campaign.execute import CampaignFailed, run_campaign
+    from ftqp.experiment.campaign.schema import load_campaign
+
+    campaign = load_campaign(args.file)
+    try:
+        with _sigterm_as_interrupt():
+            res = run_campaign(
+                campaign, args.store, workers=args.workers, scheduler=args.scheduler, serial=args.serial,
+                chunk=args.chunk, progress=not args.no_progress,
+            )  # fmt: skip
+    except CampaignFailed as exc:
+        err_console.print(f"[bold red]campaign could not finish:[/] {escape(str(exc))}", highlight=False)
+        return 1
+    except KeyboardInterrupt as exc:
+        what = "terminated (SIGTERM)" if isinstance(exc, _Terminated) else "interrupted"
+        err_console.print(f"{what}: the rows stored so far are kept; run the campaign again to resume", highlight=False)
+        return 143 if isinstance(exc, _Terminated) else 130
+    console.print(
+        f"campaign {escape(res.name)}: {res.total} runs; {res.skipped} already in the store (skipped), "
+        f"{res.computed} computed on {escape(res.where)} in {res.wall_s:.1f} s ({res.runs_per_minute:.1f} runs/min"
+        f"{f', cluster start {res.startup_s:.1f} s' if res.startup_s else ''}); "
+        f"{res.errors} error rows, {res.failed} failed verdicts",
+        highlight=False,
+    )
+    console.print(f"wrote {escape(str(res.store))}/runs.parquet and {escape(str(res.report))}", highlight=False)
+    return 0
+
+
 def cmd_configs(args) -> int:
     from ftqp.experiment import shipped
 
@@ -654,14 +708,16 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="benchmarks (medians and ratios, with the machine)")
     b.add_argument(
         "which",
-        choices=["measures", "step", "compare", "physics"],
+        choices=["measures", "step", "compare", "physics", "campaign"],
         help="measures: one jointwise call vs Pinocchio; step: one control step vs mink.solve_ik; "
-        "compare: run configs under every controller and solver; physics: µs per 1 ms MuJoCo plant step",
+        "compare: run configs under every controller and solver; physics: µs per 1 ms MuJoCo plant step; "
+        "campaign: failure runs per minute, serial vs Dask LocalCluster with 1, 2 and all workers",
     )
     b.add_argument(
         "targets",
         nargs="*",
-        help="robot files or shipped names (measures, step; default: k1207i panda) or run configs (compare)",
+        help="robot files or shipped names (measures, step; default: k1207i panda), run configs (compare) "
+        "or one campaign file (campaign; default: a small fig6 campaign)",
     )
     b.add_argument("--repeat", type=_positive_int, default=7, help="timing repeats (median reported)")
     b.add_argument(
@@ -750,6 +806,30 @@ def build_parser() -> argparse.ArgumentParser:
     fs.add_argument("--out", default=None, help="output folder (default: results/<config stem>-sweep-<joint>)")
     fs.add_argument("--no-progress", action="store_true", help="no progress display")
     fs.set_defaults(func=cmd_failure_sweep)
+
+    cp = sub.add_parser(
+        "campaign", help="failure runs over configs, controllers, joints and times, serial or on Dask, resumable"
+    )
+    cp.add_argument("file", help="campaign file (YAML) or a shipped campaign's name, e.g. fig56")
+    cp.add_argument(
+        "--store", default=None, help="store folder (default: results/campaigns/<name>); rerun into it to resume"
+    )
+    cp.add_argument(
+        "--workers", type=_positive_int, default=None, help="LocalCluster worker processes (default: the CPU count)"
+    )
+    cp.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="connect to this Dask scheduler (tcp://host:port) instead of a LocalCluster "
+        "(default: $DASK_SCHEDULER_ADDRESS when set)",
+    )
+    cp.add_argument("--serial", action="store_true", help="run in this process, no Dask (the same results)")
+    cp.add_argument(
+        "--chunk", type=_positive_int, default=8, help="runs per task (they share one simulated run; default 8)"
+    )
+    cp.add_argument("--no-progress", action="store_true", help="no progress display")
+    cp.set_defaults(func=cmd_campaign)
 
     c = sub.add_parser("configs", help="list the shipped run configs and robots (usable by name)")
     c.set_defaults(func=cmd_configs)
