@@ -1,0 +1,65 @@
+"""The task interface of the whole-body controller (issue 7 §3).
+
+A task at (q, t) writes its Jacobian ``J`` (rows × nv, MuJoCo's qvel coordinates) and commanded
+velocity ``v = v_ff + K e`` into buffers allocated once, and records its error: ``position_error``
+(m) and ``rotation_error`` (rad) for frame-like tasks, ``joint_error`` (rad or m) for joint-space
+ones. It knows nothing of the solver: the controller makes a **hard** task an equality row of the
+QP (J u = v) and a **soft** one a least-squares cost term ``weight · ‖J u − v‖²``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ftqp.errors import InputError
+
+
+class Task:
+    """Base class; subclasses set :attr:`rows` in ``__init__`` and implement :meth:`reset` and
+    :meth:`update` (``wb.kinematics(q)`` has been called: ``wb.data`` holds the frames)."""
+
+    type = "?"
+    #: contacts are never scaled when hard rows conflict (issue 7 §4)
+    is_contact = False
+    #: "frame" (position m / rotation rad errors) or "joint" (joint-space error)
+    error_kind = "frame"
+
+    def __init__(self, name: str, *, hard: bool = False, weight: float | None = None, gain: float | None = None):
+        if hard and weight is not None:
+            raise InputError(f"task '{name}': give either hard: true or a weight, not both")
+        if not hard:
+            if weight is None or not (np.isfinite(weight) and weight > 0):
+                raise InputError(f"task '{name}': a soft task needs a weight > 0 (or hard: true), got {weight}")
+        if gain is not None and not (np.isfinite(gain) and gain >= 0):
+            raise InputError(f"task '{name}': feedback gain must be a finite number >= 0, got {gain}")
+        self.name = name
+        self.hard = bool(hard)
+        self.weight = None if hard else float(weight)
+        self.gain = gain  #: feedback gain K (1/s); None: the controller's feedback_gain
+        self.position_error = 0.0
+        self.rotation_error = 0.0
+        self.joint_error = 0.0
+
+    def allocate(self, nv: int) -> None:
+        self.J = np.zeros((self.rows, nv))
+        self.v = np.zeros(self.rows)
+
+    def bind(self, wb, default_gain: float) -> None:
+        """Attach to a model (resolve names, allocate buffers)."""
+        self.wb = wb
+        self.K = float(default_gain if self.gain is None else self.gain)
+        self.allocate(wb.nv)
+
+    def reset(self, q0: np.ndarray) -> None:
+        """Targets that default to the initial state (kinematics at q0 are current)."""
+
+    def update(self, q: np.ndarray, t: float) -> None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def errors(self) -> dict:
+        if self.error_kind == "joint":
+            return {"joint_error": self.joint_error}
+        return {"position_error": self.position_error, "rotation_error": self.rotation_error}
+
+
+__all__ = ["Task"]

@@ -1,0 +1,90 @@
+"""``frame``: a site or body follows a path or holds a target on tracked axes (world frame).
+
+Axes as :class:`ftqp.model.kinematics.FrameTask` (``x, y, z, rx, ry, rz``, ``position``,
+``pose``); the error is x_d − x, rotation part the rotation vector of R_d Rᵀ
+(:func:`ftqp.model.kinematics.rotation_error`), the Jacobian MuJoCo's ``mj_jacSite`` /
+``mj_jacBody`` rows, v = ẋ_d + K e (the arm step's row, ``math.md`` §5).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ftqp.control.tasks.base import Task
+from ftqp.errors import InputError
+from ftqp.model.kinematics import parse_axes, rotation_error
+
+
+class FramePoint:
+    """Pose views and the 6 × nv Jacobian of one site or body."""
+
+    def __init__(self, wb, frame: str):
+        self.frame = frame
+        self.obj, self.id = wb.frame(frame)
+        site = self.obj == mujoco.mjtObj.mjOBJ_SITE
+        d = wb.data
+        self.pos = d.site_xpos[self.id] if site else d.xpos[self.id]
+        self.mat = d.site_xmat[self.id] if site else d.xmat[self.id]
+        self._jacfn = mujoco.mj_jacSite if site else mujoco.mj_jacBody
+        self.jac = np.zeros((6, wb.nv))
+        self._m, self._d = wb.model, d
+
+    def R(self) -> np.ndarray:
+        return self.mat.reshape(3, 3)
+
+    def jacobian(self) -> np.ndarray:
+        self._jacfn(self._m, self._d, self.jac[:3], self.jac[3:], self.id)
+        return self.jac
+
+
+class FrameTask(Task):
+    type = "frame"
+
+    def __init__(self, name, frame: str, track="position", path=None, target=None, **kw):
+        super().__init__(name, **kw)
+        self.frame = frame
+        self.axes = parse_axes(track)
+        self.has_rot = bool(np.any(self.axes >= 3))
+        self.rows = len(self.axes)
+        self.path = path  #: an object with sample(t) -> (pos, vel, rot, omega), or None
+        self.target = target  #: (pos, rot or None) or None: the pose at the start
+        self._e = np.zeros(6)
+        self._ff = np.zeros(6)
+
+    def bind(self, wb, default_gain):
+        super().bind(wb, default_gain)
+        self.point = FramePoint(wb, self.frame)
+
+    def reset(self, q0):
+        if self.path is None and self.target is None:
+            self.target = (self.point.pos.copy(), self.point.R().copy())
+        elif self.target is not None and self.target[1] is None and self.has_rot:
+            raise InputError(f"task '{self.name}' tracks rotation axes but its target gives no rotation")
+
+    def reference(self, t):
+        if self.path is not None:
+            pos, vel, rot, omega = self.path.sample(t)
+            if rot is None and self.has_rot:
+                raise InputError(f"task '{self.name}' tracks rotation axes but its path gives no rotation at t = {t}")
+            self._ff[:3] = vel
+            self._ff[3:] = 0.0 if omega is None else omega
+            return pos, rot
+        return self.target
+
+    def update(self, q, t):
+        pos_d, rot_d = self.reference(t)
+        p = self.point
+        e = self._e
+        e[:3] = pos_d - p.pos
+        e[3:] = rotation_error(rot_d, p.R()) if self.has_rot else 0.0
+        jac = p.jacobian()
+        ax = self.axes
+        self.J[:] = jac[ax]
+        self.v[:] = self._ff[ax] + self.K * e[ax]
+        pa, ra = ax[ax < 3], ax[ax >= 3]
+        self.position_error = float(np.linalg.norm(e[pa])) if pa.size else 0.0
+        self.rotation_error = float(np.linalg.norm(e[ra])) if ra.size else 0.0
+
+
+__all__ = ["FramePoint", "FrameTask"]

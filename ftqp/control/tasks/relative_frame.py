@@ -1,0 +1,79 @@
+"""``relative_frame``: the pose of frame A relative to frame B (bimanual: one hand in the other's frame).
+
+p = R_Bᵀ (p_A − p_B), R = R_Bᵀ R_A. With d = p_A − p_B and world Jacobians J_A, J_B:
+
+    ṗ = R_Bᵀ (J_pA − J_pB + [d]× J_rB) q̇        (since −ω_B × d = [d]× ω_B)
+    ω_rel (in B) = R_Bᵀ (J_rA − J_rB) q̇
+
+the rotation error is the rotation vector of R_d Rᵀ, in B's frame. Axes (``x … rz``) are B's.
+Target: a fixed relative pose (default: the one at the start).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ftqp.control.tasks.base import Task
+from ftqp.control.tasks.frame import FramePoint
+from ftqp.model.kinematics import parse_axes, rotation_error
+
+
+def _skew(d: np.ndarray, out: np.ndarray) -> np.ndarray:
+    out[:] = 0.0
+    out[0, 1], out[0, 2], out[1, 2] = -d[2], d[1], -d[0]
+    out[1, 0], out[2, 0], out[2, 1] = d[2], -d[1], d[0]
+    return out
+
+
+class RelativeFrameTask(Task):
+    type = "relative_frame"
+
+    def __init__(self, name, frame: str, relative_to: str, track="position", target=None, **kw):
+        super().__init__(name, **kw)
+        self.frame, self.relative_to = frame, relative_to
+        self.axes = parse_axes(track)
+        self.has_rot = bool(np.any(self.axes >= 3))
+        self.rows = len(self.axes)
+        self.target = target
+        self._j6 = None
+        self._e = np.zeros(6)
+        self._S = np.zeros((3, 3))
+
+    def bind(self, wb, default_gain):
+        super().bind(wb, default_gain)
+        self.a = FramePoint(wb, self.frame)
+        self.b = FramePoint(wb, self.relative_to)
+        self._j6 = np.zeros((6, wb.nv))
+
+    def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        RB = self.b.R()
+        return RB.T @ (self.a.pos - self.b.pos), RB.T @ self.a.R()
+
+    def reset(self, q0):
+        if self.target is None:
+            self.target = self.pose()
+        elif self.target[1] is None:
+            self.target = (np.asarray(self.target[0], dtype=float), self.pose()[1])
+
+    def update(self, q, t):
+        ja, jb = self.a.jacobian(), self.b.jacobian()
+        RB = self.b.R()
+        d = self.a.pos - self.b.pos
+        S = _skew(d, self._S)
+        j6 = self._j6
+        j6[:3] = RB.T @ (ja[:3] - jb[:3] + S @ jb[3:])
+        j6[3:] = RB.T @ (ja[3:] - jb[3:])
+        p, R = self.pose()
+        pd, Rd = self.target
+        e = self._e
+        e[:3] = pd - p
+        e[3:] = rotation_error(Rd, R) if self.has_rot else 0.0
+        ax = self.axes
+        self.J[:] = j6[ax]
+        self.v[:] = self.K * e[ax]
+        pa, ra = ax[ax < 3], ax[ax >= 3]
+        self.position_error = float(np.linalg.norm(e[pa])) if pa.size else 0.0
+        self.rotation_error = float(np.linalg.norm(e[ra])) if ra.size else 0.0
+
+
+__all__ = ["RelativeFrameTask"]

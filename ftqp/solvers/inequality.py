@@ -1,0 +1,134 @@
+"""QP backends with inequality rows, for the whole-body step (:class:`ftqp.control.qp.WholeBodyQP`).
+
+minimise ½xᵀHx + cᵀx  s.t.  A x = b,  G x ≤ h,  lb ≤ x ≤ ub.  Every backend returns x or ``None``
+(infeasible, or not converged); a solver that fails outright raises
+:class:`ftqp.solvers.backends.SolverFailed`.
+
+* ``daqp`` — called directly on kept buffers: the bounds as DAQP's simple bounds, ``[A; G]`` as
+  general rows (equalities by ``sense``, inequalities with an open lower side);
+* ``quadprog`` — ``solve_qp`` with ``C = [Aᵀ, −Gᵀ, I, −I]`` (``meq = m``; infinite bounds left out);
+* ``proxqp``, ``osqp``, ``piqp``, ``clarabel`` and any other qpsolvers backend — through
+  ``qpsolvers.solve_problem`` (a new problem each call: for comparison, not speed; the arm
+  backends of :mod:`ftqp.solvers.backends` keep their solver objects).
+
+``tests/test_wholebody_solvers.py`` checks each installed backend against daqp.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ftqp.control.qp import WholeBodyQP
+from ftqp.solvers.backends import SolverFailed, SolverNotFound, available_solvers
+
+#: DAQP's "no bound" (its own default infinity)
+_DAQP_INF = 1e30
+
+
+class InequalityBackend:
+    name = "?"
+    tol = 1e-9
+
+    def solve(self, qp: WholeBodyQP) -> np.ndarray | None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+class DaqpInequality(InequalityBackend):
+    name = "daqp"
+
+    def __init__(self):
+        import daqp
+
+        self._solve = daqp.solve
+        self._shape = None
+
+    def _buffers(self, n: int, m: int, p: int) -> None:
+        self._shape = (n, m, p)
+        self.M = np.zeros((m + p, n))
+        self.bu = np.zeros(n + m + p)
+        self.bl = np.zeros(n + m + p)
+        self.sense = np.zeros(n + m + p, dtype=np.int32)
+        self.sense[n : n + m] = 5  # equality rows
+        self.bl[n + m :] = -_DAQP_INF
+
+    def solve(self, qp: WholeBodyQP) -> np.ndarray | None:
+        n, m, p = qp.n, qp.m, qp.p
+        if self._shape != (n, m, p):
+            self._buffers(n, m, p)
+        M, bu, bl = self.M, self.bu, self.bl
+        M[:m] = qp.A
+        M[m:] = qp.G
+        np.clip(qp.ub, -_DAQP_INF, _DAQP_INF, out=bu[:n])
+        np.clip(qp.lb, -_DAQP_INF, _DAQP_INF, out=bl[:n])
+        bu[n : n + m] = qp.b
+        bl[n : n + m] = qp.b
+        bu[n + m :] = qp.h
+        x, _, flag, _ = self._solve(qp.H, qp.c, M, bu, bl, self.sense, primal_tol=1e-9)
+        if flag < 1:
+            return None
+        return np.array(x, dtype=float)
+
+
+class QuadprogInequality(InequalityBackend):
+    name = "quadprog"
+
+    def __init__(self):
+        import quadprog
+
+        self._solve = quadprog.solve_qp
+
+    def solve(self, qp: WholeBodyQP) -> np.ndarray | None:
+        n = qp.n
+        eye = np.eye(n)
+        C = np.hstack([qp.A.T, -qp.G.T, eye, -eye])
+        d = np.concatenate([qp.b, -qp.h, qp.lb, -qp.ub])
+        keep = np.isfinite(d)
+        try:
+            return self._solve(qp.H, -qp.c, C[:, keep], d[keep], qp.m)[0]
+        except ValueError as exc:
+            if "no solution" in str(exc):
+                return None
+            raise SolverFailed(f"quadprog raised ValueError: {exc}") from exc
+
+
+class QpsolversInequality(InequalityBackend):
+    tol = 1e-7
+
+    def __init__(self, name: str):
+        import qpsolvers
+
+        self.name = name
+        self._qpsolvers = qpsolvers
+
+    def solve(self, qp: WholeBodyQP) -> np.ndarray | None:
+        qs = self._qpsolvers
+        G, h = (qp.G, qp.h) if qp.p else (None, None)
+        A, b = (qp.A, qp.b) if qp.m else (None, None)
+        lb = np.where(np.isfinite(qp.lb), qp.lb, -1e20)
+        ub = np.where(np.isfinite(qp.ub), qp.ub, 1e20)
+        problem = qs.Problem(qp.H, qp.c, G, h, A, b, lb, ub)
+        opts = {"proxqp": {"eps_abs": 1e-10}, "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True}}
+        try:
+            sol = qs.solve_problem(problem, solver=self.name, **opts.get(self.name, {}))
+        except Exception as exc:  # qpsolvers backends raise their own types
+            raise SolverFailed(f"{self.name} raised {type(exc).__name__}: {exc}") from exc
+        if not sol.found or sol.x is None or not math.isfinite(float(np.sum(sol.x))):
+            return None
+        return np.array(sol.x, dtype=float)
+
+
+def make_inequality_backend(name: str) -> InequalityBackend:
+    """A backend for :class:`WholeBodyQP` by solver name; :class:`SolverNotFound` if not installed."""
+    installed = available_solvers()
+    if name not in installed:
+        raise SolverNotFound(f"QP solver '{name}' is not installed; installed: {', '.join(installed) or 'none'}")
+    if name == "daqp":
+        return DaqpInequality()
+    if name == "quadprog":
+        return QuadprogInequality()
+    return QpsolversInequality(name)
+
+
+__all__ = ["DaqpInequality", "InequalityBackend", "QpsolversInequality", "QuadprogInequality", "make_inequality_backend"]
