@@ -453,6 +453,15 @@ def cmd_run(args) -> int:
     )
     table.add_column("quantity")
     table.add_column("value", justify="right")
+    if "tasks" in summary:  # a whole-body (tasks:) run
+        from ftqp.experiment.wholebody_run import table_rows
+
+        for r in table_rows(summary):
+            table.add_row(*r)
+        _print_table(table)
+        console.print(f"wrote {escape(str(out))}/: " + ", ".join(Path(f).name for f in summary["files"].values()))
+        print_verdict(summary)
+        return 1 if summary.get("verdict") == "failed" else 0
     rows = [
         ("worst normalised criterion", _percent(summary, "worst_normalized_criterion")),
         ("mean normalised criterion", _percent(summary, "mean_normalized_criterion")),

@@ -118,7 +118,7 @@ class WholeBodyController:
         if len(set(names)) != len(names):
             raise InputError(f"task names must be unique: {names}")
         for t in self.tasks:
-            t.bind(wb, p.feedback_gain)
+            t.bind(wb, p.feedback_gain, p.dt)
         hard = [t for t in self.tasks if t.hard]
         self.contacts = [t for t in hard if t.is_contact]
         self.others = [t for t in hard if not t.is_contact]

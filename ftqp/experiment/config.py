@@ -46,6 +46,7 @@ from pydantic import Discriminator, Field, PrivateAttr, Tag, ValidationError, fi
 
 from ftqp.errors import ConfigError, FtqpError, InputError, InvalidFrame
 from ftqp.experiment.shipped import resolve_config
+from ftqp.experiment.wholebody_config import BaseVelocitySpec, LimitItem, TaskItem
 from ftqp.measures.jointwise import jointwise_batch
 from ftqp.model.kinematics import FrameTask
 from ftqp.model.robot import FloatingBase, Robot, load_robot
@@ -72,6 +73,8 @@ class MeasureSpec(Strict):
     kind: Literal["torque", "acceleration", "swing"]
     weights: Any = "normalized"
     scale: float = Field(default=1.0, ge=0.0)
+    #: hinge/slide joints measured (a ``tasks:`` config; default: all of them)
+    joints: list[str] | None = None
 
     _scale = finite_validator("scale", message="scale must be a finite number >= 0")
 
@@ -81,6 +84,8 @@ class InitialSpec(Strict):
 
     q: list[float] | None = None
     search: Literal["best", "worst"] | None = None
+    #: a keyframe of the MJCF model (``tasks:`` configs): ``initial: {keyframe: stand}``
+    keyframe: str | None = None
     #: seeded IK starts at the start pose; with one degree of redundancy the self-motion is then
     #: traced through every distinct solution (each branch once), else the solutions are used
     samples: int = Field(default=50, ge=1)
@@ -91,8 +96,8 @@ class InitialSpec(Strict):
 
     @model_validator(mode="after")
     def _one(self) -> InitialSpec:
-        if (self.q is None) == (self.search is None):
-            raise ValueError("give exactly one of `q: [...]` or `search: best | worst`")
+        if sum(x is not None for x in (self.q, self.search, self.keyframe)) != 1:
+            raise ValueError("give exactly one of `q: [...]`, `search: best | worst` or `keyframe: NAME`")
         if self.q is not None and not all(math.isfinite(v) for v in self.q):
             raise ValueError("q must be finite numbers")
         return self
@@ -111,6 +116,8 @@ class ControllerSpec(Strict):
     )
     feedback_gain: float = Field(default=10.0, ge=0.0, description="1/s")
     objective: Literal["minimize", "maximize"] = "minimize"
+    #: ``tasks:`` configs with a floating base: {linear: m/s, angular: rad/s}, base frame
+    base_velocity_limit: BaseVelocitySpec | None = None
 
     @field_validator("rate_cap")
     @classmethod
@@ -176,7 +183,10 @@ class RunConfig(Strict):
         Annotated[str, Tag("str")] | Annotated[RobotSpec, Tag("RobotSpec")],
         Discriminator(lambda v: "str" if isinstance(v, str) else "RobotSpec"),
     ]
-    task: str | dict[str, Any]
+    task: str | dict[str, Any] | None = None
+    #: the whole-body form (issue 7): several hard and soft tasks (ftqp.experiment.wholebody_config)
+    tasks: list[TaskItem] | None = None
+    limits: list[LimitItem] = Field(default_factory=list)
     dt: float = Field(default=0.01, gt=0.0, description="s")
     horizon: float | None = Field(default=None, gt=0.0, description="s; default: the path duration")
     initial: InitialSpec = Field(default_factory=lambda: InitialSpec(search="best"))
@@ -203,6 +213,26 @@ class RunConfig(Strict):
         if not isinstance(v, (str, dict, RobotSpec)):
             raise ValueError(f"robot must be a file path or a mapping {{path, compiler, base}}, got {v!r}")
         return v
+
+    @model_validator(mode="after")
+    def _task_or_tasks(self) -> RunConfig:
+        if (self.task is None) == (self.tasks is None):
+            raise ValueError("give exactly one of `task:` (one hard frame task) or `tasks:` (a list)")
+        if self.tasks is not None:
+            if not self.tasks:
+                raise ValueError("tasks: needs at least one task")
+            names = [t.name for t in self.tasks]
+            dup = sorted({n for n in names if names.count(n) > 1})
+            if dup:
+                raise ValueError(f"task names must be unique; repeated: {', '.join(dup)}")
+        else:
+            if self.limits:
+                raise ValueError("limits: applies to tasks: configs")
+            if self.initial.keyframe is not None:
+                raise ValueError("initial: {keyframe} applies to tasks: configs")
+            if any(m.joints is not None for m in self.terms) or self.controller.base_velocity_limit is not None:
+                raise ValueError("measure joints and base_velocity_limit apply to tasks: configs")
+        return self
 
     @property
     def source(self) -> Path | None:
@@ -261,7 +291,9 @@ def parse_config(raw: Any, file: Path | str | None = None, base: Path | None = N
         cfg.robot = str(robot)
     else:
         cfg.robot.path = str(robot)
-    if isinstance(cfg.task, str):
+    if cfg.task is None:
+        pass  # a tasks: config: its items are validated by the schema, built by build_wholebody
+    elif isinstance(cfg.task, str):
         tfile = (base / cfg.task).resolve()
         if not tfile.exists():
             raise ConfigError(
@@ -554,6 +586,10 @@ def build(config: RunConfig | str | Path) -> Setup:
     from ftqp.control.controllers import ControllerParams, make_controller
 
     cfg = config if isinstance(config, RunConfig) else load_config(config)
+    if cfg.tasks is not None:
+        from ftqp.experiment.wholebody_config import build_wholebody
+
+        return build_wholebody(cfg)
     robot = load_config_robot(cfg)
     ts = cfg.task_spec
     try:

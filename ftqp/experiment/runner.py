@@ -334,6 +334,10 @@ def run(
     cfg = load_config(config_path)
     config_path = cfg.source or config_path  # a shipped config's name ("fig5") -> its file
     out_dir = Path(out) if out is not None else default_out(config_path)
+    if cfg.tasks is not None:  # the whole-body form (nq != nv): its own loop and records
+        from ftqp.experiment.wholebody_run import run_wholebody
+
+        return run_wholebody(cfg, config_path, out_dir, horizon, progress)
     # locked, checked and staged before anything is computed; moved into place at the end (ftqp.experiment.outdir)
     with run_folder(out_dir) as stage:
         setup = build(cfg)

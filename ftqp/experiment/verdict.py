@@ -38,7 +38,9 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
     ``start_check`` ({sigma_min, singular_threshold}); ``max_limit_violation``;
     ``infeasible_steps``, ``min_task_velocity_scale``, ``solver_failures``;
     ``rate_cap_source`` ("config" | "model" | "none" | "unknown"), ``uncapped_joints``;
-    ``velocity_limit_exceeded`` ({joint, rate, limit, t} or None).
+    ``velocity_limit_exceeded`` ({joint, rate, limit, t} or None); ``stuck_steps``,
+    ``first_stuck_t`` and ``tasks`` ({name: {hard, max_position_error, max_rotation_error}}: every
+    hard task against the tolerance) of a whole-body run.
     """
     failed: list[str] = []
     degraded: list[str] = []
@@ -57,6 +59,22 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
         re = s.get("max_rotation_error")
         if re is not None and re > tol:
             failed.append(f"rotation error {_g(re)} rad exceeded the tolerance {_g(tol)} rad{at}")
+
+    stuck = s.get("stuck_steps") or 0
+    if stuck > 0:
+        at = s.get("first_stuck_t")
+        failed.append(
+            f"{stuck} step(s) stuck: the contacts and limits admitted no motion even with the other hard tasks "
+            f"stopped (s = 0)" + (f", first at t = {_g(at)} s" if at is not None else "")
+        )
+
+    for name, task in (s.get("tasks") or {}).items():  # every hard task of a tasks: run
+        if tol is None or not task.get("hard"):
+            continue
+        for key, unit in (("max_position_error", "m"), ("max_rotation_error", "rad")):
+            e = task.get(key)
+            if e is not None and e > tol:
+                failed.append(f"task '{name}': {key[4:].replace('_', ' ')} {_g(e)} {unit} exceeded the tolerance")
 
     sc = s.get("start_check") or {}
     smin, thr = sc.get("sigma_min"), sc.get("singular_threshold")

@@ -44,8 +44,8 @@ class Task:
         self.J = np.zeros((self.rows, nv))
         self.v = np.zeros(self.rows)
 
-    def bind(self, wb, default_gain: float) -> None:
-        """Attach to a model (resolve names, allocate buffers)."""
+    def bind(self, wb, default_gain: float, dt: float | None = None) -> None:
+        """Attach to a model (resolve names, allocate buffers); `dt` is the control period."""
         self.wb = wb
         self.K = float(default_gain if self.gain is None else self.gain)
         self.allocate(wb.nv)

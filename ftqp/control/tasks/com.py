@@ -33,8 +33,8 @@ class ComTask(Task):
             raise InputError(f"task '{name}': target needs {self.rows} numbers (axes {list(axes)})")
         self.body_name = body
 
-    def bind(self, wb, default_gain):
-        super().bind(wb, default_gain)
+    def bind(self, wb, default_gain, dt=None):
+        super().bind(wb, default_gain, dt)
         if self.body_name is None:
             self.body = 0
         else:

@@ -52,8 +52,8 @@ class FrameTask(Task):
         self._e = np.zeros(6)
         self._ff = np.zeros(6)
 
-    def bind(self, wb, default_gain):
-        super().bind(wb, default_gain)
+    def bind(self, wb, default_gain, dt=None):
+        super().bind(wb, default_gain, dt)
         self.point = FramePoint(wb, self.frame)
 
     def reset(self, q0):

@@ -23,8 +23,8 @@ class JointTask(Task):
         if self.targets is not None and self.targets.shape != (self.rows,):
             raise InputError(f"task '{name}': targets needs {self.rows} numbers (one per joint)")
 
-    def bind(self, wb, default_gain):
-        super().bind(wb, default_gain)
+    def bind(self, wb, default_gain, dt=None):
+        super().bind(wb, default_gain, dt)
         idx = [wb.joint_index(j) for j in self.joint_list]
         self.qadr = wb.joint_qpos[idx]
         self.dadr = wb.joint_dof[idx]

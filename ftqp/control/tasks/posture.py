@@ -19,11 +19,11 @@ class PostureTask(Task):
         super().__init__(name, **kw)
         self.target = None if target is None else np.asarray(target, dtype=float)
 
-    def bind(self, wb, default_gain):
+    def bind(self, wb, default_gain, dt=None):
         fd = wb.free_dof
         self.dofs = np.array([k for k in range(wb.nv) if not (fd >= 0 and fd <= k < fd + 6)], dtype=np.int64)
         self.rows = len(self.dofs)
-        super().bind(wb, default_gain)
+        super().bind(wb, default_gain, dt)
         self.J[np.arange(self.rows), self.dofs] = 1.0
         if self.target is not None and self.target.shape != (wb.nq,):
             raise InputError(f"task '{self.name}': target needs nq = {wb.nq} numbers, got {self.target.size}")

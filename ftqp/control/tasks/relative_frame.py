@@ -39,8 +39,8 @@ class RelativeFrameTask(Task):
         self._e = np.zeros(6)
         self._S = np.zeros((3, 3))
 
-    def bind(self, wb, default_gain):
-        super().bind(wb, default_gain)
+    def bind(self, wb, default_gain, dt=None):
+        super().bind(wb, default_gain, dt)
         self.a = FramePoint(wb, self.frame)
         self.b = FramePoint(wb, self.relative_to)
         self._j6 = np.zeros((6, wb.nv))

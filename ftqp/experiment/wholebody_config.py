@@ -1,0 +1,402 @@
+"""The ``tasks:`` / ``limits:`` schema of a whole-body run config, and building its controller.
+
+.. code-block:: yaml
+
+    robot: robots/humanoid.xml
+    initial: {keyframe: stand}            # or {q: [...]} (nq numbers)
+    tasks:
+      - {type: contact, name: left_foot, frame: left_foot}              # always hard, 6D (pose) or position
+      - {type: frame, name: reach, frame: right_hand, hard: true, track: position,
+         path: {type: line, start: [...], end: [...], duration: 4}}     # or target: {pos: [...], rot: ...}
+      - {type: posture, name: posture, weight: 0.01}                    # soft: weight · ‖J u − v‖²
+    limits:
+      - {type: com_support, sites: [left_foot_c0, ...], margin: 0.02}
+    measure: {kind: torque, weights: identity, joints: [right_shoulder_pitch_joint, ...]}
+    controller: {type: qp, solver: daqp, base_velocity_limit: {linear: 1.0, angular: 2.0}}
+
+Task items: ``type`` (``frame``, ``relative_frame``, ``com``, ``posture``, ``joint``, ``contact``),
+``name`` (unique), ``hard: true`` or ``weight`` (> 0), ``feedback_gain`` (1/s, default the
+controller's; contacts 1/dt) and the type's own fields (the classes below). A wrong item is a
+:class:`~ftqp.errors.ConfigError` naming ``tasks.<i>.<field>`` and what is allowed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Annotated, Any, Literal
+
+import mujoco
+import numpy as np
+from pydantic import Discriminator, Field, Tag, field_validator, model_validator
+
+from ftqp.schema import Strict
+from ftqp.trajectory.paths import PathSpec, Pose
+
+TASK_TYPE_NAMES = ("frame", "relative_frame", "com", "posture", "joint", "contact")
+
+
+class _TaskItem(Strict):
+    name: str
+    hard: bool | None = None
+    weight: float | None = Field(default=None, gt=0.0)
+    feedback_gain: float | None = Field(default=None, ge=0.0, description="1/s")
+
+    @model_validator(mode="after")
+    def _hard_or_weight(self):
+        if self.hard and self.weight is not None:
+            raise ValueError("give either hard: true or a weight, not both")
+        if not self.hard and self.weight is None:
+            raise ValueError("a task needs hard: true or a weight > 0 (a soft task)")
+        if self.weight is not None and not math.isfinite(self.weight):
+            raise ValueError("weight must be a finite number > 0")
+        return self
+
+
+class FrameItem(_TaskItem):
+    type: Literal["frame"]
+    frame: str
+    track: str | list[str] = "position"
+    path: PathSpec | None = None
+    target: Pose | None = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        if self.path is not None and self.target is not None:
+            raise ValueError("give a path or a target, not both (neither: hold the start pose)")
+        return self
+
+
+class RelativeFrameItem(_TaskItem):
+    type: Literal["relative_frame"]
+    frame: str
+    relative_to: str
+    track: str | list[str] = "position"
+    target: Pose | None = None
+
+
+class ComItem(_TaskItem):
+    type: Literal["com"]
+    axes: list[Literal["x", "y", "z"]] = Field(default_factory=lambda: ["x", "y"])
+    target: list[float] | None = None
+    body: str | None = None
+
+
+class PostureItem(_TaskItem):
+    type: Literal["posture"]
+    target: list[float] | None = None
+    keyframe: str | None = None
+
+
+class JointItem(_TaskItem):
+    type: Literal["joint"]
+    joints: list[str] = Field(min_length=1)
+    targets: list[float] | None = None
+
+
+class ContactItem(_TaskItem):
+    type: Literal["contact"]
+    frame: str
+    track: Literal["pose", "position"] = "pose"
+    hard: bool | None = True
+
+    @model_validator(mode="before")
+    @classmethod
+    def _always_hard(cls, v: Any) -> Any:
+        if isinstance(v, dict):
+            if v.get("hard") is False or v.get("weight") is not None:
+                raise ValueError("a contact is always hard: leave out hard: false and weight")
+        return v
+
+
+class UnknownTaskItem(Strict):
+    type: Any = None
+
+    @field_validator("type")
+    @classmethod
+    def _bad(cls, v):
+        raise ValueError(f"unknown task type {v!r}; allowed: {', '.join(TASK_TYPE_NAMES)}")
+
+
+_ITEMS = {
+    "frame": FrameItem,
+    "relative_frame": RelativeFrameItem,
+    "com": ComItem,
+    "posture": PostureItem,
+    "joint": JointItem,
+    "contact": ContactItem,
+}
+
+
+def _task_tag(v: Any) -> str:
+    t = v.get("type") if isinstance(v, dict) else getattr(v, "type", None)
+    return _ITEMS[t].__name__ if t in _ITEMS else "UnknownTaskItem"
+
+
+TaskItem = Annotated[
+    Annotated[FrameItem, Tag("FrameItem")]
+    | Annotated[RelativeFrameItem, Tag("RelativeFrameItem")]
+    | Annotated[ComItem, Tag("ComItem")]
+    | Annotated[PostureItem, Tag("PostureItem")]
+    | Annotated[JointItem, Tag("JointItem")]
+    | Annotated[ContactItem, Tag("ContactItem")]
+    | Annotated[UnknownTaskItem, Tag("UnknownTaskItem")],
+    Discriminator(_task_tag),
+]
+
+
+class ComSupportItem(Strict):
+    type: Literal["com_support"]
+    sites: list[str] | None = None
+    points: list[list[float]] | None = None
+    margin: float = Field(default=0.0, ge=0.0, description="m")
+    body: str | None = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        if (self.sites is None) == (self.points is None):
+            raise ValueError("give exactly one of sites (site names) or points ([[x, y], ...])")
+        return self
+
+
+LimitItem = Annotated[ComSupportItem, Field(discriminator="type")]
+
+
+class BaseVelocitySpec(Strict):
+    """``base_velocity_limit: {linear: m/s, angular: rad/s}`` in the base frame (a box on u)."""
+
+    linear: float = Field(gt=0.0)
+    angular: float = Field(gt=0.0)
+
+
+# -- building ---------------------------------------------------------------------------------
+
+
+@dataclass(eq=False)
+class WholeBodySetup:
+    """Everything a ``tasks:`` run needs (the whole-body counterpart of ``config.Setup``)."""
+
+    config: Any
+    robot: Any  #: ftqp.Robot or mujoco.MjModel
+    controller: Any  #: ftqp.control.wholebody.WholeBodyController
+    q0: np.ndarray
+    params: Any
+    terms: list
+    initial: dict = field(default_factory=dict)
+    rate_caps: np.ndarray | None = None
+    rate_cap_source: str = "none"
+    horizon: float | None = None
+
+    @property
+    def wb(self):
+        return self.controller.wb
+
+
+def _err(cfg, msg: str, fld: str):
+    from ftqp.errors import ConfigError
+
+    return ConfigError(msg, file=cfg.source, field=fld)
+
+
+def _load_model(cfg):
+    """The config's robot: an :class:`ftqp.Robot` when it loads as one, else (a floating base
+    before Robot accepts free joints) the bare MuJoCo model of an MJCF file."""
+    from ftqp.experiment.config import load_config_robot
+    from ftqp.model.robot import FloatingBase, load_robot
+
+    opts = cfg.robot_options
+    if opts.get("base") != "fixed" and cfg.robot_path.suffix.lower() == ".xml":
+        try:
+            return load_robot(cfg.robot_path, **opts)
+        except FloatingBase:  # Robot without free joints yet: the bare model
+            return mujoco.MjModel.from_xml_path(str(cfg.robot_path))
+        except Exception:
+            pass  # reported with the config's field names below
+    return load_config_robot(cfg)
+
+
+def _weights(cfg, robot, wb, spec, i: int, many: bool):
+    """W of one measure term on its joints (``joints`` None: every hinge/slide joint)."""
+    from ftqp.errors import InputError
+    from ftqp.measures.weights import weights_matrix
+
+    where = f"measure.{i}" if many else "measure"
+    joints = spec.joints if spec.joints is not None else wb.joint_names
+    for j in joints:
+        if j not in wb.joint_names:
+            raise _err(cfg, f"unknown joint '{j}'; hinge/slide joints: {', '.join(wb.joint_names)}", f"{where}.joints")
+    n = len(joints)
+    if spec.joints is None and not isinstance(robot, mujoco.MjModel) and wb.nq == wb.nv == robot.nq:
+        try:  # a fixed arm: exactly the W of a task: config
+            return weights_matrix(robot, spec.weights, spec.kind)
+        except InputError as exc:
+            raise _err(cfg, str(exc), f"{where}.weights") from None
+    w = spec.weights
+    if w == "identity":
+        return np.eye(n)
+    if w == "normalized":
+        return _sampled_normalized(wb, joints, spec.kind)
+    arr = np.asarray(w, dtype=float) if isinstance(w, list) else None
+    if arr is not None and arr.shape == (n,):
+        return np.diag(arr)
+    if arr is not None and arr.shape == (n, n):
+        return arr
+    raise _err(
+        cfg,
+        f"weights on {n} joints: normalized, identity, {n} numbers (a diagonal) or an {n}×{n} matrix",
+        f"{where}.weights",
+    )
+
+
+def _sampled_normalized(wb, joints, kind: str, samples: int = 512, seed: int = 0) -> np.ndarray:
+    """diag(1 / max|k_i|²) with max over a seeded sample of the hinge/slide joints in their ranges
+    (unlimited ones in [−π, π]), the base at the neutral pose: the normalised weights of (46) on a
+    joint subset (a sampled maximum, not the arm's multi-start search)."""
+    from ftqp.measures.general import GeneralModel
+
+    gm = GeneralModel(wb.model, list(joints))
+    out = gm.empty()
+    rng = np.random.default_rng(seed)
+    lo = np.where(np.isfinite(wb.lower), wb.lower, -np.pi)
+    hi = np.where(np.isfinite(wb.upper), wb.upper, np.pi)
+    q = wb.neutral()
+    best = np.zeros(len(joints))
+    for _ in range(samples):
+        q[wb.joint_qpos] = rng.uniform(lo, hi)
+        gm.compute(q, out)
+        best = np.maximum(best, np.abs(out.measure(kind)[0]))
+    best[best <= 0] = 1.0
+    return np.diag(1.0 / best**2)
+
+
+def build_tasks(cfg) -> list:
+    """Task objects of a config's ``tasks:`` list."""
+    from ftqp.control.tasks import make_task
+    from ftqp.errors import InputError
+    from ftqp.model.kinematics import parse_axes
+    from ftqp.trajectory.paths import check_rotation, path_from_spec
+
+    out = []
+    for i, it in enumerate(cfg.tasks):
+        kw: dict[str, Any] = {"name": it.name, "gain": it.feedback_gain}
+        if it.type != "contact":
+            kw["hard"] = bool(it.hard)
+            kw["weight"] = it.weight
+        if it.type in ("frame", "relative_frame"):
+            try:
+                parse_axes(it.track)
+            except Exception as exc:
+                raise _err(cfg, str(exc).split(": ", 1)[-1], f"tasks.{i}.track") from None
+            kw.update(frame=it.frame, track=it.track)
+            if it.target is not None:
+                rot = None if it.target.rot is None else check_rotation(it.target.rot)
+                kw["target"] = (np.asarray(it.target.pos, dtype=float), rot)
+            if it.type == "frame" and it.path is not None:
+                kw["path"] = path_from_spec(it.path)
+            if it.type == "relative_frame":
+                kw["relative_to"] = it.relative_to
+        elif it.type == "contact":
+            kw.update(frame=it.frame, track=it.track)
+        elif it.type == "com":
+            kw.update(axes=list(it.axes), target=it.target, body=it.body)
+        elif it.type == "posture":
+            kw["target"] = it.target
+        elif it.type == "joint":
+            kw.update(joints=it.joints, targets=it.targets)
+        try:
+            out.append(make_task(it.type, **kw))
+        except InputError as exc:
+            raise _err(cfg, str(exc), f"tasks.{i}") from None
+    return out
+
+
+def build_wholebody(cfg) -> WholeBodySetup:
+    """Robot, tasks, limits, measure terms, controller and q(0) of a ``tasks:`` config."""
+    from ftqp.control.limits import ComSupport
+    from ftqp.control.state import WholeBodyModel
+    from ftqp.control.wholebody import WholeBodyController, WholeBodyMeasure, WholeBodyParams
+    from ftqp.errors import ConfigError, FtqpError, InputError
+
+    robot = _load_model(cfg)
+    wb = WholeBodyModel(robot, name=cfg.name)
+    tasks = build_tasks(cfg)
+    many = isinstance(cfg.measure, list)
+    terms = [
+        WholeBodyMeasure(
+            m.kind, _weights(cfg, robot, wb, m, i, many), None if m.joints is None else tuple(m.joints), m.scale
+        )
+        for i, m in enumerate(cfg.terms)
+    ]
+    limits = [ComSupport(sites=li.sites, points=li.points, margin=li.margin, body=li.body) for li in cfg.limits]
+    c = cfg.controller
+    if c.type == "gradient_projection":
+        raise ConfigError(
+            f"gradient_projection needs a single hard task (the task: key); this config has a tasks list of "
+            f"{len(cfg.tasks)}; allowed with tasks: qp, minimum_norm",
+            file=cfg.source,
+            field="controller.type",
+        )
+    if c.rate_cap == "none":
+        cap, src = None, "none"
+    elif c.rate_cap is not None:
+        cap, src = float(c.rate_cap), "config"
+    elif np.any(np.isfinite(wb.velocity_limit)):
+        cap, src = tuple(float(v) for v in wb.velocity_limit), "model"
+    else:
+        cap, src = None, "unknown"
+    bvl = None if c.base_velocity_limit is None else (c.base_velocity_limit.linear, c.base_velocity_limit.angular)
+    params = WholeBodyParams(
+        type=c.type, cost=c.cost, gain=c.gain, solver=c.solver, rate_cap=cap, feedback_gain=c.feedback_gain,
+        objective=c.objective, dt=cfg.dt, damping=cfg.damping, base_velocity_limit=bvl,
+    )  # fmt: skip
+    spec = cfg.initial
+    if spec.keyframe is not None:
+        try:
+            q0 = wb.keyframe(spec.keyframe)
+        except InputError as exc:
+            raise _err(cfg, str(exc), "initial.keyframe") from None
+        how = {"method": "keyframe", "keyframe": spec.keyframe}
+    elif spec.q is not None:
+        q0 = np.asarray(spec.q, dtype=float)
+        if q0.shape != (wb.nq,):
+            raise _err(cfg, f"q must have nq = {wb.nq} entries ({', '.join(wb.qpos_names)})", "initial.q")
+        how = {"method": "given"}
+    else:
+        raise _err(cfg, "a tasks: config starts from initial: {keyframe: NAME} or {q: [...]}", "initial")
+    bad = [
+        f"{n} = {q0[a]:.6g} not in [{lo:.6g}, {hi:.6g}]"
+        for n, a, lo, hi in zip(wb.joint_names, wb.joint_qpos, wb.lower, wb.upper, strict=True)
+        if not (lo - 1e-9 <= q0[a] <= hi + 1e-9)
+    ]
+    if bad:
+        raise _err(cfg, f"the start is outside the joint limits: {'; '.join(bad)}", "initial")
+    for i, it in enumerate(cfg.tasks):
+        if it.type == "posture" and it.keyframe is not None:
+            try:
+                tasks[i].target = wb.keyframe(it.keyframe)
+            except InputError as exc:
+                raise _err(cfg, str(exc), f"tasks.{i}.keyframe") from None
+    try:
+        ctrl = WholeBodyController(wb, tasks, terms, params, limits)
+        ctrl.reset(q0)
+    except (InputError, ConfigError) as exc:
+        raise _err(cfg, str(exc), getattr(exc, "field", None) or "tasks") from None
+    except FtqpError as exc:
+        raise _err(cfg, str(exc), "controller") from None
+    durations = [t.path.duration for t in tasks if getattr(t, "path", None) is not None]
+    caps = None if cap is None else np.array(ctrl.caps)
+    return WholeBodySetup(
+        cfg, robot, ctrl, q0, params, terms, how, caps, src, max(durations) if durations else None
+    )
+
+
+__all__ = [
+    "TASK_TYPE_NAMES",
+    "BaseVelocitySpec",
+    "ComSupportItem",
+    "LimitItem",
+    "TaskItem",
+    "WholeBodySetup",
+    "build_tasks",
+    "build_wholebody",
+]
