@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ftqp.control.limits import BaseVelocityLimit, ComSupport, JointPositionLimit, RateCap
+from ftqp.control.limits import BaseVelocityLimit, JointPositionLimit, RateCap
 from ftqp.control.qp import WholeBodyQP
 from ftqp.control.state import WholeBodyModel
 from ftqp.control.tasks.base import Task

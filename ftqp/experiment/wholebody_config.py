@@ -385,9 +385,7 @@ def build_wholebody(cfg) -> WholeBodySetup:
         raise _err(cfg, str(exc), "controller") from None
     durations = [t.path.duration for t in tasks if getattr(t, "path", None) is not None]
     caps = None if cap is None else np.array(ctrl.caps)
-    return WholeBodySetup(
-        cfg, robot, ctrl, q0, params, terms, how, caps, src, max(durations) if durations else None
-    )
+    return WholeBodySetup(cfg, robot, ctrl, q0, params, terms, how, caps, src, max(durations) if durations else None)
 
 
 __all__ = [

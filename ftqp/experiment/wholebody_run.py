@@ -83,9 +83,11 @@ def columns(setup) -> list[str]:
     cols = ["t"] + [f"q_{n}" for n in wb.qpos_names] + [f"qd_{n}" for n in wb.dof_names]
     cols += ["f", "s", "stuck", "step_us"]
     for t in ctrl.tasks:
-        cols += [f"{t.name}_position_error", f"{t.name}_rotation_error"] if t.error_kind == "frame" else [
-            f"{t.name}_joint_error"
-        ]
+        cols += (
+            [f"{t.name}_position_error", f"{t.name}_rotation_error"]
+            if t.error_kind == "frame"
+            else [f"{t.name}_joint_error"]
+        )
     cols += [f"com_margin_{i}" for i in range(len(ctrl.limits))]
     return cols
 
@@ -136,7 +138,12 @@ def summarize(setup, rec: WBRecords, completed: bool, reason: str | None, config
         ratio = np.where(np.isfinite(vl), rates / np.where(np.isfinite(vl), vl, 1.0), 0.0)
         k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
         if ratio[k, j] > 1.0 + 1e-6:
-            exceeded = {"joint": wb.joint_names[j], "rate": float(rates[k, j]), "limit": float(vl[j]), "t": float(rec.t[k])}
+            exceeded = {
+                "joint": wb.joint_names[j],
+                "rate": float(rates[k, j]),
+                "limit": float(vl[j]),
+                "t": float(rec.t[k]),
+            }
     qj = rec.q[:r][:, wb.joint_qpos]
     viol = float(max(0.0, np.max(np.maximum(qj - wb.upper, wb.lower - qj)))) if r and qj.size else 0.0
     p = setup.params
@@ -190,10 +197,15 @@ def summarize(setup, rec: WBRecords, completed: bool, reason: str | None, config
         else [n for n, c in zip(wb.joint_names, setup.rate_caps, strict=True) if not math.isfinite(c)],
         "velocity_limit_exceeded": exceeded,
         "controller": {
-            "type": p.type, "cost": p.cost, "gain": p.gain, "feedback_gain": p.feedback_gain,
-            "objective": p.objective, "damping": p.damping, "dt": p.dt,
+            "type": p.type,
+            "cost": p.cost,
+            "gain": p.gain,
+            "feedback_gain": p.feedback_gain,
+            "objective": p.objective,
+            "damping": p.damping,
+            "dt": p.dt,
             "base_velocity_limit": None if p.base_velocity_limit is None else list(p.base_velocity_limit),
-        },  # fmt: skip
+        },
         "solver": ctrl.solver_name,
         "solver_failures": int(ctrl.solver_failures),
         "versions": run_versions(ctrl.solver_name),
@@ -251,7 +263,11 @@ def run_wholebody(cfg, config_path, out_dir: Path, horizon: float | None, progre
         exc = getattr(rec, "failure", None)
         reason = None
         if exc is not None:
-            reason = "interrupted (KeyboardInterrupt)" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
+            reason = (
+                "interrupted (KeyboardInterrupt)"
+                if isinstance(exc, KeyboardInterrupt)
+                else f"{type(exc).__name__}: {exc}"
+            )
         write_csv(stage / "trajectory.csv", setup, rec)
         summary = summarize(setup, rec, exc is None, reason, config_path, out_dir)
         clean, nulls = strictjson.clean(summary, {}, default=_json_default)

@@ -131,4 +131,10 @@ def make_inequality_backend(name: str) -> InequalityBackend:
     return QpsolversInequality(name)
 
 
-__all__ = ["DaqpInequality", "InequalityBackend", "QpsolversInequality", "QuadprogInequality", "make_inequality_backend"]
+__all__ = [
+    "DaqpInequality",
+    "InequalityBackend",
+    "QpsolversInequality",
+    "QuadprogInequality",
+    "make_inequality_backend",
+]

@@ -34,4 +34,14 @@ def make_task(type: str, **fields) -> Task:
     return TASK_TYPES[type](**fields)
 
 
-__all__ = ["TASK_TYPES", "ComTask", "ContactTask", "FrameTask", "JointTask", "PostureTask", "RelativeFrameTask", "Task", "make_task"]
+__all__ = [
+    "TASK_TYPES",
+    "ComTask",
+    "ContactTask",
+    "FrameTask",
+    "JointTask",
+    "PostureTask",
+    "RelativeFrameTask",
+    "Task",
+    "make_task",
+]
