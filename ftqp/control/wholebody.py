@@ -309,28 +309,36 @@ class WholeBodyController:
         info.task_error = float(np.hypot(pe, re))
 
     def _scaled_step(self, qp: WholeBodyQP) -> tuple[np.ndarray | None, float]:
-        """Largest s ∈ [0, 1] with J_c u = v_c, J_o u = s v_o, G u ≤ h, lb ≤ u ≤ ub (stage 1, in
-        scaled variables y = u/σ, σ the largest finite bound magnitude, cost ½ε‖y‖² + ½s² − s),
-        then the step QP with v_o scaled by s (stage 2; falls back to stage 1's u). (None, 0)
-        when stage 1 is infeasible: stuck."""
+        """Largest s ∈ [0, 1] with J_c u = v_c, J_o u = s v_o, G u ≤ h, lb ≤ u ≤ ub (stage 1:
+        minimise ½ε‖y‖² + ½s² − s over y = u/σ and s, first with σ = 1, ε = 1e-9, then, if the
+        solver declines that, with σ the largest finite bound magnitude and ε = 1e-7), then the
+        step QP with v_o scaled by s (stage 2; falls back to stage 1's u). (None, 0) when stage 1
+        is infeasible: stuck."""
         n, m, mc = qp.n, qp.m, self.mc
         finite = np.concatenate([qp.lb[np.isfinite(qp.lb)], qp.ub[np.isfinite(qp.ub)]])
-        sigma = max(1.0, float(np.max(np.abs(finite)))) if finite.size else 1.0
+        big = max(1.0, float(np.max(np.abs(finite)))) if finite.size else 1.0
         sp = WholeBodyQP.empty(n + 1, m, qp.p)
-        sp.H[:] = 0.0
-        sp.H[np.arange(n), np.arange(n)] = 1e-9
-        sp.H[n, n] = 1.0
-        sp.c[n] = -1.0
-        sp.A[:, :n] = sigma * qp.A
-        sp.b[:mc] = qp.b[:mc]
-        sp.A[mc:, n] = -qp.b[mc:]
-        sp.G[:, :n] = sigma * qp.G
-        sp.h[:] = qp.h
-        sp.lb[:n], sp.ub[:n] = qp.lb / sigma, qp.ub / sigma
-        sp.lb[n], sp.ub[n] = 0.0, 1.0
-        y = self._scaled_backend.solve(sp)
-        if not self._ok(sp, y):
-            self.solver_failures += int(y is not None)
+        y = None
+        for sigma, eps in ((1.0, 1e-9), (big, 1e-7)):
+            sp.H[:] = 0.0
+            sp.H[np.arange(n), np.arange(n)] = eps
+            sp.H[n, n] = 1.0
+            sp.c[:] = 0.0
+            sp.c[n] = -1.0
+            sp.A[:, :n] = sigma * qp.A
+            sp.A[:, n] = 0.0
+            sp.b[:] = 0.0
+            sp.b[:mc] = qp.b[:mc]
+            sp.A[mc:, n] = -qp.b[mc:]
+            sp.G[:, :n] = sigma * qp.G
+            sp.h[:] = qp.h
+            sp.lb[:n], sp.ub[:n] = qp.lb / sigma, qp.ub / sigma
+            sp.lb[n], sp.ub[n] = 0.0, 1.0
+            y = self._scaled_backend.solve(sp)
+            if self._ok(sp, y):
+                break
+            y = None
+        if y is None:
             return None, 0.0
         s = float(np.clip(y[n], 0.0, 1.0)) * (1.0 - 1e-9)
         b_full = qp.b.copy()
@@ -338,6 +346,7 @@ class WholeBodyController:
             qp.b[mc:] *= s
             x = self.backend.solve(qp)
             if not self._ok(qp, x):
+                self.solver_failures += 1
                 x = y[:n] * sigma
         finally:
             qp.b[:] = b_full

@@ -106,9 +106,7 @@ class QpsolversInequality(InequalityBackend):
         qs = self._qpsolvers
         G, h = (qp.G, qp.h) if qp.p else (None, None)
         A, b = (qp.A, qp.b) if qp.m else (None, None)
-        lb = np.where(np.isfinite(qp.lb), qp.lb, -1e20)
-        ub = np.where(np.isfinite(qp.ub), qp.ub, 1e20)
-        problem = qs.Problem(qp.H, qp.c, G, h, A, b, lb, ub)
+        problem = qs.Problem(qp.H, qp.c, G, h, A, b, qp.lb, qp.ub)
         opts = {"proxqp": {"eps_abs": 1e-10}, "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True}}
         try:
             sol = qs.solve_problem(problem, solver=self.name, **opts.get(self.name, {}))
