@@ -3,7 +3,7 @@ description: >-
   Bimanual carry on the fixed-torso dual arm (14 hinges): both palm points, 0.197 m apart, are
   hard tasks that move together 0.10 m to the left and 0.08 m up in 4 s (a carried box), with a
   trapezoidal profile, while the torque-based fault measure of both arms (all 14 joints,
-  normalised weights) is minimised as a cost term. Compare with controller.type: minimum_norm.
+  normalised weights on a seeded sample) is minimised as a cost term. Compare with controller.type: minimum_norm.
 robot: robots/dual_arm.xml
 dt: 0.01
 initial: {keyframe: ready}
@@ -30,7 +30,13 @@ tasks:
       end: [0.31798862826814644, 0.00155342507494081, 0.9636610209028531]
       duration: 4.0
       profile: trapezoid
-measure: {kind: torque, weights: normalized}
+measure:
+  kind: torque
+  weights: normalized  # on the listed joints: diag(1/max|g_i|^2), maxima over a seeded sample
+  joints: [left_shoulder_pitch_joint, left_shoulder_roll_joint, left_shoulder_yaw_joint, left_elbow_joint,
+           left_wrist_yaw_joint, left_wrist_pitch_joint, left_wrist_roll_joint,
+           right_shoulder_pitch_joint, right_shoulder_roll_joint, right_shoulder_yaw_joint, right_elbow_joint,
+           right_wrist_yaw_joint, right_wrist_pitch_joint, right_wrist_roll_joint]
 controller: {type: qp, cost: gradient, gain: 5.0, solver: daqp, feedback_gain: 10.0}
 tolerance: 0.01
 plots: {enabled: false}
