@@ -17,6 +17,8 @@ from ftqp.measures.jointwise import jointwise
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+#: the single-task (task:) configs; the whole-body (tasks:) ones: tests/test_wholebody_config.py
+ARM_CONFIGS = [p for p in CONFIGS if "tasks" not in yaml.safe_load(p.read_text())]
 
 SUMMARY_KEYS = {
     "worst_normalized_criterion",
@@ -49,7 +51,7 @@ def test_paper_configs_shipped():
     assert {"fig5", "fig6", "fig8", "fig9_min", "fig10_T6.5", "fig10_T3.25", "fig11_max"} <= names
 
 
-@pytest.mark.parametrize("config", CONFIGS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("config", ARM_CONFIGS, ids=lambda p: p.stem)
 def test_every_config_runs(config, tmp_path):
     s = run(config, tmp_path, horizon=0.3, progress=False, plots=False)
     assert SUMMARY_KEYS <= set(s)

@@ -124,7 +124,7 @@ def test_soft_tasks_cannot_make_a_step_infeasible():
     assert np.max(np.abs(c.J @ v - c.v)) < 1e-9
     # feasible problem: a soft task with an unreachable target leaves the step feasible (s = 1)
     ok, q = _carry(None)
-    ok.task("reach").target = ([*ok.task("reach").point.pos.copy(), 0.0, 0.0, 0.01], None)
+    ok.task("reach").target = (ok.task("reach").point.pos + np.array([0.0, 0.0, 0.01]), None)
     wild2 = JointTask("wild", ["right_elbow_joint"], targets=[50.0], weight=1e6, gain=100.0)
     ctrl2 = WholeBodyController(ok.wb, [*ok.tasks, wild2], [], ok.params)
     ctrl2.reset(q)
