@@ -41,7 +41,7 @@ from ftqp.control.qp import WholeBodyQP
 from ftqp.control.state import WholeBodyModel
 from ftqp.control.tasks.base import Task
 from ftqp.errors import ConfigError, InputError
-from ftqp.solvers.backends import default_solver
+from ftqp.solvers.registry import default_solver
 from ftqp.solvers.inequality import make_inequality_backend
 
 log = logging.getLogger("ftqp.wholebody")

@@ -2,14 +2,14 @@
 
 minimise ½xᵀHx + cᵀx  s.t.  A x = b,  G x ≤ h,  lb ≤ x ≤ ub.  Every backend returns x or ``None``
 (infeasible, or not converged); a solver that fails outright raises
-:class:`ftqp.solvers.backends.SolverFailed`.
+:class:`ftqp.solvers.base.SolverFailed`.
 
 * ``daqp`` — called directly on kept buffers: the bounds as DAQP's simple bounds, ``[A; G]`` as
   general rows (equalities by ``sense``, inequalities with an open lower side);
 * ``quadprog`` — ``solve_qp`` with ``C = [Aᵀ, −Gᵀ, I, −I]`` (``meq = m``; infinite bounds left out);
 * ``proxqp``, ``osqp``, ``piqp``, ``clarabel`` and any other qpsolvers backend — through
   ``qpsolvers.solve_problem`` (a new problem each call: for comparison, not speed; the arm
-  backends of :mod:`ftqp.solvers.backends` keep their solver objects).
+  backends of :mod:`ftqp.solvers.registry` keep their solver objects).
 
 ``tests/test_wholebody_solvers.py`` checks each installed backend against daqp.
 """
@@ -21,7 +21,8 @@ import math
 import numpy as np
 
 from ftqp.control.qp import WholeBodyQP
-from ftqp.solvers.backends import SolverFailed, SolverNotFound, available_solvers
+from ftqp.solvers.base import SolverFailed
+from ftqp.solvers.registry import SolverNotFound, available_solvers
 
 #: DAQP's "no bound" (its own default infinity)
 _DAQP_INF = 1e30
