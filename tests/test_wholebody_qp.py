@@ -14,8 +14,8 @@ from ftqp.control.state import WholeBodyModel
 from ftqp.control.tasks import ContactTask, FrameTask, JointTask
 from ftqp.control.wholebody import WholeBodyController, WholeBodyMeasure, WholeBodyParams
 from ftqp.errors import ConfigError
-from ftqp.solvers.registry import available_solvers
 from ftqp.solvers.inequality import make_inequality_backend
+from ftqp.solvers.registry import available_solvers
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = ROOT / "configs" / "robots"

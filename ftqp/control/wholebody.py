@@ -41,8 +41,8 @@ from ftqp.control.qp import WholeBodyQP
 from ftqp.control.state import WholeBodyModel
 from ftqp.control.tasks.base import Task
 from ftqp.errors import ConfigError, InputError
-from ftqp.solvers.registry import default_solver
 from ftqp.solvers.inequality import make_inequality_backend
+from ftqp.solvers.registry import default_solver
 
 log = logging.getLogger("ftqp.wholebody")
 
