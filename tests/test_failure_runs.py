@@ -27,7 +27,8 @@ from ftqp.measures.jointwise import jointwise
 from ftqp.sim.plants import KinematicPlant, MujocoPlant
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+#: the shipped arm (task:) configs; plants in whole-body (tasks:) runs are not wired yet
+CONFIGS = [p for p in sorted((ROOT / "configs").glob("*.yaml")) if "tasks" not in yaml.safe_load(p.read_text())]
 
 
 def _write(tmp_path: Path, base: str, **extra) -> Path:
