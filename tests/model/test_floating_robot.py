@@ -25,8 +25,8 @@ import pytest
 import ftqp
 from ftqp.measures.general import jointwise_general
 from ftqp.model.robot import QUAT_TOL
+from tests.conftest import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 HUMANOID = ROOT / "configs" / "robots" / "humanoid.xml"
 RIGHT_ARM = [
     f"right_{j}_joint"
