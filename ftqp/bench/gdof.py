@@ -87,7 +87,10 @@ def build(urdf: str, floating: bool):
     import xml.etree.ElementTree as ET
 
     import mujoco
-    import pinocchio as pin
+
+    from ftqp.bench import need_pinocchio
+
+    pin = need_pinocchio("bench gdof")
 
     root = ET.fromstring(urdf)
     mj = ET.SubElement(root, "mujoco")
@@ -124,7 +127,10 @@ def _per_call(fn, args: list, number: int) -> float:
 
 def bench_gdof(sizes=SIZES, families=FAMILIES, *, repeat: int = 101, number: int = 200, seed: int = 0) -> dict:
     import mujoco
-    import pinocchio as pin
+
+    from ftqp.bench import need_pinocchio
+
+    pin = need_pinocchio("bench gdof")
 
     import ftqp
     from ftqp.measures.general import GeneralModel

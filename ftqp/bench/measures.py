@@ -54,7 +54,9 @@ def _per_call(fn, qs: np.ndarray, number: int) -> float:
 def bench_measures(robots=None, *, repeat: int = 7, number: int = 2000, batch: int = 2000, seed: int = 0) -> dict:
     if repeat < 1 or number < 1:
         raise InputError(f"repeat and number must be >= 1, got repeat={repeat}, number={number}")
-    import pinocchio as pin
+    from ftqp.bench import need_pinocchio
+
+    pin = need_pinocchio("bench measures")
 
     from ftqp import Jointwise, jointwise, jointwise_batch, load_robot
     from ftqp.integrations.pinocchio import pinocchio_from_mujoco

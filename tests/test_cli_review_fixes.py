@@ -1,0 +1,28 @@
+"""CLI review fixes (fresh non-editable install): optional imports, --out checks, figure paths,
+help texts, interrupts, ftqp failure/measure messages. Each test fails without its fix."""
+
+from __future__ import annotations
+
+import sys
+
+import ftqp.cli.main as cli
+
+
+def test_bench_measures_without_pinocchio_says_how_to_install(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "pinocchio", None)  # import pinocchio -> ImportError
+    monkeypatch.delitem(sys.modules, "ftqp.integrations.pinocchio", raising=False)
+    assert cli.main(["bench", "measures", "--repeat", "1", "--number", "1"]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert "bench measures needs Pinocchio (the reference): pip install 'ftqp[test]'" in err
+    assert "internal error" not in err
+
+
+def test_bench_gdof_without_pinocchio_is_an_input_error(monkeypatch):
+    import pytest
+
+    from ftqp.bench import gdof
+    from ftqp.errors import InputError
+
+    monkeypatch.setitem(sys.modules, "pinocchio", None)
+    with pytest.raises(InputError, match="bench gdof needs Pinocchio"):
+        gdof.bench_gdof((8,), repeat=1, number=1)
