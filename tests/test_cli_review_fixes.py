@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import sys
 
+import pytest
+
 import ftqp.cli.main as cli
 
 
@@ -18,7 +20,6 @@ def test_bench_measures_without_pinocchio_says_how_to_install(monkeypatch, capsy
 
 
 def test_bench_gdof_without_pinocchio_is_an_input_error(monkeypatch):
-    import pytest
 
     from ftqp.bench import gdof
     from ftqp.errors import InputError
@@ -26,3 +27,21 @@ def test_bench_gdof_without_pinocchio_is_an_input_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "pinocchio", None)
     with pytest.raises(InputError, match="bench gdof needs Pinocchio"):
         gdof.bench_gdof((8,), repeat=1, number=1)
+
+
+@pytest.mark.parametrize("which", ["measures", "step", "physics", "compare"])
+def test_bench_out_that_is_a_file_is_refused_before_running(which, tmp_path, monkeypatch, capsys):
+    from ftqp.bench import compare, measures, physics, step
+
+    def never(*a, **k):
+        raise AssertionError("the benchmark ran although --out is a file")
+
+    for mod, name in ((measures, "bench_measures"), (step, "bench_step"), (physics, "bench_physics")):
+        monkeypatch.setattr(mod, name, never)
+    monkeypatch.setattr(compare, "bench_compare", never)
+    out = tmp_path / "taken"
+    out.write_text("x")
+    targets = ["configs/fig5.yaml"] if which == "compare" else []
+    assert cli.main(["bench", which, *targets, "--out", str(out)]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert f"output folder {out} exists and is a file, not a folder" in err

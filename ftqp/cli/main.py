@@ -223,6 +223,12 @@ def cmd_figure(args) -> int:
 
 def cmd_bench(args) -> int:
     from ftqp.bench import measures as bm
+    from ftqp.experiment.outdir import check_out_folder
+
+    if args.which == "compare" and args.out is None:
+        args.out = "results/bench-compare"
+    if args.out is not None:
+        check_out_folder(args.out)  # before the benchmark runs, not after
 
     solvers = args.solvers.split(",") if args.solvers else None
     if args.which == "measures":
@@ -249,7 +255,7 @@ def cmd_bench(args) -> int:
 
         if not args.targets:
             raise InputError("bench compare needs one or more run configs, e.g. configs/fig5.yaml configs/fig6.yaml")
-        out = args.out or "results/bench-compare"
+        out = args.out
         result = bc.bench_compare(args.targets, solvers=solvers, horizon=args.horizon, out_dir=out)
         print(bc.format_markdown(result))
         console.print(f"wrote {out}/compare.md and {out}/compare.json")

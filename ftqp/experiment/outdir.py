@@ -262,6 +262,16 @@ class _Lock:
 # -- the folder ---------------------------------------------------------------------------------------
 
 
+def check_out_folder(path: str | Path, shown: str | None = None) -> Path:
+    """`path` as a Path, or an :class:`~ftqp.errors.InputError` when it exists and is not a folder
+    (a file, or a link to one): the one check of every ``--out`` folder (``ftqp bench``, and
+    :func:`run_folder` for ``ftqp run`` and ``ftqp failure-sweep``), made before anything is computed."""
+    p = Path(path)
+    if os.path.lexists(p) and not p.is_dir():
+        raise InputError(f"output folder {shown or p} exists and is a file, not a folder; give a folder")
+    return p
+
+
 def _canonical(out: str | Path, shown: str) -> Path:
     """The real path of the target folder (its parent created; a symlinked target followed)."""
     p = Path(os.path.abspath(out))
@@ -283,8 +293,7 @@ def _canonical(out: str | Path, shown: str) -> Path:
 def _check(target: Path, shown: str, adopt: Callable[[Path], bool] | None) -> None:
     if not os.path.lexists(target):
         return
-    if not target.is_dir():
-        raise InputError(f"output folder {shown} exists and is a file, not a folder; give a folder")
+    check_out_folder(target, shown)
     try:
         empty = not any(target.iterdir())
     except OSError as exc:
