@@ -45,3 +45,19 @@ def test_bench_out_that_is_a_file_is_refused_before_running(which, tmp_path, mon
     assert cli.main(["bench", which, *targets, "--out", str(out)]) == 2
     err = " ".join(capsys.readouterr().err.split())
     assert f"output folder {out} exists and is a file, not a folder" in err
+
+
+def test_figure_out_without_suffix_prints_the_file_written(tmp_path, capsys):
+    out = tmp_path / "fig4"
+    assert cli.main(["figure", "fig4", "--out", str(out)]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert (tmp_path / "fig4.png").is_file() and not out.exists()
+    assert f"wrote {out}.png" in text
+
+
+@pytest.mark.parametrize("name", ["fig4", "fig10"])
+def test_figure_out_that_is_a_folder_is_refused(name, tmp_path, capsys):
+    assert cli.main(["figure", name, "--out", str(tmp_path), "--results", str(tmp_path / "r")]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert f"--out {tmp_path} is a folder; give an image file" in err
+    assert not (tmp_path / "r").exists()  # refused before any run was made

@@ -184,11 +184,12 @@ def cmd_figure(args) -> int:
     from ftqp.measures.weights import global_max, normalized
     from ftqp.model.kinematics import FrameTask
     from ftqp.viz.figures import DEFAULT_OUT
-    from ftqp.viz.plots import figure4
+    from ftqp.viz.plots import figure4, image_path
 
     if args.name not in DEFAULT_OUT:
         raise InputError(f"unknown figure '{args.name}'; available: fig4, fig10")
     args.out = args.out or str(DEFAULT_OUT[args.name])
+    written = image_path(args.out)  # a folder is refused here, before anything is computed
     if args.name == "fig10":
         from ftqp.viz.figures import figure10_12
 
@@ -197,7 +198,7 @@ def cmd_figure(args) -> int:
         peaks = figure10_12(configs, args.results, out)
         for stem, peak in peaks.items():
             console.print(f"{stem}: peak |joint-2 torque| = {peak:.3f} N m")
-        console.print(f"wrote {out}")
+        console.print(f"wrote {written}")
         return 0
     if args.name != "fig4":
         raise InputError(f"unknown figure '{args.name}'; available: fig4, fig10")

@@ -34,8 +34,21 @@ def draw_arm(ax, robot: Robot, q, *, plane=(0, 1), color="k", alpha=1.0, lw=3.0,
     ax.plot(p[:-1, a], p[:-1, b], "o", color=color, ms=5, alpha=alpha, mfc="white")
 
 
+def image_path(path: str | Path) -> Path:
+    """The file :func:`save` writes for `path`: `path` itself, or `path` + ``.png`` when its name has no
+    suffix (what matplotlib does); an :class:`~ftqp.errors.InputError` when `path` is a folder."""
+    from ftqp.errors import InputError
+
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"--out {path} is a folder; give an image file, e.g. {path / 'figure.png'}")
+    return path if path.suffix else path.with_name(path.name + ".png")
+
+
 def save(fig, path: str | Path) -> str:
-    """Lay out `fig`, write it to `path` (PNG, 110 dpi) and close it; returns the path as a string."""
+    """Lay out `fig`, write it to :func:`image_path` of `path` (PNG unless the suffix says otherwise,
+    110 dpi) and close it; returns the path written, as a string."""
+    path = image_path(path)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -69,5 +82,4 @@ def figure4(robot: Robot, target, Q: np.ndarray, f: np.ndarray, fmax: float, pat
             "gravity", xy=(2.6, -2.4), xytext=(2.6, -1.2), arrowprops=dict(arrowstyle="->"), ha="center", fontsize=8
         )
     fig.suptitle(f"{robot.name}: end effector at ({target[0]}, {target[1]}), W_g of eq (46)")
-    save(fig, path)
-    return path
+    return Path(save(fig, path))
