@@ -61,3 +61,13 @@ def test_figure_out_that_is_a_folder_is_refused(name, tmp_path, capsys):
     err = " ".join(capsys.readouterr().err.split())
     assert f"--out {tmp_path} is a folder; give an image file" in err
     assert not (tmp_path / "r").exists()  # refused before any run was made
+
+
+@pytest.mark.parametrize("command", ["run", "render", "failure-sweep"])
+def test_no_progress_help_says_what_is_printed_without_it(command):
+    import argparse
+
+    (sub,) = [a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    (action,) = [a for a in sub.choices[command]._actions if "--no-progress" in a.option_strings]
+    assert "not a terminal" not in action.help  # it is not off then: lines are printed
+    assert ("every 10 %" if command != "failure-sweep" else "one line per failure run") in action.help % {}

@@ -707,7 +707,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--horizon", type=float, default=None, help="seconds to run (default: the config's, else the path duration)"
     )
     r.add_argument(
-        "--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)"
+        "--no-progress",
+        action="store_true",
+        help="no progress on stderr (without it: a bar on a terminal, else a line about every 10 %% of the steps)",
     )
     _add_failure_options(r)
     r.set_defaults(func=cmd_run)
@@ -725,7 +727,9 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("--width", type=_positive_int, default=320, help="width of one run's picture, pixels")
     rd.add_argument("--height", type=_positive_int, default=240, help="height, pixels")
     rd.add_argument(
-        "--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)"
+        "--no-progress",
+        action="store_true",
+        help="no progress on stderr (without it: a bar on a terminal, else a line about every 10 %% of the steps)",
     )
     rd.set_defaults(func=cmd_render)
     fs = sub.add_parser(
@@ -754,7 +758,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     fs.add_argument("--horizon", type=float, default=None, help="seconds of path (default: the config's)")
     fs.add_argument("--out", default=None, help="output folder (default: results/<config stem>-sweep-<joint>)")
-    fs.add_argument("--no-progress", action="store_true", help="no progress display")
+    fs.add_argument(
+        "--no-progress", action="store_true", help="no progress on stderr (without it: one line per failure run)"
+    )
     fs.set_defaults(func=cmd_failure_sweep)
 
     c = sub.add_parser("configs", help="list the shipped run configs and robots (usable by name)")
