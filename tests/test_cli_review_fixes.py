@@ -71,3 +71,20 @@ def test_no_progress_help_says_what_is_printed_without_it(command):
     (action,) = [a for a in sub.choices[command]._actions if "--no-progress" in a.option_strings]
     assert "not a terminal" not in action.help  # it is not off then: lines are printed
     assert ("every 10 %" if command != "failure-sweep" else "one line per failure run") in action.help % {}
+
+
+def test_interrupt_before_the_first_step_prints_a_line_and_a_failed_verdict(tmp_path, monkeypatch, capsys):
+    from ftqp.experiment import runner
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runner, "run", interrupted)
+    out = tmp_path / "r"
+    assert cli.main(["run", "fig5", "--out", str(out), "--no-progress"]) == 130
+    err = capsys.readouterr().err
+    lines = err.splitlines()
+    assert err.endswith("\n")
+    assert lines[0].strip() == "interrupted before any step was computed"
+    assert "verdict: failed" in lines
+    assert any(line.strip().startswith("- interrupted before the first step") for line in lines)

@@ -457,7 +457,15 @@ def cmd_run(args) -> int:
             what = "[yellow]interrupted[/]" if stopped else "stopped early"
         if where is None:
             if stopped:
-                err_console.print(f"{what} before any step was computed", highlight=False)
+                # on a new line (a terminal echoed ^C after the progress bar), then the verdict as always
+                err_console.print(
+                    ("\n" if err_console.is_terminal else "") + f"{what} before any step was computed", highlight=False
+                )
+                reason = f"{'terminated' if isinstance(stopped, _Terminated) else 'interrupted'} before the first step"
+                print_verdict(
+                    {"verdict": "failed", "verdict_reasons": [f"{reason}; nothing written to {out}"]}, err_console
+                )
+                sys.stderr.flush()
                 return 143 if isinstance(stopped, _Terminated) else 130
             raise
         done = _partial_summary(Path(where))
