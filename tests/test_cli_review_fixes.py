@@ -88,3 +88,25 @@ def test_interrupt_before_the_first_step_prints_a_line_and_a_failed_verdict(tmp_
     assert lines[0].strip() == "interrupted before any step was computed"
     assert "verdict: failed" in lines
     assert any(line.strip().startswith("- interrupted before the first step") for line in lines)
+
+
+def test_failure_at_q_has_no_time_and_path_columns(capsys):
+    assert cli.main(["failure", "planar3", "--q", "0.3,0.2,0.1", "--joint", "q2"]) == 0
+    out = capsys.readouterr().out
+    assert "joint" in out and "a_i (22)" in out
+    assert "t (s)" not in out and "x (m)" not in out and "nan" not in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "said"),
+    [
+        (["failure", "planar3", "--run", "/nonexist"], "give either ROBOT with --q or --run DIR, not both"),
+        (["failure", "--run", "/nonexist"], "--run /nonexist: no such folder"),
+        (["measure", "planar3", "--q", "0,0,0", "--compiler", "foo=1"], "--compiler applies to URDF robots only"),
+    ],
+)
+def test_failure_and_measure_messages_name_the_argument(argv, said, capsys):
+    assert cli.main(argv) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert said in err
+    assert "field 'compiler'" not in err

@@ -113,6 +113,24 @@ def _robot_options(args) -> dict:
     return opts
 
 
+def _load_cli_robot(args):
+    """load_robot(args.robot) with ``--base``/``--compiler``; ``--compiler`` on a robot that is not a
+    URDF is an :class:`InputError` about the option (load_robot would blame a ``compiler`` field)."""
+    from ftqp import load_robot
+    from ftqp.experiment.shipped import ERD_PREFIX, resolve_robot
+
+    opts = _robot_options(args)
+    if opts.get("compiler") and not str(args.robot).startswith(ERD_PREFIX):
+        path = Path(resolve_robot(args.robot))
+        if path.suffix.lower() != ".urdf":
+            kind = "an MJCF file" if path.suffix.lower() == ".xml" else "a DH file"
+            raise InputError(
+                f"--compiler applies to URDF robots only; {args.robot} is {kind} ({path}), "
+                "which sets its own compiler options"
+            )
+    return load_robot(args.robot, **opts)
+
+
 def _add_robot_options(p) -> None:
     p.add_argument(
         "--base",
@@ -129,10 +147,10 @@ def _add_robot_options(p) -> None:
 
 
 def cmd_measure(args) -> int:
-    from ftqp import jointwise, load_robot
+    from ftqp import jointwise
     from ftqp.measures.weights import criterion, weights_matrix
 
-    robot = load_robot(args.robot, **_robot_options(args))
+    robot = _load_cli_robot(args)
     q = robot.check_q(_floats(args.q, "--q"), "--q")
     jw = jointwise(robot, q)
     W = None
@@ -268,11 +286,13 @@ def cmd_bench(args) -> int:
 
 
 def cmd_failure(args) -> int:
-    from ftqp import jointwise, load_robot
+    from ftqp import jointwise
     from ftqp.sim.failure import simulate_failure
 
-    if (args.robot is None) == (args.run is None):
-        raise InputError("give a robot file with --q, or --run DIR (a folder written by ftqp run)")
+    if args.robot is not None and args.run is not None:
+        raise InputError("give either ROBOT with --q or --run DIR, not both")
+    if args.robot is None and args.run is None:
+        raise InputError("give either ROBOT with --q or --run DIR (a folder written by ftqp run)")
     if args.run is not None:
         import csv
         import json
@@ -281,6 +301,8 @@ def cmd_failure(args) -> int:
         from ftqp.experiment.config import load_config, load_config_robot
 
         run_dir = Path(args.run)
+        if not run_dir.is_dir():
+            raise InputError(f"--run {run_dir}: no such folder (give a folder written by ftqp run)")
         summary_path, csv_path = run_dir / "summary.json", run_dir / "trajectory.csv"
         if not summary_path.exists() or not csv_path.exists():
             raise InputError(f"{run_dir} has no summary.json and trajectory.csv (make it with ftqp run)")
@@ -294,15 +316,15 @@ def cmd_failure(args) -> int:
             for k in picks
         ]
     else:
-        robot = load_robot(args.robot, **_robot_options(args))
+        robot = _load_cli_robot(args)
         if args.q is None:
             raise InputError("--q is needed with a robot file")
         states = [(float("nan"), float("nan"), robot.check_q(_floats(args.q, "--q"), "--q"))]
     joints = args.joint.split(",") if args.joint else [n for n, t in zip(robot.joint_names, robot.jtype) if t == 0]
     table = Table(title=f"{robot.name}: simulated free-swinging failures (MuJoCo; other joints held)")
+    along = args.run is not None  # t and x exist along a run only, not at one --q
     for col in (
-        "t (s)",
-        "x (m)",
+        *(("t (s)", "x (m)") if along else ()),
         "joint",
         "a_i (22)",
         "sim. a",
@@ -324,7 +346,7 @@ def cmd_failure(args) -> int:
             if res.unstable_equilibrium:
                 unstable.append((t, name, jw.swing[i]))
             table.add_row(
-                f"{t:.2f}", f"{x:.3f}", name, f"{jw.a[i]:.4g}", f"{res.first_acceleration:.4g}", f"{jw.swing[i]:.4g}",
+                *((f"{t:.2f}", f"{x:.3f}") if along else ()), name, f"{jw.a[i]:.4g}", f"{res.first_acceleration:.4g}", f"{jw.swing[i]:.4g}",
                 f"{res.displacement:.4g}{mark}", f"{res.ee_displacement:.3g}",
                 "yes" if res.settled else f"no ({res.time:.0f} s)",
             )  # fmt: skip
