@@ -52,4 +52,4 @@ def test_cli_failure_at_q_and_along_a_run(tmp_path, capsys):
     assert main(["failure", "--run", str(tmp_path / "fig6"), "--joint", "q2", "--samples", "3"]) == 0
     assert "largest end-effector displacement" in capsys.readouterr().out
     assert main(["failure"]) == 2
-    assert "give a robot file" in capsys.readouterr().err
+    assert "give either ROBOT with --q or --run DIR" in capsys.readouterr().err
