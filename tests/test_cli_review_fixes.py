@@ -110,3 +110,15 @@ def test_failure_and_measure_messages_name_the_argument(argv, said, capsys):
     err = " ".join(capsys.readouterr().err.split())
     assert said in err
     assert "field 'compiler'" not in err
+
+
+def test_figure10_refuses_a_run_folder_as_results(tmp_path, capsys):
+    from ftqp.experiment.outdir import run_folder
+
+    runs = tmp_path / "fig5"
+    with run_folder(runs) as stage:  # an output folder, as ftqp run makes it (with its marker)
+        (stage / "summary.json").write_text("{}")
+    assert cli.main(["figure", "fig10", "--results", str(runs), "--out", str(tmp_path / "f.png")]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert f"--results {runs} is an output folder of ftqp" in err
+    assert sorted(p.name for p in runs.iterdir()) == [".ftqp", "summary.json"]  # no runs written inside

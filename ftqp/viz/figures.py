@@ -77,10 +77,19 @@ def check_complete(run_dir: Path, config: Path) -> None:
 
 def figure10_12(configs_dir: str | Path, results_dir: str | Path, out: str | Path, joint: str = "s2", run=None) -> dict:
     """Joint-2 torque (MuJoCo inverse dynamics along the executed motion) against distance along
-    the path for the four K-1207i runs; returns the peak |τ| of each. Missing runs are made with
+    the path for the four K-1207i runs; returns the peak |τ| of each. `results_dir` holds one run
+    folder per config and must not be an ftqp output folder itself (refused). Missing runs are made with
     `run` (``ftqp.experiment.runner.run``); a run folder without a complete run is refused
     (:func:`check_complete`), before anything is drawn."""
+    from ftqp.experiment.outdir import legacy_run, made_by_ftqp
+
     configs_dir, results_dir, out = Path(configs_dir), Path(results_dir), Path(out)
+    if made_by_ftqp(results_dir) or legacy_run(results_dir):
+        # the runs would go inside an output folder, which the next run into it replaces whole
+        raise InputError(
+            f"--results {results_dir} is an output folder of ftqp (a run), not a folder of runs; "
+            f"give its parent or a new folder (default: results)"
+        )
     for stem, _ in FIG10_12:
         run_dir = results_dir / stem
         if (run_dir / "trajectory.csv").exists() or (run_dir / "summary.json").exists():
