@@ -40,9 +40,10 @@ def test_bench_step_structure():
         assert _positive(row[key]), (key, row[key])
     parts = r["breakdown"]["panda"]["us"]
     assert "step (whole)" in parts and "bare daqp.solve (prebuilt arrays)" in parts
-    # "other" is a difference of medians and may come out slightly negative
+    # "other" is a difference of medians, clamped at 0 (the raw value is kept)
     assert all(math.isfinite(v) for v in parts.values())
     assert all(_positive(v) for k, v in parts.items() if not k.startswith("other"))
+    assert parts["other (step − build − solve − check)"] >= 0 and math.isfinite(r["breakdown"]["panda"]["other_raw_us"])
     md = format_markdown(r)
     assert "| panda | daqp |" in md and "## Machine" in md
     json.dumps(r)  # the result is JSON-serialisable as is

@@ -122,3 +122,27 @@ def test_figure10_refuses_a_run_folder_as_results(tmp_path, capsys):
     err = " ".join(capsys.readouterr().err.split())
     assert f"--results {runs} is an output folder of ftqp" in err
     assert sorted(p.name for p in runs.iterdir()) == [".ftqp", "summary.json"]  # no runs written inside
+
+
+def test_step_breakdown_warms_up_and_clamps_a_negative_other(monkeypatch):
+    from ftqp.bench import step as bs
+
+    seen = set()
+
+    def fake_time_calls(fn, args, number):  # a first (cold) call is slow, later ones 5 µs each
+        cold = fn not in seen
+        seen.add(fn)
+        return 400.0 if cold else 5.0
+
+    monkeypatch.setattr(bs, "time_calls", fake_time_calls)
+    prob = bs.StepProblem(bs.shipped_robots(("configs/robots/panda.xml",))[0], weights="identity", states=3)
+    b = bs.step_breakdown(prob, "daqp", repeat=1, number=1)
+    us = b["us"]
+    assert us["bare daqp.solve (prebuilt arrays)"] == 5.0  # the cold call was not timed
+    assert us["step (whole)"] == 5.0
+    assert us["other (step − build − solve − check)"] == 0.0 and b["other_raw_us"] == -10.0
+    md = bs.format_markdown(
+        {"machine": bs.machine_info(["daqp"]), "settings": {}, "results": [], "breakdown": {"panda": b}}
+    )
+    assert "| other (step − build − solve − check) | 0.00 |" in md
+    assert "'other' is -10.00 µs before clamping at 0" in md

@@ -309,8 +309,9 @@ def step_breakdown(prob: StepProblem, solver: str, *, repeat: int = 7, number: i
     Parts: MuJoCo kinematics and the frame Jacobian (``FrameTask.update`` + ``jacobian``), the
     jointwise measures with their Jacobians (``ftqp.measures.jointwise.compute``, which includes its own
     kinematics), ``build`` (everything before the solver), ``backend.solve``, the acceptance
-    check, the whole ``step``, and for daqp the bare library call on prebuilt arrays. ``other``
-    is step − build − solve − check (Python between them).
+    check, the whole ``step``, and for daqp the bare library call on prebuilt arrays; each part is
+    called once per state untimed first (warm-up). ``other`` is step − build − solve − check (Python
+    between them), clamped at 0; the unclamped value is ``other_raw_us``.
     """
     from ftqp.measures.jointwise import Jointwise, compute, workspace
 
@@ -346,14 +347,19 @@ def step_breakdown(prob: StepProblem, solver: str, *, repeat: int = 7, number: i
         H, c, A = qp.H.copy(), qp.c.copy(), qp.A.copy()
         parts["bare daqp.solve (prebuilt arrays)"] = lambda q: daqp.solve(H, c, A, bu, bl, sense, primal_tol=1e-12)
     runs: dict[str, list[float]] = {k: [] for k in parts}
+    for fn in parts.values():  # warm-up, untimed: first calls (caches, lazy set-up) are not the step's cost
+        time_calls(fn, states, len(states))
     for _ in range(repeat):
         for name, fn in parts.items():
             runs[name].append(time_calls(fn, states, number))
     us = {k: statistics.median(v) for k, v in runs.items()}
     check = us.get("acceptance check", 0.0)
     step_keys = ("build (everything before the solver)", f"backend.solve ({solver})")
-    us["other (step − build − solve − check)"] = us["step (whole)"] - sum(us[k] for k in step_keys) - check
-    return {"solver": solver, "us": us}
+    other = us["step (whole)"] - sum(us[k] for k in step_keys) - check
+    # a difference of medians: below 0 when the parts timed alone cost more than inside the step
+    # (noise, few repeats); shown as 0 with the raw value in a footnote (format_markdown)
+    us["other (step − build − solve − check)"] = max(0.0, other)
+    return {"solver": solver, "us": us, "other_raw_us": other}
 
 
 # -- output -----------------------------------------------------------------------------------------
@@ -392,6 +398,12 @@ def format_markdown(result: dict) -> str:
         lines += ["", f"## Where the ftqp step goes: {robot}, {b['solver']} (each part timed alone)", ""]
         lines += ["| part | µs |", "| --- | ---: |"]
         lines += [f"| {k} | {v:.2f} |" for k, v in b["us"].items()]
+        if b.get("other_raw_us", 0.0) < 0:
+            lines += [
+                "",
+                f"'other' is {b['other_raw_us']:.2f} µs before clamping at 0: the parts timed alone took longer "
+                "than the whole step (timing noise; more --repeat narrows it).",
+            ]
     v = m["versions"]
     sv = ", ".join(f"{k} {x}" for k, x in m["solver_versions"].items())
     lines += [
