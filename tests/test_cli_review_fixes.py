@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 
+import numpy as np
 import pytest
 
 import ftqp.cli.main as cli
@@ -146,3 +147,45 @@ def test_step_breakdown_warms_up_and_clamps_a_negative_other(monkeypatch):
     )
     assert "| other (step − build − solve − check) | 0.00 |" in md
     assert "'other' is -10.00 µs before clamping at 0" in md
+
+
+def _small_qp(seed: int):
+    from ftqp.control.qp import StepQP
+
+    rng = np.random.default_rng(seed)
+    qp = StepQP.empty(5, 2)
+    M = rng.standard_normal((5, 5))
+    qp.H[:] = M @ M.T + np.eye(5)
+    qp.c[:] = rng.standard_normal(5)
+    qp.A[:] = rng.standard_normal((2, 5))
+    qp.b[:] = 0.1 * rng.standard_normal(2)
+    qp.lb[:], qp.ub[:] = -10.0, 10.0
+    return qp
+
+
+def test_daqp_backend_hands_on_daqps_array_without_a_copy():
+    from ftqp.solvers.daqp import DaqpBackend
+
+    backend = DaqpBackend(5, 2)
+    real, got = backend._solve, []
+
+    def spy(*a, **k):
+        out = real(*a, **k)
+        got.append(out[0])
+        return out
+
+    backend._solve = spy
+    x = backend.solve(_small_qp(0))
+    assert x.dtype == np.float64 and x.shape == (5,)
+    assert np.shares_memory(x, got[0])  # no second copy of the solution
+
+
+def test_daqp_backend_results_stay_valid_across_solves():
+    from ftqp.solvers.daqp import DaqpBackend
+
+    backend = DaqpBackend(5, 2)
+    first = backend.solve(_small_qp(1))
+    kept = first.copy()
+    later = [backend.solve(_small_qp(k)) for k in range(2, 30)]
+    assert np.array_equal(first, kept)  # not a buffer the next solve overwrites
+    assert not any(np.shares_memory(first, y) for y in later)

@@ -1,5 +1,6 @@
 """The ``daqp`` backend: DAQP called directly on kept buffers (bounds as simple bounds, equalities by ``sense``);
-each solve starts cold — on these small problems it takes ~4 µs.
+each solve starts cold — on these small problems it takes ~4 µs. The solution returned is DAQP's own
+new array (not copied, not reused by the next solve).
 """
 
 from __future__ import annotations
@@ -32,4 +33,7 @@ class DaqpBackend(Backend):
         x, _, flag, _ = self._solve(qp.H, qp.c, qp.A, self.bu, self.bl, self.sense, primal_tol=1e-9)
         if flag < 1:
             return None
-        return np.array(x, dtype=float)
+        # daqp.solve returns a new float64 array each call (over its own buffer, not shared with the next
+        # call's), so it is handed on as is: no copy. It must stay fresh: QPController.step returns it to
+        # the caller, who may keep it across steps (a buffer of this backend would change under them).
+        return np.asarray(x, dtype=float)
