@@ -135,9 +135,10 @@ def _load_cli_robot(args):
 def _add_robot_options(p) -> None:
     p.add_argument(
         "--base",
-        choices=["fixed"],
+        choices=["fixed", "floating"],
         default=None,
-        help="fixed: weld the root to the world (needed for a URDF of a floating-base robot)",
+        help="fixed: weld the root to the world; floating: a free joint at the root (a URDF of a floating-base "
+        "robot needs one of them)",
     )
     p.add_argument(
         "--compiler",
@@ -529,6 +530,15 @@ def cmd_run(args) -> int:
     )
     table.add_column("quantity")
     table.add_column("value", justify="right")
+    if "tasks" in summary:  # a whole-body (tasks:) run
+        from ftqp.experiment.wholebody_run import table_rows
+
+        for r in table_rows(summary):
+            table.add_row(*r)
+        _print_table(table)
+        console.print(f"wrote {escape(str(out))}/: " + ", ".join(Path(f).name for f in summary["files"].values()))
+        print_verdict(summary)
+        return 1 if summary.get("verdict") == "failed" else 0
     rows = [
         ("worst normalised criterion", _percent(summary, "worst_normalized_criterion")),
         ("mean normalised criterion", _percent(summary, "mean_normalized_criterion")),

@@ -27,7 +27,7 @@ from ftqp.measures.jointwise import jointwise
 from ftqp.sim.plants import KinematicPlant, MujocoPlant
 from tests.conftest import ROOT
 
-CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+CONFIGS = [p for p in sorted((ROOT / "configs").glob("*.yaml")) if "tasks" not in yaml.safe_load(p.read_text())]
 
 
 def _write(tmp_path: Path, base: str, **extra) -> Path:
