@@ -114,6 +114,24 @@ def _robot_options(args) -> dict:
     return opts
 
 
+def _load_cli_robot(args):
+    """load_robot(args.robot) with ``--base``/``--compiler``; ``--compiler`` on a robot that is not a
+    URDF is an :class:`InputError` about the option (load_robot would blame a ``compiler`` field)."""
+    from ftqp import load_robot
+    from ftqp.experiment.shipped import ERD_PREFIX, resolve_robot
+
+    opts = _robot_options(args)
+    if opts.get("compiler") and not str(args.robot).startswith(ERD_PREFIX):
+        path = Path(resolve_robot(args.robot))
+        if path.suffix.lower() != ".urdf":
+            kind = "an MJCF file" if path.suffix.lower() == ".xml" else "a DH file"
+            raise InputError(
+                f"--compiler applies to URDF robots only; {args.robot} is {kind} ({path}), "
+                "which sets its own compiler options"
+            )
+    return load_robot(args.robot, **opts)
+
+
 def _add_robot_options(p) -> None:
     p.add_argument(
         "--base",
@@ -131,10 +149,10 @@ def _add_robot_options(p) -> None:
 
 
 def cmd_measure(args) -> int:
-    from ftqp import jointwise, load_robot
+    from ftqp import jointwise
     from ftqp.measures.weights import criterion, weights_matrix
 
-    robot = load_robot(args.robot, **_robot_options(args))
+    robot = _load_cli_robot(args)
     q = robot.check_q(_floats(args.q, "--q"), "--q")
     jw = jointwise(robot, q)
     W = None
@@ -186,11 +204,12 @@ def cmd_figure(args) -> int:
     from ftqp.measures.weights import Term, criterion_values, global_max, normalized
     from ftqp.model.kinematics import FrameTask
     from ftqp.viz.figures import DEFAULT_OUT
-    from ftqp.viz.plots import figure4
+    from ftqp.viz.plots import figure4, image_path
 
     if args.name not in DEFAULT_OUT:
         raise InputError(f"unknown figure '{args.name}'; available: fig4, fig10")
     args.out = args.out or str(DEFAULT_OUT[args.name])
+    written = image_path(args.out)  # a folder is refused here, before anything is computed
     if args.name == "fig10":
         from ftqp.viz.figures import figure10_12
 
@@ -199,7 +218,7 @@ def cmd_figure(args) -> int:
         peaks = figure10_12(configs, args.results, out)
         for stem, peak in peaks.items():
             console.print(f"{stem}: peak |joint-2 torque| = {peak:.3f} N m")
-        console.print(f"wrote {out}")
+        console.print(f"wrote {written}")
         return 0
     if args.name != "fig4":
         raise InputError(f"unknown figure '{args.name}'; available: fig4, fig10")
@@ -224,6 +243,12 @@ def cmd_figure(args) -> int:
 
 def cmd_bench(args) -> int:
     from ftqp.bench import measures as bm
+    from ftqp.experiment.outdir import check_out_folder
+
+    if args.which == "compare" and args.out is None:
+        args.out = "results/bench-compare"
+    if args.out is not None:
+        check_out_folder(args.out)  # before the benchmark runs, not after
 
     solvers = args.solvers.split(",") if args.solvers else None
     if args.which == "measures":
@@ -260,7 +285,7 @@ def cmd_bench(args) -> int:
 
         if not args.targets:
             raise InputError("bench compare needs one or more run configs, e.g. configs/fig5.yaml configs/fig6.yaml")
-        out = args.out or "results/bench-compare"
+        out = args.out
         result = bc.bench_compare(args.targets, solvers=solvers, horizon=args.horizon, out_dir=out)
         print(bc.format_markdown(result))
         console.print(f"wrote {out}/compare.md and {out}/compare.json")
@@ -272,11 +297,13 @@ def cmd_bench(args) -> int:
 
 
 def cmd_failure(args) -> int:
-    from ftqp import jointwise, load_robot
+    from ftqp import jointwise
     from ftqp.sim.failure import simulate_failure
 
-    if (args.robot is None) == (args.run is None):
-        raise InputError("give a robot file with --q, or --run DIR (a folder written by ftqp run)")
+    if args.robot is not None and args.run is not None:
+        raise InputError("give either ROBOT with --q or --run DIR, not both")
+    if args.robot is None and args.run is None:
+        raise InputError("give either ROBOT with --q or --run DIR (a folder written by ftqp run)")
     if args.run is not None:
         import csv
         import json
@@ -285,6 +312,8 @@ def cmd_failure(args) -> int:
         from ftqp.experiment.config import load_config, load_config_robot
 
         run_dir = Path(args.run)
+        if not run_dir.is_dir():
+            raise InputError(f"--run {run_dir}: no such folder (give a folder written by ftqp run)")
         summary_path, csv_path = run_dir / "summary.json", run_dir / "trajectory.csv"
         if not summary_path.exists() or not csv_path.exists():
             raise InputError(f"{run_dir} has no summary.json and trajectory.csv (make it with ftqp run)")
@@ -298,15 +327,15 @@ def cmd_failure(args) -> int:
             for k in picks
         ]
     else:
-        robot = load_robot(args.robot, **_robot_options(args))
+        robot = _load_cli_robot(args)
         if args.q is None:
             raise InputError("--q is needed with a robot file")
         states = [(float("nan"), float("nan"), robot.check_q(_floats(args.q, "--q"), "--q"))]
     joints = args.joint.split(",") if args.joint else [n for n, t in zip(robot.joint_names, robot.jtype) if t == 0]
     table = Table(title=f"{robot.name}: simulated free-swinging failures (MuJoCo; other joints held)")
+    along = args.run is not None  # t and x exist along a run only, not at one --q
     for col in (
-        "t (s)",
-        "x (m)",
+        *(("t (s)", "x (m)") if along else ()),
         "joint",
         "a_i (22)",
         "sim. a",
@@ -328,7 +357,7 @@ def cmd_failure(args) -> int:
             if res.unstable_equilibrium:
                 unstable.append((t, name, jw.swing[i]))
             table.add_row(
-                f"{t:.2f}", f"{x:.3f}", name, f"{jw.a[i]:.4g}", f"{res.first_acceleration:.4g}", f"{jw.swing[i]:.4g}",
+                *((f"{t:.2f}", f"{x:.3f}") if along else ()), name, f"{jw.a[i]:.4g}", f"{res.first_acceleration:.4g}", f"{jw.swing[i]:.4g}",
                 f"{res.displacement:.4g}{mark}", f"{res.ee_displacement:.3g}",
                 "yes" if res.settled else f"no ({res.time:.0f} s)",
             )  # fmt: skip
@@ -466,7 +495,15 @@ def cmd_run(args) -> int:
             what = "[yellow]interrupted[/]" if stopped else "stopped early"
         if where is None:
             if stopped:
-                err_console.print(f"{what} before any step was computed", highlight=False)
+                # on a new line (a terminal echoed ^C after the progress bar), then the verdict as always
+                err_console.print(
+                    ("\n" if err_console.is_terminal else "") + f"{what} before any step was computed", highlight=False
+                )
+                reason = f"{'terminated' if isinstance(stopped, _Terminated) else 'interrupted'} before the first step"
+                print_verdict(
+                    {"verdict": "failed", "verdict_reasons": [f"{reason}; nothing written to {out}"]}, err_console
+                )
+                sys.stderr.flush()
                 return 143 if isinstance(stopped, _Terminated) else 130
             raise
         done = _partial_summary(Path(where))
@@ -766,7 +803,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--horizon", type=float, default=None, help="seconds to run (default: the config's, else the path duration)"
     )
     r.add_argument(
-        "--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)"
+        "--no-progress",
+        action="store_true",
+        help="no progress on stderr (without it: a bar on a terminal, else a line about every 10 %% of the steps)",
     )
     _add_failure_options(r)
     r.set_defaults(func=cmd_run)
@@ -784,7 +823,9 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("--width", type=_positive_int, default=320, help="width of one run's picture, pixels")
     rd.add_argument("--height", type=_positive_int, default=240, help="height, pixels")
     rd.add_argument(
-        "--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)"
+        "--no-progress",
+        action="store_true",
+        help="no progress on stderr (without it: a bar on a terminal, else a line about every 10 %% of the steps)",
     )
     rd.set_defaults(func=cmd_render)
     fs = sub.add_parser(
@@ -813,7 +854,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     fs.add_argument("--horizon", type=float, default=None, help="seconds of path (default: the config's)")
     fs.add_argument("--out", default=None, help="output folder (default: results/<config stem>-sweep-<joint>)")
-    fs.add_argument("--no-progress", action="store_true", help="no progress display")
+    fs.add_argument(
+        "--no-progress", action="store_true", help="no progress on stderr (without it: one line per failure run)"
+    )
     fs.set_defaults(func=cmd_failure_sweep)
 
     cp = sub.add_parser(
