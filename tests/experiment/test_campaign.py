@@ -117,7 +117,7 @@ BAD = [
     ({"vary": {"controller.typo": ["qp"]}}, "vary.controller.typo", "allowed keys here: type, cost"),
     ({"vary": {"controller.gain": [1.0, -2.0]}}, "vary.controller.gain", "greater than or equal to 0"),
     ({"vary": {"failures.0.at": [1.0]}}, "vary", "failures and plant sections"),
-    ({"configs": ["fig6", "nosuchconfig"]}, "configs.1", "shipped: fig10_T3.25"),
+    ({"configs": ["fig6", "nosuchconfig"]}, "configs.1", "shipped: dual_arm_carry, fig10_T3.25"),
     ({"plant": {"type": "newtonian"}}, "plant.type", "'mujoco'"),
 ]
 

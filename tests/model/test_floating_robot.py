@@ -8,7 +8,7 @@ general kernel (§2).
   robot.integrate; a floating URDF (inline biped; Talos when example-robot-data is there);
 * base="fixed" welds; copies and pickles keep the base;
 * fixed arms: ftqp.jointwise equals the retired arm kernel's numbers (recorded from commit
-  8d4fb8a, tests/data/arm_kernel_reference.json) to 1e-12.
+  8d4fb8a, tests/model/data/arm_kernel_reference.json) to 1e-12.
 """
 
 from __future__ import annotations
