@@ -90,7 +90,7 @@ class GeneralJointwise:
         return cls(np.zeros(4 * m + 4 * m * nv), m, nv)
 
     def copy(self) -> GeneralJointwise:
-        return GeneralJointwise(self.block.copy(), self.g.shape[0], self.nv)
+        return type(self)(self.block.copy(), self.g.shape[0], self.nv)
 
     def measure(self, kind: str) -> tuple[np.ndarray, np.ndarray]:
         """(k, Dk) for ``torque``, ``acceleration`` or ``swing``."""
@@ -101,7 +101,7 @@ class GeneralJointwise:
         return {k: getattr(self, k).tolist() for k in _FIELDS}
 
     def __repr__(self) -> str:
-        return f"GeneralJointwise(m={self.g.shape[0]}, nv={self.nv}, g={self.g}, a={self.a}, swing={self.swing})"
+        return f"{type(self).__name__}(m={self.g.shape[0]}, nv={self.nv}, g={self.g}, a={self.a}, swing={self.swing})"
 
 
 class GeneralModel:

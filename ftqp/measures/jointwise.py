@@ -21,16 +21,15 @@ from __future__ import annotations
 import numpy as np
 
 from ftqp.errors import InputError
-from ftqp.measures.general import GeneralModel, general_model
+from ftqp.measures.general import GeneralJointwise, GeneralModel, general_model
 
 # the kind table and its want bits live in ftqp.measures.kinds (re-exported here)
 from ftqp.measures.kinds import KINDS, WANT_ACCELERATION, WANT_ALL, WANT_SWING, WANT_TORQUE, measure_kind  # noqa: F401
 from ftqp.model.robot import QUAT_TOL, Robot
 
-_FIELDS = ("g", "dg", "mii", "dmii", "a", "da", "swing", "dswing")
 
 
-class Jointwise:
+class Jointwise(GeneralJointwise):
     """The three jointwise measures of m joints at one configuration: ``g, mii, a, swing`` (m)
     and their Jacobians ``dg, dmii, da, dswing`` (m × nv; for a fixed-base arm m = n = nv).
 
@@ -39,41 +38,20 @@ class Jointwise:
     (:meth:`ftqp.measures.general.GeneralModel.compute_into`).
     """
 
-    __slots__ = ("a", "block", "da", "dg", "dmii", "dswing", "g", "mii", "nv", "swing")
+    __slots__ = ()
 
     def __init__(self, block: np.ndarray, m: int, nv: int | None = None):
-        nv = m if nv is None else nv
-        mn = m * nv
-        self.block = block
-        self.nv = nv
-        self.g = block[0:m]
-        self.mii = block[m : 2 * m]
-        self.a = block[2 * m : 3 * m]
-        self.swing = block[3 * m : 4 * m]
-        b = 4 * m
-        self.dg = block[b : b + mn].reshape(m, nv)
-        self.dmii = block[b + mn : b + 2 * mn].reshape(m, nv)
-        self.da = block[b + 2 * mn : b + 3 * mn].reshape(m, nv)
-        self.dswing = block[b + 3 * mn : b + 4 * mn].reshape(m, nv)
+        super().__init__(block, m, m if nv is None else nv)
 
     @classmethod
     def empty(cls, m: int, nv: int | None = None) -> Jointwise:
         nv = m if nv is None else nv
         return cls(np.zeros(4 * m + 4 * m * nv), m, nv)
 
-    def copy(self) -> Jointwise:
-        return Jointwise(self.block.copy(), self.g.shape[0], self.nv)
-
     def measure(self, kind: str) -> tuple[np.ndarray, np.ndarray]:
         """(k, Dk) for a measure kind: ``torque``, ``acceleration`` or ``swing``."""
         spec = measure_kind(kind)
         return getattr(self, spec.value), getattr(self, spec.jacobian)
-
-    def as_dict(self) -> dict[str, list]:
-        return {k: getattr(self, k).tolist() for k in _FIELDS}
-
-    def __repr__(self) -> str:
-        return f"Jointwise(m={self.g.shape[0]}, nv={self.nv}, g={self.g}, a={self.a}, swing={self.swing})"
 
 
 #: the prepared measure model of a robot (one per joint set, kept on the robot; it shares the
