@@ -1,6 +1,6 @@
 name: fig6_minimum_norm
 description: >-
-  The Fig. 6 path and measure under minimum norm (q̇ = J⁺v, no fault term): the baseline the fault-
+  The Fig. 6 path and measure under minimum norm (the pseudoinverse step, no fault term): the baseline the fault-
   tolerant QP is compared with (README: failures in physics). Same robot, path, start and gains as fig6.
 paper: >-
   "The cost-function was zero over most of the trajectory ... the worst-case criterion function

@@ -28,7 +28,6 @@ from ftqp.measures.kinds import KINDS, WANT_ACCELERATION, WANT_ALL, WANT_SWING, 
 from ftqp.model.robot import QUAT_TOL, Robot
 
 
-
 class Jointwise(GeneralJointwise):
     """The three jointwise measures of m joints at one configuration: ``g, mii, a, swing`` (m)
     and their Jacobians ``dg, dmii, da, dswing`` (m × nv; for a fixed-base arm m = n = nv).

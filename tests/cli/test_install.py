@@ -216,7 +216,7 @@ def test_a_path_that_exists_wins_over_a_name(monkeypatch, tmp_path):
 
 def test_unknown_names_list_the_shipped_ones(monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(ftqp.ConfigError, match=r"fig55.*does not exist.*fig5, fig6, fig8"):
+    with pytest.raises(ftqp.ConfigError, match=r"fig55.*does not exist.*fig5, fig6, fig6_minimum_norm, fig8"):
         shipped.resolve_config("fig55")
     with pytest.raises(ftqp.ConfigError, match=r"planar4.*does not exist.*k1207i, panda, planar3"):
         ftqp.load_robot("planar4")
