@@ -63,12 +63,8 @@ from ftqp.sim.plants import KinematicPlant, MujocoPlant, Plant
 SETTLE_TOL = 1e-3
 #: how long it must stay so (s)
 SETTLE_WINDOW = 0.5
-#: the failure metrics, in the order of sweep.csv
-METRICS = (
-    "joint",
-    "at",
-    "mode",
-    "response",
+#: what a failure run measures (issue 8, section 3): summary.json, sweep.csv and the campaign store
+FAILURE_METRICS = (
     "peak_ee_displacement",
     "settled_ee_displacement",
     "settle_time",
@@ -79,6 +75,8 @@ METRICS = (
     "task_completed",
     "max_task_error_after",
 )
+#: the columns of sweep.csv: the failure itself, then its metrics
+METRICS = ("joint", "at", "mode", "response", *FAILURE_METRICS)
 
 
 def wrap_angle(x: float) -> float:

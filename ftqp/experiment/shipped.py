@@ -86,14 +86,7 @@ def resolve_config(name_or_path: str | Path) -> Path:
     """A run config: `name_or_path` itself if that path exists, else the shipped config of that
     name (``fig5`` or ``fig5.yaml`` → ``configs/fig5.yaml``); a :class:`ConfigError` listing the
     shipped configs otherwise."""
-    path = Path(name_or_path)
-    if path.exists():
-        return path
-    files = config_files()
-    hit = _by_name(str(name_or_path), files)
-    if hit is None:
-        raise _not_found(str(name_or_path), "run config", files)
-    return hit
+    return _resolve(name_or_path, config_files(), "run config")
 
 
 def resolve_robot(name_or_path: str | Path) -> str | Path:
@@ -103,13 +96,17 @@ def resolve_robot(name_or_path: str | Path) -> str | Path:
     shipped robots otherwise."""
     if isinstance(name_or_path, str) and name_or_path.startswith(ERD_PREFIX):
         return name_or_path
+    return _resolve(name_or_path, robot_files(), "robot")
+
+
+def _resolve(name_or_path: str | Path, files: dict[str, Path], kind: str) -> Path:
+    """`name_or_path` if that path exists, else the shipped file of that name in `files`."""
     path = Path(name_or_path)
     if path.exists():
         return path
-    files = robot_files()
     hit = _by_name(str(name_or_path), files)
     if hit is None:
-        raise _not_found(str(name_or_path), "robot", files)
+        raise _not_found(str(name_or_path), kind, files)
     return hit
 
 

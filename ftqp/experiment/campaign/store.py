@@ -35,20 +35,11 @@ import pyarrow.parquet as pq
 
 from ftqp.errors import InputError
 from ftqp.experiment import strictjson
+from ftqp.experiment.failures import FAILURE_METRICS
 from ftqp.experiment.outdir import _Lock
 
 #: the failure metrics of issue 8, section 3 (columns of the store, in this order)
-METRICS = (
-    "peak_ee_displacement",
-    "settled_ee_displacement",
-    "settle_time",
-    "first_acceleration",
-    "predicted_acceleration",
-    "settled_angle",
-    "predicted_swing",
-    "task_completed",
-    "max_task_error_after",
-)
+METRICS = FAILURE_METRICS
 BOOL_METRICS = ("task_completed",)
 RUNS = "runs.parquet"
 INFO = "campaign.json"
