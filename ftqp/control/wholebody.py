@@ -109,7 +109,9 @@ class WholeBodyController:
     """See the module text. ``tasks``: :class:`~ftqp.control.tasks.base.Task` objects (unbound);
     ``limits``: inequality limits (:class:`~ftqp.control.limits.ComSupport`)."""
 
-    def __init__(self, robot, tasks: list[Task], measures: list[WholeBodyMeasure] = (), params=None, limits=()):
+    def __init__(
+        self, robot, tasks: list[Task], measures: list[WholeBodyMeasure] = (), params=None, limits=(), compiled=True
+    ):
         self.params = p = params or WholeBodyParams()
         self.wb = wb = robot if isinstance(robot, WholeBodyModel) else WholeBodyModel(robot)
         self.robot = robot
@@ -137,7 +139,7 @@ class WholeBodyController:
             if term.joints not in self._gm:
                 from ftqp.measures.general import GeneralModel
 
-                gm = GeneralModel(wb.model, None if term.joints is None else list(term.joints))
+                gm = GeneralModel(wb.model, None if term.joints is None else list(term.joints), data=wb.data)
                 self._gm[term.joints] = (gm, gm.empty())
             gm = self._gm[term.joints][0]
             if term.W.shape != (gm.m, gm.m):
@@ -148,7 +150,7 @@ class WholeBodyController:
             if term.joints not in self._gm:
                 from ftqp.measures.general import GeneralModel
 
-                gm = GeneralModel(wb.model, None if term.joints is None else list(term.joints))
+                gm = GeneralModel(wb.model, None if term.joints is None else list(term.joints), data=wb.data)
                 self._gm[term.joints] = (gm, gm.empty())
         self.sign = 1.0 if p.objective == "minimize" else -1.0
         self.box = [JointPositionLimit(wb, p.dt), RateCap(wb, p.rate_cap)]
@@ -168,6 +170,12 @@ class WholeBodyController:
         self._grad = np.zeros(wb.nv)
         self._u = np.zeros(wb.nv)
         self._tol = 1e-6
+        #: build each step with the compiled kernel (:mod:`ftqp.control.assembly`) when every hard
+        #: task and limit is of a type it knows; False: always the reference build
+        self.compiled = bool(compiled)
+        self._plan = None
+        self._sp: WholeBodyQP | None = None  # the scaled step's stage-1 QP, allocated once per shape
+        self._b_full = np.zeros(self.m)
 
     def _rows_ineq(self) -> int:
         return sum(lim.rows for lim in self.limits)
@@ -187,6 +195,10 @@ class WholeBodyController:
             self.p = p
             self.qp = WholeBodyQP.empty(self.wb.nv, self.m, p)
         self.q0 = q0.copy()
+        if self.compiled:
+            from ftqp.control.assembly import compile_step
+
+            self._plan = compile_step(self)
 
     def _check(self, q) -> np.ndarray:
         q = np.asarray(q, dtype=float)
@@ -197,10 +209,27 @@ class WholeBodyController:
     # -- the QP -----------------------------------------------------------------------------------
 
     def build(self, q, t: float) -> WholeBodyQP:
-        """The step QP at (q, t), in u coordinates (also for tests to inspect)."""
+        """The step QP at (q, t), in u coordinates (also for tests to inspect): the compiled
+        assembly (:mod:`ftqp.control.assembly`) when available, else :meth:`build_reference`."""
+        plan = self._plan
+        if plan is None or self.q0 is None:
+            return self.build_reference(q, t)
+        q = np.ascontiguousarray(q, dtype=float)
+        if q.shape != (self.wb.nq,):
+            self._check(q)
+        plan.build(q, t)  # non-finite q: InputError from the kernel's check
+        self.info.f = plan.f
+        return self.qp
+
+    def build_reference(self, q, t: float) -> WholeBodyQP:
+        """The step QP built in plain Python from the task and limit objects, one by one: the
+        reference the compiled kernel is tested against (to 1e-10), and the build for task or
+        limit types the kernel does not know."""
         q = self._check(q)
         if self.q0 is None:
             self.reset(q)
+            if self._plan is not None:
+                return self.build(q, t)
         wb, qp, prm = self.wb, self.qp, self.params
         wb.kinematics(q)
         r = 0
@@ -280,20 +309,31 @@ class WholeBodyController:
     def step(self, q, t: float, qd=None) -> np.ndarray:
         """qvel (nv) for the step at (q, t); see the module text. ``qd`` is not used."""
         qp = self.build(q, t)
+        plan = self._plan
         info = self.info
         info.s, info.infeasible, info.stuck = 1.0, False, False
-        x = self.backend.solve(qp)
-        if not self._ok(qp, x):
-            x, s = self._scaled_step(qp)
-            info.s, info.infeasible = s, True
-            self.infeasible_steps += 1
-            if x is None:
-                info.stuck = True
-                self.stuck_steps += 1
-                log.warning("t=%.4f: stuck: the contacts and limits admit no step even with s = 0", t)
-                x = np.zeros(self.wb.nv)
-            else:
-                log.info("t=%.4f: hard task velocities infeasible; scaled by s=%.6f", t, s)
+        if plan is not None:
+            x = plan.solve()
+            out = np.empty(self.wb.nv)
+            if x is not None and plan.finish(x, out):  # residual check, clip, qvel = T x
+                self._errors()
+                return out
+        else:
+            x = self.backend.solve(qp)
+            if self._ok(qp, x):
+                np.clip(x, qp.lb, qp.ub, out=x)
+                self._errors()
+                return self.wb.to_qvel(x)
+        x, s = self._scaled_step(qp)
+        info.s, info.infeasible = s, True
+        self.infeasible_steps += 1
+        if x is None:
+            info.stuck = True
+            self.stuck_steps += 1
+            log.warning("t=%.4f: stuck: the contacts and limits admit no step even with s = 0", t)
+            x = np.zeros(self.wb.nv)
+        else:
+            log.info("t=%.4f: hard task velocities infeasible; scaled by s=%.6f", t, s)
         np.clip(x, qp.lb, qp.ub, out=x)
         self._errors()
         return self.wb.to_qvel(x)
@@ -317,7 +357,9 @@ class WholeBodyController:
         n, m, mc = qp.n, qp.m, self.mc
         finite = np.concatenate([qp.lb[np.isfinite(qp.lb)], qp.ub[np.isfinite(qp.ub)]])
         big = max(1.0, float(np.max(np.abs(finite)))) if finite.size else 1.0
-        sp = WholeBodyQP.empty(n + 1, m, qp.p)
+        sp = self._sp
+        if sp is None or (sp.n, sp.m, sp.p) != (n + 1, m, qp.p):
+            sp = self._sp = WholeBodyQP.empty(n + 1, m, qp.p)
         y = None
         for sigma, eps in ((1.0, 1e-9), (big, 1e-7)):
             sp.H[:] = 0.0
@@ -341,7 +383,8 @@ class WholeBodyController:
         if y is None:
             return None, 0.0
         s = float(np.clip(y[n], 0.0, 1.0)) * (1.0 - 1e-9)
-        b_full = qp.b.copy()
+        b_full = self._b_full
+        b_full[:] = qp.b
         try:
             qp.b[mc:] *= s
             x = self.backend.solve(qp)

@@ -4,7 +4,8 @@ minimise ½xᵀHx + cᵀx  s.t.  A x = b,  G x ≤ h,  lb ≤ x ≤ ub.  Every b
 (infeasible, or not converged); a solver that fails outright raises
 :class:`ftqp.solvers.base.SolverFailed`.
 
-* ``daqp`` — called directly on kept buffers: the bounds as DAQP's simple bounds, ``[A; G]`` as
+* ``daqp`` — one ``daqp.Model`` kept across calls (workspace set up once, data updated, the last
+  working set as the start) on kept buffers: the bounds as DAQP's simple bounds, ``[A; G]`` as
   general rows (equalities by ``sense``, inequalities with an open lower side);
 * ``quadprog`` — ``solve_qp`` with ``C = [Aᵀ, −Gᵀ, I, −I]`` (``meq = m``; infinite bounds left out);
 * ``proxqp``, ``osqp``, ``piqp``, ``clarabel`` and any other qpsolvers backend — through
@@ -37,16 +38,29 @@ class InequalityBackend:
 
 
 class DaqpInequality(InequalityBackend):
+    """DAQP through one ``daqp.Model`` kept across calls: its workspace is set up once per problem
+    shape and each call updates the data (``H`` only when it changed) and solves, starting from
+    the previous call's working set. After a failed solve the next one starts cold. The optimum
+    of these strictly convex QPs is unique, so the warm start changes the path, not the answer:
+    ``tests/solvers/test_daqp_model.py`` checks it against ``daqp.solve`` (a fresh workspace)."""
+
     name = "daqp"
 
     def __init__(self):
         import daqp
 
-        self._solve = daqp.solve
+        self._daqp = daqp
         self._shape = None
+        self._model = None
+        self._cold = True
 
-    def _buffers(self, n: int, m: int, p: int) -> None:
+    def prepare(self, n: int, m: int, p: int) -> None:
+        """Buffers (and a new workspace at the next solve) for problems of n variables, m equality
+        and p inequality rows; a no-op for the shape already prepared."""
+        if self._shape == (n, m, p):
+            return
         self._shape = (n, m, p)
+        self._model = None
         self.M = np.zeros((m + p, n))
         self.bu = np.zeros(n + m + p)
         self.bl = np.zeros(n + m + p)
@@ -54,10 +68,10 @@ class DaqpInequality(InequalityBackend):
         self.sense[n : n + m] = 5  # equality rows
         self.bl[n + m :] = -_DAQP_INF
 
-    def solve(self, qp: WholeBodyQP) -> np.ndarray | None:
+    def load(self, qp: WholeBodyQP) -> None:
+        """Copy `qp` into the buffers: the bounds as DAQP's simple bounds, [A; G] as its rows."""
         n, m, p = qp.n, qp.m, qp.p
-        if self._shape != (n, m, p):
-            self._buffers(n, m, p)
+        self.prepare(n, m, p)
         M, bu, bl = self.M, self.bu, self.bl
         M[:m] = qp.A
         M[m:] = qp.G
@@ -66,10 +80,36 @@ class DaqpInequality(InequalityBackend):
         bu[n : n + m] = qp.b
         bl[n : n + m] = qp.b
         bu[n + m :] = qp.h
-        x, _, flag, _ = self._solve(qp.H, qp.c, M, bu, bl, self.sense, primal_tol=1e-9)
+
+    def solve(self, qp: WholeBodyQP) -> np.ndarray | None:
+        self.load(qp)
+        return self.solve_loaded(qp.H, qp.c, True)
+
+    def solve_loaded(self, H: np.ndarray, c: np.ndarray, h_changed: bool = True) -> np.ndarray | None:
+        """Solve with cost (H, c) and the constraints in the buffers (:meth:`load`, or the
+        compiled assembly); `h_changed` False reuses the factorisation of the last H (only when H
+        is exactly the last one)."""
+        mdl = self._model
+        if mdl is None:
+            mdl = self._daqp.Model()
+            flag, _ = mdl.setup(H, c, self.M, self.bu, self.bl, self.sense)
+            settings = mdl.settings
+            settings["primal_tol"] = 1e-9
+            mdl.settings = settings
+            if flag < 0:  # e.g. H not positive definite: no workspace
+                return None
+            self._model = mdl
+        elif self._cold:
+            mdl.update(H=H, f=c, A=self.M, bupper=self.bu, blower=self.bl, sense=self.sense)
+        elif h_changed:
+            mdl.update(H=H, f=c, A=self.M, bupper=self.bu, blower=self.bl)
+        else:
+            mdl.update(f=c, A=self.M, bupper=self.bu, blower=self.bl)
+        x, _, flag, _ = mdl.solve()
+        self._cold = flag < 1
         if flag < 1:
             return None
-        return np.array(x, dtype=float)
+        return x  # a new array on every solve (DAQP's own; not reused)
 
 
 class QuadprogInequality(InequalityBackend):
