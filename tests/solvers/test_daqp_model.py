@@ -1,0 +1,75 @@
+"""DAQP with one kept ``daqp.Model`` (workspace set up once, data updated each call, warm working
+set, H refactorised only when it changed) gives ``daqp.solve``'s answer (a fresh workspace per
+call) on every step of the shipped whole-body configs, and recovers after a failed solve."""
+
+import daqp
+import numpy as np
+import pytest
+
+from ftqp.experiment.config import load_config
+from ftqp.experiment.wholebody_config import build_wholebody
+from ftqp.solvers.inequality import DaqpInequality
+from tests.conftest import ROOT
+
+
+def _fresh(qp):
+    """daqp.solve on a new workspace, the backend's former call."""
+    n, m, p = qp.n, qp.m, qp.p
+    M = np.vstack([qp.A, qp.G])
+    bu = np.concatenate([np.clip(qp.ub, -1e30, 1e30), qp.b, qp.h])
+    bl = np.concatenate([np.clip(qp.lb, -1e30, 1e30), qp.b, np.full(p, -1e30)])
+    sense = np.zeros(n + m + p, dtype=np.int32)
+    sense[n : n + m] = 5
+    x, _, flag, _ = daqp.solve(qp.H, qp.c, M, bu, bl, sense, primal_tol=1e-9)
+    return x, flag
+
+
+@pytest.mark.parametrize("config", ["humanoid_reach", "dual_arm_carry"])
+def test_kept_model_equals_fresh_solve_on_every_step(config):
+    setup = build_wholebody(load_config(ROOT / "configs" / f"{config}.yaml"))
+    ctrl, wb, dt = setup.controller, setup.wb, setup.config.dt
+    assert isinstance(ctrl.backend, DaqpInequality) and ctrl._plan is not None
+    q = setup.q0.copy()
+    unchanged = 0
+    for k in range(150):
+        qp = ctrl.build(q, k * dt)
+        y, flag = _fresh(qp)
+        assert flag >= 1, k
+        x = ctrl._plan.solve()  # the kept model on the buffers the kernel filled
+        unchanged += not ctrl._plan.ctx[0]["h_changed"]
+        assert x is not None and np.max(np.abs(x - y)) <= 1e-9 * (1 + np.max(np.abs(y))), k
+        v = ctrl.step(q, k * dt)
+        assert not ctrl.info.infeasible
+        u = np.clip(y, qp.lb, qp.ub)
+        assert np.allclose(v, wb.to_qvel(u), rtol=0, atol=1e-9), k
+        q = wb.integrate(q, v, dt)
+    assert unchanged > 100  # H is constant here: the factorisation is reused, and still exact
+
+
+def test_kept_model_after_an_infeasible_problem_and_a_new_shape():
+    rng = np.random.default_rng(0)
+    from ftqp.control.qp import WholeBodyQP
+
+    def qp_of(n, m, p, feasible=True):
+        M = rng.normal(size=(n, n))
+        qp = WholeBodyQP.empty(n, m, p)
+        qp.H[:] = M @ M.T + np.eye(n)
+        qp.c[:] = rng.normal(size=n)
+        qp.A[:] = rng.normal(size=(m, n))
+        x0 = rng.uniform(-0.5, 0.5, size=n)
+        qp.b[:] = qp.A @ x0
+        qp.G[:] = rng.normal(size=(p, n))
+        qp.h[:] = qp.G @ x0 + (rng.uniform(0.0, 0.3, size=p) if feasible else -20.0)
+        qp.lb[:], qp.ub[:] = -1.0, 1.0
+        return qp
+
+    be = DaqpInequality()
+    for n, m, p, feasible in [(8, 2, 3, True), (8, 2, 3, False), (8, 2, 3, True), (6, 1, 2, True), (6, 0, 0, True)]:
+        qp = qp_of(n, m, p, feasible)
+        x = be.solve(qp)
+        y, flag = _fresh(qp)
+        if not feasible:
+            assert x is None and flag < 1
+            continue
+        assert flag >= 1 and x is not None
+        assert np.max(np.abs(x - y)) <= 1e-9
