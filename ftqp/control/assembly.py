@@ -23,6 +23,7 @@ to the task objects.
 from __future__ import annotations
 
 import ctypes
+import math
 from pathlib import Path
 
 import mujoco
@@ -151,8 +152,7 @@ class CompiledStep:
         self.tasks_list = compiled
         self.tasks = np.zeros(max(len(compiled), 1), dtype=ak.TASK)
         self.err = np.zeros((max(len(compiled), 1), 3))
-        self._refs: list = []  # per task: what its reference arrays were read from
-        self._paths: list = []  # (task, buffer) of frame tasks following a path
+        self._paths: list = []  # (index, task, buffer) of frame tasks following a path
         row = 0
         for i, t in enumerate(compiled):
             r = self.tasks[i]
@@ -170,12 +170,28 @@ class CompiledStep:
             self._task_fields(t, r)
         if row != qp.m:
             raise RuntimeError("internal: hard task rows do not match the QP")
-        self._refs = [None] * len(compiled)
+        #: (task index, task, attribute) of every attribute a reference is read from, and the
+        #: object each held when it was read (an identity check per step)
+        self._watch = []
+        for i, t in enumerate(compiled):
+            if type(t) in (FrameTask, ContactTask):
+                attrs = ("path", "target")
+            else:
+                attrs = ("targets",) if type(t) is JointTask else ("target",)
+            self._watch += [(i, t, a) for a in attrs]
+        self._seen: list = [None] * len(self._watch)
+        self._task_keep: list = [[] for _ in compiled]
         for i in range(len(compiled)):
             self._refresh(i)
         c["ntask"] = len(compiled)
-        self._err_rows = [(t, t.error_kind == "frame", t.type == "com") for t in compiled]
-        self._kinds = [int(k) for k in self.tasks["kind"][: len(compiled)]]
+        # errors: per task (task, row of err, 0 frame-like / 1 com / 2 joint-space, its errors dict)
+        self._err_rows = []
+        for i, t in enumerate(compiled):
+            code = 2 if t.error_kind != "frame" else (1 if COMPILED_TASKS[type(t)] == ak.T_COM else 0)
+            self._err_rows.append((t, i, code, t.hard and t.error_kind == "frame", t.errors()))
+        self._errors_dict = {t.name: None for t in ctrl.tasks}
+        for t, _i, _c, _h, d in self._err_rows:
+            self._errors_dict[t.name] = d
         # -- scratch ------------------------------------------------------------------------------
         for field, shape in (
             ("jac_a", (6, nv)),
@@ -299,64 +315,59 @@ class CompiledStep:
 
     def _refresh(self, i: int) -> None:
         """Point task i's reference fields at its current target (or its path buffer)."""
+        self._point(i)
+        for j, (k, t, attr) in enumerate(self._watch):
+            if k == i:
+                self._seen[j] = getattr(t, attr)
+
+    def _point(self, i: int) -> None:
         t = self.tasks_list[i]
         r = self.tasks[i]
+        keep = self._task_keep[i] = []  # what the addresses point into, while they are in use
         kind = r["kind"]
         if kind == ak.T_FRAME:
             if t.path is not None:
                 buf = np.zeros(18)
                 buf[3:12] = np.eye(3).reshape(9)
-                self._keep.append(buf)
+                keep.append(buf)
                 r["pos_d"], r["rot_d"], r["ff"] = _addr(buf), _addr(buf) + 24, _addr(buf) + 96
                 self._paths = [(j, tt, b) for j, tt, b in self._paths if j != i] + [(i, t, buf)]
-                self._refs[i] = ("path", t.path)
                 return
+            self._paths = [(j, tt, b) for j, tt, b in self._paths if j != i]
             pos, rot = t.target
+            if rot is None and t.has_rot:
+                raise InputError(f"task '{t.name}' tracks rotation axes but its target gives no rotation")
             pos = _f64(pos, 3)
             rot = np.eye(3) if rot is None else _f64(rot, 9)
             ff = np.zeros(6)
-            self._keep += [pos, rot, ff]
+            keep += [pos, rot, ff]
             r["pos_d"], r["rot_d"], r["ff"] = _addr(pos), _addr(rot), _addr(ff)
-            self._refs[i] = ("target", t.target)
         elif kind == ak.T_RELATIVE:
             pos, rot = t.target
             pos = _f64(pos, 3)
             rot = np.eye(3) if rot is None else _f64(rot, 9)
-            self._keep += [pos, rot]
+            keep += [pos, rot]
             r["pos_d"], r["rot_d"] = _addr(pos), _addr(rot)
-            self._refs[i] = ("target", t.target)
         elif kind == ak.T_COM:
             tgt = _f64(t.target, t.rows)
-            self._keep.append(tgt)
+            keep.append(tgt)
             r["pos_d"] = _addr(tgt)
-            self._refs[i] = ("target", t.target)
         elif kind == ak.T_JOINT:
             tgt = _f64(t.targets, t.rows)
-            self._keep.append(tgt)
+            keep.append(tgt)
             r["pos_d"] = _addr(tgt)
-            self._refs[i] = ("target", t.targets)
         else:
             tgt = _f64(t.target, self.ctrl.wb.nq)
-            self._keep.append(tgt)
+            keep.append(tgt)
             r["pos_d"] = _addr(tgt)
-            self._refs[i] = ("target", t.target)
-
-    def _current(self, t, kind):
-        if kind == ak.T_FRAME:
-            return ("path", t.path) if t.path is not None else ("target", t.target)
-        if kind == ak.T_JOINT:
-            return ("target", t.targets)
-        return ("target", t.target)
 
     # -- the step ----------------------------------------------------------------------------------
 
     def build(self, q: np.ndarray, t: float):
         """The step QP at (q, t) into the controller's :class:`~ftqp.control.qp.WholeBodyQP`."""
-        tasks = self.tasks
-        for i, task in enumerate(self.tasks_list):
-            ref = self._refs[i]
-            cur = self._current(task, self._kinds[i])
-            if cur[0] != ref[0] or cur[1] is not ref[1]:
+        seen = self._seen
+        for j, (i, task, attr) in enumerate(self._watch):
+            if getattr(task, attr) is not seen[j]:
                 self._refresh(i)
         for _, task, buf in self._paths:
             pos, vel, rot, omega = task.path.sample(t)
@@ -370,7 +381,7 @@ class CompiledStep:
                 buf[15:18] = omega
             else:
                 buf[15:18] = 0.0
-        if ak.assemble(self.ctx, tasks, self.gms, self.terms, self.lims, q) != 0:
+        if ak.assemble(self.ctx, self.tasks, self.gms, self.terms, self.lims, q) != 0:
             raise InputError(f"q has non-finite entries: {np.asarray(q).tolist()}")
         qp = self.qp
         if self.python_soft:
@@ -380,13 +391,16 @@ class CompiledStep:
                 wb.to_u_jacobian(task.J)
                 qp.H += task.weight * (task.J.T @ task.J)
                 qp.c -= task.weight * (task.J.T @ task.v)
-        for (task, frame, com), (pe, re, je) in zip(self._err_rows, self.err.tolist(), strict=False):
-            if frame:
-                task.position_error = pe
-                if not com:
-                    task.rotation_error = re
+        vals = self.err.tolist()
+        for task, i, code, _, d in self._err_rows:
+            pe, re, je = vals[i]
+            if code == 0:
+                task.position_error = d["position_error"] = pe
+                task.rotation_error = d["rotation_error"] = re
+            elif code == 1:
+                task.position_error = d["position_error"] = pe
             else:
-                task.joint_error = je
+                task.joint_error = d["joint_error"] = je
         return qp
 
     @property
@@ -399,6 +413,26 @@ class CompiledStep:
             changed = bool(self.ctx[0]["h_changed"]) or bool(self.python_soft)
             return self.backend.solve_loaded(self.qp.H, self.qp.c, changed)
         return self.backend.solve(self.qp)
+
+    def errors(self, info) -> None:
+        """The step record's errors: per task (the compiled tasks' dicts are updated in place each
+        step) and the largest position / rotation error over the hard frame-like tasks."""
+        pe = re = 0.0
+        for task, _, _, hard_frame, _ in self._err_rows:
+            if hard_frame:
+                if task.position_error > pe:
+                    pe = task.position_error
+                if task.rotation_error > re:
+                    re = task.rotation_error
+        errors = info.errors
+        if errors is not self._errors_dict:
+            errors.clear()
+            errors.update(self._errors_dict)
+            self._errors_dict = errors
+        for task in self.python_soft:
+            errors[task.name] = task.errors()
+        info.position_error, info.rotation_error = pe, re
+        info.task_error = math.hypot(pe, re)
 
     def finish(self, x: np.ndarray, out: np.ndarray) -> bool:
         """Residual check, clip and qvel = T x (:func:`ftqp.control.assembly_kernels.finish`)."""

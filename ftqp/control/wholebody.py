@@ -316,7 +316,7 @@ class WholeBodyController:
             x = plan.solve()
             out = np.empty(self.wb.nv)
             if x is not None and plan.finish(x, out):  # residual check, clip, qvel = T x
-                self._errors()
+                plan.errors(info)
                 return out
         else:
             x = self.backend.solve(qp)
@@ -340,6 +340,9 @@ class WholeBodyController:
 
     def _errors(self) -> None:
         info = self.info
+        if self._plan is not None:
+            self._plan.errors(info)
+            return
         pe = re = 0.0
         for task in self.tasks:
             info.errors[task.name] = task.errors()
