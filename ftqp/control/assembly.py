@@ -276,14 +276,20 @@ class CompiledStep:
         self.backend = ctrl.backend
         self.daqp = hasattr(self.backend, "solve_loaded")
         if self.daqp:
-            self.backend.prepare(nv, qp.m, qp.p)
-            c["daqp"] = 1
-            c["daqp_M"] = self._buf(self.backend.M) if self.backend.M.size else self._buf(np.zeros(nv))
-            c["daqp_bu"], c["daqp_bl"] = self._buf(self.backend.bu), self._buf(self.backend.bl)
             self.h_prev = np.full((nv, nv), np.nan)
             c["h_prev"] = self._buf(self.h_prev)
+            self.backend.prepare(nv, qp.m, qp.p)
+            self._bind_daqp()
         c["tol"] = ctrl._tol
         self.qp = qp
+
+    def _bind_daqp(self) -> None:
+        """Point the kernel at the daqp backend's current buffers."""
+        be, c = self.backend, self.ctx[0]
+        c["daqp"] = 1
+        c["daqp_M"] = self._buf(be.M) if be.M.size else self._buf(np.zeros(self.ctrl.wb.nv))
+        c["daqp_bu"], c["daqp_bl"] = self._buf(be.bu), self._buf(be.bl)
+        self._daqp_M = be.M
 
     def _buf(self, a: np.ndarray) -> int:
         if not a.flags.c_contiguous:
@@ -410,8 +416,13 @@ class CompiledStep:
     def solve(self) -> np.ndarray | None:
         """The backend's solution of the QP just built (daqp: from the buffers the kernel filled)."""
         if self.daqp:
+            be = self.backend
+            if be.M is not self._daqp_M:  # used for another problem shape since: load the QP itself
+                x = be.solve(self.qp)
+                self._bind_daqp()
+                return x
             changed = bool(self.ctx[0]["h_changed"]) or bool(self.python_soft)
-            return self.backend.solve_loaded(self.qp.H, self.qp.c, changed)
+            return be.solve_loaded(self.qp.H, self.qp.c, changed)
         return self.backend.solve(self.qp)
 
     def errors(self, info) -> None:

@@ -27,6 +27,15 @@ exception (Drake's ``kStuck``).
 
 ``step(q, t, qd=None)`` returns qvel (nv) in MuJoCo's convention; ``qd`` (the measured velocity
 of a plant) is accepted for the plant interface and not used by this kinematic step.
+
+**The hot path.** After ``reset`` the step is built by one compiled call
+(:mod:`ftqp.control.assembly`: kinematics, every known task, the fault terms, bounds, inequality
+rows and daqp's buffers), solved by every step's solver (daqp: one ``daqp.Model`` kept across
+steps, :class:`ftqp.solvers.inequality.DaqpInequality`) and checked, clipped and mapped to qvel
+by a second compiled call; nothing large is allocated per step. :meth:`WholeBodyController.build_reference`
+is the same QP built in Python from the task objects (the reference the kernel is tested against,
+and the build when a hard task or a limit has a type the kernel does not know, or with
+``compiled=False``). There is no shortcut: every step goes to the solver.
 """
 
 from __future__ import annotations

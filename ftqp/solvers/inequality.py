@@ -53,6 +53,7 @@ class DaqpInequality(InequalityBackend):
         self._shape = None
         self._model = None
         self._cold = True
+        self._h_dirty = True
 
     def prepare(self, n: int, m: int, p: int) -> None:
         """Buffers (and a new workspace at the next solve) for problems of n variables, m equality
@@ -83,13 +84,17 @@ class DaqpInequality(InequalityBackend):
 
     def solve(self, qp: WholeBodyQP) -> np.ndarray | None:
         self.load(qp)
-        return self.solve_loaded(qp.H, qp.c, True)
+        x = self.solve_loaded(qp.H, qp.c, True)
+        self._h_dirty = True  # the next solve_loaded must not assume the H of a compiled build
+        return x
 
     def solve_loaded(self, H: np.ndarray, c: np.ndarray, h_changed: bool = True) -> np.ndarray | None:
         """Solve with cost (H, c) and the constraints in the buffers (:meth:`load`, or the
         compiled assembly); `h_changed` False reuses the factorisation of the last H (only when H
         is exactly the last one)."""
         mdl = self._model
+        h_changed = h_changed or self._h_dirty
+        self._h_dirty = False
         if mdl is None:
             mdl = self._daqp.Model()
             flag, _ = mdl.setup(H, c, self.M, self.bu, self.bl, self.sense)

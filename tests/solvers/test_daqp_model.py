@@ -6,6 +6,7 @@ import daqp
 import numpy as np
 import pytest
 
+from ftqp.control.qp import WholeBodyQP
 from ftqp.experiment.config import load_config
 from ftqp.experiment.wholebody_config import build_wholebody
 from ftqp.solvers.inequality import DaqpInequality
@@ -32,6 +33,12 @@ def test_kept_model_equals_fresh_solve_on_every_step(config):
     q = setup.q0.copy()
     unchanged = 0
     for k in range(150):
+        if k == 50:  # the backend used in between for a problem of another shape ...
+            assert ctrl.backend.solve(_random_qp(np.random.default_rng(k), 8, 2, 3)) is not None
+        if k == 80:  # ... and for one of the same shape with another H
+            other = ctrl.build(q, k * dt).copy()
+            other.H *= 3.0
+            assert ctrl.backend.solve(other) is not None
         qp = ctrl.build(q, k * dt)
         y, flag = _fresh(qp)
         assert flag >= 1, k
@@ -46,26 +53,25 @@ def test_kept_model_equals_fresh_solve_on_every_step(config):
     assert unchanged > 100  # H is constant here: the factorisation is reused, and still exact
 
 
+def _random_qp(rng, n, m, p, feasible=True):
+    M = rng.normal(size=(n, n))
+    qp = WholeBodyQP.empty(n, m, p)
+    qp.H[:] = M @ M.T + np.eye(n)
+    qp.c[:] = rng.normal(size=n)
+    qp.A[:] = rng.normal(size=(m, n))
+    x0 = rng.uniform(-0.5, 0.5, size=n)
+    qp.b[:] = qp.A @ x0
+    qp.G[:] = rng.normal(size=(p, n))
+    qp.h[:] = qp.G @ x0 + (rng.uniform(0.0, 0.3, size=p) if feasible else -20.0)
+    qp.lb[:], qp.ub[:] = -1.0, 1.0
+    return qp
+
+
 def test_kept_model_after_an_infeasible_problem_and_a_new_shape():
     rng = np.random.default_rng(0)
-    from ftqp.control.qp import WholeBodyQP
-
-    def qp_of(n, m, p, feasible=True):
-        M = rng.normal(size=(n, n))
-        qp = WholeBodyQP.empty(n, m, p)
-        qp.H[:] = M @ M.T + np.eye(n)
-        qp.c[:] = rng.normal(size=n)
-        qp.A[:] = rng.normal(size=(m, n))
-        x0 = rng.uniform(-0.5, 0.5, size=n)
-        qp.b[:] = qp.A @ x0
-        qp.G[:] = rng.normal(size=(p, n))
-        qp.h[:] = qp.G @ x0 + (rng.uniform(0.0, 0.3, size=p) if feasible else -20.0)
-        qp.lb[:], qp.ub[:] = -1.0, 1.0
-        return qp
-
     be = DaqpInequality()
     for n, m, p, feasible in [(8, 2, 3, True), (8, 2, 3, False), (8, 2, 3, True), (6, 1, 2, True), (6, 0, 0, True)]:
-        qp = qp_of(n, m, p, feasible)
+        qp = _random_qp(rng, n, m, p, feasible)
         x = be.solve(qp)
         y, flag = _fresh(qp)
         if not feasible:
