@@ -8,7 +8,9 @@ minimise ½xᵀHx + cᵀx  s.t.  A x = b,  G x ≤ h,  lb ≤ x ≤ ub.  Every b
   working set as the start) on kept buffers: the bounds as DAQP's simple bounds, ``[A; G]`` as
   general rows (equalities by ``sense``, inequalities with an open lower side);
 * ``quadprog`` — ``solve_qp`` with ``C = [Aᵀ, −Gᵀ, I, −I]`` (``meq = m``; infinite bounds left out);
-* ``proxqp``, ``osqp``, ``piqp``, ``clarabel`` and any other qpsolvers backend — through
+* ``proxqp`` — one ProxSuite dense QP object per problem shape, kept: ``update`` and a warm
+  start, a fresh ``init`` when the warm solve does not reach "solved";
+* ``osqp``, ``piqp``, ``clarabel`` and any other qpsolvers backend — through
   ``qpsolvers.solve_problem`` (a new problem each call: for comparison, not speed; the arm
   backends of :mod:`ftqp.solvers.registry` keep their solver objects).
 
@@ -163,6 +165,67 @@ class QpsolversInequality(InequalityBackend):
         return np.array(sol.x, dtype=float)
 
 
+class ProxqpInequality(InequalityBackend):
+    """ProxSuite's dense QP object kept across calls (one per problem shape): ``init`` once, then
+    ``update`` and a solve warm-started from the last result; a warm solve that does not reach
+    "solved" (or follows a failed one) is solved again from a fresh ``init``, which decides. The
+    box enters as ProxSuite's own box constraints, G as its inequality rows (open lower side)."""
+
+    name = "proxqp"
+    tol = 1e-7
+
+    def __init__(self):
+        import proxsuite
+
+        self._proxsuite = proxsuite
+        self._shape = None
+        self._solved = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+        self._warm_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        self._cold_guess = proxsuite.proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        #: solves answered by the warm-started update (the rest by a fresh init)
+        self.warm_solves = 0
+
+    def _setup(self, n: int, m: int, p: int) -> None:
+        self._shape = (n, m, p)
+        self.qp = self._proxsuite.proxqp.dense.QP(n, m, p, True)
+        st = self.qp.settings
+        st.eps_abs = 1e-10
+        st.eps_rel = 0.0
+        st.verbose = False
+        st.max_iter = 2000
+        self.lower = np.full(p, -1e20)
+        self.warm = False
+
+    def _args(self, qp: WholeBodyQP):
+        A, b = (qp.A, qp.b) if qp.m else (None, None)
+        C, u, lo = (qp.G, qp.h, self.lower) if qp.p else (None, None, None)
+        return qp.H, qp.c, A, b, C, lo, u, qp.lb, qp.ub
+
+    def solve(self, qp: WholeBodyQP) -> np.ndarray | None:
+        shape = (qp.n, qp.m, qp.p)
+        if self._shape != shape:
+            self._setup(*shape)
+        solver = self.qp
+        try:
+            if self.warm:
+                solver.update(*self._args(qp), update_preconditioner=False)
+                solver.solve()
+                if solver.results.info.status == self._solved:
+                    self.warm_solves += 1
+                    return solver.results.x.copy()
+            solver.settings.initial_guess = self._cold_guess
+            solver.init(*self._args(qp))
+            solver.solve()
+            solver.settings.initial_guess = self._warm_guess
+        except Exception as exc:  # ProxSuite raises its own types (e.g. on a bad shape)
+            self._shape = None
+            raise SolverFailed(f"proxqp raised {type(exc).__name__}: {exc}") from exc
+        self.warm = solver.results.info.status == self._solved
+        if not self.warm:
+            return None
+        return solver.results.x.copy()
+
+
 def make_inequality_backend(name: str) -> InequalityBackend:
     """A backend for :class:`WholeBodyQP` by solver name; :class:`SolverNotFound` if not installed."""
     installed = available_solvers()
@@ -172,12 +235,15 @@ def make_inequality_backend(name: str) -> InequalityBackend:
         return DaqpInequality()
     if name == "quadprog":
         return QuadprogInequality()
+    if name == "proxqp":
+        return ProxqpInequality()
     return QpsolversInequality(name)
 
 
 __all__ = [
     "DaqpInequality",
     "InequalityBackend",
+    "ProxqpInequality",
     "QpsolversInequality",
     "QuadprogInequality",
     "make_inequality_backend",

@@ -1,15 +1,20 @@
 """DAQP with one kept ``daqp.Model`` (workspace set up once, data updated each call, warm working
 set, H refactorised only when it changed) gives ``daqp.solve``'s answer (a fresh workspace per
-call) on every step of the shipped whole-body configs, and recovers after a failed solve."""
+call) on every step of the shipped whole-body configs, and recovers after a failed solve; the
+kept ProxSuite object follows daqp on the humanoid."""
+
+from dataclasses import replace
 
 import daqp
 import numpy as np
 import pytest
 
 from ftqp.control.qp import WholeBodyQP
+from ftqp.control.wholebody import WholeBodyController
 from ftqp.experiment.config import load_config
 from ftqp.experiment.wholebody_config import build_wholebody
 from ftqp.solvers.inequality import DaqpInequality
+from ftqp.solvers.registry import available_solvers
 from tests.conftest import ROOT
 
 
@@ -79,3 +84,29 @@ def test_kept_model_after_an_infeasible_problem_and_a_new_shape():
             continue
         assert flag >= 1 and x is not None
         assert np.max(np.abs(x - y)) <= 1e-9
+
+
+@pytest.mark.skipif("proxqp" not in available_solvers(), reason="proxsuite not installed")
+def test_kept_proxqp_object_follows_daqp_on_the_humanoid():
+    """The proxqp backend keeps one ProxSuite object (warm-started updates) and gives daqp's
+    steps on the humanoid run to 1e-6."""
+    from ftqp.solvers.inequality import ProxqpInequality
+
+    cfg = load_config(ROOT / "configs" / "humanoid_reach.yaml")
+    a, b = build_wholebody(cfg), build_wholebody(cfg)
+    prox = WholeBodyController(
+        b.wb,
+        b.controller.tasks,
+        b.controller._report,
+        replace(b.controller.params, solver="proxqp"),
+        b.controller.limits,
+    )
+    prox.reset(b.q0)
+    assert isinstance(prox.backend, ProxqpInequality) and prox._plan is not None and not prox._plan.daqp
+    q = a.q0.copy()
+    for k in range(60):
+        va, vb = a.controller.step(q, k * cfg.dt), prox.step(q, k * cfg.dt)
+        assert not prox.info.infeasible
+        assert np.max(np.abs(va - vb)) < 1e-6, k
+        q = a.wb.integrate(q, va, cfg.dt)
+    assert prox.backend.warm_solves > 30
