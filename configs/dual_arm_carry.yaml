@@ -39,4 +39,3 @@ measure:
            right_wrist_yaw_joint, right_wrist_pitch_joint, right_wrist_roll_joint]
 controller: {type: qp, cost: gradient, gain: 5.0, solver: daqp, feedback_gain: 10.0}
 tolerance: 0.01
-plots: {enabled: false}

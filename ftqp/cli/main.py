@@ -583,7 +583,7 @@ def cmd_run(args) -> int:
 
 def cmd_render(args) -> int:
     """Offscreen MuJoCo movie of a run folder (ftqp.viz.render)."""
-    from ftqp.experiment.runner import _progress
+    from ftqp.experiment.progress import progress as _progress
     from ftqp.viz.render import render_run
 
     out = Path(args.out) if args.out else Path(args.run_dir) / "render.gif"

@@ -523,7 +523,7 @@ def plant_run(setup, horizon: float, steps: int, events=None) -> FailureRun:
 def loop(run: FailureRun, progress: bool) -> None:
     """Run `run` to its end with the run loop's progress display (the horizon's steps; after
     them, the settling of the failures)."""
-    from ftqp.experiment.runner import _progress
+    from ftqp.experiment.progress import progress as _progress
 
     with _progress(progress) as bar:
         job = bar.add_task(run.setup.config.name or run.setup.config.stem, total=run.steps)

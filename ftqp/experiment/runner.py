@@ -41,7 +41,6 @@ import itertools
 import json
 import logging
 import math
-import sys
 import time
 from pathlib import Path
 
@@ -52,6 +51,7 @@ from ftqp.errors import InputError, RunFailed
 from ftqp.experiment import failures, strictjson
 from ftqp.experiment.config import Setup, build, load_config, step_count
 from ftqp.experiment.outdir import run_folder
+from ftqp.experiment.progress import progress as _progress
 from ftqp.experiment.records import Records
 from ftqp.experiment.verdict import verdict
 from ftqp.provenance import host, run_versions
@@ -198,61 +198,6 @@ def write_csv(path: Path, rec: Records, fmax: float, tau: np.ndarray, joint_name
 # -- the run ------------------------------------------------------------------------------------------
 
 
-def _progress(enabled: bool):
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    console = Console(stderr=True)
-    if enabled and not console.is_terminal:
-        return _Lines()
-    return Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=console,
-        disable=not (enabled and console.is_terminal),
-        transient=True,
-    )
-
-
-class _Lines:
-    """Progress for a log (stderr not a terminal): a plain line at every 10 % of the steps,
-    ``fig5: 30% (301/1001 steps, 0.4 s)``. The subset of rich's Progress that ``_loop`` uses."""
-
-    def __enter__(self):
-        self.t0, self.names, self.totals, self.done = time.perf_counter(), {}, {}, {}
-        return self
-
-    def __exit__(self, *exc) -> None:
-        return None
-
-    def add_task(self, description: str, total: int) -> int:
-        job = len(self.names)
-        self.names[job], self.totals[job], self.done[job] = description, max(1, int(total)), 0
-        return job
-
-    def update(self, job: int, completed: int) -> None:
-        total = self.totals[job]
-        tenth = min(10, 10 * completed // total)
-        if tenth > self.done[job]:
-            self.done[job] = tenth
-            print(
-                f"{self.names[job]}: {100 * completed // total}% ({completed}/{total} steps, "
-                f"{time.perf_counter() - self.t0:.1f} s)",
-                file=sys.stderr,
-                flush=True,
-            )
-
-
 def run(
     config_path: str | Path,
     out: str | Path | None = None,
@@ -293,7 +238,7 @@ def run(
     if cfg.tasks is not None:  # the whole-body form (nq != nv): its own loop and records
         from ftqp.experiment.wholebody_run import run_wholebody
 
-        return run_wholebody(cfg, config_path, out_dir, horizon, progress)
+        return run_wholebody(cfg, config_path, out_dir, horizon, progress, plots)
     # locked, checked and staged before anything is computed; moved into place at the end (ftqp.experiment.outdir)
     with run_folder(out_dir) as stage:
         setup = build(cfg)

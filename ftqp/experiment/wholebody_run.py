@@ -16,6 +16,7 @@ scaled and stuck steps and the verdict (every hard task against ``tolerance``; a
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from pathlib import Path
@@ -24,6 +25,8 @@ import numpy as np
 
 from ftqp.errors import ConfigError, RunFailed
 from ftqp.experiment.verdict import verdict
+
+log = logging.getLogger("ftqp.run")
 
 
 def advance(wb, q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
@@ -46,36 +49,52 @@ class WBRecords:
         self.com_margin = np.zeros((steps, nlim))
 
 
-def loop(setup, steps: int) -> WBRecords:
+def loop(setup, steps: int, progress: bool = False) -> WBRecords:
+    """Run `steps` control steps from ``setup.q0``; an exception (an interrupt too) ends the loop
+    and is kept as ``rec.failure`` with the rows computed so far. ``progress``: a rich bar when
+    stderr is a terminal, else a line at every 10 % (:func:`ftqp.experiment.progress.progress`)."""
+    from ftqp.experiment.progress import progress as progress_bar
+
     ctrl, dt, wb = setup.controller, setup.config.dt, setup.wb
     rec = WBRecords(steps, wb.nq, wb.nv, ctrl.tasks, len(ctrl.limits))
     q = setup.q0.copy()
     perf = time.perf_counter_ns
+    every = max(1, steps // 200)
     try:
-        for k in range(steps):
-            t = k * dt
-            t0 = perf()
-            v = ctrl.step(q, t)
-            t1 = perf()
-            if v.shape != (wb.nv,) or not np.all(np.isfinite(v)):
-                raise RunFailed(f"the controller returned invalid velocities at t = {t:.6g} s")
-            info = ctrl.info
-            rec.t[k], rec.q[k], rec.qd[k] = t, q, v
-            rec.f[k], rec.s[k], rec.stuck[k], rec.infeasible[k] = info.f, info.s, info.stuck, info.infeasible
-            rec.step_us[k] = (t1 - t0) * 1e-3
-            for task in ctrl.tasks:
-                e = rec.err[task.name]
-                if task.error_kind == "frame":
-                    e[k] = (task.position_error, task.rotation_error)
-                else:
-                    e[k, 0] = task.joint_error
-            for i, lim in enumerate(ctrl.limits):
-                rec.com_margin[k, i] = lim.inside_margin()
-            rec.rows = k + 1
-            q = advance(wb, q, v, dt)
+        with progress_bar(progress) as bar:
+            job = bar.add_task(setup.config.name or setup.config.stem, total=steps)
+            for k in range(steps):
+                _one(setup, rec, k, q, dt, perf)
+                q = advance(wb, q, rec.qd[k], dt)
+                if k % every == 0 or k == steps - 1:
+                    bar.update(job, completed=k + 1)
     except BaseException as exc:
         rec.failure = exc
     return rec
+
+
+def _one(setup, rec: WBRecords, k: int, q: np.ndarray, dt: float, perf) -> None:
+    """Step k: the controller at (q, t_k), its records in row k."""
+    ctrl, wb = setup.controller, setup.wb
+    t = k * dt
+    t0 = perf()
+    v = ctrl.step(q, t)
+    t1 = perf()
+    if v.shape != (wb.nv,) or not np.all(np.isfinite(v)):
+        raise RunFailed(f"the controller returned invalid velocities at t = {t:.6g} s")
+    info = ctrl.info
+    rec.t[k], rec.q[k], rec.qd[k] = t, q, v
+    rec.f[k], rec.s[k], rec.stuck[k], rec.infeasible[k] = info.f, info.s, info.stuck, info.infeasible
+    rec.step_us[k] = (t1 - t0) * 1e-3
+    for task in ctrl.tasks:
+        e = rec.err[task.name]
+        if task.error_kind == "frame":
+            e[k] = (task.position_error, task.rotation_error)
+        else:
+            e[k, 0] = task.joint_error
+    for i, lim in enumerate(ctrl.limits):
+        rec.com_margin[k, i] = lim.inside_margin()
+    rec.rows = k + 1
 
 
 def columns(setup) -> list[str]:
@@ -243,8 +262,12 @@ def table_rows(s: dict) -> list[tuple[str, str]]:
     return rows
 
 
-def run_wholebody(cfg, config_path, out_dir: Path, horizon: float | None, progress: bool) -> dict:
-    """Build, run and write a ``tasks:`` config (called by :func:`ftqp.experiment.runner.run`)."""
+def run_wholebody(
+    cfg, config_path, out_dir: Path, horizon: float | None, progress: bool, plots: bool | None = None
+) -> dict:
+    """Build, run and write a ``tasks:`` config (called by :func:`ftqp.experiment.runner.run`):
+    ``trajectory.csv``, ``summary.json`` and, unless ``plots`` (default ``plots.enabled``) is off,
+    the pictures of :mod:`ftqp.viz.wholebody_plots` (also for a run that failed or was interrupted)."""
     import json
 
     from ftqp.experiment import strictjson
@@ -259,7 +282,7 @@ def run_wholebody(cfg, config_path, out_dir: Path, horizon: float | None, progre
             raise ConfigError("no task follows a path: give the run a horizon (s)", file=cfg.source, field="horizon")
         setup.horizon = float(T)
         steps = step_count(cfg, float(T))
-        rec = loop(setup, steps)
+        rec = loop(setup, steps, progress)
         exc = getattr(rec, "failure", None)
         reason = None
         if exc is not None:
@@ -270,6 +293,14 @@ def run_wholebody(cfg, config_path, out_dir: Path, horizon: float | None, progre
             )
         write_csv(stage / "trajectory.csv", setup, rec)
         summary = summarize(setup, rec, exc is None, reason, config_path, out_dir)
+        if (cfg.plots.enabled if plots is None else plots) and rec.rows > 1:
+            try:
+                from ftqp.viz.wholebody_plots import write_wholebody_plots
+
+                drawn = write_wholebody_plots(setup, rec, stage)
+                summary["files"].update({k: str(Path(out_dir) / Path(v).name) for k, v in drawn.items()})
+            except Exception as err:  # a picture must not lose the run's data
+                log.warning("plots not written: %s", err)
         clean, nulls = strictjson.clean(summary, {}, default=_json_default)
         clean["nulls"] = nulls
         (stage / "summary.json").write_text(json.dumps(clean, indent=2, allow_nan=False) + "\n")
