@@ -35,6 +35,7 @@ itself, whatever the controller's objective.
 
 from __future__ import annotations
 
+import difflib
 import logging
 import math
 from dataclasses import dataclass, field
@@ -49,7 +50,7 @@ from ftqp.experiment.shipped import resolve_config
 from ftqp.experiment.wholebody_config import BaseVelocitySpec, LimitItem, TaskItem
 from ftqp.measures.weights import criterion_values
 from ftqp.model.kinematics import FrameTask
-from ftqp.model.robot import FloatingBase, Robot, load_robot
+from ftqp.model.robot import ERD_PREFIX, FloatingBase, Robot, example_robot_data_urdf, load_robot
 from ftqp.schema import Strict, config_error, finite_validator, read_yaml
 from ftqp.trajectory.paths import Path3, TaskSpec, load_task, parse_task, path_from_spec
 
@@ -82,7 +83,11 @@ class MeasureSpec(Strict):
 class InitialSpec(Strict):
     """Start configuration: given (``q``) or searched over the self-motion at the start pose."""
 
-    q: list[float] | None = None
+    #: nq numbers (MuJoCo's qpos layout), or a mapping by coordinate name (``Robot.qpos_names``:
+    #: joint names, ``floating_base_x`` … ``_qz``) whose missing entries keep the model's reference
+    #: configuration (qpos0: hinges at 0, the floating base where the root stands in the file);
+    #: the named form suits a URDF, which has no keyframe (configs/talos_reach.yaml)
+    q: list[float] | dict[str, float] | None = None
     search: Literal["best", "worst"] | None = None
     #: a keyframe of the MJCF model (``tasks:`` configs): ``initial: {keyframe: stand}``
     keyframe: str | None = None
@@ -98,8 +103,11 @@ class InitialSpec(Strict):
     def _one(self) -> InitialSpec:
         if sum(x is not None for x in (self.q, self.search, self.keyframe)) != 1:
             raise ValueError("give exactly one of `q: [...]`, `search: best | worst` or `keyframe: NAME`")
-        if self.q is not None and not all(math.isfinite(v) for v in self.q):
+        values = self.q.values() if isinstance(self.q, dict) else self.q
+        if self.q is not None and not all(math.isfinite(v) for v in values):
             raise ValueError("q must be finite numbers")
+        if isinstance(self.q, dict) and not self.q:
+            raise ValueError("q by name needs at least one coordinate (NAME: value)")
         return self
 
 
@@ -328,17 +336,24 @@ def parse_config(raw: Any, file: Path | str | None = None, base: Path | None = N
     except ValidationError as exc:
         raise config_error(exc, file, RunConfig) from None
     base = (base if base is not None else Path.cwd()).resolve()
-    robot = (base / cfg.robot_path).resolve()
-    if not robot.exists():
-        raise ConfigError(
-            f"robot file {robot} does not exist (relative paths start at {base})",
-            file=file,
-            field="robot" if isinstance(cfg.robot, str) else "robot.path",
-        )
-    if isinstance(cfg.robot, str):
-        cfg.robot = str(robot)
+    fld = "robot" if isinstance(cfg.robot, str) else "robot.path"
+    if str(cfg.robot_path).startswith(ERD_PREFIX):
+        # a URDF of the optional example-robot-data package, kept as its name (load_robot finds
+        # it): a missing package or an unknown name is said here, with the config's field
+        try:
+            example_robot_data_urdf(str(cfg.robot_path)[len(ERD_PREFIX) :])
+        except ConfigError as exc:
+            raise ConfigError(_bare(exc), file=file, field=fld) from None
     else:
-        cfg.robot.path = str(robot)
+        robot = (base / cfg.robot_path).resolve()
+        if not robot.exists():
+            raise ConfigError(
+                f"robot file {robot} does not exist (relative paths start at {base})", file=file, field=fld
+            )
+        if isinstance(cfg.robot, str):
+            cfg.robot = str(robot)
+        else:
+            cfg.robot.path = str(robot)
     if cfg.task is None:
         pass  # a tasks: config: its items are validated by the schema, built by build_wholebody
     elif isinstance(cfg.task, str):
@@ -486,6 +501,30 @@ def _trace_branches(task: FrameTask, pos, rot, seeds: np.ndarray, tol: float = 0
     return np.vstack(curves)
 
 
+def initial_q(cfg: RunConfig, names: list[str], neutral: np.ndarray) -> np.ndarray:
+    """The configuration of ``initial: {q: ...}``: the nq numbers as given, or the mapping by
+    coordinate name (`names`, one per qpos entry) over `neutral`; an unknown name is a
+    :class:`ConfigError` naming ``initial.q.<name>`` and the allowed names (the length of a list
+    is checked by the caller, which knows the robot)."""
+    given = cfg.initial.q
+    if not isinstance(given, dict):
+        return np.asarray(given, dtype=float)
+    index = {n: i for i, n in enumerate(names)}
+    for name in given:
+        if name not in index:
+            close = difflib.get_close_matches(name, names, n=3)
+            hint = f"; close: {', '.join(close)}" if close else ""
+            raise ConfigError(
+                f"no coordinate named '{name}'{hint}; allowed: {', '.join(names)}",
+                file=cfg.source,
+                field=f"initial.q.{name}",
+            )
+    q = np.array(neutral, dtype=float)
+    for name, v in given.items():
+        q[index[name]] = float(v)
+    return q
+
+
 def initial_configuration(cfg: RunConfig, task: FrameTask, path: Path3, terms) -> tuple[np.ndarray, dict]:
     """q(0) of a run and how it was found (``initial`` of the config)."""
     from ftqp.control.selfmotion import sample
@@ -493,7 +532,7 @@ def initial_configuration(cfg: RunConfig, task: FrameTask, path: Path3, terms) -
     robot = task.robot
     spec = cfg.initial
     if spec.q is not None:
-        q = np.asarray(spec.q, dtype=float)
+        q = initial_q(cfg, robot.qpos_names, robot.neutral())
         if q.shape != (robot.nq,):
             raise ConfigError(
                 f"q must have {robot.nq} entries (joints {', '.join(robot.joint_names)}), got {len(spec.q)}",
@@ -633,8 +672,10 @@ def load_config_robot(cfg: RunConfig) -> Robot:
     """The robot of a config, loaded with the options under ``robot:`` (``compiler``, ``base``);
     an error about those options names the config's field."""
     opts = cfg.robot_options
+    path = cfg.robot_path
     try:
-        return load_robot(cfg.robot_path, **opts)
+        # example-robot-data:NAME stays a string (a Path would be taken for a file)
+        return load_robot(str(path) if str(path).startswith(ERD_PREFIX) else path, **opts)
     except FloatingBase as exc:
         raise ConfigError(str(exc), file=cfg.source, field="robot.base" if opts.get("base") else "robot") from None
     except ConfigError as exc:

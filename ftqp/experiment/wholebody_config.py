@@ -3,7 +3,7 @@
 .. code-block:: yaml
 
     robot: robots/humanoid.xml
-    initial: {keyframe: stand}            # or {q: [...]} (nq numbers)
+    initial: {keyframe: stand}            # or {q: [...]} (nq numbers), or {q: {NAME: value, ...}}
     tasks:
       - {type: contact, name: left_foot, frame: left_foot}              # always hard, 6D (pose) or position
       - {type: frame, name: reach, frame: right_hand, hard: true, track: position,
@@ -11,6 +11,8 @@
       - {type: posture, name: posture, weight: 0.01}                    # soft: weight · ‖J u − v‖²
     limits:
       - {type: com_support, sites: [left_foot_c0, ...], margin: 0.02}
+      # or, on a model without sites (a URDF): points in a site's or body's frame
+      # - {type: com_support, frames: {left_sole_link: [[0.1, 0.065, 0], ...], ...}, margin: 0.02}
     measure: {kind: torque, weights: identity, joints: [right_shoulder_pitch_joint, ...]}
     controller: {type: qp, solver: daqp, base_velocity_limit: {linear: 1.0, angular: 2.0}}
 
@@ -145,17 +147,38 @@ TaskItem = Annotated[
 ]
 
 
+#: a point in a frame's coordinates, m
+FramePoint = Annotated[list[float], Field(min_length=3, max_length=3)]
+
+
 class ComSupportItem(Strict):
+    """The support polygon of ``com_support``, exactly one of: ``sites`` (site names: their
+    world positions), ``points`` (world [x, y] pairs) or ``frames`` (``{FRAME: [[x, y, z], ...]}``:
+    points in the coordinates of a site or body, e.g. the corners of a sole on a URDF model, which
+    has no sites); sites and frame points are placed at the start (the contacts then hold them)."""
+
     type: Literal["com_support"]
     sites: list[str] | None = None
     points: list[list[float]] | None = None
+    frames: dict[str, list[FramePoint]] | None = None
     margin: float = Field(default=0.0, ge=0.0, description="m")
     body: str | None = None
 
     @model_validator(mode="after")
     def _one(self):
-        if (self.sites is None) == (self.points is None):
-            raise ValueError("give exactly one of sites (site names) or points ([[x, y], ...])")
+        if sum(x is not None for x in (self.sites, self.points, self.frames)) != 1:
+            raise ValueError(
+                "give exactly one of sites (site names), points ([[x, y], ...], world) or frames "
+                "({FRAME: [[x, y, z], ...]}, points in a site's or body's frame)"
+            )
+        if self.frames is not None:
+            if not self.frames:
+                raise ValueError("frames needs at least one FRAME: [[x, y, z], ...]")
+            for name, pts in self.frames.items():
+                if not pts:
+                    raise ValueError(f"frames.{name}: give at least one point [x, y, z]")
+                if not all(math.isfinite(v) for p in pts for v in p):
+                    raise ValueError(f"frames.{name}: the points must be finite numbers (m)")
         return self
 
 
@@ -269,6 +292,22 @@ def _sampled_normalized(wb, joints, kind: str, samples: int = 512, seed: int = 0
     return np.diag(1.0 / best**2)
 
 
+def _no_frame(wb, name: str) -> str:
+    """The message for a frame name that is neither a site nor a body of the model."""
+    import difflib
+
+    m = wb.model
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SITE, k) for k in range(m.nsite)]
+    names += [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, k) for k in range(1, m.nbody)]
+    names = [n for n in names if n]
+    close = difflib.get_close_matches(name, names, n=3)
+    return (
+        f"no site or body named '{name}'"
+        + (f"; close: {', '.join(close)}" if close else "")
+        + f"; sites and bodies: {', '.join(names)}"
+    )
+
+
 def build_tasks(cfg) -> list:
     """Task objects of a config's ``tasks:`` list."""
     from ftqp.control.tasks import make_task
@@ -316,6 +355,7 @@ def build_wholebody(cfg) -> WholeBodySetup:
     from ftqp.control.state import WholeBodyModel
     from ftqp.control.wholebody import WholeBodyController, WholeBodyMeasure, WholeBodyParams
     from ftqp.errors import ConfigError, FtqpError, InputError
+    from ftqp.experiment.config import initial_q
 
     robot = _load_model(cfg)
     wb = WholeBodyModel(robot, name=cfg.name)
@@ -327,7 +367,18 @@ def build_wholebody(cfg) -> WholeBodySetup:
         )
         for i, m in enumerate(cfg.terms)
     ]
-    limits = [ComSupport(sites=li.sites, points=li.points, margin=li.margin, body=li.body) for li in cfg.limits]
+    limits = []
+    for i, li in enumerate(cfg.limits):
+        for name in li.sites or []:
+            if mujoco.mj_name2id(wb.model, mujoco.mjtObj.mjOBJ_SITE, name) < 0:
+                sites = [mujoco.mj_id2name(wb.model, mujoco.mjtObj.mjOBJ_SITE, k) for k in range(wb.model.nsite)]
+                raise _err(cfg, f"no site named '{name}'; sites: {', '.join(sites) or 'none'}", f"limits.{i}.sites")
+        for name in li.frames or {}:
+            try:
+                wb.frame(name)
+            except InputError:
+                raise _err(cfg, _no_frame(wb, name), f"limits.{i}.frames.{name}") from None
+        limits.append(ComSupport(sites=li.sites, points=li.points, frames=li.frames, margin=li.margin, body=li.body))
     c = cfg.controller
     if c.type == "gradient_projection":
         raise ConfigError(
@@ -357,9 +408,14 @@ def build_wholebody(cfg) -> WholeBodySetup:
             raise _err(cfg, str(exc), "initial.keyframe") from None
         how = {"method": "keyframe", "keyframe": spec.keyframe}
     elif spec.q is not None:
-        q0 = np.asarray(spec.q, dtype=float)
+        q0 = initial_q(cfg, wb.qpos_names, wb.neutral())
         if q0.shape != (wb.nq,):
             raise _err(cfg, f"q must have nq = {wb.nq} entries ({', '.join(wb.qpos_names)})", "initial.q")
+        if wb.robot is not None:
+            try:
+                wb.robot.check_q(q0, "the start")
+            except InputError as exc:
+                raise _err(cfg, str(exc), "initial.q") from None
         how = {"method": "given"}
     else:
         raise _err(cfg, "a tasks: config starts from initial: {keyframe: NAME} or {q: [...]}", "initial")

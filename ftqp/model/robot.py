@@ -898,7 +898,8 @@ def example_robot_data_urdf(name: str) -> Path:
         dist = metadata.distribution("example-robot-data")
     except metadata.PackageNotFoundError:
         raise ConfigError(
-            f"robot '{ERD_PREFIX}{name}' needs the optional package example-robot-data: pip install 'ftqp[robots]'"
+            f"robot '{ERD_PREFIX}{name}' needs the optional package example-robot-data, which is not installed: "
+            "pip install 'ftqp[robots]'"
         ) from None
     urdfs = [f for f in dist.files or [] if f.name.endswith(".urdf") and "/robots/" in f"/{f}"]
 

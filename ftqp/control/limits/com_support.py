@@ -1,8 +1,9 @@
 """``com_support``: the ground projection of the CoM after the step inside the support polygon.
 
-The polygon is the convex hull (counter-clockwise, in the world xy plane) of given points or of
+The polygon is the convex hull (counter-clockwise, in the world xy plane) of given points, of
 the positions of given sites at the start (e.g. the feet's corner sites: the contacts hold them
-fixed). For each edge i with outward unit normal n_i and offset d_i (n_iᵀ p ≤ d_i inside), and
+fixed), or of points given in the frames of sites or bodies (``frames={"left_sole_link":
+[[x, y, z], ...]}``: p_world = x_frame + R_frame p at the start; a URDF model has no sites). For each edge i with outward unit normal n_i and offset d_i (n_iᵀ p ≤ d_i inside), and
 c⁺ = c + dt J_c,xy u the CoM after the step (first order):
 
     dt n_iᵀ J_c,xy u ≤ d_i − margin − n_iᵀ c          (rows of G u ≤ h)
@@ -43,13 +44,24 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
 
 
 class ComSupport:
-    def __init__(self, sites=None, points=None, margin: float = 0.0, body: str | None = None):
-        if (sites is None) == (points is None):
-            raise InputError("com_support: give exactly one of sites (names) or points ([[x, y], ...])")
+    def __init__(self, sites=None, points=None, margin: float = 0.0, body: str | None = None, frames=None):
+        if sum(x is not None for x in (sites, points, frames)) != 1:
+            raise InputError(
+                "com_support: give exactly one of sites (names), points ([[x, y], ...], world) or frames "
+                "({frame: [[x, y, z], ...]}, in a site's or body's frame)"
+            )
         if not (np.isfinite(margin) and margin >= 0):
             raise InputError(f"com_support.margin must be a number >= 0 (m), got {margin}")
         self.sites = None if sites is None else list(sites)
         self.points = None if points is None else np.asarray(points, dtype=float)
+        self.frames = None
+        if frames is not None:
+            self.frames = {}
+            for name, pts in dict(frames).items():
+                arr = np.asarray(pts, dtype=float)
+                if arr.ndim != 2 or arr.shape[0] < 1 or arr.shape[1] != 3 or not np.all(np.isfinite(arr)):
+                    raise InputError(f"com_support.frames.{name}: give finite points [[x, y, z], ...] (m)")
+                self.frames[str(name)] = arr
         self.margin = float(margin)
         self.body_name = body
         self.rows = 0
@@ -65,6 +77,15 @@ class ComSupport:
                     raise InputError(f"com_support: no site named '{s}'")
                 self.site_ids.append(i)
             self.rows = len(self.sites)  # an upper bound; the hull may have fewer vertices
+        elif self.frames is not None:
+            self.frame_ids = []
+            for name, pts in self.frames.items():
+                try:
+                    obj, i = wb.frame(name)
+                except InputError:
+                    raise InputError(f"com_support.frames: no site or body named '{name}'") from None
+                self.frame_ids.append((obj == mujoco.mjtObj.mjOBJ_SITE, i, pts))
+            self.rows = sum(len(p) for p in self.frames.values())  # an upper bound, as for sites
         else:
             self.polygon(convex_hull(self.points))
         self.body = 0
@@ -87,6 +108,17 @@ class ComSupport:
     def reset(self, q0) -> None:
         if self.sites is not None:
             self.polygon(convex_hull(self.wb.data.site_xpos[self.site_ids][:, :2]))
+        elif self.frames is not None:
+            self.polygon(convex_hull(self.frame_points()[:, :2]))
+
+    def frame_points(self) -> np.ndarray:
+        """World positions (k × 3) of the ``frames`` points at the last kinematics."""
+        d = self.wb.data
+        out = []
+        for site, i, pts in self.frame_ids:
+            x, R = (d.site_xpos[i], d.site_xmat[i]) if site else (d.xpos[i], d.xmat[i])
+            out.append(x + pts @ R.reshape(3, 3).T)
+        return np.vstack(out)
 
     def com_xy(self) -> np.ndarray:
         return self.wb.data.subtree_com[self.body][:2]
