@@ -182,7 +182,28 @@ class ComSupportItem(Strict):
         return self
 
 
-LimitItem = Annotated[ComSupportItem, Field(discriminator="type")]
+LIMIT_TYPE_NAMES = ("com_support",)
+
+
+class UnknownLimitItem(Strict):
+    type: Any = None
+
+    @field_validator("type")
+    @classmethod
+    def _bad(cls, v):
+        raise ValueError(f"unknown limit type {v!r}; allowed: {', '.join(LIMIT_TYPE_NAMES)}")
+
+
+def _limit_tag(v: Any) -> str:
+    t = v.get("type") if isinstance(v, dict) else getattr(v, "type", None)
+    return "ComSupportItem" if t == "com_support" else "UnknownLimitItem"
+
+
+# tagged by model name, as TaskItem, so that an error's field reads limits.<i>.<key>
+LimitItem = Annotated[
+    Annotated[ComSupportItem, Tag("ComSupportItem")] | Annotated[UnknownLimitItem, Tag("UnknownLimitItem")],
+    Discriminator(_limit_tag),
+]
 
 
 class BaseVelocitySpec(Strict):
