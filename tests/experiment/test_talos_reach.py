@@ -101,6 +101,9 @@ def test_start_is_half_sitting_with_flat_soles_on_the_ground():
     np.testing.assert_allclose(np.sort(np.unique(np.round(hull[:, 0], 9))), [x0 - 0.105, x0 + 0.105], atol=1e-9)
     np.testing.assert_allclose(np.sort(np.unique(np.round(hull[:, 1], 9))), [-0.15, 0.15], atol=1e-9)
     assert lim.inside_margin() > 0.05  # CoM about 9 cm inside the 2 cm-shrunk polygon
+    # the hand's line starts where the hand is
+    start = ctrl.task("right_hand").path.sample(0.0)[0]
+    assert np.linalg.norm(d.xpos[m.body("wrist_right_ft_tool_link").id] - start) < 1e-7
     assert setup.initial == {"method": "given"}
 
 
