@@ -74,4 +74,3 @@ controller:
   feedback_gain: 10.0
   base_velocity_limit: {linear: 1.0, angular: 2.0}
 tolerance: 0.01
-plots: {enabled: false}
