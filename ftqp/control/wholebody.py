@@ -41,6 +41,7 @@ from ftqp.control.qp import WholeBodyQP
 from ftqp.control.state import WholeBodyModel
 from ftqp.control.tasks.base import Task
 from ftqp.errors import ConfigError, InputError
+from ftqp.measures.general import check_contacts
 from ftqp.solvers.inequality import make_inequality_backend
 from ftqp.solvers.registry import default_solver
 
@@ -144,6 +145,8 @@ class WholeBodyController:
                 raise InputError(f"W of the {term.kind} term must be {gm.m}×{gm.m} (its joints)")
         #: every fault-measure joint set for reporting f even for minimum_norm
         self._report = list(measures)
+        for term in self._report:  # no measured joint may carry a contact (math.md, general dofs §7)
+            check_contacts(wb.model, term.joints, [t.frame for t in self.contacts])
         for term in self._report:
             if term.joints not in self._gm:
                 from ftqp.measures.general import GeneralModel

@@ -377,6 +377,7 @@ def build_wholebody(cfg) -> WholeBodySetup:
     from ftqp.control.wholebody import WholeBodyController, WholeBodyMeasure, WholeBodyParams
     from ftqp.errors import ConfigError, FtqpError, InputError
     from ftqp.experiment.config import initial_q
+    from ftqp.measures.general import check_contacts
 
     robot = _load_model(cfg)
     wb = WholeBodyModel(robot, name=cfg.name)
@@ -388,6 +389,12 @@ def build_wholebody(cfg) -> WholeBodySetup:
         )
         for i, m in enumerate(cfg.terms)
     ]
+    contacts = [t.frame for t in tasks if t.is_contact]
+    for i, m in enumerate(cfg.terms):  # no measured joint may carry a contact (math.md, general dofs §7)
+        try:
+            check_contacts(wb.model, m.joints, contacts)
+        except InputError as exc:
+            raise _err(cfg, str(exc), f"measure.{i}.joints" if many else "measure.joints") from None
     limits = []
     for i, li in enumerate(cfg.limits):
         for name in li.sites or []:

@@ -100,7 +100,7 @@ def test_start_is_half_sitting_with_flat_soles_on_the_ground():
     x0 = d.xpos[m.body("left_sole_link").id][0]
     np.testing.assert_allclose(np.sort(np.unique(np.round(hull[:, 0], 9))), [x0 - 0.105, x0 + 0.105], atol=1e-9)
     np.testing.assert_allclose(np.sort(np.unique(np.round(hull[:, 1], 9))), [-0.15, 0.15], atol=1e-9)
-    assert lim.inside_margin() > 0.05  # CoM about 9 cm inside the 2 cm-shrunk polygon
+    assert lim.inside_margin() > 0.05  # CoM about 8 cm inside the 2 cm-shrunk polygon
     # the hand's line starts where the hand is
     start = ctrl.task("right_hand").path.sample(0.0)[0]
     assert np.linalg.norm(d.xpos[m.body("wrist_right_ft_tool_link").id] - start) < 1e-7
@@ -151,3 +151,12 @@ def test_fault_term_lowers_the_arm_criterion_against_minimum_norm(tmp_path):
     assert mn["final_criterion"] > f0[1]  # minimum norm lets the reach raise it ...
     assert qp["mean_criterion"] < 0.5 * mn["mean_criterion"]
     assert qp["final_criterion"] < 0.5 * mn["final_criterion"]
+
+
+@needs_erd
+def test_measuring_every_joint_is_refused_the_legs_carry_the_soles():
+    cfg = load_config(CONFIG)
+    cfg.terms[0].joints = None  # every hinge: the legs too
+    with pytest.raises(ConfigError) as ei:
+        build(cfg)
+    assert ei.value.field == "measure.joints" and "'leg_left_1_joint' moves body 'left_sole_link'" in str(ei.value)
