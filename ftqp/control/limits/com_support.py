@@ -3,7 +3,8 @@
 The polygon is the convex hull (counter-clockwise, in the world xy plane) of given points, of
 the positions of given sites at the start (e.g. the feet's corner sites: the contacts hold them
 fixed), or of points given in the frames of sites or bodies (``frames={"left_sole_link":
-[[x, y, z], ...]}``: p_world = x_frame + R_frame p at the start; a URDF model has no sites). For each edge i with outward unit normal n_i and offset d_i (n_iᵀ p ≤ d_i inside), and
+[[x, y, z], ...]}``: p_world = x_frame + R_frame p at the start; a URDF model has no sites).
+For each edge i with outward unit normal n_i and offset d_i (n_iᵀ p ≤ d_i inside), and
 c⁺ = c + dt J_c,xy u the CoM after the step (first order):
 
     dt n_iᵀ J_c,xy u ≤ d_i − margin − n_iᵀ c          (rows of G u ≤ h)
