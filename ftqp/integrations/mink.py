@@ -15,6 +15,9 @@ j = d/dε k(mj_integratePos(q, ε e_j)) — mink's own tangent space (``Configur
 is ``mj_integratePos``; its task Jacobians are (k, nv) in the same coordinates). On a floating
 model the base's rotation columns are therefore the true ones: rolling the pelvis turns gravity
 relative to the arm and changes its torques, and the IK sees it.
+
+The other direction, any mink task as a soft task of ftqp's whole-body QP, is :class:`MinkTask`
+(:mod:`ftqp.control.tasks.mink_task`, re-exported here).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import mink
 import mujoco
 import numpy as np
 
+from ftqp.control.tasks.mink_task import MinkTask as MinkTask
 from ftqp.errors import InputError
 from ftqp.measures.general import GeneralJointwise, GeneralModel, general_model
 from ftqp.measures.kinds import measure_kind
