@@ -116,6 +116,14 @@ class MinkTask(Task):
                 f"was built on a model with nq = {theirs[0]}, nv = {theirs[1]}; the controller's model "
                 f"{wb.name} has nq = {wb.nq}, nv = {wb.nv}"
             )
+        ids, types = getattr(task, "_eq_ids", None), getattr(task, "_eq_types", None)
+        if isinstance(task, mink.EqualityConstraintTask) and ids is not None and types is not None:
+            m = wb.model
+            if len(ids) and (int(np.max(ids)) >= m.neq or not np.array_equal(m.eq_type[ids], types)):
+                raise self._fail(
+                    f"regulates equality constraints {[int(i) for i in ids]} of another model; the controller's "
+                    f"model {wb.name} has {m.neq} equality constraint(s)"
+                )
         self.wb, self.dt, self.K = wb, float(dt), 0.0  # the feedback is mink's gain α (K = α/dt)
         if getattr(task, "inv_dt_sq", 0.0) is None and hasattr(task, "set_dt"):
             task.set_dt(self.dt)  # KineticEnergyRegularizationTask: mink's dt is the control period
