@@ -322,15 +322,19 @@ def test_task_changes_between_steps_are_seen_and_from_start_holds():
     model = _load(PANDA_XML)
     wb = WholeBodyModel(model)
     q = _start(wb, "panda")
-    posture = mink.PostureTask(model, cost=1.0, gain=0.5)
-    ctrl = WholeBodyController(wb, [MinkTask(posture, from_start=True)], params=WholeBodyParams(type="minimum_norm"))
+    posture = mink.PostureTask(model, cost=1.0, gain=0.5, lm_damping=2.0)
+    adapter = MinkTask(posture, from_start=True)
+    ctrl = WholeBodyController(wb, [adapter], params=WholeBodyParams(type="minimum_norm"))
     ctrl.reset(q)
     assert np.array_equal(posture.target_q, q)
     assert np.max(np.abs(ctrl.step(q, 0.0))) < 1e-12
+    assert adapter.rows == 7  # on target: μ = 0, no damping rows
     posture.set_target(q + 0.1)
     v = ctrl.step(q, 0.0)
     assert np.all(v > 0.1)  # towards the new target
     assert ctrl.info.errors["PostureTask"]["joint_error"] == pytest.approx(0.1 * np.sqrt(7), rel=1e-9)
+    mu = 2.0 * 0.5**2 * 0.07  # λ ‖α W e‖²
+    assert adapter.rows == 14 and np.allclose(ctrl.qp.H, (2.0 + mu) * np.eye(7), rtol=1e-12, atol=0)
 
 
 def test_frame_errors_split_translation_and_rotation_on_weighted_axes():
@@ -367,6 +371,8 @@ def test_not_a_mink_task_and_bad_weight():
         MinkTask(ComTask("c", weight=1.0))  # an ftqp task is not a mink task
     with pytest.raises(ftqp.InputError, match="weight > 0"):
         MinkTask(mink.ComTask(cost=1.0), weight=0.0)
+    with pytest.raises(ftqp.InputError, match=r"'ComTask': a MinkTask is soft"):
+        MinkTask(mink.ComTask(cost=1.0), hard=True)
 
 
 def test_task_built_on_another_model():

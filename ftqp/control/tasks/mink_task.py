@@ -68,12 +68,18 @@ class MinkTask(Task):
         name: the task's name in the controller (unique; default the class name and its frame).
         from_start: call ``task.set_target_from_configuration`` at the controller's reset (ftqp's
             default of holding the initial state; mink's tasks start with no target).
+        hard: must be False (an error otherwise): the adapter is a soft term.
+
+    ``rows`` (and the shape of J, v) may change between steps: k, plus nv while μ > 0, and k itself
+    for tasks whose error changes size (``EqualityConstraintTask``'s active constraints).
     """
 
     type = "mink"
     J = None  #: until bound: then a view of the first `rows` rows of a buffer that only grows
 
-    def __init__(self, task, weight: float = 1.0, name: str | None = None, *, from_start: bool = False):
+    def __init__(
+        self, task, weight: float = 1.0, name: str | None = None, *, from_start: bool = False, hard: bool = False
+    ):
         import mink
         from mink.tasks import BaseTask
 
@@ -82,6 +88,11 @@ class MinkTask(Task):
                 f"MinkTask expects a mink task (a mink.Task or mink.tasks.BaseTask subclass), got {type(task).__name__}"
             )
         name = _default_name(task) if name is None else str(name)
+        if hard:
+            raise InputError(
+                f"mink task '{name}': a MinkTask is soft (a weight); hard rows are ftqp's own tasks (frame, com, "
+                "contact, ...)"
+            )
         super().__init__(name, hard=False, weight=weight)
         self.task = task
         self.from_start = bool(from_start)
