@@ -35,8 +35,9 @@ gain=1)], constraints=C)`` and ftqp's ``minimum_norm`` controller with ``[MinkTa
 tasks]`` and hard rows spanning the same as C return the same qvel (tested to 1e-6 on the
 humanoid and the Panda).
 
-The task is evaluated on its own ``mink.Configuration`` of the controller's model, updated at q
-each step, so a task keeps working after the user changes it (``set_target``, ``set_cost``).
+The task is evaluated on a ``mink.Configuration`` of the controller's model (one per model, shared
+by its mink tasks), updated at q each step, and the task is read anew each step, so it keeps
+working after the user changes it (``set_target``, ``set_cost``).
 Tasks built on another model (other nq or nv), tasks that raise, and results of the wrong shape
 are :class:`~ftqp.errors.InputError` naming the task. Errors for the summary: frame tasks report
 ‖e‖ of mink's twist error split into translation (m) and rotation (rad), ``ComTask`` its position
@@ -47,11 +48,41 @@ with no error (a pure regulariser) reports 0. Soft only; mink tasks are a Python
 
 from __future__ import annotations
 
+import math
+import weakref
+
 import mujoco
 import numpy as np
 
 from ftqp.control.tasks.base import Task
 from ftqp.errors import InputError
+
+
+class _SharedConfiguration:
+    """One ``mink.Configuration`` per controller model, shared by its mink tasks and updated once
+    per configuration q (the first task of a step runs the kinematics, the others reuse them)."""
+
+    def __init__(self, model: mujoco.MjModel):
+        import mink
+
+        self.configuration = mink.Configuration(model)
+        self.q = np.full(model.nq, np.nan)
+
+    def at(self, q: np.ndarray):
+        if (self.q != q).any():  # NaN at the start: never equal
+            self.configuration.update(q)
+            self.q[:] = q
+        return self.configuration
+
+
+_SHARED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _shared(wb) -> _SharedConfiguration:
+    sh = _SHARED.get(wb)
+    if sh is None:
+        sh = _SHARED[wb] = _SharedConfiguration(wb.model)
+    return sh
 
 
 def _default_name(task) -> str:
@@ -138,7 +169,9 @@ class MinkTask(Task):
         self.wb, self.dt, self.K = wb, float(dt), 0.0  # the feedback is mink's gain α (K = α/dt)
         if getattr(task, "inv_dt_sq", 0.0) is None and hasattr(task, "set_dt"):
             task.set_dt(self.dt)  # KineticEnergyRegularizationTask: mink's dt is the control period
-        self.configuration = mink.Configuration(wb.model)
+        self._shared = _shared(wb)
+        #: the mink configuration the task is evaluated on (shared by the controller's mink tasks; read only)
+        self.configuration = self._shared.configuration
         self._buf = np.zeros((0, wb.nv))
         self._vbuf = np.zeros(0)
         self._shape(0)
@@ -166,7 +199,7 @@ class MinkTask(Task):
             raise self._fail(f"{method} raised {type(exc).__name__}: {exc}{hint}") from exc
 
     def reset(self, q0: np.ndarray) -> None:
-        self.configuration.update(np.asarray(q0, dtype=float))
+        self._shared.at(np.asarray(q0, dtype=float))
         if self.from_start:
             if not hasattr(self.task, "set_target_from_configuration"):
                 raise self._fail("from_start=True but the task has no set_target_from_configuration")
@@ -174,7 +207,7 @@ class MinkTask(Task):
         self._evaluate()  # sizes the buffers and reports a broken task before the first step
 
     def update(self, q: np.ndarray, t: float) -> None:
-        self.configuration.update(q)
+        self._shared.at(q)
         self._evaluate()
 
     def _evaluate(self) -> None:
@@ -197,7 +230,7 @@ class MinkTask(Task):
                 f"compute_qp_residual gave a Jacobian of shape {WJ.shape} and an error of shape {we.shape}; the "
                 f"controller's model has nv = {nv} (was the task built on another model?)"
             )
-        if not (np.isfinite(mu) and mu >= 0) or not (np.all(np.isfinite(WJ)) and np.all(np.isfinite(we))):
+        if not (math.isfinite(mu) and mu >= 0) or not math.isfinite(float(WJ.sum()) + float(we.sum())):
             raise self._fail("compute_qp_residual gave non-finite numbers or a negative LM term mu")
         k = WJ.shape[0]
         self._shape(k + nv if mu > 0.0 else k)
@@ -258,15 +291,15 @@ class MinkTask(Task):
             return  # a pure regulariser: no error to report (0)
         e = np.asarray(self._call("compute_error"), dtype=float).ravel()
         cost = getattr(self.task, "cost", None)
-        if isinstance(cost, np.ndarray) and cost.shape == e.shape:
-            e = np.where(cost != 0.0, e, 0.0)
+        if isinstance(cost, np.ndarray) and cost.shape == e.shape and not cost.all():
+            e = e * (cost != 0.0)
         if self._split and e.size == 6:
-            self.position_error = float(np.linalg.norm(e[:3]))
-            self.rotation_error = float(np.linalg.norm(e[3:]))
+            self.position_error = math.sqrt(float(e[:3] @ e[:3]))
+            self.rotation_error = math.sqrt(float(e[3:] @ e[3:]))
         elif self.error_kind == "frame":
-            self.position_error = float(np.linalg.norm(e))
+            self.position_error = math.sqrt(float(e @ e))
         else:
-            self.joint_error = float(np.linalg.norm(e))
+            self.joint_error = math.sqrt(float(e @ e))
 
 
 __all__ = ["MinkTask"]
