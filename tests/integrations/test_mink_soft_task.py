@@ -337,6 +337,29 @@ def test_task_changes_between_steps_are_seen_and_from_start_holds():
     assert adapter.rows == 14 and np.allclose(ctrl.qp.H, (2.0 + mu) * np.eye(7), rtol=1e-12, atol=0)
 
 
+def test_mink_tasks_of_one_model_share_one_configuration(monkeypatch):
+    """Two mink tasks of a controller are evaluated on one mink Configuration, updated once per
+    step; another model gets its own."""
+    model = _load(PANDA_XML)
+    wb = WholeBodyModel(model)
+    q = _start(wb, "panda")
+    a = MinkTask(mink.PostureTask(model, cost=1.0), from_start=True)
+    b = MinkTask(mink.DampingTask(model, cost=1.0))
+    ctrl = WholeBodyController(wb, [a, b], params=WholeBodyParams(type="minimum_norm"))
+    ctrl.reset(q)
+    assert a.configuration is b.configuration
+    calls = []
+    real = mink.Configuration.update
+    monkeypatch.setattr(mink.Configuration, "update", lambda self, q=None: calls.append(1) or real(self, q))
+    ctrl.step(q + 0.01, 0.0)
+    assert len(calls) == 1
+    assert np.array_equal(a.configuration.q, q + 0.01)
+    other = WholeBodyModel(_load(PANDA_XML))
+    c = MinkTask(mink.DampingTask(model, cost=1.0))
+    WholeBodyController(other, [c], params=WholeBodyParams(type="minimum_norm")).reset(q)
+    assert c.configuration is not a.configuration and c.configuration.model is other.model
+
+
 def test_frame_errors_split_translation_and_rotation_on_weighted_axes():
     model = _load(PANDA_XML)
     wb = WholeBodyModel(model)
