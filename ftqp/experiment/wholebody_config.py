@@ -115,6 +115,11 @@ class UnknownTaskItem(Strict):
     @field_validator("type")
     @classmethod
     def _bad(cls, v):
+        if v == "mink":  # a Python-API feature: mink tasks are Python objects
+            raise ValueError(
+                "mink tasks have no YAML form: in Python, add ftqp.integrations.mink.MinkTask(task, weight) to a "
+                f"WholeBodyController's tasks; allowed here: {', '.join(TASK_TYPE_NAMES)}"
+            )
         raise ValueError(f"unknown task type {v!r}; allowed: {', '.join(TASK_TYPE_NAMES)}")
 
 

@@ -482,6 +482,18 @@ def test_dense_objectives_without_least_squares_form():
         _humanoid_ctrl(MinkTask(Dense(np.eye(7), np.zeros(7)), name="small"))
 
 
+def test_yaml_mink_task_says_it_is_a_python_api_feature():
+    from ftqp.errors import ConfigError
+    from ftqp.experiment.config import parse_config
+    from ftqp.schema import read_yaml
+
+    raw = read_yaml(ROOT / "configs" / "humanoid_reach.yaml", "run config")
+    raw["tasks"].append({"type": "mink", "name": "com", "task": "ComTask", "weight": 1.0})
+    with pytest.raises(ConfigError, match=r"mink tasks have no YAML form.*MinkTask\(task, weight\)") as ei:
+        parse_config(raw, ROOT / "configs" / "x.yaml", ROOT / "configs")
+    assert ei.value.field == f"tasks.{len(raw['tasks']) - 1}.type"
+
+
 # -- the README snippet ---------------------------------------------------------------------------
 
 #: the README's mink-as-soft-task block (Python section); the test runs the README's own block
