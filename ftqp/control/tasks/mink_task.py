@@ -22,7 +22,8 @@ by dt²) and times the weight w::
     residual form:  J_f = [W J; √μ 1],   v_f = [−(α/dt) W e; 0]      (k + nv rows; k when μ = 0)
     objective form: J_f = Lᵀ,            v_f = −L⁻¹ c_m / dt          (H_m = L Lᵀ)
 
-so that ``update`` fills the ordinary task buffers (J in qvel coordinates, rows × nv, as every
+(ftqp's soft term w‖J u − v‖² enters its cost ½ uᵀHu + cᵀu as H += w JᵀJ, c −= w Jᵀv: the same
+½-form as mink's), so that ``update`` fills the ordinary task buffers (J in qvel coordinates, rows × nv, as every
 task; the controller right-multiplies by T) and the controller adds H += w (J_f T)ᵀ J_f T =
 w Tᵀ H_m T and c −= w (J_f T)ᵀ v_f = (w/dt) Tᵀ c_m (T is orthogonal, so the damping rows give
 w μ 1 in u too). mink's gain α plays ftqp's feedback gain K = α/dt (α = 1: dead-beat). A
@@ -38,7 +39,7 @@ humanoid and the Panda).
 The task is evaluated on a ``mink.Configuration`` of the controller's model (one per model, shared
 by its mink tasks), updated at q each step, and the task is read anew each step, so it keeps
 working after the user changes it (``set_target``, ``set_cost``).
-Tasks built on another model (other nq or nv), tasks that raise, and results of the wrong shape
+Tasks built on another model (other nq or nv, other equality constraints), tasks that raise, and results of the wrong shape
 are :class:`~ftqp.errors.InputError` naming the task. Errors for the summary: frame tasks report
 ‖e‖ of mink's twist error split into translation (m) and rotation (rad), ``ComTask`` its position
 error (m), the rest ‖e‖ as ``joint_error``, each on the coordinates with a nonzero cost; a task
