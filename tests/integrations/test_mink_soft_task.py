@@ -155,8 +155,10 @@ def test_step_equals_mink_with_regulariser_and_general_weights():
         t.set_target_from_configuration(conf)
     v_mink = mink.solve_ik(conf, tasks, dt, "daqp", damping=1.0, limits=[mink.ConfigurationLimit(model, gain=1.0)],
                            constraints=c)  # fmt: skip
-    _, v_ftqp = _ftqp_step(wb, [ContactTask(s, s) for s in ("left_foot", "right_foot")], tasks, 1.0, dt, q)
+    ctrl, v_ftqp = _ftqp_step(wb, [ContactTask(s, s) for s in ("left_foot", "right_foot")], tasks, 1.0, dt, q)
     assert np.max(np.abs(v_ftqp - v_mink)) <= 1e-6 * max(1.0, float(np.max(np.abs(v_mink))))
+    assert ctrl.info.errors["m0"] == {"joint_error": 0.0}  # a pure regulariser has no error
+    assert ctrl.task("m0").rows == wb.nv and ctrl.task("m1").rows == 3 + wb.nv  # factor; residual + LM rows
 
 
 def test_equality_constraint_task_as_soft_task_equals_mink():
@@ -451,6 +453,15 @@ def test_task_that_raises_is_named():
         ftqp.InputError, match=r"'flaky' \(Broken\): compute_qp_residual raised RuntimeError: sensor lost"
     ):
         ctrl.step(ctrl.q0, 0.0)
+
+    class NotFinite(mink.ComTask):
+        def compute_error(self, configuration):
+            return np.full(3, np.nan)
+
+    nan = NotFinite(cost=1.0)
+    nan.set_target(np.zeros(3))
+    with pytest.raises(ftqp.InputError, match=r"'nan' \(NotFinite\).*non-finite"):
+        _humanoid_ctrl(MinkTask(nan, name="nan"))
     no_target = mink.ComTask(cost=1.0)
     with pytest.raises(ftqp.InputError, match=r"TargetNotSet.*from_start=True"):
         _humanoid_ctrl(MinkTask(no_target))
