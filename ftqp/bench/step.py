@@ -404,10 +404,14 @@ def format_markdown(result: dict) -> str:
                 f"'other' is {b['other_raw_us']:.2f} µs before clamping at 0: the parts timed alone took longer "
                 "than the whole step (timing noise; more --repeat narrows it).",
             ]
+    return "\n".join([*lines, "", *machine_lines(m)])
+
+
+def machine_lines(m: dict) -> list[str]:
+    """The ``## Machine`` section of a benchmark's Markdown (:func:`machine_info`)."""
     v = m["versions"]
     sv = ", ".join(f"{k} {x}" for k, x in m["solver_versions"].items())
-    lines += [
-        "",
+    return [
         "## Machine",
         "",
         f"- CPU: {m['cpu']} ({m['cores']} logical / {m['physical_cores']} physical cores, "
@@ -417,4 +421,3 @@ def format_markdown(result: dict) -> str:
         f"- solvers: {sv}",
         "",
     ]
-    return "\n".join(lines)

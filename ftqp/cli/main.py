@@ -264,6 +264,25 @@ def cmd_bench(args) -> int:
         )  # fmt: skip
         result.setdefault("benchmark", "step")
         text = bs.format_markdown(result)
+    elif args.which == "wholebody":
+        from ftqp.bench import wholebody as bw
+
+        def say(msg: str) -> None:
+            err_console.print(msg, highlight=False, markup=False)
+
+        if args.scaling:
+            if args.targets:
+                raise InputError("bench wholebody --scaling takes no configs (it generates its problems)")
+            if solvers is not None and len(solvers) != 1:
+                raise InputError(f"bench wholebody --scaling times one solver, got --solvers {args.solvers}")
+            result = bw.bench_scaling(
+                solver=solvers[0] if solvers else None, repeat=args.repeat, number=args.number or 100, progress=say
+            )
+        else:
+            result = bw.bench_wholebody(
+                args.targets or None, solvers, repeat=args.repeat, number=args.number or 200, progress=say
+            )
+        text = bw.format_markdown(result)
     elif args.which == "campaign":
         from ftqp.bench import campaign as bcamp
 
@@ -754,20 +773,25 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="benchmarks (medians and ratios, with the machine)")
     b.add_argument(
         "which",
-        choices=["measures", "step", "compare", "physics", "campaign"],
+        choices=["measures", "step", "wholebody", "compare", "physics", "campaign"],
         help="measures: one jointwise call vs Pinocchio; step: one control step vs mink.solve_ik; "
+        "wholebody: one whole-body step of tasks: configs vs mink.solve_ik on the same tasks; "
         "compare: run configs under every controller and solver; physics: µs per 1 ms MuJoCo plant step; "
         "campaign: failure runs per minute, serial vs Dask LocalCluster with 1, 2 and all workers",
     )
     b.add_argument(
         "targets",
         nargs="*",
-        help="robot files or shipped names (measures, step; default: k1207i panda), run configs (compare) "
+        help="robot files or shipped names (measures, step; default: k1207i panda), run configs (compare; "
+        "wholebody: tasks: configs, default the shipped ones) "
         "or one campaign file (campaign; default: a small fig6 campaign)",
     )
     b.add_argument("--repeat", type=_positive_int, default=7, help="timing repeats (median reported)")
     b.add_argument(
-        "--number", type=_positive_int, default=None, help="calls per repeat (default: measures 2000, step 300)"
+        "--number",
+        type=_positive_int,
+        default=None,
+        help="calls per repeat (default: measures 2000, step 300, wholebody 200, wholebody --scaling 100)",
     )
     b.add_argument("--solvers", default=None, help="comma-separated QP solvers (default: every installed one)")
     b.add_argument("--horizon", type=float, default=None, help="compare: seconds of each run (default: full)")
@@ -776,6 +800,11 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="step: joint-rate cap in rad/s (default 1.0; lower it to press on the bounds)",
+    )
+    b.add_argument(
+        "--scaling",
+        action="store_true",
+        help="wholebody: step time against nv = 7 … 44 (generated trees, the Panda, the shipped configs)",
     )
     b.add_argument(
         "--out",
