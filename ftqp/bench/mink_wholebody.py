@@ -26,6 +26,11 @@ is far below 1e-9; ``max_velocity_difference`` of ``ftqp bench wholebody`` recor
 **The cost.** ftqp: ½ uᵀ(1 + Σ w JᵀJ)u − Σ w vᵀJ u; times dt² in Δq: ½‖Δq‖² + Σ ½ w ‖J Δq − v dt‖²,
 which is mink's objective with ``damping = 1`` and cost √w (:data:`DAMPING`). mink has no fault term.
 
+**The solver.** The same one, through qpsolvers as mink calls it. daqp is given ftqp's primal tolerance in
+mink's units (ftqp's backend uses ``primal_tol = 1e-9`` on u; mink's variable is Δq = u dt, so
+``primal_tol = 1e-9·dt``, :func:`solver_options`); with qpsolvers' default (1e-6 on Δq, i.e. 1e-6/dt on
+the velocity) a rate cap can be overrun by 4e-5 rad/s at dt = 0.01. Other solvers keep their defaults.
+
 Targets move along ftqp's path: :meth:`MinkWholeBody.step` sets each path-following task's target at t
 (``set_target``) before ``solve_ik`` — a cost a mink user pays each step, so it is inside the timed step.
 """
@@ -43,6 +48,11 @@ from ftqp.model.kinematics import exp_rotation, rotation_error
 
 #: mink's ``solve_ik(damping=...)`` that equals ftqp's identity Hessian in Δq = u dt units (see the module text)
 DAMPING = 1.0
+
+
+def solver_options(solver: str, dt: float) -> dict:
+    """Keyword arguments for ``solve_ik`` so that the solver works to ftqp's tolerance (module text)."""
+    return {"primal_tol": 1e-9 * dt} if solver == "daqp" else {}
 
 
 def _frame_type(wb, name: str) -> str:
@@ -190,6 +200,7 @@ class MinkWholeBody:
         self.wb = wb = ctrl.wb
         self.dt = float(ctrl.params.dt)
         self.solver, self.damping = solver, float(damping)
+        self.options = solver_options(solver, self.dt)
         self.model = wb.model
         self.configuration = mink.Configuration(wb.model)
         self.configuration.update(np.asarray(setup.q0, float))
@@ -306,8 +317,16 @@ class MinkWholeBody:
             self._set_frame(m, task, pos, rot, vel, omega)
         return mink.solve_ik(
             self.configuration, self.tasks, self.dt, self.solver, damping=self.damping,
-            limits=self.limits, constraints=self.constraints,
+            limits=self.limits, constraints=self.constraints, **self.options,
         )  # fmt: skip
 
 
-__all__ = ["DAMPING", "ComSupportLimit", "FrameAxesTask", "MinkWholeBody", "RelativeAxesTask", "RowsTask"]
+__all__ = [
+    "DAMPING",
+    "ComSupportLimit",
+    "FrameAxesTask",
+    "MinkWholeBody",
+    "RelativeAxesTask",
+    "RowsTask",
+    "solver_options",
+]

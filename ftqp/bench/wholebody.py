@@ -172,6 +172,7 @@ class WholeBodyPair:
             "soft_tasks": len(ctrl.soft),
             "inequality_rows": int(ctrl.p),
             "fault_terms": len(ctrl.measures),
+            "mink_solver_options": dict(self.mink.options),
         }
 
 
@@ -215,6 +216,7 @@ def _settings(repeat: int, number: int, states: int) -> dict:
         "mink_damping": DAMPING,
         "mink_equality": "hard tasks via solve_ik(constraints=...)",
         "mink_soft_cost": "sqrt(weight)",
+        "mink_solver_options": "daqp: primal_tol = 1e-9·dt (ftqp's 1e-9 on the velocity, in mink's Δq units)",
         "mink_fault_term": "none (mink has none): its step is ftqp's minimum_norm problem",
     }
 

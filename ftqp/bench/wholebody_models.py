@@ -162,6 +162,11 @@ def _joints(model: mujoco.MjModel, prefix: str = "") -> list[str]:
     return [n for j, n in enumerate(names) if model.jnt_type[j] == hinge and n.startswith(prefix)]
 
 
+def _arm_joints(model: mujoco.MjModel, prefix: str) -> list[str]:
+    names = {f"{prefix}{n}" for n, _ in (*_LIMB, ("elbow", ""), *_WRIST)}
+    return [n for n in _joints(model, prefix) if n in names]
+
+
 def arm_task_config(robot: str | Path, model: mujoco.MjModel, q0: np.ndarray, hand: str, name: str) -> dict:
     """The ``arm`` task set on a fixed-base model (see the module text) as a run-config mapping."""
     return {
@@ -208,7 +213,7 @@ def floating_task_config(robot: str | Path, model: mujoco.MjModel, q0: np.ndarra
             {"type": "posture", "name": "posture", "weight": 0.01},
         ],
         "limits": [{"type": "com_support", "sites": corners, "margin": 0.02}],
-        "measure": {"kind": "torque", "weights": "normalized", "joints": _joints(model, "r_")[-7:]},
+        "measure": {"kind": "torque", "weights": "normalized", "joints": _arm_joints(model, "r_")},
         "controller": {
             "type": "qp",
             "cost": "gradient",
