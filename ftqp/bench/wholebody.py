@@ -239,8 +239,17 @@ def bench_wholebody(
     max_velocity_difference`` and the runs.
     """
     _check_counts(repeat, number, states)
-    cfgs = [load_wholebody(c) for c in (configs or wholebody_configs())]
-    plan = [(cfg, mink_solvers(solvers, cfg)) for cfg in cfgs]
+    skipped: list[dict] = []
+    plan = []
+    for c in configs or wholebody_configs():
+        try:
+            cfg = load_wholebody(c)
+        except (ConfigError, InputError) as exc:
+            if configs:  # asked for by name: the error is the answer
+                raise
+            skipped.append({"config": str(c), "reason": str(exc)})
+            continue
+        plan.append((cfg, mink_solvers(solvers, cfg)))
     say = progress or (lambda msg: None)
 
     def run() -> list[dict]:
@@ -248,7 +257,13 @@ def bench_wholebody(
         for cfg, names in plan:
             for s in names:
                 say(f"{cfg.name} ({s}): building, closed loop, checking against mink")
-                pair = WholeBodyPair(cfg, s, states)
+                try:
+                    pair = WholeBodyPair(cfg, s, states)
+                except (ConfigError, InputError) as exc:
+                    if configs:  # asked for by name: the error is the answer
+                        raise
+                    skipped.append({"config": cfg.name, "reason": str(exc)})  # e.g. a robot not installed
+                    break
                 row = pair.describe() | pair.check()
                 say(f"{cfg.name} ({s}): timing {repeat} × {number} steps each")
                 rows.append(time_pair(pair, repeat, number, row))
@@ -261,6 +276,7 @@ def bench_wholebody(
         "machine": machine_info(used),
         "settings": _settings(repeat, number, states),
         "results": results,
+        "skipped": skipped,
     }
 
 
@@ -346,6 +362,10 @@ def _notes(r: dict) -> str:
     return "; ".join(notes)
 
 
+def _skipped(result: dict) -> list[str]:
+    return [line for sk in result.get("skipped", []) for line in ("", f"Skipped {sk['config']}: {sk['reason']}")]
+
+
 def _intro(s: dict) -> str:
     return (
         f"One whole-body control step per call, median of {s['repeat']} interleaved runs of {s['number']} calls "
@@ -372,6 +392,7 @@ def format_markdown(result: dict) -> str:
             f"| {r['config']} | {r['n']} | {r['hard_rows']} | {r['solver']} | {_fmt(r['ftqp_us'])} | "
             f"{_fmt(r['mink_us'])} | {_fmt(r['ratio'], 2)} | {_diff(r['max_velocity_difference'])} | {_notes(r)} |"
         )
+    lines += _skipped(result)
     return "\n".join([*lines, "", *machine_lines(result["machine"])])
 
 
@@ -387,8 +408,7 @@ def format_scaling_markdown(result: dict) -> str:
             f"| {r['n']} | {r['config']} | {r['family']} | {_fmt(r['ftqp_us'])} | {_fmt(r['mink_us'])} | "
             f"{_fmt(r['ratio'], 2)} | {_diff(r['max_velocity_difference'])} | {_notes(r)} |"
         )
-    for sk in result.get("skipped", []):
-        lines += ["", f"Skipped {sk['config']}: {sk['reason']}"]
+    lines += _skipped(result)
     return "\n".join([*lines, "", *machine_lines(result["machine"])])
 
 

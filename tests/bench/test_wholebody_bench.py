@@ -23,7 +23,7 @@ from ftqp.bench.wholebody import (
 )
 from ftqp.bench.wholebody_models import floating_split, generated_config
 from ftqp.cli.main import main
-from ftqp.errors import InputError
+from ftqp.errors import ConfigError, InputError
 from ftqp.experiment.config import parse_config
 from ftqp.schema import read_yaml
 from tests.conftest import ROBOTS, ROOT
@@ -124,6 +124,23 @@ def test_bench_wholebody_structure():
     assert row["max_velocity_difference"] <= TOL and row["mink_error"] is None
     assert "| dual_arm_carry | 14 | 6 | daqp |" in format_markdown(r) and "no fault term" in format_markdown(r)
     json.dumps(r)
+
+
+def test_bench_wholebody_skips_a_shipped_config_that_does_not_build(monkeypatch, tmp_path):
+    """By default (no configs named) a shipped config whose robot is not installed is left out, with the reason."""
+    import ftqp.bench.wholebody as bw
+
+    raw = (ROOT / "configs" / "dual_arm_carry.yaml").read_text()
+    bad = tmp_path / "needs_a_robot.yaml"
+    bad.write_text(raw.replace("robot: robots/dual_arm.xml", "robot: robots/not_installed.xml"))
+    monkeypatch.setattr(bw, "wholebody_configs", lambda: [bad, ROOT / "configs" / "dual_arm_carry.yaml"])
+    r = bench_wholebody(None, ["daqp"], repeat=1, number=1, states=1)
+    assert [x["config"] for x in r["results"]] == ["dual_arm_carry"]
+    (sk,) = r["skipped"]
+    assert "needs_a_robot" in sk["config"] and sk["reason"]
+    assert "Skipped" in format_markdown(r)
+    with pytest.raises(ConfigError):
+        bench_wholebody([bad], ["daqp"], repeat=1, number=1, states=1)
 
 
 def test_bench_scaling_rows():
