@@ -203,9 +203,11 @@ def test_cli_refuses_a_solver_mink_does_not_have(capsys, monkeypatch):
     assert "mink solves through qpsolvers" in err and "no solver daqp" in err and "allowed" in err
 
 
-def test_cli_scaling_takes_no_configs(capsys):
+def test_cli_scaling_takes_no_configs_and_one_solver(capsys):
     err = _cli_error(capsys, ["bench", "wholebody", "humanoid_reach", "--scaling"])
     assert "takes no configs" in err
+    err = _cli_error(capsys, ["bench", "wholebody", "--scaling", "--solvers", "daqp,quadprog"])
+    assert "one solver" in err
 
 
 def test_cli_wholebody_writes_json_and_markdown(capsys, tmp_path):
