@@ -377,37 +377,29 @@ def _intro(s: dict) -> str:
     )
 
 
+#: (heading, alignment, cell) of the leading columns: the config table, the scaling table
+_LEAD = {
+    "wholebody": (
+        ("config", "---", "config"), ("nv", "---:", "n"), ("hard rows", "---:", "hard_rows"), ("solver", "---", "solver"),
+    ),
+    "wholebody_scaling": (("nv", "---:", "n"), ("problem", "---", "config"), ("family", "---", "family")),
+}  # fmt: skip
+
+
 def format_markdown(result: dict) -> str:
-    """The whole-body table (or the scaling table, for a ``wholebody_scaling`` result) as Markdown."""
-    if result.get("benchmark") == "wholebody_scaling":
-        return format_scaling_markdown(result)
-    s = result["settings"]
-    lines = ["# Whole-body step: ftqp vs mink", "", _intro(s), ""]
-    lines += [
-        "| config | nv | hard rows | solver | ftqp (µs) | mink (µs) | ftqp / mink | max \\|Δv\\| | notes |",
-        "| --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | --- |",
-    ]
+    """The whole-body table, or the scaling table for a ``wholebody_scaling`` result, as Markdown."""
+    s, kind = result["settings"], result["benchmark"]
+    title = "Whole-body step against nv" if kind == "wholebody_scaling" else "Whole-body step"
+    lines = [f"# {title}: ftqp vs mink", "", _intro(s) + (f" Solver: {s['solver']}." if "solver" in s else ""), ""]
+    lead = _LEAD[kind]
+    tail = ("ftqp (µs)", "mink (µs)", "ftqp / mink", "max \\|Δv\\|", "notes")
+    lines.append("| " + " | ".join([h for h, _, _ in lead] + list(tail)) + " |")
+    lines.append("| " + " | ".join([a for _, a, _ in lead] + ["---:"] * 4 + ["---"]) + " |")
     for r in result["results"]:
-        lines.append(
-            f"| {r['config']} | {r['n']} | {r['hard_rows']} | {r['solver']} | {_fmt(r['ftqp_us'])} | "
-            f"{_fmt(r['mink_us'])} | {_fmt(r['ratio'], 2)} | {_diff(r['max_velocity_difference'])} | {_notes(r)} |"
-        )
-    lines += _skipped(result)
-    return "\n".join([*lines, "", *machine_lines(result["machine"])])
-
-
-def format_scaling_markdown(result: dict) -> str:
-    s = result["settings"]
-    lines = ["# Whole-body step against nv: ftqp vs mink", "", _intro(s), f"Solver: {s['solver']}.", ""]
-    lines += [
-        "| nv | problem | family | ftqp (µs) | mink (µs) | ftqp / mink | max \\|Δv\\| | notes |",
-        "| ---: | --- | --- | ---: | ---: | ---: | ---: | --- |",
-    ]
-    for r in result["results"]:
-        lines.append(
-            f"| {r['n']} | {r['config']} | {r['family']} | {_fmt(r['ftqp_us'])} | {_fmt(r['mink_us'])} | "
-            f"{_fmt(r['ratio'], 2)} | {_diff(r['max_velocity_difference'])} | {_notes(r)} |"
-        )
+        cells = [str(r[k]) for _, _, k in lead]
+        cells += [_fmt(r["ftqp_us"]), _fmt(r["mink_us"]), _fmt(r["ratio"], 2)]
+        cells += [_diff(r["max_velocity_difference"]), _notes(r)]
+        lines.append("| " + " | ".join(cells) + " |")
     lines += _skipped(result)
     return "\n".join([*lines, "", *machine_lines(result["machine"])])
 
@@ -418,7 +410,6 @@ __all__ = [
     "bench_scaling",
     "bench_wholebody",
     "format_markdown",
-    "format_scaling_markdown",
     "load_wholebody",
     "mink_solvers",
     "scaling_problems",
