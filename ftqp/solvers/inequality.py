@@ -106,12 +106,14 @@ class DaqpInequality(InequalityBackend):
             if flag < 0:  # e.g. H not positive definite: no workspace
                 return None
             self._model = mdl
-        elif self._cold:
-            mdl.update(H=H, f=c, A=self.M, bupper=self.bu, blower=self.bl, sense=self.sense)
-        elif h_changed:
-            mdl.update(H=H, f=c, A=self.M, bupper=self.bu, blower=self.bl)
         else:
-            mdl.update(f=c, A=self.M, bupper=self.bu, blower=self.bl)
+            A = self.M if self.M.shape[0] else None  # daqp's update refuses an empty A
+            if self._cold:
+                mdl.update(H=H, f=c, A=A, bupper=self.bu, blower=self.bl, sense=self.sense)
+            elif h_changed:
+                mdl.update(H=H, f=c, A=A, bupper=self.bu, blower=self.bl)
+            else:
+                mdl.update(f=c, A=A, bupper=self.bu, blower=self.bl)
         x, _, flag, _ = mdl.solve()
         self._cold = flag < 1
         if flag < 1:

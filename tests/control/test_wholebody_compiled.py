@@ -77,6 +77,7 @@ def _every_task_humanoid(cost="gradient", base_limit=(0.8, 1.5)):
     wb = _wb("humanoid")
     arm = [n for n in wb.joint_names if n.startswith("right_") and "hip" not in n and "knee" not in n]
     arm = [n for n in arm if "ankle" not in n]
+    upper = [n for n in wb.joint_names if "hip" not in n and "knee" not in n and "ankle" not in n]  # no contact
     rng = np.random.default_rng(0)
     Wm = rng.normal(size=(len(arm), len(arm)))
     tasks = [
@@ -94,7 +95,7 @@ def _every_task_humanoid(cost="gradient", base_limit=(0.8, 1.5)):
     measures = [
         WholeBodyMeasure("torque", np.eye(len(arm)), tuple(arm), 1.0),
         WholeBodyMeasure("acceleration", Wm @ Wm.T, tuple(arm), 0.5),
-        WholeBodyMeasure("swing", np.eye(len(wb.joint_names)), None, 0.1),
+        WholeBodyMeasure("swing", np.eye(len(upper)), tuple(upper), 0.1),  # a second joint set
     ]
     prm = WholeBodyParams(solver="daqp", cost=cost, dt=0.005, base_velocity_limit=base_limit, rate_cap=3.0)
     ctrl = WholeBodyController(wb, tasks, measures, prm, [lim])

@@ -75,7 +75,14 @@ def _random_qp(rng, n, m, p, feasible=True):
 def test_kept_model_after_an_infeasible_problem_and_a_new_shape():
     rng = np.random.default_rng(0)
     be = DaqpInequality()
-    for n, m, p, feasible in [(8, 2, 3, True), (8, 2, 3, False), (8, 2, 3, True), (6, 1, 2, True), (6, 0, 0, True)]:
+    for n, m, p, feasible in [
+        (8, 2, 3, True),
+        (8, 2, 3, False),
+        (8, 2, 3, True),
+        (6, 1, 2, True),
+        (6, 0, 0, True),
+        (6, 0, 0, True),
+    ]:
         qp = _random_qp(rng, n, m, p, feasible)
         x = be.solve(qp)
         y, flag = _fresh(qp)
