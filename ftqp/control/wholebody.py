@@ -189,6 +189,28 @@ class WholeBodyController:
         self._sp: WholeBodyQP | None = None  # the scaled step's stage-1 QP, allocated once per shape
         self._b_full = np.zeros(self.m)
 
+    # -- copies and pickles: the compiled step holds raw addresses into this controller's buffers
+    # and MjData, the fault measures share that MjData: both are rebuilt on the copy's own --------
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_plan"] = None
+        state["_gm"] = dict.fromkeys(self._gm)
+        return state
+
+    def __setstate__(self, state):
+        from ftqp.measures.general import GeneralModel
+
+        self.__dict__.update(state)
+        wb = self.wb
+        for joints in self._gm:
+            gm = GeneralModel(wb.model, None if joints is None else list(joints), data=wb.data)
+            self._gm[joints] = (gm, gm.empty())
+        if self.compiled and self.q0 is not None:
+            from ftqp.control.assembly import compile_step
+
+            self._plan = compile_step(self)
+
     def _rows_ineq(self) -> int:
         return sum(lim.rows for lim in self.limits)
 

@@ -57,6 +57,18 @@ class DaqpInequality(InequalityBackend):
         self._cold = True
         self._h_dirty = True
 
+    def __getstate__(self):
+        # copies and pickles: the buffers, not DAQP's workspace (the copy sets up its own, cold)
+        state = self.__dict__.copy()
+        state.update(_daqp=None, _model=None, _cold=True, _h_dirty=True)
+        return state
+
+    def __setstate__(self, state):
+        import daqp
+
+        self.__dict__.update(state)
+        self._daqp = daqp
+
     def prepare(self, n: int, m: int, p: int) -> None:
         """Buffers (and a new workspace at the next solve) for problems of n variables, m equality
         and p inequality rows; a no-op for the shape already prepared."""
@@ -152,6 +164,9 @@ class QpsolversInequality(InequalityBackend):
         self.name = name
         self._qpsolvers = qpsolvers
 
+    def __reduce__(self):
+        return (QpsolversInequality, (self.name,))
+
     def solve(self, qp: WholeBodyQP) -> np.ndarray | None:
         qs = self._qpsolvers
         G, h = (qp.G, qp.h) if qp.p else (None, None)
@@ -186,6 +201,9 @@ class ProxqpInequality(InequalityBackend):
         self._cold_guess = proxsuite.proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
         #: solves answered by the warm-started update (the rest by a fresh init)
         self.warm_solves = 0
+
+    def __reduce__(self):
+        return (ProxqpInequality, ())  # copies and pickles: a fresh object (its first solve inits)
 
     def _setup(self, n: int, m: int, p: int) -> None:
         self._shape = (n, m, p)

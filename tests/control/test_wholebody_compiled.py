@@ -317,3 +317,33 @@ def test_non_finite_q_is_an_input_error():
         ctrl.step(q, 0.0)
     with pytest.raises(InputError, match="must be"):
         ctrl.step(q[:-1], 0.0)
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_copies_and_pickles_step_like_the_original_and_independently(how):
+    """A copy made mid-run rebuilds its compiled step on its own buffers and MjData: it steps like
+    the original, and stepping it leaves the original unchanged."""
+    import copy
+    import pickle
+
+    setup = build_wholebody(load_config(ROOT / "configs" / "humanoid_reach.yaml"))
+    ctrl, wb, dt = setup.controller, setup.wb, setup.config.dt
+    q = setup.q0.copy()
+    for k in range(5):
+        q = wb.integrate(q, ctrl.step(q, k * dt), dt)
+    dup = copy.deepcopy(ctrl) if how == "deepcopy" else pickle.loads(pickle.dumps(ctrl))
+    assert dup._plan is not None and dup.wb.data is not ctrl.wb.data
+    assert all(gm.data is dup.wb.data for gm, _ in dup._gm.values())
+    qa = qb = q
+    for k in range(5, 25):
+        vb = dup.step(qb, k * dt)  # the copy first: it must not write into the original
+        va = ctrl.step(qa, k * dt)
+        assert np.allclose(va, vb, rtol=0, atol=1e-9), k
+        assert dup.info.f == pytest.approx(ctrl.info.f, rel=1e-9)
+        qa, qb = wb.integrate(qa, va, dt), dup.wb.integrate(qb, vb, dt)
+    # its own addresses: building the copy elsewhere leaves the original's QP and MjData as they were
+    pa, pb = ctrl._plan.ctx[0], dup._plan.ctx[0]
+    assert pa["mj_d"] != pb["mj_d"] and pa["A"] != pb["A"] and pa["H"] != pb["H"]
+    A, xpos = ctrl.qp.A.copy(), ctrl.wb.data.xpos.copy()
+    dup.step(wb.integrate(qb, np.full(wb.nv, 0.05), 1.0), 0.5)
+    assert np.array_equal(ctrl.qp.A, A) and np.array_equal(ctrl.wb.data.xpos, xpos)
