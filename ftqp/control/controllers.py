@@ -181,51 +181,49 @@ class Controller:
             self._kinds[k] = MEASURE_KINDS[term.kind].slot
             self._scales[k] = term.scale
         cost = {"none": kernels.COST_NONE, "gradient": kernels.COST_GRADIENT, "gauss_newton": kernels.COST_GAUSS_NEWTON}
-        self._params = np.zeros(8)
-        pr = self._params
-        pr[kernels.PR_K] = params.feedback_gain
-        pr[kernels.PR_GAIN] = self.sign * params.gain
-        pr[kernels.PR_DT] = params.dt
-        pr[kernels.PR_CAP] = -1.0  # unused: the caps are per joint (self.caps)
         self.caps = rate_caps(params.rate_cap, n)
-        pr[kernels.PR_DAMPING] = params.damping
-        pr[kernels.PR_COST] = cost[params.cost] if self.terms else kernels.COST_NONE
-        pr[kernels.PR_HASROT] = 1.0 if task.has_rot else 0.0
-        self._out = np.zeros(kernels.N_OUT)
         self._grad = np.zeros(n)
-        self._tmp = np.zeros(4 * n + 18)  # kernel scratch, layout in kernels.assemble
-        arrays = {
-            kernels.S_SITEPOS: task._pos,
-            kernels.S_SITEMAT: task._mat,
-            kernels.S_JAC: self._jac,
-            kernels.S_Q: self._q,
-            kernels.S_LOWER: robot.lower,
-            kernels.S_UPPER: robot.upper,
-            kernels.S_H: self.qp.H,
-            kernels.S_C: self.qp.c,
-            kernels.S_A: self.qp.A,
-            kernels.S_B: self.qp.b,
-            kernels.S_LB: self.qp.lb,
-            kernels.S_UB: self.qp.ub,
-            kernels.S_W: self._W,
-            kernels.S_BLOCK: self._jw.block,
-            kernels.S_REF: self._ref,
-            kernels.S_AXES: np.ascontiguousarray(task.axes, dtype=np.int64),
-            kernels.S_KINDS: self._kinds,
-            kernels.S_SCALES: self._scales,
-            kernels.S_PARAMS: self._params,
-            kernels.S_OUT: self._out,
-            kernels.S_GRAD: self._grad,
-            kernels.S_TMP: self._tmp,
-            kernels.S_CAPS: self.caps,
-        }
-        self._keep = arrays  # the kernel reads these addresses: keep the arrays alive
-        self._sptr = np.zeros(kernels.N_SPTR, dtype=np.int64)
-        for slot, arr in arrays.items():
-            if not arr.flags.c_contiguous:
-                raise RuntimeError(f"internal: step buffer {slot} is not C-contiguous")
-            self._sptr[slot] = arr.ctypes.data
-        self._sdims = np.array([n, m, len(self.terms)], dtype=np.int64)
+        qp = self.qp
+        # the record kernels.assemble reads: every buffer by name (fields: kernels.STEP_TABLE)
+        self._table = kernels.STEP_TABLE.build(
+            {
+                "site_pos": task._pos,
+                "site_mat": task._mat,
+                "jac": self._jac,
+                "q": self._q,
+                "lower": robot.lower,
+                "upper": robot.upper,
+                "caps": self.caps,
+                "block": self._jw.block,
+                "ref": self._ref,
+                "axes": np.ascontiguousarray(task.axes, dtype=np.int64),
+                "W": self._W,
+                "kinds": self._kinds,
+                "scales": self._scales,
+                "H": qp.H,
+                "c": qp.c,
+                "A": qp.A,
+                "b": qp.b,
+                "lb": qp.lb,
+                "ub": qp.ub,
+                "grad": self._grad,
+                "tmp": np.zeros(4 * n + 18),
+            },
+            n=n,
+            m=m,
+            T=len(self.terms),
+            feedback_gain=params.feedback_gain,
+            gain=self.sign * params.gain,
+            dt=params.dt,
+            damping=params.damping,
+            cost=cost[params.cost] if self.terms else kernels.COST_NONE,
+            has_rot=1 if task.has_rot else 0,
+        )
+        self._rec = self._table.array
+        # the kernel's scalar outputs, read each step through length-1 views of the record
+        self._out_task, self._out_pos, self._out_rot, self._out_f = (
+            self._table.view(k) for k in ("task_error", "position_error", "rotation_error", "f")
+        )
         self._mj = (robot.model, robot.data)
         self._has_rot = task.has_rot
         site = task.obj == mujoco.mjtObj.mjOBJ_SITE
@@ -337,12 +335,12 @@ class Controller:
         self._q[:] = q
         mujoco.mj_comPos(model, data)
         self._jacfn(model, data, self._jacp, self._jacr, self._frame_id)
-        kernels.assemble(self._sptr, self._sdims)
+        kernels.assemble(self._rec)
         info = self.info
-        info.task_error = float(self._out[kernels.OUT_TASK_ERROR])
-        info.position_error = float(self._out[kernels.OUT_POS_ERROR])
-        info.rotation_error = float(self._out[kernels.OUT_ROT_ERROR])
-        info.f = float(self._out[kernels.OUT_F])
+        info.task_error = float(self._out_task[0])
+        info.position_error = float(self._out_pos[0])
+        info.rotation_error = float(self._out_rot[0])
+        info.f = float(self._out_f[0])
         return self.qp.b
 
     def step(self, q, t: float, qd=None) -> np.ndarray:  # pragma: no cover - interface

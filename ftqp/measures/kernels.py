@@ -20,6 +20,8 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from ftqp.measures.tables import Buffer, Output, TableSpec, Value
+
 # cache=True: compiled code goes to NUMBA_CACHE_DIR, which ftqp/_numba_cache.py points at a per-user folder
 _OPTS = dict(cache=True, fastmath=False, nogil=True)
 
@@ -76,17 +78,60 @@ def _i2(addr, n, m):
 
 # ---- the control step (ftqp.control.controllers) ---------------------------------------------------------
 
-S_SITEPOS, S_SITEMAT, S_JAC, S_Q, S_LOWER, S_UPPER, S_H, S_C, S_A, S_B, S_LB, S_UB = range(12)
-S_W, S_BLOCK, S_REF, S_AXES, S_KINDS, S_SCALES, S_PARAMS, S_OUT, S_GRAD, S_TMP = range(12, 22)
-S_CAPS = 22  #: per-joint rate caps (n), rad/s (m/s); inf where a joint is not capped
-N_SPTR = 23
-# S_PARAMS entries (PR_CAP is unused: the caps are per joint, in S_CAPS)
-PR_K, PR_GAIN, PR_DT, PR_CAP, PR_DAMPING, PR_COST, PR_HASROT = range(7)
 COST_NONE, COST_GRADIENT, COST_GAUSS_NEWTON = 0, 1, 2
-# S_OUT entries: ‖e‖ on the tracked axes, f, and ‖e‖ of the tracked position (m) and rotation
-# (rad) axes apart (the run's tolerance compares each with its own unit)
-OUT_TASK_ERROR, OUT_F, OUT_POS_ERROR, OUT_ROT_ERROR = range(4)
-N_OUT = 4
+F8, I8 = np.float64, np.int64
+
+
+def _n(d):
+    return (d["n"],)
+
+
+#: The record :func:`assemble` reads (one field per buffer and number; the controller builds it,
+#: :class:`ftqp.control.controllers.Controller`). Sizes: n joints, m tracked axes, T measure terms.
+STEP_TABLE = TableSpec(
+    "step",
+    (
+        Value("n", I8, "joints (columns of A, size of q̇)"),
+        Value("m", I8, "tracked task axes (rows of A)"),
+        Value("T", I8, "measure terms (0: no fault term)"),
+        # inputs: kinematics at q, the measures, the task reference
+        Buffer("site_pos", F8, lambda d: (3,), "frame position x (MuJoCo's site_xpos / xpos row)"),
+        Buffer("site_mat", F8, lambda d: (9,), "frame rotation R, row-major"),
+        Buffer("jac", F8, lambda d: (6, d["n"]), "frame Jacobian: 3 position rows, 3 rotation rows"),
+        Buffer("q", F8, _n, "joint positions"),
+        Buffer("lower", F8, _n, "joint position limits (-inf: none)"),
+        Buffer("upper", F8, _n),
+        Buffer("caps", F8, _n, "per-joint rate caps, rad/s (m/s); inf where a joint is not capped"),
+        Buffer("block", F8, lambda d: (4 * d["n"] + 4 * d["n"] ** 2,), "the measures block (GeneralJointwise)"),
+        Buffer("ref", F8, lambda d: (18,), "reference: x_d 3, ẋ_d 3, R_d 9 (row-major), ω_d 3"),
+        Buffer("axes", I8, lambda d: (d["m"],), "tracked axes of the 6-vector error (0-2 position, 3-5 rotation)"),
+        Buffer("W", F8, lambda d: (d["T"], d["n"], d["n"]), "weight matrix of each term (2)"),
+        Buffer("kinds", I8, lambda d: (d["T"],), "each term's measure: its slot in the block"),
+        Buffer("scales", F8, lambda d: (d["T"],), "each term's scale"),
+        # parameters
+        Value("feedback_gain", F8, "K of ẋ_d + K e"),
+        Value("gain", F8, "signed cost gain: +k minimises f, -k maximises"),
+        Value("dt", F8, "control period, s"),
+        Value("damping", F8, "λ of the Gauss-Newton H"),
+        Value("cost", I8, "COST_NONE, COST_GRADIENT or COST_GAUSS_NEWTON"),
+        Value("has_rot", I8, "1 if the task tracks orientation"),
+        # outputs: the step QP (ftqp.control.qp.StepQP), ∇f and the scalar results
+        Buffer("H", F8, lambda d: (d["n"], d["n"])),
+        Buffer("c", F8, _n),
+        Buffer("A", F8, lambda d: (d["m"], d["n"])),
+        Buffer("b", F8, lambda d: (d["m"],)),
+        Buffer("lb", F8, _n),
+        Buffer("ub", F8, _n),
+        Buffer("grad", F8, _n, "∇f (3)"),
+        Buffer(
+            "tmp", F8, lambda d: (4 * d["n"] + 18,), "scratch: [gt n | wk n | GN n | · n | e 6 | rotvec 3 | R_d Rᵀ 9]"
+        ),
+        Output("task_error", F8, "‖e‖ on the tracked axes (m and rad mixed)"),
+        Output("f", F8, "the measure f at q (2)"),
+        Output("position_error", F8, "‖e‖ of the tracked position axes, m"),
+        Output("rotation_error", F8, "‖e‖ of the tracked rotation axes, rad"),
+    ),
+)
 
 
 @nb.njit(**_OPTS)
@@ -134,46 +179,46 @@ def rotation_vector(E, out):
 
 
 @nb.njit(**_OPTS)
-def assemble(ptr, dims):
+def assemble(table):
     """The step QP from the current kinematics and measures (math.md §5), written in place:
 
     A = J (tracked rows), b = ẋ_d + K (x_d − x), lb/ub = per-joint rate caps ∩ joint limits,
-    f = Σ scale kᵀWk (2), ∇f (3), and H, c of the chosen cost form.
+    f = Σ scale kᵀWk (2), ∇f (3), and H, c of the chosen cost form. `table`: a
+    :data:`STEP_TABLE` record (its fields are documented there).
     """
-    n = dims[0]
-    m = dims[1]
-    T = dims[2]
-    pos = _f1(ptr[S_SITEPOS], 3)
-    mat = _f1(ptr[S_SITEMAT], 9)
-    jac = _f2(ptr[S_JAC], 6, n)
-    q = _f1(ptr[S_Q], n)
-    lower = _f1(ptr[S_LOWER], n)
-    upper = _f1(ptr[S_UPPER], n)
-    H = _f2(ptr[S_H], n, n)
-    c = _f1(ptr[S_C], n)
-    A = _f2(ptr[S_A], m, n)
-    b = _f1(ptr[S_B], m)
-    lb = _f1(ptr[S_LB], n)
-    ub = _f1(ptr[S_UB], n)
-    W = nb.carray(_voidptr(ptr[S_W]), (T, n, n), dtype=np.float64)
-    block = _f1(ptr[S_BLOCK], 4 * n + 4 * n * n)
-    ref = _f1(ptr[S_REF], 18)  # pos 3, vel 3, rot 9, omega 3
-    axes = _i1(ptr[S_AXES], m)
-    kinds = _i1(ptr[S_KINDS], T)
-    scales = _f1(ptr[S_SCALES], T)
-    prm = _f1(ptr[S_PARAMS], 8)
-    out = _f1(ptr[S_OUT], N_OUT)
-    grad = _f1(ptr[S_GRAD], n)
-    tmp = _f1(ptr[S_TMP], 4 * n + 18)  # [gt n | wk n | GN n | · n | e 6 | rotvec 3 | R_d Rᵀ 9]
-    caps = _f1(ptr[S_CAPS], n)
-    K = prm[PR_K]
-    dt = prm[PR_DT]
+    rec = table[0]
+    n = rec.n
+    m = rec.m
+    T = rec.T
+    pos = _f1(rec.site_pos, 3)
+    mat = _f1(rec.site_mat, 9)
+    jac = _f2(rec.jac, 6, n)
+    q = _f1(rec.q, n)
+    lower = _f1(rec.lower, n)
+    upper = _f1(rec.upper, n)
+    H = _f2(rec.H, n, n)
+    c = _f1(rec.c, n)
+    A = _f2(rec.A, m, n)
+    b = _f1(rec.b, m)
+    lb = _f1(rec.lb, n)
+    ub = _f1(rec.ub, n)
+    W = nb.carray(_voidptr(rec.W), (T, n, n), dtype=np.float64)
+    block = _f1(rec.block, 4 * n + 4 * n * n)
+    ref = _f1(rec.ref, 18)  # pos 3, vel 3, rot 9, omega 3
+    axes = _i1(rec.axes, m)
+    kinds = _i1(rec.kinds, T)
+    scales = _f1(rec.scales, T)
+    grad = _f1(rec.grad, n)
+    tmp = _f1(rec.tmp, 4 * n + 18)  # [gt n | wk n | GN n | · n | e 6 | rotvec 3 | R_d Rᵀ 9]
+    caps = _f1(rec.caps, n)
+    K = rec.feedback_gain
+    dt = rec.dt
     # task error e (6) and commanded velocity on the tracked axes
     e6 = tmp[4 * n : 4 * n + 6]
     e6[0] = ref[0] - pos[0]
     e6[1] = ref[1] - pos[1]
     e6[2] = ref[2] - pos[2]
-    if prm[PR_HASROT] != 0.0:
+    if rec.has_rot != 0:
         E = tmp[4 * n + 9 : 4 * n + 18]  # R_d Rᵀ (its own slot: gt/wk/e must not overlap it)
         for r in range(3):
             for cc in range(3):
@@ -202,9 +247,9 @@ def assemble(ptr, dims):
         b[r] = ff + K * er
         for j in range(n):
             A[r, j] = jac[ax, j]
-    out[OUT_TASK_ERROR] = math.sqrt(pos2 + rot2)
-    out[OUT_POS_ERROR] = math.sqrt(pos2)
-    out[OUT_ROT_ERROR] = math.sqrt(rot2)
+    rec.task_error = math.sqrt(pos2 + rot2)
+    rec.position_error = math.sqrt(pos2)
+    rec.rotation_error = math.sqrt(rot2)
     # bounds: lb = max(-cap_j, (q_min - q)/dt), ub = min(cap_j, (q_max - q)/dt), never excluding 0
     for j in range(n):
         lo = (lower[j] - q[j]) / dt
@@ -235,9 +280,9 @@ def assemble(ptr, dims):
         f += scales[t] * ft
         for j in range(n):
             grad[j] += scales[t] * gt[j]
-    out[OUT_F] = f
-    cost = prm[PR_COST]
-    gain = prm[PR_GAIN]
+    rec.f = f
+    cost = rec.cost
+    gain = rec.gain
     for r in range(n):
         for cc in range(n):
             H[r, cc] = 0.0
@@ -267,7 +312,7 @@ def assemble(ptr, dims):
                     if bb != a:
                         H[bb, a] += sc * acc
         for j in range(n):
-            H[j, j] += prm[PR_DAMPING]
+            H[j, j] += rec.damping
             c[j] = 0.5 * gain * dt * grad[j]
     else:
         for j in range(n):

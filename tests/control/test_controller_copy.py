@@ -1,7 +1,7 @@
 """Controllers survive ``copy.deepcopy`` and ``pickle`` (issue 6, section 6).
 
-A controller keeps raw buffer addresses that its compiled kernels read (``_sptr``, the robot's
-workspace) and solver objects with warm starts. A copy made at any point of a run must step
+A controller keeps raw buffer addresses that its compiled kernels read (its step table
+``_table``, the robot's workspace) and solver objects with warm starts. A copy made at any point of a run must step
 exactly like the original from there on, and the two must be independent afterwards: stepping
 one leaves the other unchanged, and their robots / MjData are distinct. Run for every controller
 type and every installed QP solver on Fig. 5 / Fig. 8-like runs (torque and swing measures,
@@ -86,7 +86,8 @@ def test_copy_and_pickle_mid_run_step_alike_and_independently(setups, cfg, cap, 
         assert c2.info == c.info and c2.info is not c.info
         assert c2.infeasible_steps == c.infeasible_steps
         np.testing.assert_array_equal(c2.q0, c.q0)
-        assert not np.shares_memory(c2._sptr, c._sptr) and not set(c2._sptr) & set(c._sptr)
+        assert not np.shares_memory(c2._table.array, c._table.array)
+        assert not set(c2._table.addresses().values()) & set(c._table.addresses().values())
         if ctype == "qp":
             assert c2.solver_name == c.solver_name and c2.backend is not c.backend
             assert c2.solver_failures == c.solver_failures
