@@ -345,25 +345,40 @@ def accept(A, b, lb, ub, x, tol_eq, tol_box):
     return True
 
 
-# Slots of the address table built by ftqp.sim.plants.MujocoPlant (MjData buffers and the plant's own)
-V_QFRC, V_QPOS, V_BIAS, V_REF, V_HQD, V_KP, V_KDQD, V_ON = range(8)
-N_SERVO = 8
+#: The record :func:`servo_into` reads: MjData buffers and the plant's own (ftqp.sim.plants.MujocoPlant)
+SERVO_TABLE = TableSpec(
+    "servo",
+    (
+        Value("n", I8, "joints (nq = nv)"),
+        Buffer("qfrc", F8, _n, "out: MjData.qfrc_applied"),
+        Buffer("qpos", F8, _n, "MjData.qpos"),
+        Buffer("bias", F8, _n, "MjData.qfrc_bias"),
+        Buffer("ref", F8, _n, "the servo reference r (moves on by hqd each step)"),
+        Buffer("hqd", F8, _n, "h·q̇_ref"),
+        Buffer("kp", F8, _n, "K_p where servoed, 0 elsewhere"),
+        Buffer("kdqd", F8, _n, "K_d·q̇_ref where servoed, 0 elsewhere"),
+        Buffer("on", F8, _n, "1 for servoed joints, 0 for failed or locked ones"),
+    ),
+)
 
 
 @nb.njit(**_OPTS)
-def servo_into(ptr, n):
+def servo_into(table):
     """The servo torque of one physics step, into ``qfrc_applied`` (see :mod:`ftqp.sim.plants`):
     τ = on·qfrc_bias + K_p,on (r − q) + K_d,on q̇_ref (the −K_d q̇ part is MuJoCo's implicit joint
     damping); then the reference moves on, r ← r + h·q̇_ref. ``on`` is 1 for servoed joints, 0 for
-    failed or locked ones (whose K_p,on and K_d,on q̇_ref are 0 too)."""
-    f = _f1(ptr[V_QFRC], n)
-    q = _f1(ptr[V_QPOS], n)
-    bias = _f1(ptr[V_BIAS], n)
-    r = _f1(ptr[V_REF], n)
-    hqd = _f1(ptr[V_HQD], n)
-    kp = _f1(ptr[V_KP], n)
-    kdqd = _f1(ptr[V_KDQD], n)
-    on = _f1(ptr[V_ON], n)
+    failed or locked ones (whose K_p,on and K_d,on q̇_ref are 0 too). `table`: a
+    :data:`SERVO_TABLE` record."""
+    rec = table[0]
+    n = rec.n
+    f = _f1(rec.qfrc, n)
+    q = _f1(rec.qpos, n)
+    bias = _f1(rec.bias, n)
+    r = _f1(rec.ref, n)
+    hqd = _f1(rec.hqd, n)
+    kp = _f1(rec.kp, n)
+    kdqd = _f1(rec.kdqd, n)
+    on = _f1(rec.on, n)
     for i in range(n):
         f[i] = on[i] * bias[i] + kp[i] * (r[i] - q[i]) + kdqd[i]
         r[i] += hqd[i]

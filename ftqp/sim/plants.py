@@ -62,8 +62,8 @@ other joint (the ``hold`` response: rigid, not servoed). A lock is two things:
    ~1e-8 rad/s² drift the finite armature leaves.
 
 The per-physics-step work (:meth:`MujocoPlant._steps`) allocates nothing: ``mj_step1``, one
-compiled call (:func:`ftqp.measures.kernels.servo_into`, reading and writing preallocated buffers through
-an address table) and ``mj_step2``, names bound once per control period. ``python -m
+compiled call (:func:`ftqp.measures.kernels.servo_into`, reading and writing preallocated buffers named in
+one record, :data:`ftqp.measures.kernels.SERVO_TABLE`) and ``mj_step2``, names bound once per control period. ``python -m
 ftqp.bench.physics`` times it.
 """
 
@@ -470,26 +470,25 @@ class MujocoPlant(Plant):
         self._locked = np.zeros(n, dtype=bool)
         self._lock_q = np.zeros(n)
         self._zeros = np.zeros(n)
-        # the address table of kernels.servo_into (every buffer above is written in place, never rebound)
-        slots = {
-            kernels.V_QFRC: self._qfrc,
-            kernels.V_QPOS: self._qpos,
-            kernels.V_BIAS: self._bias,
-            kernels.V_REF: self._r,
-            kernels.V_HQD: self._hqd,
-            kernels.V_KP: self._kp_on,
-            kernels.V_KDQD: self._kdqd_on,
-            kernels.V_ON: self._on,
-        }
-        self._ptr = np.zeros(kernels.N_SERVO, dtype=np.int64)
-        for slot, arr in slots.items():
-            self._ptr[slot] = arr.ctypes.data
-        self._keep = list(slots.values())
+        # the record kernels.servo_into reads (every buffer above is written in place, never rebound)
+        self._servo = kernels.SERVO_TABLE.build(
+            {
+                "qfrc": self._qfrc,
+                "qpos": self._qpos,
+                "bias": self._bias,
+                "ref": self._r,
+                "hqd": self._hqd,
+                "kp": self._kp_on,
+                "kdqd": self._kdqd_on,
+                "on": self._on,
+            },
+            n=n,
+        )
         self._ready = False
 
     def __reduce__(self):
         # Rebuild from the constructor arguments, then restore the state: the address table of the
-        # servo kernel (raw pointers into this plant's buffers) must never be copied.
+        # servo kernel (addresses of this plant's buffers) must never be copied.
         return (_rebuild_mujoco, (self.robot, self._args, self.snapshot() if self._ready else None))
 
     def _gain(self, g, name: str) -> np.ndarray | None:
@@ -539,11 +538,11 @@ class MujocoPlant(Plant):
     def _steps(self, k: int) -> None:
         """`k` physics steps, each: state-dependent terms, the servo torque, integration. The hot
         path: nothing is allocated, names are bound once."""
-        m, d, ptr, n = self.model, self.data, self._ptr, self.nv
+        m, d, table = self.model, self.data, self._servo.array
         step1, servo, step2 = mujoco.mj_step1, kernels.servo_into, mujoco.mj_step2
         for _ in range(k):
             step1(m, d)  # positions, velocities, qfrc_bias, M
-            servo(ptr, n)  # τ into qfrc_applied; the reference moves on
+            servo(table)  # τ into qfrc_applied; the reference moves on
             step2(m, d)  # forward dynamics, implicitfast integration
 
     def advance(self, q_ref, qd_ref, duration: float) -> None:

@@ -138,3 +138,7 @@ def test_build_refuses_a_table_the_kernel_could_misread(buffers, values, message
 def test_spec_refuses_duplicate_names():
     with pytest.raises(ValueError, match="duplicate"):
         TableSpec("bad", (Value("n", np.int64), Buffer("n", np.float64, lambda d: (1,))))
+
+
+def test_servo_table_lists_exactly_the_fields_the_kernel_reads():
+    assert _fields_read(kernels.servo_into) == set(kernels.SERVO_TABLE.dtype.names)

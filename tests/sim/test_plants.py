@@ -218,19 +218,9 @@ def test_servo_kernel_is_the_servo_law():
     kp *= on
     kdqd *= on
     r0 = r.copy()
-    ptr = np.zeros(kernels.N_SERVO, dtype=np.int64)
-    for slot, arr in (
-        (kernels.V_QFRC, f),
-        (kernels.V_QPOS, q),
-        (kernels.V_BIAS, bias),
-        (kernels.V_REF, r),
-        (kernels.V_HQD, hqd),
-        (kernels.V_KP, kp),
-        (kernels.V_KDQD, kdqd),
-        (kernels.V_ON, on),
-    ):
-        ptr[slot] = arr.ctypes.data
-    kernels.servo_into(ptr, n)
+    names = {"qfrc": f, "qpos": q, "bias": bias, "ref": r, "hqd": hqd, "kp": kp, "kdqd": kdqd, "on": on}
+    table = kernels.SERVO_TABLE.build(names, n=n)
+    kernels.servo_into(table.array)
     np.testing.assert_allclose(f, on * bias + kp * (r0 - q) + kdqd, rtol=1e-15)
     assert np.all(f[on == 0] == 0.0)
     np.testing.assert_allclose(r, r0 + hqd, rtol=1e-15)
@@ -598,7 +588,8 @@ def test_copies_and_pickles_continue_alike_on_their_own_buffers(robots):
     plant.fail("q3", damping=0.5)
     copies = [copy.deepcopy(plant), pickle.loads(pickle.dumps(plant))]
     for c in copies:
-        assert c.data is not plant.data and c._ptr[0] != plant._ptr[0]
+        assert c.data is not plant.data
+        assert not set(c._servo.addresses().values()) & set(plant._servo.addresses().values())
         np.testing.assert_array_equal(c.kp, plant.kp)
         assert set(c.failures) == {"q3"}
     plant.advance([0.3, 0.2, 0.1], [0.1, 0.1, 0.1], 0.2)
