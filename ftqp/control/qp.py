@@ -1,5 +1,8 @@
 """The control-step QP as a typed value, built apart from solving it (``math.md`` §5).
 
+One class, :class:`WholeBodyQP` (H, c, A, b, G, h, lb, ub); the arm's step is the same value with
+no inequality rows, :class:`StepQP`:
+
 minimise    ½ q̇ᵀ H q̇ + cᵀ q̇
 subject to  A q̇ = b              (A = J, b = ẋ_d + K (x_d − x): tracking, hard)
             lb ≤ q̇ ≤ ub          (rate caps and joint limits, as bounds)
@@ -10,42 +13,19 @@ with lb = max(−cap, (q_min − q)/dt), ub = min(cap, (q_max − q)/dt). The co
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import copy
+from dataclasses import dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 
 
-@dataclass(eq=False)
-class StepQP:
-    """One control step's QP; arrays are owned by the controller and overwritten each step."""
+class Residuals(NamedTuple):
+    """How far a candidate solution is from feasible (0 where it is)."""
 
-    H: np.ndarray  # (n, n)
-    c: np.ndarray  # (n,)
-    A: np.ndarray  # (m, n)
-    b: np.ndarray  # (m,)
-    lb: np.ndarray  # (n,)
-    ub: np.ndarray  # (n,)
-
-    @classmethod
-    def empty(cls, n: int, m: int) -> StepQP:
-        return cls(np.eye(n), np.zeros(n), np.zeros((m, n)), np.zeros(m), np.full(n, -np.inf), np.full(n, np.inf))
-
-    @property
-    def n(self) -> int:
-        return self.c.shape[0]
-
-    @property
-    def m(self) -> int:
-        return self.b.shape[0]
-
-    def copy(self) -> StepQP:
-        return StepQP(self.H.copy(), self.c.copy(), self.A.copy(), self.b.copy(), self.lb.copy(), self.ub.copy())
-
-    def residuals(self, x: np.ndarray) -> tuple[float, float]:
-        """(max |A x − b|, max bound violation) of a candidate solution."""
-        eq = float(np.max(np.abs(self.A @ x - self.b))) if self.m else 0.0
-        viol = float(max(np.max(self.lb - x), np.max(x - self.ub), 0.0))
-        return eq, viol
+    eq: float  #: max |A x − b|
+    ineq: float  #: max (G x − h)⁺ (0 without inequality rows)
+    bounds: float  #: max bound violation
 
 
 @dataclass(eq=False)
@@ -90,12 +70,31 @@ class WholeBodyQP:
     def p(self) -> int:
         return self.h.shape[0]
 
-    def copy(self) -> WholeBodyQP:
-        return WholeBodyQP(*(a.copy() for a in (self.H, self.c, self.A, self.b, self.G, self.h, self.lb, self.ub)))
+    def copy(self):
+        """A snapshot: the same class, every array copied."""
+        out = copy.copy(self)
+        for f in fields(WholeBodyQP):
+            setattr(out, f.name, getattr(self, f.name).copy())
+        return out
 
-    def residuals(self, x: np.ndarray) -> tuple[float, float, float]:
+    def residuals(self, x: np.ndarray) -> Residuals:
         """(max |A x − b|, max (G x − h)⁺, max bound violation) of a candidate solution."""
         eq = float(np.max(np.abs(self.A @ x - self.b))) if self.m else 0.0
         ineq = float(max(np.max(self.G @ x - self.h), 0.0)) if self.p else 0.0
         viol = float(max(np.max(self.lb - x), np.max(x - self.ub), 0.0)) if self.n else 0.0
-        return eq, ineq, viol
+        return Residuals(eq, ineq, viol)
+
+
+class StepQP(WholeBodyQP):
+    """The arm's step QP (a frame task, :class:`ftqp.control.controllers.Controller`): a
+    :class:`WholeBodyQP` with no inequality rows (``G`` is 0 × n). The controller owns the arrays
+    and :func:`ftqp.measures.kernels.assemble` overwrites them each step; the arm's backends
+    (:mod:`ftqp.solvers`) read H, c, A, b, lb, ub."""
+
+    def __init__(self, H: np.ndarray, c: np.ndarray, A: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray):
+        n = c.shape[0]
+        super().__init__(H, c, A, b, np.zeros((0, n)), np.zeros(0), lb, ub)
+
+    @classmethod
+    def empty(cls, n: int, m: int) -> StepQP:
+        return cls(np.eye(n), np.zeros(n), np.zeros((m, n)), np.zeros(m), np.full(n, -np.inf), np.full(n, np.inf))

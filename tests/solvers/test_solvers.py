@@ -74,7 +74,8 @@ def _check(name: str, qp: StepQP, x: np.ndarray | None, ref: np.ndarray | None, 
     assert x is not None, f"{name}: {what}: no solution to a feasible QP"
     err = float(np.max(np.abs(x - ref)) / max(1.0, float(np.max(np.abs(ref)))))
     assert err <= 1e-7, f"{name}: {what}: differs from daqp by {err:.3g}"
-    eq, viol = qp.residuals(x)
+    eq, ineq, viol = qp.residuals(x)
+    assert ineq == 0.0  # the arm's step QP has no inequality rows
     assert eq <= 1e-8 * (1.0 + float(np.max(np.abs(qp.b)))), f"{name}: {what}: |Ax - b| = {eq:.3g}"
     assert viol <= 1e-8, f"{name}: {what}: bound violated by {viol:.3g}"
     # what the controller does with it: accepted at 1e3·tol, then projected onto the box
