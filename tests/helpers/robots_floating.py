@@ -23,7 +23,16 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 
-from tests.helpers.robots_random import _fmt, inertia_six, random_gravity, random_inertia, random_quat, random_unit
+from tests.helpers.robots_random import (
+    _fmt,
+    inertia_six,
+    mjcf_header,
+    random_gravity,
+    random_inertia,
+    random_quat,
+    random_unit,
+    random_urdf,
+)
 
 
 def _joint(rng, name: str, jtype: str) -> str:
@@ -92,12 +101,7 @@ def random_floating_xml(
     for k, b in enumerate(bodies):
         children[b["parent"]].append(k)
 
-    lines = [
-        f'<mujoco model="{name}">',
-        '  <compiler angle="radian" balanceinertia="false" inertiafromgeom="false"/>',
-        f'  <option gravity="{_fmt(grav)}"/>',
-        "  <worldbody>",
-    ]
+    lines = mjcf_header(name, grav)
 
     def emit(k: int, depth: int) -> None:
         b = bodies[k]
@@ -163,54 +167,22 @@ def random_qpos(model: mujoco.MjModel, rng: np.random.Generator, scale: float = 
 # ---------------------------------------------------------------------------------------------
 
 
-def _rpy(rng: np.random.Generator) -> np.ndarray:
-    return rng.uniform([-np.pi, -np.pi / 2, -np.pi], [np.pi, np.pi / 2, np.pi])
-
-
 def random_floating_urdf(
     rng: np.random.Generator, n: int, *, prismatic_prob: float = 0.25, fixed_prob: float = 0.15
 ) -> str:
     """URDF text of a random tree with `n` revolute/prismatic joints (plus fixed ones) below
-    the root link ``base`` (to be floating). Limits wide enough never to matter."""
-    lines = ['<robot name="random_floating_urdf">']
-
-    def link(lname: str, mass_range=(0.2, 4.0)) -> None:
-        mass = float(rng.uniform(*mass_range))
-        ii = inertia_six(random_inertia(rng, mass))
-        lines.append(f'  <link name="{lname}"><inertial>')
-        lines.append(f'    <origin xyz="{_fmt(rng.uniform(-0.3, 0.3, size=3))}" rpy="{_fmt(_rpy(rng))}"/>')
-        lines.append(f'    <mass value="{_fmt(mass)}"/>')
-        lines.append(
-            f'    <inertia ixx="{ii[0]!r}" iyy="{ii[1]!r}" izz="{ii[2]!r}" ixy="{ii[3]!r}" ixz="{ii[4]!r}" iyz="{ii[5]!r}"/>'
-        )
-        lines.append("  </inertial></link>")
-
-    links = ["base"]
-    link("base", (1.0, 8.0))
-    moving = 0
-    k = 0
-    while moving < n:
-        parent = links[int(rng.integers(0, len(links)))]
-        child = f"l{k}"
-        if rng.random() < fixed_prob and k > 0:
-            jtype = "fixed"
-        else:
-            jtype = "prismatic" if rng.random() < prismatic_prob else "revolute"
-        link(child)
-        jname = f"f{k}" if jtype == "fixed" else f"j{moving + 1}"
-        lines.append(f'  <joint name="{jname}" type="{jtype}">')
-        lines.append(f'    <parent link="{parent}"/><child link="{child}"/>')
-        lines.append(f'    <origin xyz="{_fmt(rng.uniform(-0.5, 0.5, size=3))}" rpy="{_fmt(_rpy(rng))}"/>')
-        if jtype != "fixed":
-            lines.append(f'    <axis xyz="{_fmt(random_unit(rng))}"/>')
-            lim = "-10.0" if jtype == "revolute" else "-2.0"
-            lines.append(f'    <limit lower="{lim}" upper="{lim[1:]}" effort="100" velocity="2"/>')
-            moving += 1
-        lines.append("  </joint>")
-        links.append(child)
-        k += 1
-    lines.append("</robot>")
-    return "\n".join(lines) + "\n"
+    the root link ``base`` (to be floating; 1-8 kg). Limits wide enough never to matter.
+    :func:`tests.helpers.robots_random.random_urdf` with no continuous joints."""
+    return random_urdf(
+        rng,
+        n,
+        prismatic_prob=prismatic_prob,
+        continuous_prob=0.0,
+        fixed_prob=fixed_prob,
+        name="random_floating_urdf",
+        base_mass=(1.0, 8.0),
+        limits="wide",
+    )
 
 
 def mujoco_from_urdf(urdf: str, gravity: np.ndarray) -> mujoco.MjModel:

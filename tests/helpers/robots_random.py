@@ -147,6 +147,17 @@ def _fmt(x) -> str:
 # ---------------------------------------------------------------------------------------------
 
 
+def mjcf_header(name: str, gravity, *, autolimits: bool = False) -> list[str]:
+    """The opening lines of a generated MJCF model (mass properties as written), up to ``<worldbody>``."""
+    limits = ' autolimits="true"' if autolimits else ""
+    return [
+        f'<mujoco model="{name}">',
+        f'  <compiler angle="radian" balanceinertia="false" inertiafromgeom="false"{limits}/>',
+        f'  <option gravity="{_fmt(gravity)}"/>',
+        "  <worldbody>",
+    ]
+
+
 @dataclass
 class RandomRobot:
     """A generated robot and what it was made from (to rebuild or modify it)."""
@@ -364,12 +375,7 @@ def random_tree_xml(
         else:
             bodies[parent].children.append(len(bodies) - 1)
 
-    lines = [
-        f'<mujoco model="{name}">',
-        '  <compiler angle="radian" balanceinertia="false" inertiafromgeom="false" autolimits="true"/>',
-        f'  <option gravity="{_fmt(grav)}"/>',
-        "  <worldbody>",
-    ]
+    lines = mjcf_header(name, grav, autolimits=True)
 
     def emit(k: int, depth: int) -> None:
         b = bodies[k]
@@ -433,6 +439,8 @@ def random_urdf(
     continuous_prob: float = 0.3,
     fixed_prob: float = 0.15,
     name: str = "random_urdf",
+    base_mass: tuple[float, float] = (0.2, 4.0),
+    limits: str = "random",
 ) -> str:
     """URDF text of a random tree with exactly `n` moving joints (default uniform 2..12), plus
     some ``fixed`` joints (probability `fixed_prob` per added link; MuJoCo fuses those links into
@@ -442,14 +450,16 @@ def random_urdf(
     `continuous_prob`) or ``revolute`` (limits inside [−π, π]); random unit axis, random origin
     (xyz within ±0.5 m, random rpy). Links: mass 0.2–4 kg, ``<inertial>`` with random origin and
     rpy and a random physical inertia. Gravity is the default (−9.81 z) for both MuJoCo and
-    Pinocchio. No visuals or collisions.
+    Pinocchio. No visuals or collisions. `base_mass`: the root link's mass range (kg);
+    `limits="wide"`: every revolute joint in [−10, 10] and prismatic in [−2, 2] (never reached;
+    no random draw), as :func:`tests.helpers.robots_floating.random_floating_urdf` wants.
     """
     if n is None:
         n = int(rng.integers(2, 13))
     lines = [f'<robot name="{name}">']
 
-    def link(lname: str) -> None:
-        mass = float(rng.uniform(0.2, 4.0))
+    def link(lname: str, mass_range=(0.2, 4.0)) -> None:
+        mass = float(rng.uniform(*mass_range))
         ii = inertia_six(random_inertia(rng, mass))
         lines.append(f'  <link name="{lname}"><inertial>')
         lines.append(f'    <origin xyz="{_fmt(rng.uniform(-0.3, 0.3, size=3))}" rpy="{_fmt(_rpy(rng))}"/>')
@@ -460,7 +470,7 @@ def random_urdf(
         lines.append("  </inertial></link>")
 
     links = ["base"]
-    link("base")
+    link("base", base_mass)
     moving = 0
     k = 0
     while moving < n:
@@ -471,7 +481,7 @@ def random_urdf(
             jtype = "fixed"
         elif rng.random() < prismatic_prob:
             jtype = "prismatic"
-        elif rng.random() < continuous_prob:
+        elif continuous_prob > 0.0 and rng.random() < continuous_prob:
             jtype = "continuous"
         else:
             jtype = "revolute"
@@ -483,7 +493,10 @@ def random_urdf(
         if jtype != "fixed":
             lines.append(f'    <axis xyz="{_fmt(random_unit(rng))}"/>')
             moving += 1
-        if jtype == "revolute":
+        if jtype != "fixed" and limits == "wide":
+            lim = "-10.0" if jtype == "revolute" else "-2.0"
+            lines.append(f'    <limit lower="{lim}" upper="{lim[1:]}" effort="100" velocity="2"/>')
+        elif jtype == "revolute":
             lo, hi = rng.uniform(-np.pi, -0.5), rng.uniform(0.5, np.pi)
             lines.append(f'    <limit lower="{lo!r}" upper="{hi!r}" effort="100" velocity="2"/>')
         elif jtype == "prismatic":
