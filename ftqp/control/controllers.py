@@ -29,6 +29,14 @@ from typing import Literal
 import mujoco
 import numpy as np
 
+try:  # np.linalg.solve's own gufunc: called with out= (same LAPACK call, no new array)
+    from numpy.linalg._umath_linalg import solve as _solve
+except ImportError:  # pragma: no cover - numpy without the private module: the public call
+
+    def _solve(a, b, signature, out):
+        out[...] = np.linalg.solve(a, b)
+
+
 from ftqp.control.qp import StepQP
 from ftqp.errors import ConfigError, InputError
 from ftqp.measures import kernels
@@ -440,45 +448,52 @@ class QPController(Controller):
         return x, s
 
 
-def _pinv_apply(J: np.ndarray, v: np.ndarray, g: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
-    """(J⁺v, (1 − J⁺J) g) with J⁺ = Jᵀ(JJᵀ)⁻¹ for full row rank; np.linalg.pinv when JJᵀ is
-    singular (exactly at a kinematic singularity)."""
-    try:
-        JJt = J @ J.T
-        rhs = np.empty((J.shape[0], 2 if g is not None else 1))
+def _singular(err, flag):
+    raise np.linalg.LinAlgError("Singular matrix")
+
+
+class _Pinv:
+    """(J⁺v, (1 − J⁺J) g) with J⁺ = Jᵀ(JJᵀ)⁻¹ for full row rank, into buffers made once.
+
+    The same numpy / LAPACK calls as ``np.linalg.solve(J @ J.T, [v, J g])`` (its gufunc, given
+    ``out=``, under the same error state), so the same bits, without allocating arrays. A singular
+    JJᵀ (exactly at a kinematic singularity) falls back to ``np.linalg.pinv`` (that step allocates).
+    """
+
+    def __init__(self, m: int, n: int):
+        self.JJt = np.empty((m, m))
+        self.rhs = {1: np.empty((m, 1)), 2: np.empty((m, 2))}  # [v] or [v, J g]
+        self.y = {1: np.empty((m, 1)), 2: np.empty((m, 2))}
+        self.Jg = np.empty(m)
+        self.part = np.empty(n)  # J⁺v
+        self.null = np.empty(n)  # (1 − J⁺J) g
+        self.tmp = np.empty(n)
+
+    def apply(self, J: np.ndarray, v: np.ndarray, g: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+        """The pair, as this object's buffers (overwritten by the next call)."""
+        k = 1 if g is None else 2
+        rhs, y = self.rhs[k], self.y[k]
+        np.matmul(J, J.T, out=self.JJt)
         rhs[:, 0] = v
         if g is not None:
-            rhs[:, 1] = J @ g
-        y = np.linalg.solve(JJt, rhs)
-        qp_ = J.T @ y[:, 0]
-        qn = None if g is None else g - J.T @ y[:, 1]
-    except np.linalg.LinAlgError:
-        Jp = np.linalg.pinv(J, rcond=1e-12)
-        qp_ = Jp @ v
-        qn = None if g is None else g - Jp @ (J @ g)
-    return qp_, qn
-
-
-def _box_scale(x: np.ndarray, caps: np.ndarray) -> float:
-    """Largest s ∈ [0, 1] with |s·x_i| ≤ cap_i for every i."""
-    s = 1.0
-    for i in range(len(x)):
-        xi = abs(float(x[i]))
-        if xi > caps[i]:
-            s = min(s, float(caps[i]) / xi)
-    return s
-
-
-def _box_alpha(p: np.ndarray, d: np.ndarray, caps: np.ndarray) -> float:
-    """Largest α ∈ [0, 1] with |p_i + α d_i| ≤ cap_i for every i, given |p_i| ≤ cap_i."""
-    alpha = 1.0
-    for i in range(len(p)):
-        pi, di, ci = float(p[i]), float(d[i]), float(caps[i])
-        if di > 0.0 and pi + di > ci:
-            alpha = min(alpha, (ci - pi) / di)
-        elif di < 0.0 and pi + di < -ci:
-            alpha = min(alpha, (-ci - pi) / di)
-    return max(alpha, 0.0)
+            np.matmul(J, g, out=self.Jg)
+            rhs[:, 1] = self.Jg
+        try:
+            with np.errstate(call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"):
+                _solve(self.JJt, rhs, signature="dd->d", out=y)
+        except np.linalg.LinAlgError:
+            Jp = np.linalg.pinv(J, rcond=1e-12)
+            np.matmul(Jp, v, out=self.part)
+            if g is None:
+                return self.part, None
+            np.subtract(g, Jp @ (J @ g), out=self.null)
+            return self.part, self.null
+        np.matmul(J.T, y[:, 0], out=self.part)
+        if g is None:
+            return self.part, None
+        np.matmul(J.T, y[:, 1], out=self.tmp)
+        np.subtract(g, self.tmp, out=self.null)
+        return self.part, self.null
 
 
 class GradientProjection(Controller):
@@ -490,25 +505,35 @@ class GradientProjection(Controller):
     def step(self, q, t: float, qd=None) -> np.ndarray:
         return self._fixed(self._gp_step(q, t, qd))
 
+    def __init__(self, robot, task, path, terms, params):
+        super().__init__(robot, task, path, terms, params)
+        n = robot.nq
+        self._pinv = _Pinv(task.m, n)
+        self._g = np.empty(n)  # k ∇f, signed
+        self._zeros = np.zeros(n)  # the null-space part without a fault term
+
     def _gp_step(self, q, t: float, qd) -> np.ndarray:
+        """q̇ (a new array: the step's one allocation)."""
         v = self._kinematics(q, t)
         self._restrict(qd)
-        g = self.sign * self.params.gain * self._grad if (self.want and self.params.cost != "none") else None
-        qp_, qn = _pinv_apply(self.qp.A, v, g)
-        qn = np.zeros_like(qp_) if qn is None else -qn
+        g = None
+        if self.want and self.params.cost != "none":
+            g = np.multiply(self.sign * self.params.gain, self._grad, out=self._g)
+        qp_, qn = self._pinv.apply(self.qp.A, v, g)
+        qn = self._zeros if qn is None else np.negative(qn, out=qn)
         info = self.info
         info.s, info.infeasible = 1.0, False
         cap = self.params.rate_cap
         if isinstance(cap, tuple):
-            s = _box_scale(qp_, self.caps)
+            s = kernels.box_scale(qp_, self.caps)
             if s < 1.0:
                 info.s, info.infeasible = s, True
                 self.infeasible_steps += 1
                 log.info(
                     "t=%.4f: the particular solution exceeds the joint-rate caps; task velocity scaled by %.6f", t, s
                 )
-                return s * qp_
-            return qp_ + _box_alpha(qp_, qn, self.caps) * qn
+                return np.multiply(s, qp_)
+            return _plus_scaled(qp_, kernels.box_alpha(qp_, qn, self.caps), qn)
         if cap is not None:
             # qp_ lies in the row space of J and qn in its null space: ‖q̇‖² = ‖qp_‖² + α²‖qn‖²
             room = cap * cap - float(qp_ @ qp_)
@@ -522,22 +547,33 @@ class GradientProjection(Controller):
                 alpha = float(np.sqrt(room / nn))
             else:
                 alpha = 1.0
-            return qp_ + alpha * qn
-        return qp_ + qn
+            return _plus_scaled(qp_, alpha, qn)
+        return np.add(qp_, qn)
+
+
+def _plus_scaled(p: np.ndarray, alpha: float, d: np.ndarray) -> np.ndarray:
+    """p + α d as one new array (the bits of ``p + alpha * d``)."""
+    out = np.multiply(alpha, d)
+    out += p
+    return out
 
 
 class MinimumNorm(Controller):
     """q̇ = J⁺(ẋ_d + K e): no fault term. With rate caps (a scalar caps every joint) q̇ is scaled
     by the largest s ≤ 1 that keeps every |q̇_i| ≤ cap_i (the task velocity scaled, direction kept)."""
 
+    def __init__(self, robot, task, path, terms, params):
+        super().__init__(robot, task, path, terms, params)
+        self._pinv = _Pinv(task.m, robot.nq)
+
     def step(self, q, t: float, qd=None) -> np.ndarray:
         v = self._kinematics(q, t)
         self._restrict(qd)
         info = self.info
         info.s, info.infeasible = 1.0, False
-        out = _pinv_apply(self.qp.A, v, None)[0]
+        out = self._pinv.apply(self.qp.A, v, None)[0].copy()  # q̇: the step's one new array
         if self.params.rate_cap is not None:
-            s = _box_scale(out, self.caps)
+            s = kernels.box_scale(out, self.caps)
             if s < 1.0:
                 info.s, info.infeasible = s, True
                 self.infeasible_steps += 1

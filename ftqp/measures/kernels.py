@@ -3,7 +3,8 @@
 * :func:`criterion`: f = kᵀWk (2) and ∇f = 2[Dk]ᵀWk (3);
 * :func:`assemble`: the step QP of a frame task with the measure terms, from MuJoCo's kinematics
   and the Jointwise block (written by the general kernel, :mod:`ftqp.measures.general_kernels`);
-* :func:`accept`, :func:`servo_into`.
+* :func:`accept`, :func:`box_scale`, :func:`box_alpha` (rate caps of the closed-form steps),
+  :func:`servo_into`.
 
 Outputs go into caller-owned buffers, so a call allocates nothing. (The fixed-base arm kernel of
 the measures that lived here is retired: :mod:`ftqp.measures.general` computes the same numbers,
@@ -343,6 +344,32 @@ def accept(A, b, lb, ub, x, tol_eq, tol_box):
         elif x[j] > ub[j]:
             x[j] = ub[j]
     return True
+
+
+@nb.njit(**_OPTS)
+def box_scale(x, caps):
+    """Largest s ∈ [0, 1] with |s·x_i| ≤ cap_i for every i."""
+    s = 1.0
+    for i in range(x.shape[0]):
+        xi = abs(x[i])
+        if xi > caps[i]:
+            s = min(s, caps[i] / xi)
+    return s
+
+
+@nb.njit(**_OPTS)
+def box_alpha(p, d, caps):
+    """Largest α ∈ [0, 1] with |p_i + α d_i| ≤ cap_i for every i, given |p_i| ≤ cap_i."""
+    alpha = 1.0
+    for i in range(p.shape[0]):
+        pi = p[i]
+        di = d[i]
+        ci = caps[i]
+        if di > 0.0 and pi + di > ci:
+            alpha = min(alpha, (ci - pi) / di)
+        elif di < 0.0 and pi + di < -ci:
+            alpha = min(alpha, (-ci - pi) / di)
+    return max(alpha, 0.0)
 
 
 #: The record :func:`servo_into` reads: MjData buffers and the plant's own (ftqp.sim.plants.MujocoPlant)
