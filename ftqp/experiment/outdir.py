@@ -405,14 +405,19 @@ def run_folder(
         for p in _leftovers(target):
             shutil.rmtree(p, ignore_errors=True)
         staging = target.parent / f".{target.name}.staging-{os.getpid()}"
+        # mkdir inside the try: a Ctrl-C / SIGTERM landing just after it must not leave the folder
+        not_made = False
         try:
-            staging.mkdir()
-        except OSError as exc:
-            raise InputError(f"cannot create a staging folder beside {shown}: {exc.strerror}") from None
-        try:
+            try:
+                staging.mkdir()
+            except OSError as exc:
+                not_made = True  # (whatever is there is not ours)
+                raise InputError(f"cannot create a staging folder beside {shown}: {exc.strerror}") from None
             yield staging
         except BaseException as exc:
-            if any(staging.iterdir()):
+            if not_made:
+                raise
+            if staging.is_dir() and any(staging.iterdir()):
                 _safe_commit(staging, target, kind, shown)
                 exc.partial_results = Path(out)  # type: ignore[attr-defined]
             else:

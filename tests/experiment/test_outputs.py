@@ -237,6 +237,37 @@ def test_lock_released_when_the_body_raises(tmp_path, lock_kind):
     assert strict_load(out / outdir.MARKER)["kind"] == "sweep"
 
 
+def test_interrupt_just_after_the_staging_folder_is_made_leaves_nothing(tmp_path, lock_kind, monkeypatch):
+    """Ctrl-C / SIGTERM landing between the staging folder's mkdir and the body (the window a
+    signal sent right after the lock appears can hit): no staging folder left, the lock released."""
+    real = Path.mkdir
+
+    def mkdir_then_interrupted(self, *args, **kw):
+        real(self, *args, **kw)
+        if ".staging-" in self.name:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(Path, "mkdir", mkdir_then_interrupted)
+    out = tmp_path / "fig5"
+    with pytest.raises(KeyboardInterrupt) as ei:
+        with outdir.run_folder(out):
+            pytest.fail("the body must not run")
+    assert not hasattr(ei.value, "partial_results")
+    assert leftovers(tmp_path) == [] and not (tmp_path / "fig5.lock").exists() and not out.exists()
+
+
+def test_staging_folder_that_cannot_be_made_is_not_touched(tmp_path, lock_kind, monkeypatch):
+    out = tmp_path / "fig5"
+    monkeypatch.setattr(os, "getpid", lambda: 4242)
+    theirs = tmp_path / ".fig5.staging-4242"  # cannot be made: a file is in its place
+    theirs.write_text("not a folder\n")
+    monkeypatch.setattr(outdir, "_leftovers", lambda target: [])
+    with pytest.raises(InputError, match="cannot create a staging folder"):
+        with outdir.run_folder(out):
+            pytest.fail("the body must not run")
+    assert theirs.read_text() == "not a folder\n" and not out.exists() and not (tmp_path / "fig5.lock").exists()
+
+
 def test_stale_lock_of_a_dead_process_is_taken_over(tmp_path, lock_kind, caplog):
     pid = dead_pid()
     lock = tmp_path / "fig5.lock"
@@ -302,7 +333,11 @@ def test_two_real_runs_into_one_folder(tmp_path):
 
 @pytest.mark.skipif(not hasattr(signal, "SIGSTOP"), reason="needs SIGSTOP/SIGCONT (POSIX)")
 def test_sigterm_ends_a_run_like_ctrl_c(tmp_path):
-    """SIGTERM (a batch system's time limit): exit 143, the lock released, no staging folder left."""
+    """SIGTERM from another process (a batch system's time limit) as soon as the run holds its lock:
+    exit 143, the lock released, no staging folder left. Where the signal lands in the run's setup
+    depends on the machine's load; every place from the lock on is covered (the window right after
+    the staging folder is made: :func:`test_interrupt_just_after_the_staging_folder_is_made_leaves_nothing`;
+    mid-run, deterministically: :func:`test_sigterm_mid_run_keeps_the_steps_so_far`)."""
     out = tmp_path / "fig5"
     lock = tmp_path / "fig5.lock"
     args = cli("run", str(FIG5), "--out", str(out), "--no-progress")
@@ -323,6 +358,48 @@ def test_sigterm_ends_a_run_like_ctrl_c(tmp_path):
     assert "terminated (SIGTERM)" in err and "Traceback" not in err
     assert not lock.exists() and leftovers(tmp_path) == []
     assert not out.exists() or outdir.made_by_ftqp(out)
+
+
+#: ``ftqp run`` in a child that sends itself SIGTERM when the controller reaches step 50: the
+#: signal lands mid-run at a point fixed by the run, not by the machine's load
+_SELF_TERM = """
+import os, signal, sys
+import ftqp.experiment.runner as runmod
+from ftqp.cli.main import main
+
+real = runmod.build
+
+
+def build(config):
+    setup = real(config)
+    inner, calls = setup.controller.step, [0]
+
+    def step(q, t, *args, **kw):
+        calls[0] += 1
+        if calls[0] == 50:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return inner(q, t, *args, **kw)
+
+    setup.controller.step = step
+    return setup
+
+
+runmod.build = build
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_sigterm_mid_run_keeps_the_steps_so_far(tmp_path):
+    """SIGTERM while stepping: exit 143, the steps so far in place (completed false), the lock
+    released, no staging folder left, no traceback."""
+    out = tmp_path / "fig5"
+    args = [sys.executable, "-c", _SELF_TERM, "run", str(FIG5), "--out", str(out), "--no-progress"]
+    p = subprocess.run(args, env=ENV, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 143, p.stderr
+    assert "terminated (SIGTERM)" in p.stderr and "completed false" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "fig5.lock").exists() and leftovers(tmp_path) == [] and outdir.made_by_ftqp(out)
+    s = strict_load(out / "summary.json")
+    assert s["completed"] is False and 0 < s["steps"] < 1001
 
 
 # -- strict JSON --------------------------------------------------------------------------------------
