@@ -147,13 +147,17 @@ def cached_build(cfg):
 
 def cached_setup(spec: RunSpec):
     """The setup of a spec's base (:func:`base_config`, :func:`cached_build`)."""
+    return cached_build(_checked_base_config(spec))
+
+
+def _checked_base_config(spec: RunSpec):
+    """:func:`base_config`, any error it meets reported as :class:`SetupFailed` naming the config."""
     try:
-        cfg = base_config(spec)
+        return base_config(spec)
     except SetupFailed:
         raise
     except Exception as exc:
         raise SetupFailed(f"config {spec.config}: {_error_text(exc)}") from None
-    return cached_build(cfg)
 
 
 def clear_cache() -> None:
@@ -198,12 +202,7 @@ def sweep_runner(group: RunGroup) -> list[dict]:
     from ftqp.experiment import sweep
 
     spec = group.first
-    try:
-        cfg = base_config(spec)
-    except SetupFailed:
-        raise
-    except Exception as exc:
-        raise SetupFailed(f"config {spec.config}: {_error_text(exc)}") from None
+    cfg = _checked_base_config(spec)
     with _sweep_builds_cached(sweep):
         rows = sweep.failure_sweep(cfg, failures=[s.failure() for s in group.specs], controllers=[cfg.controller.type])
     return _match(group, list(rows))
