@@ -487,7 +487,7 @@ class MujocoPlant(Plant):
         self._ready = False
 
     def __reduce__(self):
-        # Rebuild from the constructor arguments, then restore the state: the address table of the
+        # Rebuild from the constructor arguments, then restore the state: the record of the
         # servo kernel (addresses of this plant's buffers) must never be copied.
         return (_rebuild_mujoco, (self.robot, self._args, self.snapshot() if self._ready else None))
 
