@@ -39,8 +39,9 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
     ``infeasible_steps``, ``min_task_velocity_scale``, ``solver_failures``;
     ``rate_cap_source`` ("config" | "model" | "none" | "unknown"), ``uncapped_joints``;
     ``velocity_limit_exceeded`` ({joint, rate, limit, t} or None); ``stuck_steps``,
-    ``first_stuck_t`` and ``tasks`` ({name: {hard, max_position_error, max_rotation_error}}: every
-    hard task against the tolerance) of a whole-body run.
+    ``first_stuck_t`` and ``tasks`` ({name: {hard, max_position_error, max_rotation_error} or
+    {hard, max_joint_error} for joint-space tasks}: every hard task against the tolerance) of a
+    whole-body run.
     """
     failed: list[str] = []
     degraded: list[str] = []
@@ -71,7 +72,7 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
     for name, task in (s.get("tasks") or {}).items():  # every hard task of a tasks: run
         if tol is None or not task.get("hard"):
             continue
-        for key, unit in (("max_position_error", "m"), ("max_rotation_error", "rad")):
+        for key, unit in (("max_position_error", "m"), ("max_rotation_error", "rad"), ("max_joint_error", "rad or m")):
             e = task.get(key)
             if e is not None and e > tol:
                 failed.append(f"task '{name}': {key[4:].replace('_', ' ')} {_g(e)} {unit} exceeded the tolerance")

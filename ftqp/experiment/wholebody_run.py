@@ -146,6 +146,10 @@ def summarize(setup, rec: WBRecords, completed: bool, reason: str | None, config
                 drift = max(drift, mp)
         else:
             entry["max_joint_error"] = float(e[:, 0].max()) if r else 0.0
+            if t.hard:  # a hard joint or posture task is judged as the frame-like ones (rad or m)
+                over = np.flatnonzero(e[:, 0] > cfg.tolerance)
+                if over.size and (first_over is None or over[0] < first_over["step"]):
+                    first_over = {"t": float(rec.t[over[0]]), "step": int(over[0]), "task": t.name}
         tasks[t.name] = entry
     f = rec.f[:r]
     us = rec.step_us[1:r] if r > 1 else rec.step_us[:r]

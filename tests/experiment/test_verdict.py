@@ -353,3 +353,15 @@ def test_error_mid_run_fails_with_exit_1(tmp_path, monkeypatch, capsys):
     assert s["completed"] is False and s["verdict"] == "failed" and "RunFailed" in s["verdict_reasons"][0]
     err = capsys.readouterr().err
     assert "invalid joint rates" in err and "verdict: failed" in err and "Traceback" not in err
+
+
+def test_verdict_judges_hard_joint_space_tasks_of_a_wholebody_run():
+    """A hard joint or posture task (max_joint_error, rad or m) is judged like the frame-like ones;
+    a soft one is not."""
+    tasks = {"hand": {"hard": True, "max_position_error": 1e-4, "max_rotation_error": None}}
+    hard = {"elbow": {"hard": True, "max_joint_error": 0.5}}
+    soft = {"posture": {"hard": False, "max_joint_error": 0.5}}
+    assert verdict({**GOOD, "tasks": {**tasks, **soft}}) == ("ok", [])
+    v, reasons = verdict({**GOOD, "tasks": {**tasks, **hard}})
+    assert v == "failed" and len(reasons) == 1
+    assert "task 'elbow'" in reasons[0] and "joint error 0.5 rad or m" in reasons[0]
