@@ -347,3 +347,43 @@ def test_copies_and_pickles_step_like_the_original_and_independently(how):
     A, xpos = ctrl.qp.A.copy(), ctrl.wb.data.xpos.copy()
     dup.step(wb.integrate(qb, np.full(wb.nv, 0.05), 1.0), 0.5)
     assert np.array_equal(ctrl.qp.A, A) and np.array_equal(ctrl.wb.data.xpos, xpos)
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+@pytest.mark.parametrize("compiled", [True, False])
+def test_copies_made_before_reset_or_on_the_reference_path_read_their_own_frames(how, compiled):
+    """The tasks' pose and CoM views follow the copy's MjData: a copy made before ``reset`` takes its
+    targets (hand, CoM) where the original does, and a copy stepping through the reference build
+    reports the original's errors (before, they were frozen copies of the original's poses: a
+    copy's hand target was [0, 0, 0] and its errors stayed at their values when it was copied)."""
+    import copy
+    import pickle
+
+    def dup(c):
+        return copy.deepcopy(c) if how == "deepcopy" else pickle.loads(pickle.dumps(c))
+
+    wb, ctrl = _every_task_humanoid()
+    ctrl.compiled = compiled
+    early = dup(ctrl)  # before reset
+    q0 = wb.keyframe("stand")
+    ctrl.reset(q0)
+    early.reset(q0)
+    late = dup(ctrl)  # after reset
+    for name in ("hand", "com", "rel"):
+        for c in (early, late):
+            a, b = ctrl.task(name).target, c.task(name).target
+            a, b = (
+                (a, b)
+                if name == "com"
+                else (np.concatenate([a[0], np.ravel(a[1])]), np.concatenate([b[0], np.ravel(b[1])]))
+            )
+            assert np.allclose(a, b, rtol=0, atol=1e-12), name
+    q = q0.copy()
+    for k in range(4):
+        v = ctrl.step(q, 0.01 * k)
+        assert not ctrl.info.stuck and np.max(np.abs(v)) > 1e-3
+        for c in (early, late):
+            assert np.allclose(c.step(q, 0.01 * k), v, rtol=0, atol=1e-9)
+            assert np.allclose(_errors(c), _errors(ctrl), rtol=0, atol=1e-12)
+        q = wb.integrate(q, v, 0.005)
+    assert max(max(e) for e in _errors(ctrl)) > 1e-6  # the errors compared are not all zero

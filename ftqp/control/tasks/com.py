@@ -44,6 +44,17 @@ class ComTask(Task):
         self.jac = np.zeros((3, wb.nv))
         self.c = wb.data.subtree_com[self.body]
 
+    # a copy or pickle reads the copy's MjData, not a frozen copy of the original's CoM
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state.pop("c", None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        if "wb" in state:
+            self.c = self.wb.data.subtree_com[self.body]
+
     def reset(self, q0):
         if self.target is None:
             self.target = self.c[self.axes].copy()

@@ -22,13 +22,27 @@ class FramePoint:
     def __init__(self, wb, frame: str):
         self.frame = frame
         self.obj, self.id = wb.frame(frame)
+        self.jac = np.zeros((6, wb.nv))
+        self._m, self._d = wb.model, wb.data
+        self._views()
+
+    def _views(self) -> None:
         site = self.obj == mujoco.mjtObj.mjOBJ_SITE
-        d = wb.data
+        d = self._d
         self.pos = d.site_xpos[self.id] if site else d.xpos[self.id]
         self.mat = d.site_xmat[self.id] if site else d.xmat[self.id]
         self._jacfn = mujoco.mj_jacSite if site else mujoco.mj_jacBody
-        self.jac = np.zeros((6, wb.nv))
-        self._m, self._d = wb.model, d
+
+    # a copy or pickle holds views of the copy's MjData, not frozen copies of the original's poses
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        for k in ("pos", "mat", "_jacfn"):
+            state.pop(k, None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._views()
 
     def R(self) -> np.ndarray:
         return self.mat.reshape(3, 3)
