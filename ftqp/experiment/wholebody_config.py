@@ -248,19 +248,11 @@ def _err(cfg, msg: str, fld: str):
 
 
 def _load_model(cfg):
-    """The config's robot: an :class:`ftqp.Robot` when it loads as one, else (a floating base
-    before Robot accepts free joints) the bare MuJoCo model of an MJCF file."""
+    """The config's robot, an :class:`ftqp.Robot` (free and ball joints included); a ``robot.base``
+    that cannot be honoured (e.g. ``floating`` on a model whose keyframes have no base coordinates)
+    is a :class:`~ftqp.errors.ConfigError` naming ``robot.base``, never silently dropped."""
     from ftqp.experiment.config import load_config_robot
-    from ftqp.model.robot import FloatingBase, load_robot
 
-    opts = cfg.robot_options
-    if opts.get("base") != "fixed" and cfg.robot_path.suffix.lower() == ".xml":
-        try:
-            return load_robot(cfg.robot_path, **opts)
-        except FloatingBase:  # Robot without free joints yet: the bare model
-            return mujoco.MjModel.from_xml_path(str(cfg.robot_path))
-        except Exception:
-            pass  # reported with the config's field names below
     return load_config_robot(cfg)
 
 

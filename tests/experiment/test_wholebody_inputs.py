@@ -2,6 +2,7 @@
 allowed (and no run folder), and runs that did not do their task never reported ``ok``."""
 
 import copy
+from pathlib import Path
 
 import pytest
 import yaml
@@ -41,7 +42,7 @@ def _refused(raw: dict, field: str, *words: str) -> ConfigError:
         build(_parse(raw))
     e = ei.value
     assert e.field == field, (e.field, str(e))
-    assert e.file is not None and e.file.name == "bad.yaml"
+    assert e.file is not None and Path(e.file).name == "bad.yaml"
     for w in words:
         assert w in str(e), (w, str(e))
     return e
@@ -62,3 +63,11 @@ def test_a_hard_joint_task_that_misses_its_target_fails_the_verdict(tmp_path):
     assert s["verdict"] == "failed"
     assert any("task 'elbow'" in r for r in s["verdict_reasons"]), s["verdict_reasons"]
     assert s["tolerance_exceeded_at"]["task"] == "elbow"
+
+
+def test_a_floating_base_that_cannot_be_added_is_refused_not_dropped():
+    """``robot: {base: floating}`` on the dual arm (its keyframes have no base coordinates) is an
+    error at robot.base; before, the run went on with the fixed model (nq 14) as if it were asked."""
+    raw = _raw("dual_arm_carry")
+    raw["robot"] = {"path": raw["robot"], "base": "floating"}
+    _refused(raw, "robot.base", "keyframes", "freejoint")
