@@ -127,6 +127,8 @@ class ControllerSpec(Strict):
     #: ``tasks:`` configs with a floating base: {linear: m/s, angular: rad/s}, base frame
     base_velocity_limit: BaseVelocitySpec | None = None
 
+    _finite = finite_validator("gain", "feedback_gain", message="must be a finite number >= 0")
+
     @field_validator("rate_cap")
     @classmethod
     def _rate_cap(cls, v: float | str | None) -> float | str | None:

@@ -89,6 +89,12 @@ class PostureItem(_TaskItem):
     target: list[float] | None = None
     keyframe: str | None = None
 
+    @model_validator(mode="after")
+    def _one(self):
+        if self.target is not None and self.keyframe is not None:
+            raise ValueError("give a target (nq numbers) or a keyframe, not both (neither: the initial configuration)")
+        return self
+
 
 class JointItem(_TaskItem):
     type: Literal["joint"]
@@ -176,6 +182,12 @@ class ComSupportItem(Strict):
                 "give exactly one of sites (site names), points ([[x, y], ...], world) or frames "
                 "({FRAME: [[x, y, z], ...]}, points in a site's or body's frame)"
             )
+        if self.points is not None:
+            bad = [k for k, p in enumerate(self.points) if len(p) != 2 or not all(math.isfinite(v) for v in p)]
+            if bad:
+                raise ValueError(
+                    f"points.{bad[0]}: each point is [x, y], two finite numbers (m, world), got {self.points[bad[0]]}"
+                )
         if self.frames is not None:
             if not self.frames:
                 raise ValueError("frames needs at least one FRAME: [[x, y, z], ...]")
@@ -216,6 +228,13 @@ class BaseVelocitySpec(Strict):
 
     linear: float = Field(gt=0.0)
     angular: float = Field(gt=0.0)
+
+    @field_validator("linear", "angular")
+    @classmethod
+    def _finite(cls, v: float) -> float:
+        if not math.isfinite(v):
+            raise ValueError("must be a finite number > 0 (leave base_velocity_limit out for no limit)")
+        return v
 
 
 # -- building ---------------------------------------------------------------------------------
@@ -263,6 +282,15 @@ def _weights(cfg, robot, wb, spec, i: int, many: bool):
 
     where = f"measure.{i}" if many else "measure"
     joints = spec.joints if spec.joints is not None else wb.joint_names
+    if spec.joints is not None:
+        twice = sorted({j for j in joints if joints.count(j) > 1})
+        if not joints or twice:
+            what = f"named twice: {', '.join(twice)}" if twice else "an empty list"
+            raise _err(
+                cfg,
+                f"joints is {what}; give each measured hinge/slide joint once (leave joints out: all of them)",
+                f"{where}.joints",
+            )
     for j in joints:
         if j not in wb.joint_names:
             raise _err(cfg, f"unknown joint '{j}'; hinge/slide joints: {', '.join(wb.joint_names)}", f"{where}.joints")
@@ -326,6 +354,47 @@ def _no_frame(wb, name: str) -> str:
     )
 
 
+def check_task_names(cfg, wb) -> None:
+    """Every name a task item gives (frames, bodies, joints) and the sizes of its targets exist in
+    the model: a :class:`~ftqp.errors.ConfigError` naming ``tasks.<i>.<field>`` and what is allowed."""
+    from ftqp.errors import InputError
+    from ftqp.model.kinematics import parse_axes
+
+    for i, it in enumerate(cfg.tasks):
+        for fld in ("frame", "relative_to"):
+            name = getattr(it, fld, None)
+            if name is not None:
+                try:
+                    wb.frame(name)
+                except InputError:
+                    raise _err(cfg, _no_frame(wb, name), f"tasks.{i}.{fld}") from None
+        if it.type == "com" and it.body is not None:
+            if mujoco.mj_name2id(wb.model, mujoco.mjtObj.mjOBJ_BODY, it.body) < 0:
+                bodies = [mujoco.mj_id2name(wb.model, mujoco.mjtObj.mjOBJ_BODY, k) for k in range(1, wb.model.nbody)]
+                raise _err(
+                    cfg, f"no body named '{it.body}'; bodies: {', '.join(b for b in bodies if b)}", f"tasks.{i}.body"
+                )
+        if it.type == "joint":
+            for j in it.joints:
+                if j not in wb.joint_names:
+                    raise _err(
+                        cfg,
+                        f"unknown joint '{j}'; hinge/slide joints: {', '.join(wb.joint_names)}",
+                        f"tasks.{i}.joints",
+                    )
+        if it.type == "posture" and it.target is not None and len(it.target) != wb.nq:
+            raise _err(
+                cfg,
+                f"target needs nq = {wb.nq} numbers ({', '.join(wb.qpos_names)}), got {len(it.target)}",
+                f"tasks.{i}.target",
+            )
+        if it.type == "frame" and it.target is not None and it.target.rot is None:
+            if np.any(parse_axes(it.track) >= 3):
+                raise _err(
+                    cfg, f"track {it.track!r} has rotation axes: the target needs rot (a rotation)", f"tasks.{i}.target"
+                )
+
+
 def build_tasks(cfg) -> list:
     """Task objects of a config's ``tasks:`` list."""
     from ftqp.control.tasks import make_task
@@ -379,6 +448,7 @@ def build_wholebody(cfg) -> WholeBodySetup:
     robot = _load_model(cfg)
     wb = WholeBodyModel(robot, name=cfg.name)
     tasks = build_tasks(cfg)
+    check_task_names(cfg, wb)
     many = isinstance(cfg.measure, list)
     terms = [
         WholeBodyMeasure(
@@ -403,8 +473,20 @@ def build_wholebody(cfg) -> WholeBodySetup:
                 wb.frame(name)
             except InputError:
                 raise _err(cfg, _no_frame(wb, name), f"limits.{i}.frames.{name}") from None
+        if li.body is not None and mujoco.mj_name2id(wb.model, mujoco.mjtObj.mjOBJ_BODY, li.body) < 0:
+            bodies = [mujoco.mj_id2name(wb.model, mujoco.mjtObj.mjOBJ_BODY, k) for k in range(1, wb.model.nbody)]
+            raise _err(
+                cfg, f"no body named '{li.body}'; bodies: {', '.join(b for b in bodies if b)}", f"limits.{i}.body"
+            )
         limits.append(ComSupport(sites=li.sites, points=li.points, frames=li.frames, margin=li.margin, body=li.body))
     c = cfg.controller
+    if c.base_velocity_limit is not None and wb.free_dof < 0:
+        raise _err(
+            cfg,
+            f"the robot '{wb.name}' has no floating base (free joint) to limit; allowed: base_velocity_limit on a "
+            "floating-base robot (an MJCF free joint, or robot: {path, base: floating}), or leave it out",
+            "controller.base_velocity_limit",
+        )
     if c.type == "gradient_projection":
         raise ConfigError(
             f"gradient_projection needs a single hard task (the task: key); this config has a tasks list of "
@@ -451,6 +533,13 @@ def build_wholebody(cfg) -> WholeBodySetup:
     ]
     if bad:
         raise _err(cfg, f"the start is outside the joint limits: {'; '.join(bad)}", "initial")
+    wb.kinematics(q0)
+    for i, lim in enumerate(limits):  # the support polygon at the start: at least 3 points, not collinear
+        try:
+            lim.bind(wb, cfg.dt)
+            lim.reset(q0)
+        except InputError as exc:
+            raise _err(cfg, str(exc), f"limits.{i}") from None
     for i, it in enumerate(cfg.tasks):
         if it.type == "posture" and it.keyframe is not None:
             try:
@@ -478,4 +567,5 @@ __all__ = [
     "WholeBodySetup",
     "build_tasks",
     "build_wholebody",
+    "check_task_names",
 ]

@@ -2,6 +2,7 @@
 allowed (and no run folder), and runs that did not do their task never reported ``ok``."""
 
 import copy
+import math
 from pathlib import Path
 
 import pytest
@@ -71,3 +72,83 @@ def test_a_floating_base_that_cannot_be_added_is_refused_not_dropped():
     raw = _raw("dual_arm_carry")
     raw["robot"] = {"path": raw["robot"], "base": "floating"}
     _refused(raw, "robot.base", "keyframes", "freejoint")
+
+
+def _task(raw, i, **fields):
+    raw["tasks"][i].update(fields)
+    return raw
+
+
+def _add(raw, item):
+    raw["tasks"].append(item)
+    return raw
+
+
+H = "humanoid_reach"
+
+
+@pytest.mark.parametrize(
+    "mutate, field, words",
+    [
+        # names a task gives: each at its own field (before: `tasks`, and a contact's at measure.joints)
+        (lambda r: _task(r, 2, frame="right_hnd"), "tasks.2.frame", ["right_hnd", "close: right_hand"]),
+        (lambda r: _task(r, 0, frame="left_fot"), "tasks.0.frame", ["left_fot", "close: left_foot"]),
+        (
+            lambda r: _add(r, {"type": "relative_frame", "name": "rel", "frame": "left_hand", "relative_to": "nope",
+                               "weight": 1.0}),
+            "tasks.4.relative_to", ["'nope'", "sites and bodies"],
+        ),
+        (lambda r: _add(r, {"type": "com", "name": "c", "body": "nobody", "weight": 1.0}), "tasks.4.body", ["nobody", "torso_link"]),
+        (
+            lambda r: _add(r, {"type": "joint", "name": "j", "joints": ["floating_base"], "weight": 1.0}),
+            "tasks.4.joints", ["floating_base", "hinge/slide joints: left_hip_yaw_joint"],
+        ),
+        (lambda r: _task(r, 3, target=[0.0, 1.0]), "tasks.3.target", ["nq = 35", "got 2"]),
+        (
+            lambda r: _task(r, 2, path=None, track="pose", target={"pos": [0.3, -0.17, 0.9]}),
+            "tasks.2.target", ["rotation axes", "rot"],
+        ),
+        # a posture task with both a target and a keyframe (before: the keyframe silently won)
+        (lambda r: _task(r, 3, keyframe="stand", target=[0.0] * 35), "tasks.3", ["target", "keyframe", "not both"]),
+        # com_support: points are [x, y] (before: an internal error, and inf accepted)
+        (
+            lambda r: r["limits"][0].clear() or r["limits"][0].update(type="com_support", points=[[0, 0, 0], [1, 0, 0], [0, 1, 0]]),
+            "limits.0", ["points.0", "[x, y]"],
+        ),
+        (
+            lambda r: r["limits"][0].clear() or r["limits"][0].update(type="com_support", points=[[0, 0], [math.inf, 0], [0, 1]]),
+            "limits.0", ["points.1", "finite"],
+        ),
+        # the polygon and the body of com_support at their own field (before: `tasks`)
+        (lambda r: r["limits"][0].update(sites=["left_foot_c0", "left_foot_c1"]), "limits.0", ["at least 3"]),
+        (lambda r: r["limits"][0].update(body="nobody"), "limits.0.body", ["nobody", "torso_link"]),
+        # measure joints: empty or repeated (before: no file, no field)
+        (lambda r: r["measure"].update(joints=[]), "measure.joints", ["empty", "leave joints out"]),
+        (
+            lambda r: r["measure"].update(joints=["right_elbow_joint", "right_elbow_joint"]),
+            "measure.joints", ["named twice: right_elbow_joint"],
+        ),
+        # controller numbers: finite (before: inf accepted, the run degraded or nothing limited)
+        (lambda r: r["controller"].update(gain=math.inf), "controller.gain", ["finite"]),
+        (lambda r: r["controller"].update(feedback_gain=math.inf), "controller.feedback_gain", ["finite"]),
+        (
+            lambda r: r["controller"]["base_velocity_limit"].update(linear=math.inf),
+            "controller.base_velocity_limit.linear", ["finite"],
+        ),
+    ],
+)  # fmt: skip
+def test_bad_task_limit_measure_and_controller_fields_are_named(mutate, field, words):
+    raw = _raw(H)
+    mutate(raw)
+    if raw["tasks"][2].get("path", 1) is None:
+        del raw["tasks"][2]["path"]
+    _refused(raw, field, *words)
+
+
+def test_base_velocity_limit_on_a_fixed_base_names_the_controller_field():
+    raw = _raw("dual_arm_carry")
+    raw["controller"]["base_velocity_limit"] = {"linear": 1.0, "angular": 1.0}
+    _refused(raw, "controller.base_velocity_limit", "no floating base", "robot: {path, base: floating}")
+    raw = _raw(H)
+    raw["robot"]["base"] = "fixed"
+    _refused(raw, "controller.base_velocity_limit", "no floating base")
