@@ -30,7 +30,7 @@ from typing import Annotated, Any, Literal
 
 import mujoco
 import numpy as np
-from pydantic import Discriminator, Field, Tag, field_validator, model_validator
+from pydantic import ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
 
 from ftqp.schema import Strict
 from ftqp.trajectory.paths import PathSpec, Pose
@@ -118,11 +118,15 @@ class ContactItem(_TaskItem):
 
 
 class UnknownTaskItem(Strict):
-    type: Any = None
+    # only the type is wrong (or missing): the item's other keys are not reported as unknown
+    model_config = ConfigDict(extra="ignore")
+    type: Any = Field(default=None, validate_default=True)
 
     @field_validator("type")
     @classmethod
     def _bad(cls, v):
+        if v is None:
+            raise ValueError(f"a task item needs a type; allowed: {', '.join(TASK_TYPE_NAMES)}")
         if v == "mink":  # a Python-API feature: mink tasks are Python objects
             raise ValueError(
                 "mink tasks have no YAML form: in Python, add ftqp.integrations.mink.MinkTask(task, weight) to a "
@@ -203,11 +207,14 @@ LIMIT_TYPE_NAMES = ("com_support",)
 
 
 class UnknownLimitItem(Strict):
-    type: Any = None
+    model_config = ConfigDict(extra="ignore")  # as UnknownTaskItem
+    type: Any = Field(default=None, validate_default=True)
 
     @field_validator("type")
     @classmethod
     def _bad(cls, v):
+        if v is None:
+            raise ValueError(f"a limit item needs a type; allowed: {', '.join(LIMIT_TYPE_NAMES)}")
         raise ValueError(f"unknown limit type {v!r}; allowed: {', '.join(LIMIT_TYPE_NAMES)}")
 
 

@@ -152,3 +152,22 @@ def test_base_velocity_limit_on_a_fixed_base_names_the_controller_field():
     raw = _raw(H)
     raw["robot"]["base"] = "fixed"
     _refused(raw, "controller.base_velocity_limit", "no floating base")
+
+
+@pytest.mark.parametrize(
+    "item, words",
+    [
+        ({"name": "g", "weight": 1.0}, ["needs a type", "frame, relative_frame, com, posture, joint, contact"]),
+        ({"type": "gaze", "name": "g", "weight": 1.0}, ["unknown task type 'gaze'", "allowed: frame"]),
+    ],
+)
+def test_a_task_item_without_a_known_type_says_so_and_only_that(item, words):
+    """Before: a missing type read ``tasks.4.name: unknown key``, an unknown one added
+    "(and 2 more problem(s))" for the item's other keys."""
+    raw = _add(_raw(H), item)
+    e = _refused(raw, "tasks.4.type", *words)
+    assert "more problem" not in str(e) and "unknown key" not in str(e)
+    raw = _raw(H)
+    raw["limits"][0] = {"sites": ["left_foot_c0"], "margin": 0.01}
+    e = _refused(raw, "limits.0.type", "needs a type", "com_support")
+    assert "more problem" not in str(e)
