@@ -443,6 +443,33 @@ def build_tasks(cfg) -> list:
     return out
 
 
+#: config fields an arm run uses and a ``tasks:`` run does not: (field, why); given, they are refused
+_ARM_ONLY = {
+    "singular_threshold": "a tasks: run has no start check of one task Jacobian (the verdict judges every hard task)",
+    "settle_timeout": "it applies to failures, which a tasks: run cannot have yet",
+    "initial.samples": "it applies to initial: {search: ...}; a tasks: run starts from a keyframe or a given q",
+    "initial.margin": "it applies to initial: {search: ...}; a tasks: run starts from a keyframe or a given q",
+    "plots.against": "a tasks: run plots against time",
+    "plots.plane": "a tasks: run draws no arm snapshots",
+    "plots.snapshots": "a tasks: run draws no arm snapshots",
+    "plots.torque_joint": "a tasks: run draws no torque plot",
+    "plant.timestep": "it applies to plant: mujoco; a tasks: run is kinematic",
+    "plant.servo": "it applies to plant: mujoco; a tasks: run is kinematic",
+    "plant.joint_limits": "it applies to plant: mujoco; a tasks: run is kinematic",
+}
+
+
+def check_unused(cfg) -> None:
+    """A field given in a ``tasks:`` config that such a run does not use is a
+    :class:`~ftqp.errors.ConfigError` (never silently ignored)."""
+    for fld, why in _ARM_ONLY.items():
+        head, _, tail = fld.partition(".")
+        obj, key = (cfg, head) if not tail else (getattr(cfg, head), tail)
+        if key in obj.model_fields_set:
+            allowed = "; under plots: only enabled" if head == "plots" else ""
+            raise _err(cfg, f"has no effect on a tasks: (whole-body) run: {why}; leave it out{allowed}", fld)
+
+
 def build_wholebody(cfg) -> WholeBodySetup:
     """Robot, tasks, limits, measure terms, controller and q(0) of a ``tasks:`` config."""
     from ftqp.control.limits import ComSupport
@@ -452,6 +479,7 @@ def build_wholebody(cfg) -> WholeBodySetup:
     from ftqp.experiment.config import initial_q
     from ftqp.measures.general import check_contacts
 
+    check_unused(cfg)
     robot = _load_model(cfg)
     wb = WholeBodyModel(robot, name=cfg.name)
     tasks = build_tasks(cfg)
@@ -575,4 +603,5 @@ __all__ = [
     "build_tasks",
     "build_wholebody",
     "check_task_names",
+    "check_unused",
 ]

@@ -24,7 +24,8 @@ def _twin(name: str, steps: int):
     arm = build(parse_config(raw, CONFIGS / name, CONFIGS))
     task_file = (CONFIGS / raw["task"]).resolve()
     traw = read_yaml(task_file, "task")
-    twin = {k: v for k, v in raw.items() if k not in ("task", "initial")}
+    # plots.torque_joint (fig10) draws an arm plot a tasks: run has not: refused there, left out here
+    twin = {k: v for k, v in raw.items() if k not in ("task", "initial", "plots")}
     twin["initial"] = {"q": arm.q0.tolist()}
     twin["tasks"] = [
         {

@@ -171,3 +171,31 @@ def test_a_task_item_without_a_known_type_says_so_and_only_that(item, words):
     raw["limits"][0] = {"sites": ["left_foot_c0"], "margin": 0.01}
     e = _refused(raw, "limits.0.type", "needs a type", "com_support")
     assert "more problem" not in str(e)
+
+
+@pytest.mark.parametrize(
+    "mutate, field",
+    [
+        (lambda r: r.update(singular_threshold=0.5), "singular_threshold"),
+        (lambda r: r.update(settle_timeout=5.0), "settle_timeout"),
+        (lambda r: r["initial"].update(samples=7), "initial.samples"),
+        (lambda r: r["initial"].update(margin=0.1), "initial.margin"),
+        (lambda r: r.update(plots={"against": "x"}), "plots.against"),
+        (lambda r: r.update(plots={"plane": "xz"}), "plots.plane"),
+        (lambda r: r.update(plots={"snapshots": 3}), "plots.snapshots"),
+        (lambda r: r.update(plots={"torque_joint": "right_elbow_joint"}), "plots.torque_joint"),
+        (lambda r: r.update(plant={"type": "kinematic", "timestep": 0.001}), "plant.timestep"),
+        (lambda r: r.update(plant={"joint_limits": True}), "plant.joint_limits"),
+    ],
+)
+def test_fields_a_wholebody_run_does_not_use_are_refused(mutate, field):
+    """Before, each was accepted and had no effect (a typo'd torque_joint too)."""
+    raw = _raw(H)
+    mutate(raw)
+    _refused(raw, field, "no effect on a tasks: (whole-body) run", "leave it out")
+
+
+def test_the_fields_a_wholebody_run_uses_stay_allowed():
+    raw = _raw(H)
+    raw.update(plots={"enabled": False}, plant={"type": "kinematic"}, tolerance=0.02, horizon=0.5)
+    assert build(_parse(raw)).horizon == 2.0  # the path's (the config's horizon is the run's)
