@@ -241,10 +241,40 @@ def cmd_figure(args) -> int:
     return 0
 
 
+#: the options each benchmark uses (every other one given is refused, not silently ignored)
+BENCH_OPTIONS = {
+    "measures": {"repeat", "number"},
+    "step": {"repeat", "number", "solvers", "rate_cap"},
+    "wholebody": {"repeat", "number", "solvers", "scaling"},
+    "compare": {"solvers", "horizon"},
+    "physics": {"repeat", "number"},
+    "campaign": set(),
+}
+
+
+def _bench_unused(args) -> None:
+    given = {
+        "repeat": args.repeat is not None,
+        "number": args.number is not None,
+        "solvers": args.solvers is not None,
+        "horizon": args.horizon is not None,
+        "rate_cap": args.rate_cap is not None,
+        "scaling": bool(args.scaling),
+    }
+    unused = [k for k, v in given.items() if v and k not in BENCH_OPTIONS[args.which]]
+    if unused:
+        flags = ", ".join("--" + k.replace("_", "-") for k in unused)
+        allowed = ", ".join("--" + k.replace("_", "-") for k in sorted(BENCH_OPTIONS[args.which])) or "none"
+        raise InputError(f"bench {args.which} does not use {flags}; its options: {allowed} (and --out)")
+
+
 def cmd_bench(args) -> int:
     from ftqp.bench import measures as bm
     from ftqp.experiment.outdir import check_out_folder
 
+    _bench_unused(args)
+    if args.repeat is None:
+        args.repeat = 7
     if args.which == "compare" and args.out is None:
         args.out = "results/bench-compare"
     if args.out is not None:
@@ -786,7 +816,7 @@ def build_parser() -> argparse.ArgumentParser:
         "wholebody: tasks: configs, default the shipped ones) "
         "or one campaign file (campaign; default: a small fig6 campaign)",
     )
-    b.add_argument("--repeat", type=_positive_int, default=7, help="timing repeats (median reported)")
+    b.add_argument("--repeat", type=_positive_int, default=None, help="timing repeats, median reported (default: 7)")
     b.add_argument(
         "--number",
         type=_positive_int,
@@ -937,7 +967,11 @@ def _fix_negative_values(argv: list[str]) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     argv = _fix_negative_values(list(sys.argv[1:] if argv is None else argv))
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra and getattr(args, "func", None) is cmd_bench and not any(x.startswith("-") for x in extra):
+        args.targets += extra  # targets after an option (bench wholebody --number 5 humanoid_reach)
+    elif extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
     logging.basicConfig(
         level=logging.DEBUG if args.debug else logging.WARNING, format="%(levelname)s %(name)s: %(message)s"
     )

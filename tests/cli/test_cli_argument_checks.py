@@ -61,3 +61,42 @@ def test_bench_step_default_robots_missing_is_a_config_error(tmp_path, monkeypat
     monkeypatch.setattr(bench_step_module, "DEFAULT_ROBOTS", ("configs/robots/missing.xml",))
     with pytest.raises(ConfigError, match="default robot not found"):
         bench_step_module.bench_step(None, ["daqp"], repeat=1, number=1)
+
+
+@pytest.mark.parametrize(
+    "argv, flags",
+    [
+        (["bench", "wholebody", "--horizon", "1"], "--horizon"),
+        (["bench", "wholebody", "--rate-cap", "0.5"], "--rate-cap"),
+        (["bench", "step", "--scaling"], "--scaling"),
+        (["bench", "measures", "--solvers", "daqp"], "--solvers"),
+        (["bench", "compare", "configs/fig5.yaml", "--number", "3"], "--number"),
+        (["bench", "campaign", "--repeat", "3"], "--repeat"),
+    ],
+)
+def test_cli_bench_refuses_options_the_benchmark_does_not_use(capsys, argv, flags):
+    """Before, each was accepted and silently had no effect (bench wholebody --horizon 1 timed the
+    same steps as without it)."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error:") and f"does not use {flags}" in err and "its options:" in err
+
+
+def test_cli_bench_targets_may_follow_options(monkeypatch, capsys):
+    """``ftqp bench wholebody --number 5 humanoid_reach`` (before: "unrecognized arguments:
+    humanoid_reach"); an unknown option is still argparse's error."""
+    from ftqp.bench import wholebody as bw
+
+    seen = {}
+
+    def fake(configs, solvers, repeat, number, progress):
+        seen.update(configs=configs, repeat=repeat, number=number)
+        raise InputError("stop here")
+
+    monkeypatch.setattr(bw, "bench_wholebody", fake)
+    assert main(["bench", "wholebody", "--number", "5", "humanoid_reach", "dual_arm_carry"]) == 2
+    assert seen == {"configs": ["humanoid_reach", "dual_arm_carry"], "repeat": 7, "number": 5}
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", "wholebody", "--number", "5", "humanoid_reach", "--bogus"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "unrecognized arguments:" in err and "--bogus" in err
