@@ -15,9 +15,9 @@ cost. Another hard task or limit type, or a MuJoCo library whose C entry points 
 makes :func:`compile_step` return None: the controller then uses the reference build.
 
 Per step in Python: the path references (``path.sample(t)``) of the frame tasks that follow a
-path, an identity check of every target (a target replaced after ``reset`` is taken up at the
-next step; targets that are float64 arrays are read in place), and the task errors copied back
-to the task objects.
+path, an identity check of every target, gain ``K`` and ``weight`` (one replaced after ``reset``
+is taken up at the next step; targets that are float64 arrays are read in place), and the task
+errors copied back to the task objects.
 """
 
 from __future__ import annotations
@@ -178,7 +178,8 @@ class CompiledStep:
                 attrs = ("path", "target")
             else:
                 attrs = ("targets",) if type(t) is JointTask else ("target",)
-            self._watch += [(i, t, a) for a in attrs]
+            # a weight or gain changed after reset is taken up as a target is (the reference reads them each step)
+            self._watch += [(i, t, a) for a in (*attrs, "K", "weight")]
         self._seen: list = [None] * len(self._watch)
         self._task_keep: list = [[] for _ in compiled]
         for i in range(len(compiled)):
@@ -320,8 +321,14 @@ class CompiledStep:
     # -- references --------------------------------------------------------------------------------
 
     def _refresh(self, i: int) -> None:
-        """Point task i's reference fields at its current target (or its path buffer)."""
+        """Point task i's reference fields at its current target (or its path buffer); its gain and weight."""
         self._point(i)
+        t, r = self.tasks_list[i], self.tasks[i]
+        r["K"] = float(t.K)
+        if not t.hard:
+            if not (t.weight is not None and math.isfinite(t.weight) and t.weight > 0):
+                raise InputError(f"task '{t.name}': a soft task needs a weight > 0, got {t.weight}")
+            r["weight"] = float(t.weight)
         for j, (k, t, attr) in enumerate(self._watch):
             if k == i:
                 self._seen[j] = getattr(t, attr)

@@ -387,3 +387,21 @@ def test_copies_made_before_reset_or_on_the_reference_path_read_their_own_frames
             assert np.allclose(_errors(c), _errors(ctrl), rtol=0, atol=1e-12)
         q = wb.integrate(q, v, 0.005)
     assert max(max(e) for e in _errors(ctrl)) > 1e-6  # the errors compared are not all zero
+
+
+def test_weights_and_gains_changed_after_reset_are_taken_up():
+    """A soft task's weight or a task's gain K changed after reset enters the next compiled build,
+    as the reference build reads them (before, the compiled H kept the old weight: |ΔH| = 4.99)."""
+    wb, ctrl = _every_task_humanoid()
+    q0 = wb.keyframe("stand")
+    ctrl.reset(q0)
+    rng = np.random.default_rng(4)
+    q = _random_q(wb, q0, rng)
+    H0, b0 = ctrl.build(q, 0.1).H.copy(), ctrl.qp.b.copy()
+    ctrl.task("posture").weight = 5.0
+    ctrl.task("hand").K = 3.0
+    qp = _compare(ctrl, q, 0.1)
+    assert np.max(np.abs(qp.H - H0)) > 1.0 and np.max(np.abs(qp.b - b0)) > 1e-6
+    ctrl.task("posture").weight = -1.0
+    with pytest.raises(InputError, match="weight > 0"):
+        ctrl.build(q, 0.1)
