@@ -2,10 +2,11 @@ name: humanoid_reach
 description: >-
   Whole-body reach on the meshless humanoid (floating base, nq = 35, nv = 34): both feet held in
   6D contact, the right hand follows a 0.21 m line forward, outward and up in 2 s, the CoM ground
-  projection stays 2 cm inside the feet's support polygon, a soft posture task keeps the rest of
-  the body near the stand keyframe, and the torque-based fault measure of the right arm (7 joints,
-  normalised weights on that subset) is minimised as a cost term. Compare with
-  controller.type: minimum_norm (the same QP without the fault term).
+  projection stays 2 cm inside the feet's support polygon, a soft task keeps the base upright
+  (roll, pitch), a soft posture task keeps the rest of the body near the stand keyframe, and the
+  torque-based fault measure of the right arm (7 joints, normalised weights on that subset) is
+  minimised as a cost term. Compare with controller.type: minimum_norm (the same QP without the
+  fault term).
 robot: {path: robots/humanoid.xml, base: floating}
 dt: 0.005
 initial: {keyframe: stand}
@@ -22,6 +23,9 @@ tasks:
       start: [0.32500764, -0.1680579, 0.89474555]
       end: [0.47500764, -0.2680579, 0.99474555]
       duration: 2.0
+  # keeps the base level (roll and pitch about world axes): without it the fault term leans the
+  # whole body, turning gravity away from the arm (20° on the humanoid, 10° on Talos, after 2 s)
+  - {type: frame, name: upright, frame: pelvis, track: [rx, ry], weight: 10.0}
   - {type: posture, name: posture, weight: 0.01}
 limits:
   - type: com_support

@@ -1,13 +1,13 @@
 name: talos_reach
 description: >-
-  Whole-body reach on PAL Robotics' Talos from example-robot-data (needs the robots extra:
-  pip install 'ftqp[robots]'; talos_reduced.urdf, floating base, nq = 39, nv = 38): both soles
-  held in 6D contact, the right hand (wrist_right_ft_tool_link) follows a 0.167 m line forward,
-  outward and up in 2 s, the CoM ground projection stays 2 cm inside the soles' support polygon,
-  a soft posture task keeps the rest of the body near the half-sitting start, and the
-  torque-based fault measure of the right arm (arm_right_1..7_joint, normalised weights on that
-  subset) is minimised as a cost term. Compare with controller.type: minimum_norm (the same QP
-  without the fault term).
+  Whole-body reach on PAL Robotics' Talos from example-robot-data (needs the robots extra: pip
+  install 'ftqp[robots]'; talos_reduced.urdf, floating base, nq = 39, nv = 38): both soles held in
+  6D contact, the right hand (wrist_right_ft_tool_link) follows a 0.167 m line forward, outward
+  and up in 2 s, the CoM ground projection stays 2 cm inside the soles' support polygon, a soft
+  task keeps the base upright (roll, pitch), a soft posture task keeps the rest of the body near
+  the half-sitting start, and the torque-based fault measure of the right arm
+  (arm_right_1..7_joint, normalised weights on that subset) is minimised as a cost term. Compare
+  with controller.type: minimum_norm (the same QP without the fault term).
 # fusestatic: false keeps the links on fixed joints (left_sole_link, right_sole_link,
 # wrist_right_ft_tool_link) as bodies, to hold and follow; the URDF's inertias load as they are.
 robot:
@@ -52,6 +52,9 @@ tasks:
       start: [0.09907985, -0.42682719, 0.80829578]
       end: [0.21907985, -0.48682719, 0.90829578]
       duration: 2.0
+  # keeps the base level (roll and pitch about world axes): without it the fault term leans the
+  # whole body, turning gravity away from the arm (20° on the humanoid, 10° on Talos, after 2 s)
+  - {type: frame, name: upright, frame: base_link, track: [rx, ry], weight: 10.0}
   - {type: posture, name: posture, weight: 0.01}
 limits:
   # the corners of each sole in its own frame: the collision box of leg_*_6_link in

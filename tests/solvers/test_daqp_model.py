@@ -30,9 +30,19 @@ def _fresh(qp):
     return x, flag
 
 
-@pytest.mark.parametrize("config", ["humanoid_reach", "dual_arm_carry"])
-def test_kept_model_equals_fresh_solve_on_every_step(config):
-    setup = build_wholebody(load_config(ROOT / "configs" / f"{config}.yaml"))
+@pytest.mark.parametrize(
+    ("config", "keep_upright", "h_constant"),
+    [
+        ("humanoid_reach", True, False),  # the soft upright task's JᵀJ moves with q: H refactorised
+        ("humanoid_reach", False, True),  # posture only (constant rows): H constant
+        ("dual_arm_carry", True, True),  # no soft task
+    ],
+)
+def test_kept_model_equals_fresh_solve_on_every_step(config, keep_upright, h_constant):
+    cfg = load_config(ROOT / "configs" / f"{config}.yaml")
+    if not keep_upright:
+        cfg.tasks = [t for t in cfg.tasks if t.name != "upright"]
+    setup = build_wholebody(cfg)
     ctrl, wb, dt = setup.controller, setup.wb, setup.config.dt
     assert isinstance(ctrl.backend, DaqpInequality) and ctrl._plan is not None
     q = setup.q0.copy()
@@ -55,7 +65,10 @@ def test_kept_model_equals_fresh_solve_on_every_step(config):
         u = np.clip(y, qp.lb, qp.ub)
         assert np.allclose(v, wb.to_qvel(u), rtol=0, atol=1e-9), k
         q = wb.integrate(q, v, dt)
-    assert unchanged > 100  # H is constant here: the factorisation is reused, and still exact
+    if h_constant:
+        assert unchanged > 100  # H is constant here: the factorisation is reused, and still exact
+    else:
+        assert unchanged < 10  # H moves every step: refactorised, and still exact
 
 
 def _random_qp(rng, n, m, p, feasible=True):
