@@ -8,6 +8,10 @@ feedback gain, objective, start, measure), absolute robot and task paths and plo
 is run by :func:`ftqp.experiment.runner.run` into ``out_dir/runs/<same name>/``, so every row of the table can
 be rerun alone. Writes ``compare.md`` (one Markdown table) and ``compare.json`` (rows, machine,
 versions) to ``out_dir``.
+
+A ``tasks:`` (whole-body) config runs under ``qp`` (each solver) and ``minimum_norm`` (the same QP
+without the fault term) and gets its own table (:data:`WB_COLUMNS`: raw f, hard-task error,
+contact drift, CoM margin, base tilt, scaled/stuck steps, step time, verdict).
 """
 
 from __future__ import annotations
@@ -37,6 +41,24 @@ COLUMNS = {
     "step_us_p50": "step p50 (µs)",
     "step_us_p99": "step p99 (µs)",
 }
+
+#: the same for ``tasks:`` (whole-body) configs, whose summaries report raw f and per-task errors
+WB_COLUMNS = {
+    "worst_criterion": "worst f",
+    "mean_criterion": "mean f",
+    "final_criterion": "final f",
+    "max_hard_position_error": "max hard-task error (m)",
+    "max_contact_drift": "contact drift (m)",
+    "min_com_margin": "least CoM margin (m)",
+    "max_base_tilt": "max base tilt (rad)",
+    "peak_joint_rate": "peak rate (rad/s)",
+    "infeasible_steps": "scaled steps",
+    "stuck_steps": "stuck steps",
+    "step_us_p50": "step p50 (µs)",
+    "verdict": "verdict",
+}
+#: controllers of a ``tasks:`` config (gradient projection needs a single hard task)
+WB_CONTROLLERS = ("qp", "minimum_norm")
 
 
 def variants(
@@ -123,14 +145,18 @@ def bench_compare(
     for c in configs:
         path = Path(c)
         cfg = load_config(path)
+        whole = cfg.tasks is not None
         for t, s in pairs:
+            if whole and t not in WB_CONTROLLERS:
+                continue  # gradient projection has no tasks: form (one hard task only)
             name = variant_name(path.stem, t, s)
             file = out / "configs" / f"{name}.yaml"
             file.write_text(yaml.safe_dump(variant_config(cfg, t, s, name), sort_keys=False, allow_unicode=True))
-            jobs.append((path, t, s, file, out / "runs" / name))
+            jobs.append((path, t, s, file, out / "runs" / name, whole))
 
-    def one(path: Path, type_: str, solver: str | None, file: Path, run_out: Path) -> dict:
+    def one(path: Path, type_: str, solver: str | None, file: Path, run_out: Path, whole: bool) -> dict:
         row: dict[str, Any] = {
+            "kind": "wholebody" if whole else "arm",
             "config": path.stem,
             "file": str(path),
             "controller": type_,
@@ -143,8 +169,10 @@ def bench_compare(
         except FtqpError as exc:
             row["error"] = f"{type(exc).__name__}: {exc}"
             return row
-        for key in COLUMNS:
+        for key in WB_COLUMNS if whole else COLUMNS:
             row[key] = _number(summary.get(key))
+        if whole:  # minimum_norm is a QP too: the solver it ran on
+            row["solver"] = summary.get("solver")
         row["completed"] = summary.get("completed")
         return row
 
@@ -195,25 +223,42 @@ def _cell(v: Any) -> str:
     return str(v)
 
 
-def format_markdown(result: dict) -> str:
-    """The comparison as one Markdown table, followed by the machine and versions."""
-    s, m = result["settings"], result["machine"]
-    horizon = "each config's own horizon" if s["horizon"] is None else f"horizon {s['horizon']} s"
+def _table(rows: list[dict], columns: dict) -> list[str]:
     lines = [
-        "# Controllers compared",
-        "",
-        f"Every config under every controller ({horizon}); the controller block of each config is kept "
-        "except its type and solver. f / f_max: the criterion normalised by its global maximum.",
-        "",
-        "| config | controller | solver | " + " | ".join(COLUMNS.values()) + " | note |",
-        "| --- | --- | --- | " + " | ".join("---:" for _ in COLUMNS) + " | --- |",
+        "| config | controller | solver | " + " | ".join(columns.values()) + " | note |",
+        "| --- | --- | --- | " + " | ".join("---:" for _ in columns) + " | --- |",
     ]
-    for r in result["rows"]:
-        cells = [_cell(r.get(k)) for k in COLUMNS]
+    for r in rows:
+        cells = [_cell(r.get(k)) for k in columns]
         note = r.get("error", "").replace("|", "\\|").replace("\n", " ")
         lines.append(
             f"| {r['config']} | {r['controller']} | {r['solver'] or '—'} | " + " | ".join(cells) + f" | {note} |"
         )
+    return lines
+
+
+def format_markdown(result: dict) -> str:
+    """The comparison as Markdown tables (arm configs; ``tasks:`` configs), then the machine and versions."""
+    s, m = result["settings"], result["machine"]
+    horizon = "each config's own horizon" if s["horizon"] is None else f"horizon {s['horizon']} s"
+    arm = [r for r in result["rows"] if r.get("kind", "arm") == "arm"]
+    whole = [r for r in result["rows"] if r.get("kind") == "wholebody"]
+    lines = [
+        "# Controllers compared",
+        "",
+        f"Every config under every controller ({horizon}); the controller block of each config is kept "
+        "except its type and solver.",
+    ]
+    if arm:
+        lines += ["", "f / f_max: the criterion normalised by its global maximum.", "", *_table(arm, COLUMNS)]
+    if whole:
+        lines += [
+            "",
+            "Whole-body (`tasks:`) configs: f is the raw criterion Σ scale kᵀWk; `minimum_norm` is the same QP "
+            "without the fault term (gradient projection needs a single hard task and is not run).",
+            "",
+            *_table(whole, WB_COLUMNS),
+        ]
     v = m["versions"]
     sv = ", ".join(f"{k} {x}" for k, x in m["solver_versions"].items())
     lines += [

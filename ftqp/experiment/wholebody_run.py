@@ -163,6 +163,11 @@ def summarize(setup, rec: WBRecords, completed: bool, reason: str | None, config
                 "limit": float(vl[j]),
                 "t": float(rec.t[k]),
             }
+    tilt = None  # the floating base's tilt: angle of its z axis from world z (rad), over the run
+    if r and wb.free_qpos >= 0:
+        quat = rec.q[:r, wb.free_qpos + 3 : wb.free_qpos + 7]
+        zz = 1.0 - 2.0 * (quat[:, 1] ** 2 + quat[:, 2] ** 2) / np.sum(quat**2, axis=1)
+        tilt = np.arccos(np.clip(zz, -1.0, 1.0))
     qj = rec.q[:r][:, wb.joint_qpos]
     viol = float(max(0.0, np.max(np.maximum(qj - wb.upper, wb.lower - qj)))) if r and qj.size else 0.0
     p = setup.params
@@ -192,6 +197,9 @@ def summarize(setup, rec: WBRecords, completed: bool, reason: str | None, config
         "tasks": tasks,
         "limits": lims,
         "max_contact_drift": drift,
+        "min_com_margin": min((x["min_margin"] for x in lims if x["min_margin"] is not None), default=None),
+        "max_base_tilt": None if tilt is None else float(tilt.max()),  # rad; floating bases only
+        "final_base_tilt": None if tilt is None else float(tilt[-1]),
         "max_hard_position_error": hp,  # the verdict judges each hard task (``tasks``)
         "max_hard_rotation_error": hr,
         "tolerance_exceeded_at": first_over,
@@ -252,6 +260,13 @@ def table_rows(s: dict) -> list[tuple[str, str]]:
             )
         rows.append((f"max error {name} ({t['type']}, {kind})", val))
     rows.append(("max contact drift (m)", g(s["max_contact_drift"])))
+    if s.get("max_base_tilt") is not None:
+        rows.append(
+            (
+                "base tilt max / at end (deg)",
+                f"{math.degrees(s['max_base_tilt']):.2f} / {math.degrees(s['final_base_tilt']):.2f}",
+            )
+        )
     for i, lim in enumerate(s["limits"]):
         rows.append((f"com_support {i}: least margin (m)", g(lim["min_margin"])))
     rows += [

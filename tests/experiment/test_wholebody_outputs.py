@@ -84,3 +84,22 @@ def test_cli_physics_overrides_on_a_tasks_run_exit_2(tmp_path, option):
     assert p.returncode == 2, p.stderr
     assert "cannot use" in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_base_tilt_in_the_summary_is_the_base_z_axis_angle(tmp_path):
+    """max_base_tilt / final_base_tilt: the angle of the floating base's z axis from world z (rad),
+    checked against MuJoCo's quaternion-to-matrix on every row of trajectory.csv."""
+    import mujoco
+    import numpy as np
+
+    s = run(CONFIGS / "humanoid_reach.yaml", tmp_path / "hr", horizon=0.4, progress=False, plots=False)
+    d = np.loadtxt(tmp_path / "hr" / "trajectory.csv", delimiter=",", skiprows=1)
+    tilt = []
+    for quat in d[:, 4:8]:
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, quat / np.linalg.norm(quat))
+        tilt.append(np.arccos(np.clip(R[8], -1.0, 1.0)))
+    assert s["max_base_tilt"] == pytest.approx(max(tilt), abs=1e-12)
+    assert s["final_base_tilt"] == pytest.approx(tilt[-1], abs=1e-12) and s["max_base_tilt"] > 1e-4
+    fixed = run(CONFIGS / "dual_arm_carry.yaml", tmp_path / "da", horizon=0.05, progress=False, plots=False)
+    assert fixed["max_base_tilt"] is None and fixed["min_com_margin"] is None
