@@ -104,10 +104,11 @@ def events_from_config(cfg) -> list[FailureEvent]:
     ]
 
 
-def check_failures(cfg, robot, events=None, *, once: bool = True) -> list[FailureEvent]:
+def check_failures(cfg, robot, events=None, *, once: bool = True, horizon: float | None = None) -> list[FailureEvent]:
     """The failures of `cfg` (or `events`) checked against `robot`: a ConfigError naming the
     field and what is allowed (an unknown joint lists the joints). `once`: a joint may fail only
-    once in the run (a sweep's failures are alternatives, each in its own branch)."""
+    once in the run (a sweep's failures are alternatives, each in its own branch). `horizon`
+    (s, when given): a failure must happen within it (``at`` ≤ horizon)."""
     events = events_from_config(cfg) if events is None else list(events)
     seen = set()
     for i, e in enumerate(events):
@@ -139,6 +140,12 @@ def check_failures(cfg, robot, events=None, *, once: bool = True) -> list[Failur
         for name, v in (("at", e.at), ("damping", e.damping), ("detect_delay", e.detect_delay)):
             if not (math.isfinite(v) and v >= 0.0):
                 raise ConfigError(f"got {v!r}; allowed: a finite number >= 0", file=cfg.source, field=f"{fld}.{name}")
+        if horizon is not None and e.at > horizon + 1e-9:
+            raise ConfigError(
+                f"a failure at {e.at:g} s is past the run's horizon of {horizon:g} s; allowed: 0 <= at <= {horizon:g}",
+                file=cfg.source,
+                field=f"{fld}.at",
+            )
     return events
 
 
@@ -195,7 +202,7 @@ class _Rows:
     step_us: list = field(default_factory=list)
 
     def copy(self) -> _Rows:
-        return _Rows(**{k: list(v) for k, v in self.__dict__.items()})
+        return type(self)(**{k: list(v) for k, v in self.__dict__.items()})
 
     def records(self, n: int):
         from ftqp.experiment.records import Records
@@ -337,15 +344,27 @@ class FailureRun:
 
                 raise RunFailed(f"the controller returned invalid joint rates at t = {t:.6g} s: {qd.tolist()}")
         else:
-            ctrl._kinematics(q, self.held_at)  # the error against the path's pose at the hold
-            qd = np.zeros_like(q)
+            self._held(q, qd_meas)  # the errors against the task's pose at the hold; no step
+            qd = np.zeros(self.plant.nv)
             ctrl.info.s, ctrl.info.infeasible = 1.0, False
         info = ctrl.info
         x = self._ee(q)
+        self._record(t, q, qd_meas if self.physics else qd, x, info, us)
+        self._measure(t, q, qd_meas, x, info)
+        self._advance(qd)
+        self.k += 1
+
+    def _held(self, q, qd) -> None:
+        """After a hold: the controller's task errors at q against the path's pose at the hold
+        (the arm is meant to stop on its path); the controller does not step."""
+        self.ctrl._kinematics(q, self.held_at)
+
+    def _record(self, t: float, q, qd, x, info, us: float) -> None:
+        """Row k of the record (:class:`_Rows`)."""
         r = self.rows
         r.t.append(t)
         r.q.append(q)
-        r.qd.append(qd_meas if self.physics else qd)
+        r.qd.append(qd)
         r.x.append(x)
         r.task_error.append(info.task_error)
         r.position_error.append(info.position_error)
@@ -354,16 +373,19 @@ class FailureRun:
         r.s.append(info.s)
         r.infeasible.append(info.infeasible)
         r.step_us.append(us)
-        self._measure(t, q, qd_meas, x, info)
-        self._advance(qd)
-        self.k += 1
+
+    @staticmethod
+    def displacement(x, x_on) -> np.ndarray | float:
+        """How far the end effector is from where it was at the onset (m): ‖x − x_on‖, over the
+        last axis (one value per row of a stack of x)."""
+        return np.linalg.norm(np.asarray(x) - x_on, axis=-1)
 
     def _measure(self, t: float, q, qd, x, info) -> None:
         for f in self.live:
             if f.state == "pending" or f.t_end is not None:
                 continue
             f.rows_after += 1
-            d = float(np.linalg.norm(x - f.x_on))
+            d = float(self.displacement(x, f.x_on))
             f.peak = max(f.peak, d)
             f.max_err = max(f.max_err, info.task_error)
             f.max_pos = max(f.max_pos, info.position_error)
@@ -515,7 +537,7 @@ def in_loop(cfg) -> bool:
 def plant_run(setup, horizon: float, steps: int, events=None) -> FailureRun:
     """The :class:`FailureRun` of a built config (its plant, its failures checked against the robot)."""
     cfg = setup.config
-    events = check_failures(cfg, setup.robot, events)
+    events = check_failures(cfg, setup.robot, events, horizon=horizon)
     plant = make_plant(cfg, setup.robot)
     return FailureRun(setup, plant, events, horizon=horizon, steps=steps, settle_timeout=cfg.settle_timeout)
 
@@ -577,7 +599,7 @@ def write_failure_plots(run: FailureRun, out_dir) -> dict:
         ax1.set_ylabel("angle change (rad)")
         ax1.legend(loc="best", fontsize=8)
         ax1.set_title(f"{f.event.joint} fails ({f.event.mode}, {f.event.response}) at t = {f.t_on:.3g} s")
-        ax2.plot(ta, np.linalg.norm(x[after] - f.x_on, axis=1))
+        ax2.plot(ta, run.displacement(x[after], f.x_on))
         ax2.set_xlabel("time after the failure (s)")
         ax2.set_ylabel("end-effector displacement (m)")
         fig.tight_layout()
