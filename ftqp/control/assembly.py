@@ -445,6 +445,16 @@ class CompiledStep:
         info.position_error, info.rotation_error = pe, re
         info.task_error = math.hypot(pe, re)
 
+    def fix_bounds(self, dofs: np.ndarray, rates: np.ndarray) -> None:
+        """lb = ub = `rates` at `dofs` in the QP just built and in daqp's bound buffers (failed
+        joints: :meth:`~ftqp.control.wholebody.WholeBodyController.fail_joint`)."""
+        qp = self.qp
+        for k in range(len(dofs)):
+            d, r = int(dofs[k]), float(rates[k])
+            qp.lb[d] = qp.ub[d] = r
+            if self.daqp:
+                self.backend.bu[d] = self.backend.bl[d] = r
+
     def finish(self, x: np.ndarray, out: np.ndarray) -> bool:
         """Residual check, clip and qvel = T x (:func:`ftqp.control.assembly_kernels.finish`)."""
         return bool(ak.finish(self.ctx, x, out))

@@ -26,7 +26,8 @@ polygon, or a contact that cannot be held under the caps) the step is **stuck**:
 exception (Drake's ``kStuck``).
 
 ``step(q, t, qd=None)`` returns qvel (nv) in MuJoCo's convention; ``qd`` (the measured velocity
-of a plant) is accepted for the plant interface and not used by this kinematic step.
+of a plant) gives the rates of free-swinging failed joints (:meth:`WholeBodyController.fail_joint`:
+a failed joint's dof is fixed, lb = ub = its rate) and is not used otherwise.
 
 **The hot path.** After ``reset`` the step is built by one compiled call
 (:mod:`ftqp.control.assembly`: kinematics, every known task, the fault terms, bounds, inequality
@@ -188,6 +189,11 @@ class WholeBodyController:
         self._plan = None
         self._sp: WholeBodyQP | None = None  # the scaled step's stage-1 QP, allocated once per shape
         self._b_full = np.zeros(self.m)
+        #: joints that have failed (:meth:`fail_joint`): name -> mode
+        self.failed_joints: dict[str, str] = {}
+        self._fdof = np.zeros(0, dtype=np.int64)  # their dofs (u = qvel there: hinge/slide)
+        self._fpassive = np.zeros(0, dtype=bool)  # free-swinging (rate measured) or locked (0)
+        self._frate = np.zeros(0)  # their rates this step
 
     # -- copies and pickles: the compiled step holds raw addresses into this controller's buffers
     # and MjData, the fault measures share that MjData: both are rebuilt on the copy's own --------
@@ -242,20 +248,22 @@ class WholeBodyController:
 
     # -- the QP -----------------------------------------------------------------------------------
 
-    def build(self, q, t: float) -> WholeBodyQP:
+    def build(self, q, t: float, qd=None) -> WholeBodyQP:
         """The step QP at (q, t), in u coordinates (also for tests to inspect): the compiled
-        assembly (:mod:`ftqp.control.assembly`) when available, else :meth:`build_reference`."""
+        assembly (:mod:`ftqp.control.assembly`) when available, else :meth:`build_reference`;
+        `qd` (measured qvel) is needed once a joint swings free (:meth:`fail_joint`)."""
         plan = self._plan
         if plan is None or self.q0 is None:
-            return self.build_reference(q, t)
+            return self.build_reference(q, t, qd)
         q = np.ascontiguousarray(q, dtype=float)
         if q.shape != (self.wb.nq,):
             self._check(q)
         plan.build(q, t)  # non-finite q: InputError from the kernel's check
         self.info.f = plan.f
+        self._restrict(qd)
         return self.qp
 
-    def build_reference(self, q, t: float) -> WholeBodyQP:
+    def build_reference(self, q, t: float, qd=None) -> WholeBodyQP:
         """The step QP built in plain Python from the task and limit objects, one by one: the
         reference the compiled kernel is tested against (to 1e-10), and the build for task or
         limit types the kernel does not know."""
@@ -263,7 +271,7 @@ class WholeBodyController:
         if self.q0 is None:
             self.reset(q)
             if self._plan is not None:
-                return self.build(q, t)
+                return self.build(q, t, qd)
         wb, qp, prm = self.wb, self.qp, self.params
         wb.kinematics(q)
         r = 0
@@ -300,7 +308,70 @@ class WholeBodyController:
             lim.apply(qp.G[r : r + lim.rows], qp.h[r : r + lim.rows])
             r += lim.rows
         self.info.f = f
+        self._restrict(qd)
         return qp
+
+    # -- failures (issue 8 in tasks: runs) --------------------------------------------------------
+
+    def fail_joint(self, name: str, mode: str = "free_swinging") -> None:
+        """Hinge/slide joint `name` has failed: from the next step on it leaves the decision
+        variable, as in the arm controllers (:meth:`ftqp.control.controllers.Controller.fail_joint`).
+
+        The exact form used here: its dof's bounds are fixed, lb_i = ub_i = r_i, with r_i = 0 for
+        ``locked`` and r_i = the measured rate given to :meth:`step` (``qd=``) for
+        ``free_swinging`` (a passive disturbance). With u_i fixed the QP over the remaining dofs
+        is the one with column i removed: the hard rows J u = v become J_rest u_rest = v − J_i r_i,
+        the inequality rows likewise, and the soft tasks' cross terms H_ij r_i enter the cost of
+        the others. Both builds (compiled and :meth:`build_reference`) apply it after assembling
+        (:meth:`_restrict`). The fault measure keeps running over the remaining joints (the row
+        and column of the failed joint in W of every term that measures it zeroed), so the robot
+        keeps preparing for a second failure.
+        """
+        import dataclasses
+
+        i = self.wb.joint_index(name)  # an InputError listing the hinge/slide joints
+        if mode not in ("free_swinging", "locked"):
+            raise InputError(f"unknown failure mode '{mode}'; allowed: free_swinging, locked")
+        if name in self.failed_joints:
+            raise InputError(f"joint '{name}' has already failed ({self.failed_joints[name]})")
+        self.failed_joints[name] = mode
+        self._fdof = np.append(self._fdof, np.int64(self.wb.joint_dof[i]))
+        self._fpassive = np.append(self._fpassive, mode == "free_swinging")
+        self._frate = np.zeros(len(self._fdof))
+        new = {}
+        for term in self._report:
+            names = self._gm[term.joints][0].names
+            if name in names:
+                k = names.index(name)
+                W = np.array(term.W, dtype=float)
+                W[k, :] = 0.0
+                W[:, k] = 0.0
+                new[id(term)] = dataclasses.replace(term, W=W)
+        self._report = [new.get(id(t), t) for t in self._report]
+        self.measures = [new.get(id(t), t) for t in self.measures]
+        if self._plan is not None:
+            from ftqp.control.assembly import compile_step
+
+            self._plan = compile_step(self)
+
+    def _restrict(self, qd) -> None:
+        """Fix the failed joints' dofs in the step QP just built (see :meth:`fail_joint`)."""
+        n = len(self._fdof)
+        if not n:
+            return
+        if self._fpassive.any():
+            if qd is None:
+                raise InputError("a free-swinging joint has failed: step(q, t, qd=...) needs the measured rates")
+            rates = np.asarray(qd, dtype=float)
+            if rates.shape != (self.wb.nv,) or not np.all(np.isfinite(rates)):
+                raise InputError(f"qd must be {self.wb.nv} finite numbers (MuJoCo's qvel), got shape {rates.shape}")
+            for k in range(n):
+                self._frate[k] = rates[self._fdof[k]] if self._fpassive[k] else 0.0
+        qp = self.qp
+        qp.lb[self._fdof] = self._frate
+        qp.ub[self._fdof] = self._frate
+        if self._plan is not None:
+            self._plan.fix_bounds(self._fdof, self._frate)
 
     def _fault(self, q) -> float:
         """f = Σ scale kᵀWk over the terms (reported for every controller), ∇f (u coordinates) for
@@ -341,8 +412,9 @@ class WholeBodyController:
         return eq <= self._tol * scale and ineq <= self._tol * scale and viol <= self._tol * scale
 
     def step(self, q, t: float, qd=None) -> np.ndarray:
-        """qvel (nv) for the step at (q, t); see the module text. ``qd`` is not used."""
-        qp = self.build(q, t)
+        """qvel (nv) for the step at (q, t); see the module text. ``qd`` (measured qvel) is used
+        only for the rates of free-swinging failed joints (:meth:`fail_joint`)."""
+        qp = self.build(q, t, qd)
         plan = self._plan
         info = self.info
         info.s, info.infeasible, info.stuck = 1.0, False, False

@@ -374,18 +374,9 @@ def parse_config(raw: Any, file: Path | str | None = None, base: Path | None = N
 def check_plant(cfg: RunConfig) -> None:
     """Cross-field checks of ``plant`` and ``failures`` (the joint names are checked against the
     robot by :func:`ftqp.experiment.failures.check_failures`)."""
-    file = cfg.source
-    if cfg.tasks is not None and (cfg.plant.type != "kinematic" or cfg.failures):
-        fld, what = (
-            ("plant.type", f"plant: {cfg.plant.type}") if cfg.plant.type != "kinematic" else ("failures", "failures")
-        )
-        raise ConfigError(
-            f"a tasks: (whole-body) run cannot use {what} yet: its runs are kinematic, q ← "
-            "integrate(q, q̇, dt); allowed: plant: kinematic with no failures, or a task: (arm) config for physics "
-            "and failures",
-            file=file,
-            field=fld,
-        )
+    file = (
+        cfg.source
+    )  # tasks: configs: fixed-base robots only, checked on the robot (ftqp.experiment.wholebody_physics)
     if cfg.plant.type == "mujoco":
         k = round(cfg.dt / cfg.plant.timestep)
         if k < 1 or abs(k * cfg.plant.timestep - cfg.dt) > 1e-9:

@@ -5,7 +5,10 @@ Loop::
 
     q(0) = initial;   for t_k = k·dt:   v_k = controller.step(q_k, t_k);   q_{k+1} = advance(q_k, v_k, dt)
 
-:func:`advance` is ``mj_integratePos`` (the one place a run moves q; a plant replaces it). Row k
+:func:`advance` is ``mj_integratePos`` (the one place a kinematic run moves q). With a mujoco
+plant or ``failures:`` the loop is the plant loop of :mod:`ftqp.experiment.failures`
+(:mod:`ftqp.experiment.wholebody_physics`: fixed-base robots), the rows the same with the
+measured q and qvel; the summary then adds ``plant``, ``failures`` and ``settle_timeout``. Row k
 of ``trajectory.csv``: ``t``, ``q_<qpos_name>`` (nq), ``qd_<dof_name>`` (nv, MuJoCo's qvel), ``f``,
 ``s``, ``stuck``, ``step_us``, then per task ``<name>_position_error`` and ``<name>_rotation_error``
 (frame-like tasks, m and rad) or ``<name>_joint_error``, and ``com_margin`` (m, inside the shrunk
@@ -120,7 +123,9 @@ def write_csv(path: Path, setup, rec: WBRecords) -> None:
         np.savetxt(fh, data, delimiter=",", fmt="%.12g", header=",".join(columns(setup)), comments="")
 
 
-def summarize(setup, rec: WBRecords, completed: bool, reason: str | None, config_path, final) -> dict:
+def summarize(
+    setup, rec: WBRecords, completed: bool, reason: str | None, config_path, final, extra: dict | None = None
+) -> dict:
     from ftqp.provenance import host, run_versions
 
     cfg, ctrl, wb = setup.config, setup.controller, setup.wb
@@ -239,6 +244,8 @@ def summarize(setup, rec: WBRecords, completed: bool, reason: str | None, config
         "machine": host(),
         "files": {"trajectory": str(Path(final) / "trajectory.csv"), "summary": str(Path(final) / "summary.json")},
     }
+    if extra:  # a plant run: plant, failures, settle_timeout (ftqp.experiment.failures.summary_part)
+        summary.update(extra)
     summary["verdict"], summary["verdict_reasons"] = verdict(summary)
     return summary
 
@@ -285,7 +292,7 @@ def run_wholebody(
     the pictures of :mod:`ftqp.viz.wholebody_plots` (also for a run that failed or was interrupted)."""
     import json
 
-    from ftqp.experiment import strictjson
+    from ftqp.experiment import failures, strictjson
     from ftqp.experiment.config import build, step_count
     from ftqp.experiment.outdir import run_folder
     from ftqp.experiment.runner import _json_default
@@ -297,7 +304,19 @@ def run_wholebody(
             raise ConfigError("no task follows a path: give the run a horizon (s)", file=cfg.source, field="horizon")
         setup.horizon = float(T)
         steps = step_count(cfg, float(T))
-        rec = loop(setup, steps, progress)
+        prun = None
+        if failures.in_loop(cfg):  # a mujoco plant or failures: the plant loop (ftqp.experiment.wholebody_physics)
+            from ftqp.experiment.wholebody_physics import plant_run
+
+            prun = plant_run(setup, float(T), steps)
+            try:
+                failures.loop(prun, progress)
+                rec = prun.wb_records()
+            except BaseException as err:
+                rec = prun.wb_records()
+                rec.failure = err
+        else:
+            rec = loop(setup, steps, progress)
         exc = getattr(rec, "failure", None)
         reason = None
         if exc is not None:
@@ -307,12 +326,15 @@ def run_wholebody(
                 else f"{type(exc).__name__}: {exc}"
             )
         write_csv(stage / "trajectory.csv", setup, rec)
-        summary = summarize(setup, rec, exc is None, reason, config_path, out_dir)
+        extra = None if prun is None else failures.summary_part(prun)
+        summary = summarize(setup, rec, exc is None, reason, config_path, out_dir, extra)
         if (cfg.plots.enabled if plots is None else plots) and rec.rows > 1:
             try:
                 from ftqp.viz.wholebody_plots import write_wholebody_plots
 
                 drawn = write_wholebody_plots(setup, rec, stage)
+                if prun is not None:
+                    drawn.update(failures.write_failure_plots(prun, stage))
                 summary["files"].update({k: str(Path(out_dir) / Path(v).name) for k, v in drawn.items()})
             except Exception as err:  # a picture must not lose the run's data
                 log.warning("plots not written: %s", err)

@@ -50,16 +50,17 @@ def test_no_com_support_no_com_plot_and_plots_can_be_turned_off(tmp_path, capsys
 @pytest.mark.parametrize(
     ("change", "field", "says"),
     [
-        ({"plant": {"type": "mujoco"}}, "plant.type", "cannot use plant: mujoco"),
+        ({"plant": {"type": "mujoco"}}, "plant.type", "physics for floating-base tasks: runs is not available yet"),
         (
             {"failures": [{"joint": "right_elbow_joint", "at": 0.5, "mode": "locked"}]},
             "failures",
-            "cannot use failures",
+            "no balance (contact-force) model",
         ),
     ],
 )
 def test_physics_options_are_refused_for_tasks_runs(tmp_path, change, field, says):
-    """A tasks: run is kinematic: asking it for physics or failures is an error, not a silent kinematic run."""
+    """A floating-base tasks: run is kinematic: asking it for physics or failures is an error naming the
+    field, not a silent kinematic run (fixed-base tasks: runs have both: tests/experiment/test_wholebody_physics.py)."""
     raw = yaml.safe_load((CONFIGS / "humanoid_reach.yaml").read_text())
     raw["robot"]["path"] = str(CONFIGS / "robots" / "humanoid.xml")
     raw.update(change)
@@ -71,7 +72,9 @@ def test_physics_options_are_refused_for_tasks_runs(tmp_path, change, field, say
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("option", [["--plant", "mujoco"], ["--fail", "right_elbow_joint@0.5"]])
+@pytest.mark.parametrize(
+    "option", [["--plant", "mujoco"], ["--plant", "mujoco", "--fail", "right_elbow_joint@0.5", "--response", "hold"]]
+)
 def test_cli_physics_overrides_on_a_tasks_run_exit_2(tmp_path, option):
     p = subprocess.run(
         [sys.executable, "-m", "ftqp.cli", "run", "humanoid_reach", "--out", str(tmp_path / "o"), *option],
@@ -82,7 +85,7 @@ def test_cli_physics_overrides_on_a_tasks_run_exit_2(tmp_path, option):
         timeout=120,
     )
     assert p.returncode == 2, p.stderr
-    assert "cannot use" in p.stderr and "Traceback" not in p.stderr
+    assert "physics for floating-base tasks: runs is not available yet" in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "o").exists()
 
 
