@@ -105,6 +105,15 @@ def failure_sweep(
     plant. `progress` is called after each branch with its row.
     """
     base = _config(config)
+    if base.tasks is not None:
+        from ftqp.errors import ConfigError
+
+        raise ConfigError(
+            "failure-sweep runs task: (arm) configs; this is a tasks: (whole-body) config: fail its joints one "
+            "run at a time with ftqp run CONFIG --plant mujoco --fail JOINT@TIME (fixed-base robots)",
+            file=base.source,
+            field="tasks",
+        )
     if base.plant.type != "mujoco":
         base.plant.type = "mujoco"
     base.failures = []

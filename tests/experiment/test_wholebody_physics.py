@@ -242,3 +242,12 @@ def test_bad_failures_name_file_and_field(tmp_path, failure, field, says):
         run(p, tmp_path / "o", progress=False, plots=False)
     msg = str(ei.value)
     assert str(p) in msg and field in msg and says in msg, msg
+
+
+def test_failure_sweep_refuses_a_tasks_config():
+    """failure-sweep branches arm (task:) runs only: a tasks: config is a ConfigError naming the field
+    and the way that works (was an internal AttributeError)."""
+    from ftqp.experiment.sweep import failure_sweep
+
+    with pytest.raises(ConfigError, match=r"field 'tasks'.*--fail JOINT@TIME"):
+        failure_sweep(CONFIGS / "dual_arm_carry.yaml", "left_elbow_joint", 2)
