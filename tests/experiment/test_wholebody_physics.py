@@ -251,3 +251,17 @@ def test_failure_sweep_refuses_a_tasks_config():
 
     with pytest.raises(ConfigError, match=r"field 'tasks'.*--fail JOINT@TIME"):
         failure_sweep(CONFIGS / "dual_arm_carry.yaml", "left_elbow_joint", 2)
+
+
+def test_kinematic_plant_locked_failure(tmp_path):
+    """A locked failure needs no physics: on the kinematic plant the joint stops at its failure and the
+    two hands carry on with the other 13 joints within the tolerance (verdict ok, task completed)."""
+    failure = {"joint": "left_elbow_joint", "at": 0.3, "mode": "locked", "response": "brake_then_continue"}
+    p = _write(tmp_path, failures=[failure])
+    s = run(p, tmp_path / "o", horizon=0.6, progress=False, plots=False)
+    assert s["plant"] == {"type": "kinematic"} and s["verdict"] == "ok", s["verdict_reasons"]
+    (f,) = s["failures"]
+    assert f["task_completed"] is True and f["max_task_error_after"] < s["tolerance"]
+    data = np.genfromtxt(tmp_path / "o" / "trajectory.csv", delimiter=",", names=True)
+    after = data["t"] >= 0.3 - 1e-9
+    assert np.ptp(data["q_left_elbow_joint"][after]) == 0.0 and np.ptp(data["q_left_elbow_joint"]) > 0
