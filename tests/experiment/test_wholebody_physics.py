@@ -265,3 +265,22 @@ def test_kinematic_plant_locked_failure(tmp_path):
     data = np.genfromtxt(tmp_path / "o" / "trajectory.csv", delimiter=",", names=True)
     after = data["t"] >= 0.3 - 1e-9
     assert np.ptp(data["q_left_elbow_joint"][after]) == 0.0 and np.ptp(data["q_left_elbow_joint"]) > 0
+
+
+def test_failed_controller_copies_step_the_same():
+    """A controller told of a failure keeps it through deepcopy and pickle (what a failure branch
+    forks): the copies' compiled steps equal the original's bit for bit, failed dof included."""
+    import copy
+    import pickle
+
+    s = build(load_config(CONFIGS / "dual_arm_carry.yaml"))
+    c = s.controller
+    q = _moved(s, 10)
+    c.fail_joint("left_elbow_joint", "free_swinging")
+    qd = np.full(s.wb.nv, 0.05)
+    copies = [copy.deepcopy(c), pickle.loads(pickle.dumps(c))]
+    u = c.step(q, 0.1, qd)
+    for other in copies:
+        assert other.failed_joints == {"left_elbow_joint": "free_swinging"} and other._plan is not None
+        np.testing.assert_array_equal(other.step(q, 0.1, qd), u)
+        assert other.info.f == c.info.f
