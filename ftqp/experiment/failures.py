@@ -8,7 +8,9 @@ The loop (a control period dt, the plant stepping at its own timestep inside it)
         plant.advance(q_ref, q̇_k, dt);  q_ref ← q_ref + dt·q̇_k
 
 With the kinematic plant and no failures this is today's loop (:func:`ftqp.experiment.runner.run`
-keeps its own loop for that case, bit for bit). Row k of the record holds t_k, the measured q_k,
+keeps its own loop for that case, bit for bit). ``tasks:`` (whole-body) runs on fixed-base robots
+use this loop too (:mod:`ftqp.experiment.wholebody_physics`: :class:`FailureRun` with its end
+effector, hold and record steps for a whole-body controller). Row k of the record holds t_k, the measured q_k,
 and q̇_k: the commanded rate with the kinematic plant (what it executes exactly), the measured rate
 at t_k with the mujoco plant.
 
