@@ -38,7 +38,9 @@ was at the onset, sampled at the control steps), ``settled_ee_displacement`` (at
 failure's window), ``settle_time`` (s from the onset to the start of the quiet window, or None),
 ``first_acceleration`` (``qacc_i`` of the first physics step after the onset: with ``hold``,
 zero damping and an arm at rest this is a_i (22)), ``predicted_acceleration`` (a_i of
-:func:`ftqp.jointwise` at the onset configuration), ``settled_angle`` (q_i at the end minus q_i
+:func:`ftqp.jointwise` at the onset configuration, with the inertia the plant simulates: the
+failed joint keeps its motor rotor, so M_ii + ``dof_armature``; the paper's a_i when the model
+has no armature), ``settled_angle`` (q_i at the end minus q_i
 at the onset, wrapped to (−π, π], the convention of θ̂ (38–39)), ``predicted_swing`` (θ̂_i),
 ``task_completed`` (the arm stayed within ``tolerance`` of its path to the end: never for a
 ``hold`` of a moving arm) and ``max_task_error_after`` (the largest task error from the onset on).
@@ -265,8 +267,13 @@ class FailureRun:
         f.state = "failed"
         f.q_on = self.plant.q
         f.x_on = self._ee(f.q_on)
-        jw = jointwise(self.setup.robot, f.q_on)
-        f.a_pred = float(jw.a[f.index])
+        robot = self.setup.robot
+        jw = jointwise(robot, f.q_on)
+        # a_i (22) with the inertia the plant gives the failed joint: its motor rotor stays attached
+        # (dof_armature is kept), so M_ii + armature_i when the robot was loaded without it
+        rotor = 0.0 if getattr(robot, "armature", False) else float(robot.model.dof_armature[robot.joint_dof[f.index]])
+        mii = float(jw.mii[f.index])
+        f.a_pred = float(jw.a[f.index]) * (mii / (mii + rotor) if rotor > 0 and mii > 0 else 1.0)
         f.swing_pred = float(jw.swing[f.index])
 
     def _detect(self, f: _Live) -> None:

@@ -6,10 +6,11 @@ A pure function of a run's summary (:func:`ftqp.experiment.runner.run` writes it
   axes in rad, each against ``tolerance``); the run stopped early (interrupted, or an error
   mid-run: ``completed: false``); the start check failed (the start configuration is singular
   for the task: smallest singular value of the task Jacobian below ``singular_threshold``); or a
-  joint left its limits.
+  joint left its limits (by more than 1e-9; on a ``mujoco`` plant, by more than ``tolerance``).
 * **degraded** — tracking held, but some steps were scaled (the commanded task velocity was not
   feasible under the rate caps and joint limits), no rate cap was known for some or all joints,
-  or a joint rate exceeded the model's velocity limit.
+  or a joint rate exceeded the model's velocity limit, or (a ``mujoco`` plant) the servo passed a
+  joint limit by no more than ``tolerance``: the commands stayed inside, the servo lagged them.
 * **ok** — none of these.
 
 The reasons are one-line strings, failures first.
@@ -35,7 +36,7 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
 
     ``completed``, ``reason``, ``steps``; ``tolerance``, ``max_position_error``,
     ``max_rotation_error`` (None: no such axes tracked), ``tolerance_exceeded_at`` ({t, axes});
-    ``start_check`` ({sigma_min, singular_threshold}); ``max_limit_violation``;
+    ``start_check`` ({sigma_min, singular_threshold}); ``max_limit_violation``, ``plant`` ({type});
     ``infeasible_steps``, ``min_task_velocity_scale``, ``solver_failures``;
     ``rate_cap_source`` ("config" | "model" | "none" | "unknown"), ``uncapped_joints``;
     ``velocity_limit_exceeded`` ({joint, rate, limit, t} or None); ``stuck_steps``,
@@ -85,8 +86,17 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
         )
 
     viol = s.get("max_limit_violation")
+    physics = isinstance(s.get("plant"), Mapping) and s["plant"].get("type") == "mujoco"
     if viol is not None and viol > LIMIT_SLACK:
-        failed.append(f"a joint left its limits (by up to {_g(viol)} rad or m)")
+        if physics and tol is not None and viol <= tol:
+            # the controller's commands stay inside the limits; a servo that lags them passes a
+            # limit it is driven against by a little: judged against the tolerance, not 1e-9
+            degraded.append(
+                f"the servo passed a joint limit by up to {_g(viol)} rad or m (physics plant; within the "
+                f"tolerance {_g(tol)})"
+            )
+        else:
+            failed.append(f"a joint left its limits (by up to {_g(viol)} rad or m)")
 
     n_scaled = s.get("infeasible_steps") or 0
     if n_scaled > 0:

@@ -96,6 +96,8 @@ def test_verdict_ok_when_nothing_is_wrong():
         ({"max_rotation_error": 0.02}, ["rotation error 0.02 rad", "tolerance 0.01 rad"]),
         ({"start_check": {"sigma_min": 5.98e-4, "singular_threshold": 1e-3}}, ["singular", "0.000598", "0.001"]),
         ({"max_limit_violation": 0.2}, ["left its limits", "0.2"]),
+        ({"max_limit_violation": 1e-3}, ["left its limits", "0.001"]),  # kinematic: 1e-9 slack
+        ({"max_limit_violation": 0.02, "plant": {"type": "mujoco"}}, ["left its limits", "0.02"]),  # > tolerance
     ],
 )
 def test_verdict_failed(change, words):
@@ -115,6 +117,10 @@ def test_verdict_failed(change, words):
         (
             {"velocity_limit_exceeded": {"joint": "joint2", "rate": 3.1, "limit": 2.175, "t": 0.5}},
             ["joint2 at 3.1 > 2.17", "t = 0.5 s"],
+        ),
+        (  # a servo lagging a limit it is driven against, within the tolerance
+            {"max_limit_violation": 1.15e-3, "plant": {"type": "mujoco"}},
+            ["servo passed a joint limit by up to 0.00115", "tolerance 0.01"],
         ),
     ],
 )

@@ -143,8 +143,8 @@ def test_hold_from_rest_first_acceleration_is_a(joint):
     first acceleration in the physics equals the measure a_i (22) at that configuration to 1e-6
     relative. The dual arm's joints carry motor armature (G1 values) and the plant keeps the
     failed joint's rotor attached, so the physics is a_i with M_ii + armature
-    (``Robot(armature=True)``); ``predicted_acceleration`` is, as in arm runs, a_i of the robot as
-    loaded (the paper's M_ii, no rotor): 1.9 % larger here on the shoulder pitch."""
+    (``Robot(armature=True)``), and so is ``predicted_acceleration`` (the robot as loaded, without
+    the rotor, would predict 1.9 % more on the shoulder pitch and twice as much on a wrist)."""
     cfg, setup = _setup()
     ev = FailureEvent(joint, 0.0, "free_swinging", 0.0, 0.0, "hold")
     fr = WholeBodyFailureRun(
@@ -152,9 +152,10 @@ def test_hold_from_rest_first_acceleration_is_a(joint):
     ).finish()
     m = fr.metrics()[0]
     i = setup.robot.joint_names.index(joint)
-    assert m["predicted_acceleration"] == pytest.approx(jointwise(setup.robot, setup.q0).a[i], rel=1e-12)
     with_rotor = Robot(model=setup.robot.model, name="dual arm with rotors", armature=True)
     a = jointwise(with_rotor, setup.q0).a[i]
+    assert m["predicted_acceleration"] == pytest.approx(a, rel=1e-12)
+    assert abs(jointwise(setup.robot, setup.q0).a[i] - a) > 1e-3 * abs(a)  # the rotor matters here
     assert abs(m["first_acceleration"] - a) <= 1e-6 * max(1.0, abs(a)), (m["first_acceleration"], a)
     assert m["settle_time"] is None and m["task_completed"] is False
 
