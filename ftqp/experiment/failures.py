@@ -8,7 +8,9 @@ The loop (a control period dt, the plant stepping at its own timestep inside it)
         plant.advance(q_ref, q̇_k, dt);  q_ref ← q_ref + dt·q̇_k
 
 With the kinematic plant and no failures this is today's loop (:func:`ftqp.experiment.runner.run`
-keeps its own loop for that case, bit for bit). Row k of the record holds t_k, the measured q_k,
+keeps its own loop for that case, bit for bit). ``tasks:`` (whole-body) runs on fixed-base robots
+use this loop too (:mod:`ftqp.experiment.wholebody_physics`: :class:`FailureRun` with its end
+effector, hold and record steps for a whole-body controller). Row k of the record holds t_k, the measured q_k,
 and q̇_k: the commanded rate with the kinematic plant (what it executes exactly), the measured rate
 at t_k with the mujoco plant.
 
@@ -36,7 +38,9 @@ was at the onset, sampled at the control steps), ``settled_ee_displacement`` (at
 failure's window), ``settle_time`` (s from the onset to the start of the quiet window, or None),
 ``first_acceleration`` (``qacc_i`` of the first physics step after the onset: with ``hold``,
 zero damping and an arm at rest this is a_i (22)), ``predicted_acceleration`` (a_i of
-:func:`ftqp.jointwise` at the onset configuration), ``settled_angle`` (q_i at the end minus q_i
+:func:`ftqp.jointwise` at the onset configuration, with the inertia the plant simulates: the
+failed joint keeps its motor rotor, so M_ii + ``dof_armature``; the paper's a_i when the model
+has no armature), ``settled_angle`` (q_i at the end minus q_i
 at the onset, wrapped to (−π, π], the convention of θ̂ (38–39)), ``predicted_swing`` (θ̂_i),
 ``task_completed`` (the arm stayed within ``tolerance`` of its path to the end: never for a
 ``hold`` of a moving arm) and ``max_task_error_after`` (the largest task error from the onset on).
@@ -104,10 +108,11 @@ def events_from_config(cfg) -> list[FailureEvent]:
     ]
 
 
-def check_failures(cfg, robot, events=None, *, once: bool = True) -> list[FailureEvent]:
+def check_failures(cfg, robot, events=None, *, once: bool = True, horizon: float | None = None) -> list[FailureEvent]:
     """The failures of `cfg` (or `events`) checked against `robot`: a ConfigError naming the
     field and what is allowed (an unknown joint lists the joints). `once`: a joint may fail only
-    once in the run (a sweep's failures are alternatives, each in its own branch)."""
+    once in the run (a sweep's failures are alternatives, each in its own branch). `horizon`
+    (s, when given): a failure must happen within it (``at`` ≤ horizon)."""
     events = events_from_config(cfg) if events is None else list(events)
     seen = set()
     for i, e in enumerate(events):
@@ -139,6 +144,12 @@ def check_failures(cfg, robot, events=None, *, once: bool = True) -> list[Failur
         for name, v in (("at", e.at), ("damping", e.damping), ("detect_delay", e.detect_delay)):
             if not (math.isfinite(v) and v >= 0.0):
                 raise ConfigError(f"got {v!r}; allowed: a finite number >= 0", file=cfg.source, field=f"{fld}.{name}")
+        if horizon is not None and e.at > horizon + 1e-9:
+            raise ConfigError(
+                f"a failure at {e.at:g} s is past the run's horizon of {horizon:g} s; allowed: 0 <= at <= {horizon:g}",
+                file=cfg.source,
+                field=f"{fld}.at",
+            )
     return events
 
 
@@ -195,7 +206,7 @@ class _Rows:
     step_us: list = field(default_factory=list)
 
     def copy(self) -> _Rows:
-        return _Rows(**{k: list(v) for k, v in self.__dict__.items()})
+        return type(self)(**{k: list(v) for k, v in self.__dict__.items()})
 
     def records(self, n: int):
         from ftqp.experiment.records import Records
@@ -256,8 +267,13 @@ class FailureRun:
         f.state = "failed"
         f.q_on = self.plant.q
         f.x_on = self._ee(f.q_on)
-        jw = jointwise(self.setup.robot, f.q_on)
-        f.a_pred = float(jw.a[f.index])
+        robot = self.setup.robot
+        jw = jointwise(robot, f.q_on)
+        # a_i (22) with the inertia the plant gives the failed joint: its motor rotor stays attached
+        # (dof_armature is kept), so M_ii + armature_i when the robot was loaded without it
+        rotor = 0.0 if getattr(robot, "armature", False) else float(robot.model.dof_armature[robot.joint_dof[f.index]])
+        mii = float(jw.mii[f.index])
+        f.a_pred = float(jw.a[f.index]) * (mii / (mii + rotor) if rotor > 0 and mii > 0 else 1.0)
         f.swing_pred = float(jw.swing[f.index])
 
     def _detect(self, f: _Live) -> None:
@@ -337,15 +353,27 @@ class FailureRun:
 
                 raise RunFailed(f"the controller returned invalid joint rates at t = {t:.6g} s: {qd.tolist()}")
         else:
-            ctrl._kinematics(q, self.held_at)  # the error against the path's pose at the hold
-            qd = np.zeros_like(q)
+            self._held(q, qd_meas)  # the errors against the task's pose at the hold; no step
+            qd = np.zeros(self.plant.nv)
             ctrl.info.s, ctrl.info.infeasible = 1.0, False
         info = ctrl.info
         x = self._ee(q)
+        self._record(t, q, qd_meas if self.physics else qd, x, info, us)
+        self._measure(t, q, qd_meas, x, info)
+        self._advance(qd)
+        self.k += 1
+
+    def _held(self, q, qd) -> None:
+        """After a hold: the controller's task errors at q against the path's pose at the hold
+        (the arm is meant to stop on its path); the controller does not step."""
+        self.ctrl._kinematics(q, self.held_at)
+
+    def _record(self, t: float, q, qd, x, info, us: float) -> None:
+        """Row k of the record (:class:`_Rows`)."""
         r = self.rows
         r.t.append(t)
         r.q.append(q)
-        r.qd.append(qd_meas if self.physics else qd)
+        r.qd.append(qd)
         r.x.append(x)
         r.task_error.append(info.task_error)
         r.position_error.append(info.position_error)
@@ -354,16 +382,19 @@ class FailureRun:
         r.s.append(info.s)
         r.infeasible.append(info.infeasible)
         r.step_us.append(us)
-        self._measure(t, q, qd_meas, x, info)
-        self._advance(qd)
-        self.k += 1
+
+    @staticmethod
+    def displacement(x, x_on) -> np.ndarray | float:
+        """How far the end effector is from where it was at the onset (m): ‖x − x_on‖, over the
+        last axis (one value per row of a stack of x)."""
+        return np.linalg.norm(np.asarray(x) - x_on, axis=-1)
 
     def _measure(self, t: float, q, qd, x, info) -> None:
         for f in self.live:
             if f.state == "pending" or f.t_end is not None:
                 continue
             f.rows_after += 1
-            d = float(np.linalg.norm(x - f.x_on))
+            d = float(self.displacement(x, f.x_on))
             f.peak = max(f.peak, d)
             f.max_err = max(f.max_err, info.task_error)
             f.max_pos = max(f.max_pos, info.position_error)
@@ -515,7 +546,7 @@ def in_loop(cfg) -> bool:
 def plant_run(setup, horizon: float, steps: int, events=None) -> FailureRun:
     """The :class:`FailureRun` of a built config (its plant, its failures checked against the robot)."""
     cfg = setup.config
-    events = check_failures(cfg, setup.robot, events)
+    events = check_failures(cfg, setup.robot, events, horizon=horizon)
     plant = make_plant(cfg, setup.robot)
     return FailureRun(setup, plant, events, horizon=horizon, steps=steps, settle_timeout=cfg.settle_timeout)
 
@@ -577,7 +608,7 @@ def write_failure_plots(run: FailureRun, out_dir) -> dict:
         ax1.set_ylabel("angle change (rad)")
         ax1.legend(loc="best", fontsize=8)
         ax1.set_title(f"{f.event.joint} fails ({f.event.mode}, {f.event.response}) at t = {f.t_on:.3g} s")
-        ax2.plot(ta, np.linalg.norm(x[after] - f.x_on, axis=1))
+        ax2.plot(ta, run.displacement(x[after], f.x_on))
         ax2.set_xlabel("time after the failure (s)")
         ax2.set_ylabel("end-effector displacement (m)")
         fig.tight_layout()

@@ -5,7 +5,10 @@ Loop::
 
     q(0) = initial;   for t_k = k·dt:   v_k = controller.step(q_k, t_k);   q_{k+1} = advance(q_k, v_k, dt)
 
-:func:`advance` is ``mj_integratePos`` (the one place a run moves q; a plant replaces it). Row k
+:func:`advance` is ``mj_integratePos`` (the one place a kinematic run moves q). With a mujoco
+plant or ``failures:`` the loop is the plant loop of :mod:`ftqp.experiment.failures`
+(:mod:`ftqp.experiment.wholebody_physics`: fixed-base robots), the rows the same with the
+measured q and qvel; the summary then adds ``plant``, ``failures`` and ``settle_timeout``. Row k
 of ``trajectory.csv``: ``t``, ``q_<qpos_name>`` (nq), ``qd_<dof_name>`` (nv, MuJoCo's qvel), ``f``,
 ``s``, ``stuck``, ``step_us``, then per task ``<name>_position_error`` and ``<name>_rotation_error``
 (frame-like tasks, m and rad) or ``<name>_joint_error``, and ``com_margin`` (m, inside the shrunk
@@ -120,7 +123,9 @@ def write_csv(path: Path, setup, rec: WBRecords) -> None:
         np.savetxt(fh, data, delimiter=",", fmt="%.12g", header=",".join(columns(setup)), comments="")
 
 
-def summarize(setup, rec: WBRecords, completed: bool, reason: str | None, config_path, final) -> dict:
+def summarize(
+    setup, rec: WBRecords, completed: bool, reason: str | None, config_path, final, extra: dict | None = None
+) -> dict:
     from ftqp.provenance import host, run_versions
 
     cfg, ctrl, wb = setup.config, setup.controller, setup.wb
@@ -167,6 +172,11 @@ def summarize(setup, rec: WBRecords, completed: bool, reason: str | None, config
                 "limit": float(vl[j]),
                 "t": float(rec.t[k]),
             }
+    tilt = None  # the floating base's tilt: angle of its z axis from world z (rad), over the run
+    if r and wb.free_qpos >= 0:
+        quat = rec.q[:r, wb.free_qpos + 3 : wb.free_qpos + 7]
+        zz = 1.0 - 2.0 * (quat[:, 1] ** 2 + quat[:, 2] ** 2) / np.sum(quat**2, axis=1)
+        tilt = np.arccos(np.clip(zz, -1.0, 1.0))
     qj = rec.q[:r][:, wb.joint_qpos]
     viol = float(max(0.0, np.max(np.maximum(qj - wb.upper, wb.lower - qj)))) if r and qj.size else 0.0
     p = setup.params
@@ -196,6 +206,9 @@ def summarize(setup, rec: WBRecords, completed: bool, reason: str | None, config
         "tasks": tasks,
         "limits": lims,
         "max_contact_drift": drift,
+        "min_com_margin": min((x["min_margin"] for x in lims if x["min_margin"] is not None), default=None),
+        "max_base_tilt": None if tilt is None else float(tilt.max()),  # rad; floating bases only
+        "final_base_tilt": None if tilt is None else float(tilt[-1]),
         "max_hard_position_error": hp,  # the verdict judges each hard task (``tasks``)
         "max_hard_rotation_error": hr,
         "tolerance_exceeded_at": first_over,
@@ -235,6 +248,8 @@ def summarize(setup, rec: WBRecords, completed: bool, reason: str | None, config
         "machine": host(),
         "files": {"trajectory": str(Path(final) / "trajectory.csv"), "summary": str(Path(final) / "summary.json")},
     }
+    if extra:  # a plant run: plant, failures, settle_timeout (ftqp.experiment.failures.summary_part)
+        summary.update(extra)
     summary["verdict"], summary["verdict_reasons"] = verdict(summary)
     return summary
 
@@ -256,6 +271,13 @@ def table_rows(s: dict) -> list[tuple[str, str]]:
             )
         rows.append((f"max error {name} ({t['type']}, {kind})", val))
     rows.append(("max contact drift (m)", g(s["max_contact_drift"])))
+    if s.get("max_base_tilt") is not None:
+        rows.append(
+            (
+                "base tilt max / at end (deg)",
+                f"{math.degrees(s['max_base_tilt']):.2f} / {math.degrees(s['final_base_tilt']):.2f}",
+            )
+        )
     for i, lim in enumerate(s["limits"]):
         rows.append((f"com_support {i}: least margin (m)", g(lim["min_margin"])))
     rows += [
@@ -274,7 +296,7 @@ def run_wholebody(
     the pictures of :mod:`ftqp.viz.wholebody_plots` (also for a run that failed or was interrupted)."""
     import json
 
-    from ftqp.experiment import strictjson
+    from ftqp.experiment import failures, strictjson
     from ftqp.experiment.config import build, step_count
     from ftqp.experiment.outdir import run_folder
     from ftqp.experiment.runner import _json_default
@@ -286,7 +308,19 @@ def run_wholebody(
             raise ConfigError("no task follows a path: give the run a horizon (s)", file=cfg.source, field="horizon")
         setup.horizon = float(T)
         steps = step_count(cfg, float(T))
-        rec = loop(setup, steps, progress)
+        prun = None
+        if failures.in_loop(cfg):  # a mujoco plant or failures: the plant loop (ftqp.experiment.wholebody_physics)
+            from ftqp.experiment.wholebody_physics import plant_run
+
+            prun = plant_run(setup, float(T), steps)
+            try:
+                failures.loop(prun, progress)
+                rec = prun.wb_records()
+            except BaseException as err:
+                rec = prun.wb_records()
+                rec.failure = err
+        else:
+            rec = loop(setup, steps, progress)
         exc = getattr(rec, "failure", None)
         reason = None
         if exc is not None:
@@ -296,12 +330,15 @@ def run_wholebody(
                 else f"{type(exc).__name__}: {exc}"
             )
         write_csv(stage / "trajectory.csv", setup, rec)
-        summary = summarize(setup, rec, exc is None, reason, config_path, out_dir)
+        extra = None if prun is None else failures.summary_part(prun)
+        summary = summarize(setup, rec, exc is None, reason, config_path, out_dir, extra)
         if (cfg.plots.enabled if plots is None else plots) and rec.rows > 1:
             try:
                 from ftqp.viz.wholebody_plots import write_wholebody_plots
 
                 drawn = write_wholebody_plots(setup, rec, stage)
+                if prun is not None:
+                    drawn.update(failures.write_failure_plots(prun, stage))
                 summary["files"].update({k: str(Path(out_dir) / Path(v).name) for k, v in drawn.items()})
             except Exception as err:  # a picture must not lose the run's data
                 log.warning("plots not written: %s", err)

@@ -74,9 +74,18 @@ def test_a_floating_base_that_cannot_be_added_is_refused_not_dropped():
     _refused(raw, "robot.base", "keyframes", "freejoint")
 
 
-def _task(raw, i, **fields):
-    raw["tasks"][i].update(fields)
+def _index(raw, name: str) -> int:
+    return next(i for i, t in enumerate(raw["tasks"]) if t["name"] == name)
+
+
+def _task(raw, name, **fields):
+    raw["tasks"][_index(raw, name)].update(fields)
     return raw
+
+
+def _fields(raw) -> dict:
+    """Indices of the humanoid's tasks by role, for the expected field names (``{hand}`` ...)."""
+    return {"hand": _index(raw, "right_hand"), "posture": _index(raw, "posture"), "new": len(raw["tasks"])}
 
 
 def _add(raw, item):
@@ -91,25 +100,25 @@ H = "humanoid_reach"
     "mutate, field, words",
     [
         # names a task gives: each at its own field (before: `tasks`, and a contact's at measure.joints)
-        (lambda r: _task(r, 2, frame="right_hnd"), "tasks.2.frame", ["right_hnd", "close: right_hand"]),
-        (lambda r: _task(r, 0, frame="left_fot"), "tasks.0.frame", ["left_fot", "close: left_foot"]),
+        (lambda r: _task(r, "right_hand", frame="right_hnd"), "tasks.{hand}.frame", ["right_hnd", "close: right_hand"]),
+        (lambda r: _task(r, "left_foot", frame="left_fot"), "tasks.0.frame", ["left_fot", "close: left_foot"]),
         (
             lambda r: _add(r, {"type": "relative_frame", "name": "rel", "frame": "left_hand", "relative_to": "nope",
                                "weight": 1.0}),
-            "tasks.4.relative_to", ["'nope'", "sites and bodies"],
+            "tasks.{new}.relative_to", ["'nope'", "sites and bodies"],
         ),
-        (lambda r: _add(r, {"type": "com", "name": "c", "body": "nobody", "weight": 1.0}), "tasks.4.body", ["nobody", "torso_link"]),
+        (lambda r: _add(r, {"type": "com", "name": "c", "body": "nobody", "weight": 1.0}), "tasks.{new}.body", ["nobody", "torso_link"]),
         (
             lambda r: _add(r, {"type": "joint", "name": "j", "joints": ["floating_base"], "weight": 1.0}),
-            "tasks.4.joints", ["floating_base", "hinge/slide joints: left_hip_yaw_joint"],
+            "tasks.{new}.joints", ["floating_base", "hinge/slide joints: left_hip_yaw_joint"],
         ),
-        (lambda r: _task(r, 3, target=[0.0, 1.0]), "tasks.3.target", ["nq = 35", "got 2"]),
+        (lambda r: _task(r, "posture", target=[0.0, 1.0]), "tasks.{posture}.target", ["nq = 35", "got 2"]),
         (
-            lambda r: _task(r, 2, path=None, track="pose", target={"pos": [0.3, -0.17, 0.9]}),
-            "tasks.2.target", ["rotation axes", "rot"],
+            lambda r: _task(r, "right_hand", path=None, track="pose", target={"pos": [0.3, -0.17, 0.9]}),
+            "tasks.{hand}.target", ["rotation axes", "rot"],
         ),
         # a posture task with both a target and a keyframe (before: the keyframe silently won)
-        (lambda r: _task(r, 3, keyframe="stand", target=[0.0] * 35), "tasks.3", ["target", "keyframe", "not both"]),
+        (lambda r: _task(r, "posture", keyframe="stand", target=[0.0] * 35), "tasks.{posture}", ["target", "keyframe", "not both"]),
         # com_support: points are [x, y] (before: an internal error, and inf accepted)
         (
             lambda r: r["limits"][0].clear() or r["limits"][0].update(type="com_support", points=[[0, 0, 0], [1, 0, 0], [0, 1, 0]]),
@@ -139,9 +148,11 @@ H = "humanoid_reach"
 )  # fmt: skip
 def test_bad_task_limit_measure_and_controller_fields_are_named(mutate, field, words):
     raw = _raw(H)
+    field = field.format(**_fields(raw))
     mutate(raw)
-    if raw["tasks"][2].get("path", 1) is None:
-        del raw["tasks"][2]["path"]
+    hand = raw["tasks"][_index(raw, "right_hand")]
+    if hand.get("path", 1) is None:
+        del hand["path"]
     _refused(raw, field, *words)
 
 
@@ -164,8 +175,9 @@ def test_base_velocity_limit_on_a_fixed_base_names_the_controller_field():
 def test_a_task_item_without_a_known_type_says_so_and_only_that(item, words):
     """Before: a missing type read ``tasks.4.name: unknown key``, an unknown one added
     "(and 2 more problem(s))" for the item's other keys."""
-    raw = _add(_raw(H), item)
-    e = _refused(raw, "tasks.4.type", *words)
+    raw = _raw(H)
+    field = f"tasks.{len(raw['tasks'])}.type"
+    e = _refused(_add(raw, item), field, *words)
     assert "more problem" not in str(e) and "unknown key" not in str(e)
     raw = _raw(H)
     raw["limits"][0] = {"sites": ["left_foot_c0"], "margin": 0.01}
@@ -177,15 +189,12 @@ def test_a_task_item_without_a_known_type_says_so_and_only_that(item, words):
     "mutate, field",
     [
         (lambda r: r.update(singular_threshold=0.5), "singular_threshold"),
-        (lambda r: r.update(settle_timeout=5.0), "settle_timeout"),
         (lambda r: r["initial"].update(samples=7), "initial.samples"),
         (lambda r: r["initial"].update(margin=0.1), "initial.margin"),
         (lambda r: r.update(plots={"against": "x"}), "plots.against"),
         (lambda r: r.update(plots={"plane": "xz"}), "plots.plane"),
         (lambda r: r.update(plots={"snapshots": 3}), "plots.snapshots"),
         (lambda r: r.update(plots={"torque_joint": "right_elbow_joint"}), "plots.torque_joint"),
-        (lambda r: r.update(plant={"type": "kinematic", "timestep": 0.001}), "plant.timestep"),
-        (lambda r: r.update(plant={"joint_limits": True}), "plant.joint_limits"),
     ],
 )
 def test_fields_a_wholebody_run_does_not_use_are_refused(mutate, field):

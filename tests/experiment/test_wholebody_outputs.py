@@ -50,16 +50,17 @@ def test_no_com_support_no_com_plot_and_plots_can_be_turned_off(tmp_path, capsys
 @pytest.mark.parametrize(
     ("change", "field", "says"),
     [
-        ({"plant": {"type": "mujoco"}}, "plant.type", "cannot use plant: mujoco"),
+        ({"plant": {"type": "mujoco"}}, "plant.type", "physics for floating-base tasks: runs is not available yet"),
         (
             {"failures": [{"joint": "right_elbow_joint", "at": 0.5, "mode": "locked"}]},
             "failures",
-            "cannot use failures",
+            "no balance (contact-force) model",
         ),
     ],
 )
 def test_physics_options_are_refused_for_tasks_runs(tmp_path, change, field, says):
-    """A tasks: run is kinematic: asking it for physics or failures is an error, not a silent kinematic run."""
+    """A floating-base tasks: run is kinematic: asking it for physics or failures is an error naming the
+    field, not a silent kinematic run (fixed-base tasks: runs have both: tests/experiment/test_wholebody_physics.py)."""
     raw = yaml.safe_load((CONFIGS / "humanoid_reach.yaml").read_text())
     raw["robot"]["path"] = str(CONFIGS / "robots" / "humanoid.xml")
     raw.update(change)
@@ -71,7 +72,9 @@ def test_physics_options_are_refused_for_tasks_runs(tmp_path, change, field, say
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("option", [["--plant", "mujoco"], ["--fail", "right_elbow_joint@0.5"]])
+@pytest.mark.parametrize(
+    "option", [["--plant", "mujoco"], ["--plant", "mujoco", "--fail", "right_elbow_joint@0.5", "--response", "hold"]]
+)
 def test_cli_physics_overrides_on_a_tasks_run_exit_2(tmp_path, option):
     p = subprocess.run(
         [sys.executable, "-m", "ftqp.cli", "run", "humanoid_reach", "--out", str(tmp_path / "o"), *option],
@@ -82,5 +85,24 @@ def test_cli_physics_overrides_on_a_tasks_run_exit_2(tmp_path, option):
         timeout=120,
     )
     assert p.returncode == 2, p.stderr
-    assert "cannot use" in p.stderr and "Traceback" not in p.stderr
+    assert "physics for floating-base tasks: runs is not available yet" in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_base_tilt_in_the_summary_is_the_base_z_axis_angle(tmp_path):
+    """max_base_tilt / final_base_tilt: the angle of the floating base's z axis from world z (rad),
+    checked against MuJoCo's quaternion-to-matrix on every row of trajectory.csv."""
+    import mujoco
+    import numpy as np
+
+    s = run(CONFIGS / "humanoid_reach.yaml", tmp_path / "hr", horizon=0.4, progress=False, plots=False)
+    d = np.loadtxt(tmp_path / "hr" / "trajectory.csv", delimiter=",", skiprows=1)
+    tilt = []
+    for quat in d[:, 4:8]:
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, quat / np.linalg.norm(quat))
+        tilt.append(np.arccos(np.clip(R[8], -1.0, 1.0)))
+    assert s["max_base_tilt"] == pytest.approx(max(tilt), abs=1e-12)
+    assert s["final_base_tilt"] == pytest.approx(tilt[-1], abs=1e-12) and s["max_base_tilt"] > 1e-4
+    fixed = run(CONFIGS / "dual_arm_carry.yaml", tmp_path / "da", horizon=0.05, progress=False, plots=False)
+    assert fixed["max_base_tilt"] is None and fixed["min_com_margin"] is None
