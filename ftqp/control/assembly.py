@@ -271,6 +271,8 @@ class CompiledStep:
             rec["offsets"] = self._buf(np.ascontiguousarray(lim.offsets, dtype=float))
             r += lim.rows
         c["nlim"] = len(ctrl.limits)
+        #: (index, limit, (margin, normals, offsets) as read): a margin or polygon replaced after reset is taken up
+        self._lim_seen = [(il, lim, (lim.margin, lim.normals, lim.offsets)) for il, lim in enumerate(ctrl.limits)]
         if r != qp.p:
             raise RuntimeError("internal: com_support rows do not match the QP")
         # -- daqp: the kernel fills the backend's buffers ------------------------------------------
@@ -374,6 +376,21 @@ class CompiledStep:
             keep.append(tgt)
             r["pos_d"] = _addr(tgt)
 
+    def _refresh_limit(self, j: int, il: int, lim) -> None:
+        """A com_support limit's margin or polygon replaced after reset (same number of edges)."""
+        rec = self.lims[il]
+        if len(lim.normals) != rec["rows"] or len(lim.offsets) != rec["rows"]:
+            raise InputError(
+                f"com_support limit {il}: its polygon now has {len(lim.normals)} edges, {rec['rows']} at reset; "
+                "call the controller's reset to rebuild the step"
+            )
+        if not (math.isfinite(lim.margin) and lim.margin >= 0):
+            raise InputError(f"com_support limit {il}: margin must be a number >= 0 (m), got {lim.margin}")
+        rec["margin"] = float(lim.margin)
+        rec["normals"] = self._buf(np.ascontiguousarray(lim.normals, dtype=float))
+        rec["offsets"] = self._buf(np.ascontiguousarray(lim.offsets, dtype=float))
+        self._lim_seen[j] = (il, lim, (lim.margin, lim.normals, lim.offsets))
+
     # -- the step ----------------------------------------------------------------------------------
 
     def build(self, q: np.ndarray, t: float):
@@ -394,6 +411,9 @@ class CompiledStep:
                 buf[15:18] = omega
             else:
                 buf[15:18] = 0.0
+        for j, (il, lim, seen) in enumerate(self._lim_seen):
+            if lim.margin is not seen[0] or lim.normals is not seen[1] or lim.offsets is not seen[2]:
+                self._refresh_limit(j, il, lim)
         if ak.assemble(self.ctx, self.tasks, self.gms, self.terms, self.lims, q) != 0:
             raise InputError(f"q has non-finite entries: {np.asarray(q).tolist()}")
         qp = self.qp

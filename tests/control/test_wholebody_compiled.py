@@ -389,9 +389,10 @@ def test_copies_made_before_reset_or_on_the_reference_path_read_their_own_frames
     assert max(max(e) for e in _errors(ctrl)) > 1e-6  # the errors compared are not all zero
 
 
-def test_weights_and_gains_changed_after_reset_are_taken_up():
-    """A soft task's weight or a task's gain K changed after reset enters the next compiled build,
-    as the reference build reads them (before, the compiled H kept the old weight: |ΔH| = 4.99)."""
+def test_weights_gains_and_support_margins_changed_after_reset_are_taken_up():
+    """A soft task's weight, a task's gain K or a com_support margin changed after reset enters
+    the next compiled build, as the reference build reads them (before, the compiled H kept the
+    old weight: |ΔH| = 4.99, and h the old margin)."""
     wb, ctrl = _every_task_humanoid()
     q0 = wb.keyframe("stand")
     ctrl.reset(q0)
@@ -404,4 +405,15 @@ def test_weights_and_gains_changed_after_reset_are_taken_up():
     assert np.max(np.abs(qp.H - H0)) > 1.0 and np.max(np.abs(qp.b - b0)) > 1e-6
     ctrl.task("posture").weight = -1.0
     with pytest.raises(InputError, match="weight > 0"):
+        ctrl.build(q, 0.1)
+    ctrl.task("posture").weight = 5.0
+    # ... and so are a com_support margin and polygon (same edges, moved) replaced after reset
+    lim = ctrl.limits[0]
+    h0 = ctrl.build(q, 0.1).h.copy()
+    lim.margin = lim.margin + 0.01
+    lim.offsets = lim.offsets + 0.002
+    qp = _compare(ctrl, q, 0.1)
+    assert np.allclose(qp.h - h0, -0.008, rtol=0, atol=1e-12)
+    lim.normals = lim.normals[:-1]
+    with pytest.raises(InputError, match="call the controller's reset"):
         ctrl.build(q, 0.1)
