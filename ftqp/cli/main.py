@@ -462,11 +462,19 @@ def _sigterm_as_interrupt():
         got.append(signum)
         raise _Terminated()
 
+    hook = sys.unraisablehook
+
+    def quiet(unraisable):  # the lost _Terminated: recorded in `got`, not printed as a traceback
+        if not isinstance(unraisable.exc_value, _Terminated):
+            hook(unraisable)
+
     prev = signal.signal(signal.SIGTERM, terminate)
+    sys.unraisablehook = quiet
     try:
         yield got
     finally:
         signal.signal(signal.SIGTERM, prev)
+        sys.unraisablehook = hook
 
 
 def _interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:

@@ -504,3 +504,30 @@ def test_no_progress_lines_with_progress_off(tmp_path, capsys):
     run(FIG5, tmp_path / "b", horizon=0.3, progress=True, plots=False)  # capsys: not a terminal
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 10 and err[-1].startswith("fig5: 100% (31/31 steps, ")
+
+
+def test_sigterm_inside_a_ctypes_callback_is_recorded_not_printed(monkeypatch):
+    """SIGTERM landing inside a ctypes callback (numba loading its cache calls back into Python):
+    the handler's exception cannot propagate there; ftqp records it (the run then ends as
+    terminated, exit 143) and prints no traceback for it, while other unraisable errors still print."""
+    import ctypes
+
+    from ftqp.cli.main import _sigterm_as_interrupt
+
+    @ctypes.CFUNCTYPE(None)
+    def callback():
+        os.kill(os.getpid(), signal.SIGTERM)  # the handler raises here, inside the callback
+
+    @ctypes.CFUNCTYPE(None)
+    def broken():
+        raise ValueError("an unrelated error in a callback")
+
+    seen = []  # what reaches the hook in place before (Python's default prints a traceback)
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: seen.append(type(u.exc_value).__name__))
+    before = signal.getsignal(signal.SIGTERM)
+    with _sigterm_as_interrupt() as got:
+        callback()
+        broken()
+    assert got == [signal.SIGTERM]
+    assert seen == ["ValueError"]  # the lost _Terminated is not passed on; other errors are
+    assert signal.getsignal(signal.SIGTERM) == before and sys.unraisablehook.__name__ == "<lambda>"

@@ -224,13 +224,13 @@ def test_inputs_refused():
     assert every.compute_jacobian(conf).shape == (model.njnt - 1, model.nv)
 
 
-def test_readme_floating_snippet(monkeypatch):
+def test_readme_floating_snippet(monkeypatch, tmp_path):
     """The README's second mink block (after the first, as a reader runs them): the feet and hand
     hold, the true f of the arm falls to a fraction, the pelvis stays within 1° of upright."""
     section = (ROOT / "README.md").read_text().split("## Python", 1)[1].split("\n## ", 1)[0]
     blocks = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "FaultToleranceTask" in b]
-    assert len(blocks) == 2 and "humanoid.xml" in blocks[1]
-    monkeypatch.chdir(ROOT)
+    assert len(blocks) == 2 and 'resolve_robot("humanoid")' in blocks[1]
+    monkeypatch.chdir(tmp_path)  # shipped names: the blocks run from any folder
     ns: dict = {}
     exec(compile(blocks[0], "README.md (mink block 1)", "exec"), ns)
     model = mujoco.MjModel.from_xml_path(str(HUMANOID))

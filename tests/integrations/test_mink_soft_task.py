@@ -514,9 +514,10 @@ import mink
 import mujoco
 from ftqp.control.tasks import ContactTask, PostureTask
 from ftqp.control.wholebody import WholeBodyController, WholeBodyParams
+from ftqp.experiment.shipped import resolve_robot
 from ftqp.integrations.mink import MinkTask
 
-model = mujoco.MjModel.from_xml_path("configs/robots/humanoid.xml")  # free joint at the pelvis
+model = mujoco.MjModel.from_xml_path(str(resolve_robot("humanoid")))  # free joint at the pelvis
 configuration = mink.Configuration(model)
 configuration.update_from_keyframe("stand")
 com = mink.ComTask(cost=[1.0, 1.0, 0.0], gain=0.1)  # mink's CoM task on x, y
@@ -544,11 +545,11 @@ def _readme_block() -> str | None:
     return blocks[0] if blocks else None
 
 
-def test_readme_mink_soft_task_snippet(monkeypatch, capsys):
+def test_readme_mink_soft_task_snippet(monkeypatch, capsys, tmp_path):
     """The README's MinkTask block (or, before it is in the README, :data:`SNIPPET`), run as a
     reader runs it: the CoM reaches its target to 1 mm, the hand stays within 1 cm, the feet hold."""
     code = _readme_block() or SNIPPET
-    monkeypatch.chdir(ROOT)
+    monkeypatch.chdir(tmp_path)  # shipped names: the block runs from any folder
     ns: dict = {}
     exec(compile(code, "README.md (MinkTask block)", "exec"), ns)
     ctrl, com, hand, q = ns["ctrl"], ns["com"], ns["hand"], ns["q"]

@@ -203,14 +203,14 @@ def test_real_arm_settles_with_the_hand_held(name):
     assert fault.criterion(conf) < 0.95 * f0
 
 
-def test_readme_mink_snippet_runs_and_settles(monkeypatch):
+def test_readme_mink_snippet_runs_and_settles(monkeypatch, tmp_path):
     """The README's mink block, run verbatim: no NoSolutionFound, rates within the limits, the hand
     held, f lower, the arm at rest at the end."""
     section = (ROOT / "README.md").read_text().split("## Python", 1)[1].split("\n## ", 1)[0]
     blocks = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "FaultToleranceTask" in b]
     assert len(blocks) == 2, "two mink blocks in the README's Python section: an arm, a floating model"
     code = blocks[0]
-    monkeypatch.chdir(ROOT)
+    monkeypatch.chdir(tmp_path)  # a shipped name: the block runs from any folder
     ns: dict = {}
     steps = []
     real_solve = mink.solve_ik
