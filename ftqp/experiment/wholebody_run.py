@@ -332,6 +332,14 @@ def run_wholebody(
         write_csv(stage / "trajectory.csv", setup, rec)
         extra = None if prun is None else failures.summary_part(prun)
         summary = summarize(setup, rec, exc is None, reason, config_path, out_dir, extra)
+
+        def write() -> dict:
+            clean, nulls = strictjson.clean(summary, {}, default=_json_default)
+            clean["nulls"] = nulls
+            (stage / "summary.json").write_text(json.dumps(clean, indent=2, allow_nan=False) + "\n")
+            return clean
+
+        clean = write()  # before the pictures: an interrupt while drawing keeps the summary
         if (cfg.plots.enabled if plots is None else plots) and rec.rows > 1:
             try:
                 from ftqp.viz.wholebody_plots import write_wholebody_plots
@@ -340,11 +348,9 @@ def run_wholebody(
                 if prun is not None:
                     drawn.update(failures.write_failure_plots(prun, stage))
                 summary["files"].update({k: str(Path(out_dir) / Path(v).name) for k, v in drawn.items()})
+                clean = write()  # with the pictures' names
             except Exception as err:  # a picture must not lose the run's data
                 log.warning("plots not written: %s", err)
-        clean, nulls = strictjson.clean(summary, {}, default=_json_default)
-        clean["nulls"] = nulls
-        (stage / "summary.json").write_text(json.dumps(clean, indent=2, allow_nan=False) + "\n")
         if exc is not None:
             if hasattr(exc, "add_note"):
                 exc.add_note(f"ftqp: the {rec.rows} steps computed are written to {out_dir}")

@@ -106,3 +106,20 @@ def test_base_tilt_in_the_summary_is_the_base_z_axis_angle(tmp_path):
     assert s["final_base_tilt"] == pytest.approx(tilt[-1], abs=1e-12) and s["max_base_tilt"] > 1e-4
     fixed = run(CONFIGS / "dual_arm_carry.yaml", tmp_path / "da", horizon=0.05, progress=False, plots=False)
     assert fixed["max_base_tilt"] is None and fixed["min_com_margin"] is None
+
+
+def test_an_interrupt_while_drawing_keeps_the_summary(tmp_path, monkeypatch):
+    """Ctrl-C while the pictures are drawn: every step was computed, so trajectory.csv and
+    summary.json are in the output folder (written before the pictures), and the interrupt goes on."""
+    import json
+
+    import ftqp.viz.wholebody_plots as wp
+
+    def interrupted(*args, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(wp, "write_wholebody_plots", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run(CONFIGS / "dual_arm_carry.yaml", tmp_path / "da", horizon=0.05, progress=False)
+    s = json.loads((tmp_path / "da" / "summary.json").read_text())
+    assert s["completed"] and s["steps"] == 6 and (tmp_path / "da" / "trajectory.csv").is_file()
