@@ -436,7 +436,10 @@ class WholeBodyController:
         if x is None:
             info.stuck = True
             self.stuck_steps += 1
-            log.warning("t=%.4f: stuck: the contacts and limits admit no step even with s = 0", t)
+            if self.stuck_steps == 1:  # once; the run's summary counts them (stuck_steps, first_stuck_t)
+                log.warning("t=%.4f: stuck: the contacts and limits admit no step even with s = 0", t)
+            else:
+                log.debug("t=%.4f: stuck again (%d steps)", t, self.stuck_steps)
             x = np.zeros(self.wb.nv)
         else:
             log.info("t=%.4f: hard task velocities infeasible; scaled by s=%.6f", t, s)

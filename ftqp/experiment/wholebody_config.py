@@ -572,6 +572,18 @@ def build_wholebody(cfg) -> WholeBodySetup:
             lim.reset(q0)
         except InputError as exc:
             raise _err(cfg, str(exc), f"limits.{i}") from None
+        inside = lim.inside_margin()  # the start check: a CoM outside the shrunk polygon has no step
+        if inside < -1e-9:
+            room = inside + lim.margin
+            where = f"{room:.3g} m inside the polygon itself" if room >= 0 else f"{-room:.3g} m outside the polygon"
+            raise _err(
+                cfg,
+                f"the start's CoM ground projection is {-inside:.3g} m outside the support polygon shrunk by the "
+                f"margin {lim.margin:g} m ({where}): no step could keep it inside; allowed: "
+                + (f"a margin ≤ {room:.3g} m, or " if room >= 0 else "")
+                + "a start with the CoM over the support",
+                f"limits.{i}.margin" if room >= 0 else "initial",
+            )
     for i, it in enumerate(cfg.tasks):
         if it.type == "posture" and it.keyframe is not None:
             try:

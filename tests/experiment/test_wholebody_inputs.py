@@ -208,3 +208,28 @@ def test_the_fields_a_wholebody_run_uses_stay_allowed():
     raw = _raw(H)
     raw.update(plots={"enabled": False}, plant={"type": "kinematic"}, tolerance=0.02, horizon=0.5)
     assert build(_parse(raw)).horizon == 2.0  # the path's (the config's horizon is the run's)
+
+
+@pytest.mark.parametrize(
+    ("limit", "field", "says"),
+    [
+        ({"margin": 0.2}, "limits.0.margin", ["0.111 m outside", "shrunk by the margin 0.2 m", "a margin ≤ 0.0895 m"]),
+        (  # a polygon away from the robot: the CoM is outside the polygon itself
+            {"sites": None, "points": [[1.0, 1.0], [1.2, 1.0], [1.2, 1.2]], "margin": 0.0},
+            "initial",
+            ["outside the polygon", "a start with the CoM over the support"],
+        ),
+    ],
+)
+def test_a_start_com_outside_the_shrunk_support_polygon_is_refused(limit, field, says):
+    """The start check of com_support: with the CoM outside the shrunk polygon no step exists (every
+    step would be stuck); that is a config error at the margin (or the start), not a failed run."""
+    raw = _raw("humanoid_reach")
+    raw["limits"][0].update(limit)
+    if raw["limits"][0]["sites"] is None:
+        del raw["limits"][0]["sites"]
+    with pytest.raises(ConfigError) as ei:
+        build(_parse(raw))
+    assert ei.value.field == field, ei.value
+    for w in says:
+        assert w in str(ei.value), ei.value
