@@ -78,6 +78,14 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
             if e is not None and e > tol:
                 failed.append(f"task '{name}': {key[4:].replace('_', ' ')} {_g(e)} {unit} exceeded the tolerance")
 
+    for i, lim in enumerate(s.get("limits") or []):  # com_support of a tasks: run
+        low = lim.get("min_margin") if isinstance(lim, Mapping) else None
+        if tol is not None and low is not None and low < -tol:
+            failed.append(
+                f"com_support {i}: the CoM ground projection left the support polygon shrunk by its margin "
+                f"{_g(lim.get('margin', 0.0))} m, by up to {_g(-low)} m (more than the tolerance)"
+            )
+
     sc = s.get("start_check") or {}
     smin, thr = sc.get("sigma_min"), sc.get("singular_threshold")
     if smin is not None and thr is not None and smin < thr:

@@ -82,6 +82,8 @@ GOOD = {
 
 def test_verdict_ok_when_nothing_is_wrong():
     assert verdict(GOOD) == ("ok", [])
+    # a CoM on the shrunk polygon's edge, within the tolerance, is inside
+    assert verdict({**GOOD, "limits": [{"margin": 0.02, "min_margin": -1e-3}]}) == ("ok", [])
 
 
 @pytest.mark.parametrize(
@@ -97,6 +99,10 @@ def test_verdict_ok_when_nothing_is_wrong():
         ({"start_check": {"sigma_min": 5.98e-4, "singular_threshold": 1e-3}}, ["singular", "0.000598", "0.001"]),
         ({"max_limit_violation": 0.2}, ["left its limits", "0.2"]),
         ({"max_limit_violation": 1e-3}, ["left its limits", "0.001"]),  # kinematic: 1e-9 slack
+        (
+            {"limits": [{"type": "com_support", "margin": 0.02, "min_margin": -0.03}]},
+            ["com_support 0", "shrunk by its margin 0.02 m", "by up to 0.03 m"],
+        ),
         ({"max_limit_violation": 0.02, "plant": {"type": "mujoco"}}, ["left its limits", "0.02"]),  # > tolerance
     ],
 )
