@@ -31,6 +31,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from ftqp.measures import general_kernels as gk
+from ftqp.measures.kernels import _f1, _f2, _i1  # views of caller-owned buffers by address
 
 _OPTS = dict(cache=True, fastmath=False, nogil=True)
 
@@ -99,31 +100,6 @@ _DAQP_INF = 1e30
 
 
 # ---- raw memory and C calls ----------------------------------------------------------------------
-
-
-@intrinsic
-def _voidptr(typingctx, addr):
-    sig = types.voidptr(types.intp)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], cgutils.voidptr_t)
-
-    return sig, codegen
-
-
-@nb.njit(**_OPTS)
-def _f1(addr, n):
-    return nb.carray(_voidptr(addr), (n,), dtype=np.float64)
-
-
-@nb.njit(**_OPTS)
-def _f2(addr, n, m):
-    return nb.carray(_voidptr(addr), (n, m), dtype=np.float64)
-
-
-@nb.njit(**_OPTS)
-def _i1(addr, n):
-    return nb.carray(_voidptr(addr), (n,), dtype=np.int64)
 
 
 _VP = cgutils.voidptr_t
