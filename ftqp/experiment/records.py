@@ -6,7 +6,24 @@ Their own module so that :mod:`ftqp.experiment.runner` (which fills them) and
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+
+
+def summary_head(cfg, config_path, final, completed: bool, reason: str | None) -> dict:
+    """The first keys of every run's ``summary.json`` (arm and whole-body runs alike): name,
+    description, config, out folder, completed, reason, and the verdict slots filled in last."""
+    return {
+        "name": cfg.name or cfg.stem,
+        "description": cfg.description,
+        "config": str(Path(config_path).resolve()),
+        "out": str(final),
+        "completed": completed,
+        "reason": reason,
+        "verdict": None,  # filled in from the whole summary
+        "verdict_reasons": [],
+    }
 
 
 class Records:

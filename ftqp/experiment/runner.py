@@ -52,7 +52,7 @@ from ftqp.experiment import failures, strictjson
 from ftqp.experiment.config import Setup, build, load_config, step_count
 from ftqp.experiment.outdir import run_folder
 from ftqp.experiment.progress import progress as _progress
-from ftqp.experiment.records import Records
+from ftqp.experiment.records import Records, summary_head
 from ftqp.experiment.verdict import verdict
 from ftqp.provenance import host, run_versions
 from ftqp.viz.run_plots import abscissa, projection, write_plots
@@ -430,14 +430,7 @@ def _finish(
     p = setup.params
     solver = getattr(ctrl, "solver_name", None) if p.type == "qp" else None
     summary = {
-        "name": cfg.name or cfg.stem,
-        "description": cfg.description,
-        "config": str(Path(config_path).resolve()),
-        "out": str(final),
-        "completed": completed,
-        "reason": reason,
-        "verdict": None,  # filled in below, from the whole summary
-        "verdict_reasons": [],
+        **summary_head(cfg, config_path, final, completed, reason),
         "robot": robot.name,
         "joint_names": names,
         "task": {

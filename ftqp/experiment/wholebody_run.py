@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ftqp.errors import ConfigError, RunFailed
+from ftqp.experiment.records import summary_head
 from ftqp.experiment.verdict import verdict
 
 log = logging.getLogger("ftqp.run")
@@ -185,14 +186,7 @@ def summarize(
         for i, lim in enumerate(ctrl.limits)
     ]
     summary = {
-        "name": cfg.name or cfg.stem,
-        "description": cfg.description,
-        "config": str(Path(config_path).resolve()),
-        "out": str(final),
-        "completed": completed,
-        "reason": reason,
-        "verdict": None,
-        "verdict_reasons": [],
+        **summary_head(cfg, config_path, final, completed, reason),
         "robot": wb.name,
         "nq": wb.nq,
         "nv": wb.nv,
