@@ -14,11 +14,11 @@ __version__ = "0.1.0"
 def __getattr__(name: str):
     # run-level entry points import matplotlib and the solvers: load them on first use
     if name == "run":
-        from ftqp.experiment.runner import run
+        from ftqp.experiment.run import run
 
         return run
     if name == "controller_from_config":
-        from ftqp.experiment.config import controller_from_config
+        from ftqp.experiment.build import controller_from_config
 
         return controller_from_config
     raise AttributeError(f"module 'ftqp' has no attribute {name!r}")

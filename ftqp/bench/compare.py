@@ -98,8 +98,8 @@ def variant_config(cfg, type_: str, solver: str | None, name: str) -> dict:
 
 def _default_runner() -> Callable[..., dict]:
     try:
-        from ftqp.experiment.runner import run
-    except ImportError as exc:  # pragma: no cover - ftqp.experiment.runner ships with ftqp
+        from ftqp.experiment.run import run
+    except ImportError as exc:  # pragma: no cover - ftqp.experiment.run ships with ftqp
         raise InputError(f"bench compare needs ftqp.experiment.runner.run ({exc})") from None
     return run
 

@@ -103,7 +103,7 @@ class WholeBodyPair:
 
     def __init__(self, cfg, solver: str, states: int = DEFAULT_STATES):
         from ftqp.bench.mink_wholebody import MinkWholeBody
-        from ftqp.experiment.config import build
+        from ftqp.experiment.build import build
 
         self.cfg, self.solver = cfg, solver
         self.setup = build(variant(cfg, cfg.controller.type, solver))
@@ -113,7 +113,7 @@ class WholeBodyPair:
 
     def closed_loop(self, n: int) -> list[tuple[np.ndarray, float]]:
         """The first n (q_k, t_k) of ftqp's closed loop (a fresh controller: the timed one stays as built)."""
-        from ftqp.experiment.config import build
+        from ftqp.experiment.build import build
 
         s = build(variant(self.cfg, self.cfg.controller.type, self.solver))
         ctrl, wb, dt = s.controller, s.wb, float(s.params.dt)

@@ -358,7 +358,8 @@ def cmd_failure(args) -> int:
         import json
         from pathlib import Path
 
-        from ftqp.experiment.config import load_config, load_config_robot
+        from ftqp.experiment.build.robot import load_config_robot
+        from ftqp.experiment.config import load_config
 
         run_dir = Path(args.run)
         if not run_dir.is_dir():
@@ -525,7 +526,7 @@ def cmd_run(args) -> int:
     """Exit status: 0 for a run whose verdict is ok or degraded, 1 for failed (also a run that
     stopped on an error mid-run), 2 for input errors, 130 when interrupted."""
     from ftqp.errors import RunFailed
-    from ftqp.experiment.runner import default_out, run
+    from ftqp.experiment.run import default_out, run
 
     out = args.out or default_out(args.config)
     try:
@@ -587,8 +588,8 @@ def cmd_run(args) -> int:
     )
     table.add_column("quantity")
     table.add_column("value", justify="right")
-    if "tasks" in summary:  # a whole-body (tasks:) run
-        from ftqp.experiment.wholebody_run import table_rows
+    if "task" not in summary:  # a whole-body run (outside the paper's single-task setting)
+        from ftqp.cli.tables import table_rows
 
         for r in table_rows(summary):
             table.add_row(*r)

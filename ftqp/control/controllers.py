@@ -351,6 +351,11 @@ class Controller:
         info.f = float(self._out_f[0])
         return self.qp.b
 
+    def observe(self, q, t: float, qd=None) -> None:
+        """The task errors and the measure at (q, t) into :attr:`info`, without a step (a run
+        after a ``hold``: the arm is still, its errors are measured against the path's pose)."""
+        self._kinematics(q, t)
+
     def step(self, q, t: float, qd=None) -> np.ndarray:  # pragma: no cover - interface
         """The joint rates at measured joint positions q (and measured rates qd: needed once a
         joint swings free, see :meth:`fail_joint`) at time t."""

@@ -447,6 +447,14 @@ class WholeBodyController:
         self._errors()
         return self.wb.to_qvel(x)
 
+    def observe(self, q, t: float, qd=None) -> None:
+        """The task errors and the measure at (q, t) into :attr:`info` (and the tasks), without a
+        step (a run after a ``hold``: the robot is still, its errors are measured against the
+        tasks' references at the hold)."""
+        self.build(q, t, qd)
+        self._errors()
+        self.info.stuck = False
+
     def _errors(self) -> None:
         info = self.info
         if self._plan is not None:

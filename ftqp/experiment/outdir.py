@@ -21,7 +21,7 @@ it (``ftqp run`` today; any command, since nothing here knows what the files are
   ``partial_results`` (the folder, as given); when it raises before writing anything, the staging
   folder is discarded and `out` keeps what it had. Staging folders left by a killed process are
   removed by the next writer. Paths written into the files should name `out`, not the staging
-  folder (``ftqp.experiment.runner`` records ``out``'s).
+  folder (``ftqp.experiment.run`` records ``out``'s).
 """
 
 from __future__ import annotations

@@ -1,47 +1,68 @@
-"""The typed records of a run: what the run loop writes each step and the plots, CSV and summary read.
+"""The one record of a run: what the loop writes at every control step, and what the summary,
+the CSV and the plots read.
 
-Their own module so that :mod:`ftqp.experiment.runner` (which fills them) and
-:mod:`ftqp.viz.run_plots` (which draws them) both import it and neither imports the other.
+Columns (arrays of ``rows`` filled rows, grown as a run with failures goes on past its horizon):
+``t``, ``q`` (nq, MuJoCo's qpos), ``qd`` (nv: the commanded qvel on the kinematic plant, the
+measured one on a physics plant), ``x`` (the positions of the run's end-effector frames, 3 each:
+:attr:`ftqp.experiment.build.setup.Setup.frames`), ``task_error``, ``position_error`` and
+``rotation_error`` (the largest over the hard frame-like tasks), ``f`` (the criterion), ``s`` (the
+task-velocity scale), ``infeasible``, ``stuck``, ``step_us`` (wall time of the controller's step),
+``err`` (per task: position and rotation error, or joint error and 0) and ``com_margin`` (per
+``com_support`` limit). A branch of a sweep restores a snapshot by its row count: the rows after
+it are overwritten, never copied.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-
-def summary_head(cfg, config_path, final, completed: bool, reason: str | None) -> dict:
-    """The first keys of every run's ``summary.json`` (arm and whole-body runs alike): name,
-    description, config, out folder, completed, reason, and the verdict slots filled in last."""
-    return {
-        "name": cfg.name or cfg.stem,
-        "description": cfg.description,
-        "config": str(Path(config_path).resolve()),
-        "out": str(final),
-        "completed": completed,
-        "reason": reason,
-        "verdict": None,  # filled in from the whole summary
-        "verdict_reasons": [],
-    }
+#: the per-step columns: name -> (shape after the row axis, dtype) given (nq, nv, nx, ntasks, nlim)
+_COLUMNS = {
+    "t": lambda d: ((), float),
+    "q": lambda d: ((d[0],), float),
+    "qd": lambda d: ((d[1],), float),
+    "x": lambda d: ((d[2],), float),
+    "task_error": lambda d: ((), float),
+    "position_error": lambda d: ((), float),
+    "rotation_error": lambda d: ((), float),
+    "f": lambda d: ((), float),
+    "s": lambda d: ((), float),
+    "infeasible": lambda d: ((), bool),
+    "stuck": lambda d: ((), bool),
+    "step_us": lambda d: ((), float),
+    "err": lambda d: ((d[3], 2), float),
+    "com_margin": lambda d: ((d[4],), float),
+}
 
 
 class Records:
-    """Pre-allocated per-step arrays; ``rows`` of them are filled."""
+    """Pre-allocated per-step arrays (see the module text); ``rows`` of them are filled."""
 
-    def __init__(self, steps: int, n: int):
+    def __init__(self, capacity: int, nq: int, nv: int, nx: int = 0, ntasks: int = 0, nlim: int = 0):
         self.rows = 0
-        self.t = np.zeros(steps)
-        self.q = np.zeros((steps, n))
-        self.qd = np.zeros((steps, n))
-        self.x = np.zeros((steps, 3))
-        self.task_error = np.zeros(steps)
-        self.position_error = np.zeros(steps)  #: m, the tracked position axes
-        self.rotation_error = np.zeros(steps)  #: rad, the tracked rotation axes
-        self.f = np.zeros(steps)
-        self.s = np.zeros(steps)
-        self.step_us = np.zeros(steps)
-        self.infeasible = np.zeros(steps, dtype=bool)
+        self._dims = (nq, nv, nx, ntasks, nlim)
+        cap = max(int(capacity), 1)
+        for name, shape in _COLUMNS.items():
+            tail, dtype = shape(self._dims)
+            setattr(self, name, np.zeros((cap, *tail), dtype=dtype))
+
+    @property
+    def capacity(self) -> int:
+        return len(self.t)
+
+    def reserve(self, rows: int) -> None:
+        """Room for at least `rows` rows (doubling; the filled rows are kept)."""
+        if rows <= self.capacity:
+            return
+        cap = max(rows, 2 * self.capacity)
+        for name in _COLUMNS:
+            old = getattr(self, name)
+            new = np.zeros((cap, *old.shape[1:]), dtype=old.dtype)
+            new[: self.rows] = old[: self.rows]
+            setattr(self, name, new)
 
     def view(self, name: str) -> np.ndarray:
         return getattr(self, name)[: self.rows]
+
+
+__all__ = ["Records"]

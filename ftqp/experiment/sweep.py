@@ -1,7 +1,7 @@
 """Failure sweeps along a path (issue 8 §4): a joint fails at N times along a run, in MuJoCo.
 
 The run is simulated once per controller; each failure branches from a snapshot of the physics
-and controller state at its time (:meth:`ftqp.experiment.failures.FailureRun.snapshot`; the
+and controller state at its time (:meth:`ftqp.experiment.loop.run.Run.snapshot`; the
 branch's controller is a copy, see :class:`ftqp.control.controllers.Controller` on copies), runs to
 its end (the failed joint settled or ``settle_timeout``) and the main run goes on from the
 snapshot. A branch equals a fresh run with that failure (to 1e-9 relative; bit for bit with a
@@ -11,8 +11,10 @@ Failure times: t_k = (k + ½)·T/N, k = 0 … N − 1, strictly inside the path 
 config's horizon), each rounded down to the physics timestep.
 
 :func:`failure_sweep` returns one dict per (controller, failure): ``controller``, ``joint``,
-``time``, every metric of :data:`ftqp.experiment.failures.METRICS` and ``verdict`` (a failed
-verdict — the arm left its path — is a result here, not an error). :func:`write_sweep` writes
+``time``, every metric of :data:`ftqp.experiment.loop.failures.METRICS` and ``verdict`` (a failed
+verdict — the robot left its path — is a result here, not an error). Every config a run takes on a
+fixed-base robot can be swept (``task:`` and ``tasks:`` alike); ``gradient_projection`` only in the
+paper's setting (one hard frame task following a path). :func:`write_sweep` writes
 ``sweep.csv``, ``sweep.png`` (peak and settled displacement along the path per controller) and
 ``sweep.md`` (median and worst per controller and joint). ``ftqp failure-sweep`` does both.
 """
@@ -29,15 +31,10 @@ from pathlib import Path
 import numpy as np
 
 from ftqp.errors import InputError
-from ftqp.experiment.config import RunConfig, build, load_config, step_count
-from ftqp.experiment.failures import (
-    METRICS,
-    FailureEvent,
-    FailureRun,
-    check_failures,
-    light_verdict,
-    make_plant,
-)
+from ftqp.experiment.build import FailureEvent, build, check_failures
+from ftqp.experiment.config import RunConfig, load_config
+from ftqp.experiment.loop import METRICS, Run
+from ftqp.experiment.summary import branch_verdict
 
 #: sweep.csv columns
 COLUMNS = ("controller", "joint", "time", *[m for m in METRICS if m not in ("joint", "at")], "verdict")
@@ -77,8 +74,14 @@ def _events(joints, times, failures, mode, damping, detect_delay, response) -> l
 
 def _config(config) -> RunConfig:
     if isinstance(config, RunConfig):
-        return config.model_copy(deep=True)
+        return _copy(config)
     return load_config(config)
+
+
+def _copy(cfg: RunConfig) -> RunConfig:
+    out = cfg.model_copy(deep=True)
+    out._source, out._task_form, out._task_file = cfg._source, cfg._task_form, cfg._task_file
+    return out
 
 
 def failure_sweep(
@@ -105,15 +108,6 @@ def failure_sweep(
     plant. `progress` is called after each branch with its row.
     """
     base = _config(config)
-    if base.tasks is not None:
-        from ftqp.errors import ConfigError
-
-        raise ConfigError(
-            "failure-sweep runs task: (arm) configs; this is a tasks: (whole-body) config: fail its joints one "
-            "run at a time with ftqp run CONFIG --plant mujoco --fail JOINT@TIME (fixed-base robots)",
-            file=base.source,
-            field="tasks",
-        )
     if base.plant.type != "mujoco":
         base.plant.type = "mujoco"
     base.failures = []
@@ -123,24 +117,20 @@ def failure_sweep(
             raise InputError(f"unknown controller '{c}'; allowed: {', '.join(CONTROLLERS)}")
     if not ctrls:
         raise InputError(f"no controllers given; allowed: {', '.join(CONTROLLERS)}")
-    rows: list[dict] = []
-    for c in ctrls:
-        cfg = base.model_copy(deep=True)
+    plans = []
+    for c in ctrls:  # every controller's setup and failures checked before anything is simulated
+        cfg = _copy(base)
         cfg.controller.type = c
         if c != "qp":
             cfg.controller.solver = None
-        cfg._source, cfg._task_spec, cfg._task_file = base.source, base._task_spec, base._task_file
-        setup = build(cfg)
-        T = float(horizon if horizon is not None else (cfg.horizon if cfg.horizon is not None else setup.path.duration))
-        if isinstance(times, int):
-            ts = sweep_times(T, times)
-        else:
-            ts = [float(t) for t in times]
+        setup = build(cfg, horizon)
+        ts = sweep_times(setup.horizon, times) if isinstance(times, int) else [float(t) for t in times]
         events = _events(joints, ts, failures, mode, damping, detect_delay, response)
-        check_failures(cfg, setup.robot, events, once=False)
-        plant = make_plant(cfg, setup.robot)
-        steps = step_count(cfg, T)
-        main = FailureRun(setup, plant, (), horizon=T, steps=steps, settle_timeout=cfg.settle_timeout)
+        check_failures(cfg, setup.wb.joint_names, events, once=False, horizon=setup.horizon)
+        plans.append((c, setup, events))
+    rows: list[dict] = []
+    for c, setup, events in plans:
+        main = Run(setup, ())
         for e in sorted(events, key=lambda e: e.at):
             rows.append(_branch(main, e, c))
             if progress is not None:
@@ -148,7 +138,7 @@ def failure_sweep(
     return rows
 
 
-def _branch(main: FailureRun, e: FailureEvent, controller: str) -> dict:
+def _branch(main: Run, e: FailureEvent, controller: str) -> dict:
     main.run_to(round(e.at / main.h) * main.h)
     snap = main.snapshot()
     try:
@@ -156,16 +146,15 @@ def _branch(main: FailureRun, e: FailureEvent, controller: str) -> dict:
         main.add(e)
         main.finish()
         m = main.metrics()[0]
-        v, reasons = light_verdict(main)
+        v, reasons = branch_verdict(main.setup, main)
     finally:
         main.restore(snap)
-    row = {"controller": controller, "time": m.pop("at"), **m, "verdict": v, "verdict_reasons": reasons}
-    return row
+    return {"controller": controller, "time": m.pop("at"), **m, "verdict": v, "verdict_reasons": reasons}
 
 
-def fresh_failure_run(config, event: FailureEvent, controller: str | None = None, horizon: float | None = None):
+def fresh_failure_run(config, event: FailureEvent, controller: str | None = None, horizon: float | None = None) -> Run:
     """A fresh run of `config` (on the mujoco plant) with the one failure `event`, to its end:
-    what a sweep branch must equal. Returns the :class:`FailureRun`."""
+    what a sweep branch must equal."""
     cfg = _config(config)
     cfg.plant.type = "mujoco"
     cfg.failures = []
@@ -173,18 +162,8 @@ def fresh_failure_run(config, event: FailureEvent, controller: str | None = None
         cfg.controller.type = controller
         if controller != "qp":
             cfg.controller.solver = None
-    setup = build(cfg)
-    T = float(horizon if horizon is not None else (cfg.horizon if cfg.horizon is not None else setup.path.duration))
-    check_failures(cfg, setup.robot, [event])
-    run = FailureRun(
-        setup,
-        make_plant(cfg, setup.robot),
-        [event],
-        horizon=T,
-        steps=step_count(cfg, T),
-        settle_timeout=cfg.settle_timeout,
-    )
-    return run.finish()
+    setup = build(cfg, horizon, events=[event])
+    return Run(setup).finish()
 
 
 # -- writing ------------------------------------------------------------------------------------------

@@ -1,9 +1,10 @@
 """Whether a run worked: its verdict (``ok``, ``degraded`` or ``failed``) and the reasons.
 
-A pure function of a run's summary (:func:`ftqp.experiment.runner.run` writes it into ``summary.json``):
+A pure function of a run's summary (:func:`ftqp.experiment.summary.summarize` puts it into ``summary.json``):
 
-* **failed** — the task error exceeded the tolerance at some step (position axes in m, rotation
-  axes in rad, each against ``tolerance``); the run stopped early (interrupted, or an error
+* **failed** — a hard task's error exceeded the tolerance at some step (position axes in m,
+  rotation axes in rad, joint tasks in rad or m, each against ``tolerance``); a step was stuck;
+  the CoM left a shrunk support polygon by more than the tolerance; the run stopped early (interrupted, or an error
   mid-run: ``completed: false``); the start check failed (the start configuration is singular
   for the task: smallest singular value of the task Jacobian below ``singular_threshold``); or a
   joint left its limits (by more than 1e-9; on a ``mujoco`` plant, by more than ``tolerance``).
@@ -34,15 +35,14 @@ def _g(v: float) -> str:
 def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
     """(verdict, reasons) of a run summary. Keys read (a missing key is not judged):
 
-    ``completed``, ``reason``, ``steps``; ``tolerance``, ``max_position_error``,
-    ``max_rotation_error`` (None: no such axes tracked), ``tolerance_exceeded_at`` ({t, axes});
+    ``completed``, ``reason``, ``steps``; ``tolerance``, ``tolerance_exceeded_at`` ({t, step, task});
     ``start_check`` ({sigma_min, singular_threshold}); ``max_limit_violation``, ``plant`` ({type});
     ``infeasible_steps``, ``min_task_velocity_scale``, ``solver_failures``;
     ``rate_cap_source`` ("config" | "model" | "none" | "unknown"), ``uncapped_joints``;
     ``velocity_limit_exceeded`` ({joint, rate, limit, t} or None); ``stuck_steps``,
-    ``first_stuck_t`` and ``tasks`` ({name: {hard, max_position_error, max_rotation_error} or
-    {hard, max_joint_error} for joint-space tasks}: every hard task against the tolerance) of a
-    whole-body run.
+    ``first_stuck_t`` and ``tasks`` ({name: {hard, max_position_error, max_rotation_error} (None:
+    no such axes tracked) or {hard, max_joint_error} for joint-space tasks}: every hard task
+    against the tolerance).
     """
     failed: list[str] = []
     degraded: list[str] = []
@@ -52,15 +52,23 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
         failed.append(f"the run stopped early after {s.get('steps', 0)} steps: {why}")
 
     tol = s.get("tolerance")
-    if tol is not None:
-        where = s.get("tolerance_exceeded_at") or {}
-        at = f" (first at t = {_g(where['t'])} s)" if "t" in where else ""
-        pe = s.get("max_position_error")
-        if pe is not None and pe > tol:
-            failed.append(f"position error {_g(pe)} m exceeded the tolerance {_g(tol)} m{at}")
-        re = s.get("max_rotation_error")
-        if re is not None and re > tol:
-            failed.append(f"rotation error {_g(re)} rad exceeded the tolerance {_g(tol)} rad{at}")
+    tasks = s.get("tasks") or {}
+    hard = [name for name, task in tasks.items() if task.get("hard")]
+    where = s.get("tolerance_exceeded_at") or {}
+    for name in hard:  # every hard task against the tolerance
+        task = tasks[name]
+        if tol is None:
+            break
+        who = "" if len(hard) == 1 else f"task '{name}': "
+        at = f" (first at t = {_g(where['t'])} s)" if "t" in where and where.get("task", name) == name else ""
+        for key, what, unit in (
+            ("max_position_error", "position error", "m"),
+            ("max_rotation_error", "rotation error", "rad"),
+            ("max_joint_error", "joint error", "rad or m"),
+        ):
+            e = task.get(key)
+            if e is not None and e > tol:
+                failed.append(f"{who}{what} {_g(e)} {unit} exceeded the tolerance {_g(tol)} {unit}{at}")
 
     stuck = s.get("stuck_steps") or 0
     if stuck > 0:
@@ -69,14 +77,6 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
             f"{stuck} step(s) stuck: the contacts and limits admitted no motion even with the other hard tasks "
             f"stopped (s = 0)" + (f", first at t = {_g(at)} s" if at is not None else "")
         )
-
-    for name, task in (s.get("tasks") or {}).items():  # every hard task of a tasks: run
-        if tol is None or not task.get("hard"):
-            continue
-        for key, unit in (("max_position_error", "m"), ("max_rotation_error", "rad"), ("max_joint_error", "rad or m")):
-            e = task.get(key)
-            if e is not None and e > tol:
-                failed.append(f"task '{name}': {key[4:].replace('_', ' ')} {_g(e)} {unit} exceeded the tolerance")
 
     for i, lim in enumerate(s.get("limits") or []):  # com_support of a tasks: run
         low = lim.get("min_margin") if isinstance(lim, Mapping) else None

@@ -44,7 +44,7 @@ def _read(path: Path) -> dict[str, np.ndarray]:
 
 
 def _run_command(config: Path, run_dir: Path) -> str:
-    from ftqp.experiment.runner import default_out
+    from ftqp.experiment.run import default_out
 
     cmd = ["ftqp", "run", str(config)]
     if Path(run_dir) != default_out(config):
@@ -101,14 +101,14 @@ def figure10_12(configs_dir: str | Path, results_dir: str | Path, out: str | Pat
         csv_path = results_dir / stem / "trajectory.csv"
         if not csv_path.exists():
             if run is None:
-                from ftqp.experiment.runner import run
+                from ftqp.experiment.run import run
             run(configs_dir / f"{stem}.yaml", results_dir / stem)
             check_complete(results_dir / stem, configs_dir / f"{stem}.yaml")
         d = _read(csv_path)
         p = np.stack([d["x"], d["y"], d["z"]], axis=1)
         dist = np.linalg.norm(p - p[0], axis=1)
         tau = d[f"tau_{joint}"]
-        # rows at a velocity jump (an impulse) carry no torque (nan, see ftqp.experiment.runner)
+        # rows at a velocity jump (an impulse) carry no torque (nan, see ftqp.experiment.torques)
         peaks[stem] = float(np.nanmax(np.abs(tau)))
         ax.plot(dist, tau, style, lw=1.4, label=f"{label}: peak |τ| {peaks[stem]:.2f} N m")
     ax.axhline(0.0, color="0.7", lw=0.8)

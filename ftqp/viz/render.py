@@ -74,7 +74,8 @@ class RenderResult:
 
 def load_run(run_dir: str | Path) -> RunData:
     """Read a run folder (see the module docstring); InputError names what is missing."""
-    from ftqp.experiment.config import load_config, load_config_robot
+    from ftqp.experiment.build.robot import load_config_robot
+    from ftqp.experiment.config import load_config
 
     run_dir = Path(run_dir)
     if not run_dir.exists():

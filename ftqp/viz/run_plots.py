@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from ftqp.experiment.config import Setup
+    from ftqp.experiment.build import Setup
     from ftqp.experiment.records import Records
 
 _AX = "xyz"
@@ -23,7 +23,7 @@ _AX = "xyz"
 def abscissa(setup: Setup, rec: Records) -> tuple[np.ndarray, str]:
     """Values and label of the plots' horizontal axis (``plots.against``)."""
     choice = setup.config.plots.against
-    path = setup.path
+    path = setup.arm.path
     if choice == "auto":
         d = path.points[-1] - path.points[0]
         if path.length == 0:
@@ -130,7 +130,7 @@ def _snapshots(setup, rec, title, out_dir: Path) -> str:
     for j, i in enumerate(idx):
         c = cmap(j / max(1, len(idx) - 1))
         draw_arm(ax, setup.robot, rec.q[i], plane=(h, v), color=c, alpha=0.85, lw=2.0, label=f"t = {rec.t[i]:.2f} s")
-    X, P = rec.view("x"), setup.path.points
+    X, P = rec.view("x"), setup.arm.path.points
     ax.plot(P[:, h], P[:, v], "-", color="0.5", lw=4, alpha=0.35, label="path")
     ax.plot(X[:, h], X[:, v], "k--", lw=0.8, label="end effector")
     ax.set_aspect("equal")
@@ -150,7 +150,7 @@ def _torque(setup, rec, tau, taug, title, out_dir: Path) -> str:
 
     joint = setup.config.plots.torque_joint
     i = setup.robot.joint_names.index(joint)
-    dist = np.asarray(setup.path.distance(rec.view("t")))
+    dist = np.asarray(setup.arm.path.distance(rec.view("t")))
     fig, ax = plt.subplots(figsize=(7, 3.6))
     ax.plot(dist, tau[: rec.rows, i], "k-", lw=1.2, label="inverse dynamics τ")
     ax.plot(dist, taug[: rec.rows, i], "b--", lw=1.0, label="gravity part g")
@@ -158,7 +158,7 @@ def _torque(setup, rec, tau, taug, title, out_dir: Path) -> str:
     ax.set_xlabel("distance along the path (m)")
     ax.set_ylabel(f"torque of {joint} (N m)")
     ax.set_title(
-        f"{title}: {joint} torque, T = {setup.path.duration:g} s, peak |τ| {np.nanmax(np.abs(tau[: rec.rows, i])):.3g} N m",
+        f"{title}: {joint} torque, T = {setup.arm.path.duration:g} s, peak |τ| {np.nanmax(np.abs(tau[: rec.rows, i])):.3g} N m",
         fontsize=10,
     )
     ax.legend(loc="best", fontsize=8)

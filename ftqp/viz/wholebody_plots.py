@@ -1,4 +1,4 @@
-"""Pictures of a ``tasks:`` (whole-body) run, written next to its ``trajectory.csv``.
+"""Pictures of a whole-body run (any run outside the paper's single-task setting), next to its ``trajectory.csv``.
 
 * ``criterion.png`` — the fault measure f = Σ scale kᵀWk (2) against time, worst and mean marked;
 * ``task_errors.png`` — every task's error against time (frame-like tasks: position in m, and
@@ -8,7 +8,7 @@
 * ``com_margin.png`` — per ``com_support`` limit, the CoM's distance inside the shrunk support
   polygon (≥ 0 inside), when the run has such a limit.
 
-Each function takes the records of :mod:`ftqp.experiment.wholebody_run` and returns the file it wrote.
+Each function takes a setup and its records (:class:`ftqp.experiment.records.Records`) and returns the file it wrote.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ def write_wholebody_plots(setup, rec, out_dir: Path) -> dict:
         "task_errors_plot": _task_errors(setup, rec, r, title, out_dir),
         "joint_rates_plot": _joint_rates(setup, rec, r, title, out_dir),
     }
-    if setup.controller.limits:
+    if setup.limits:
         files["com_margin_plot"] = _com_margin(setup, rec, r, title, out_dir)
     return files
 
@@ -60,11 +60,12 @@ def _task_errors(setup, rec, r: int, title: str, out_dir: Path) -> str:
     from ftqp.viz.plots import save
 
     t = rec.t[:r]
-    tasks = setup.controller.tasks
+    tasks = setup.tasks
+    col_of = {k.name: j for j, k in enumerate(tasks)}
     frame = [k for k in tasks if k.error_kind == "frame"]
     joint = [k for k in tasks if k.error_kind != "frame"]
     panels = (["position"] if frame else []) + (
-        ["rotation"] if any(getattr(k, "has_rot", False) for k in frame) else []
+        ["rotation"] if any(k.has_rot for k in frame) else []
     )
     panels += ["joint"] if joint else []
     fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.4 * len(panels) + 0.6), sharex=True, squeeze=False)
@@ -72,14 +73,14 @@ def _task_errors(setup, rec, r: int, title: str, out_dir: Path) -> str:
     for ax, panel in zip(axes[:, 0], panels, strict=True):
         if panel == "joint":
             for k in joint:
-                ax.plot(t, rec.err[k.name][:r, 0], lw=1.0, label=f"{k.name} ({_kind(k)})")
+                ax.plot(t, rec.err[:r, col_of[k.name], 0], lw=1.0, label=f"{k.name} ({_kind(k)})")
             ax.set_ylabel("‖e‖ (rad, m)")
         else:
             col, unit = (0, "m") if panel == "position" else (1, "rad")
             for k in frame:
-                if panel == "rotation" and not getattr(k, "has_rot", False):
+                if panel == "rotation" and not k.has_rot:
                     continue
-                e = rec.err[k.name][:r, col]
+                e = rec.err[:r, col_of[k.name], col]
                 # log scale: errors of held contacts are many decades below the tolerance
                 ax.plot(t, np.maximum(e, _FLOOR), lw=1.0, label=f"{k.name} ({_kind(k)}), max {e.max():.2g}")
             if any(k.hard for k in frame):
@@ -146,7 +147,7 @@ def _com_margin(setup, rec, r: int, title: str, out_dir: Path) -> str:
 
     t = rec.t[:r]
     fig, ax = plt.subplots(figsize=(7, 3.2))
-    for i, lim in enumerate(setup.controller.limits):
+    for i, lim in enumerate(setup.limits):
         ax.plot(t, rec.com_margin[:r, i], lw=1.2, label=f"com_support {i} (margin {lim.margin:g} m)")
     ax.axhline(0.0, color="r", ls="--", lw=0.8, label="edge of the shrunk polygon")
     ax.set_xlabel("t (s)")

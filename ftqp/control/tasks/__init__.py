@@ -1,7 +1,7 @@
 """Whole-body tasks (issue 7 §3): one module per type, and the registry :data:`TASK_TYPES`.
 
 A new task type is one module with a :class:`~ftqp.control.tasks.base.Task` subclass and one line
-here (and, for YAML, one schema class in :mod:`ftqp.experiment.wholebody_config`).
+here (and, for YAML, one schema class in :mod:`ftqp.experiment.config.tasks`).
 """
 
 from __future__ import annotations

@@ -122,7 +122,7 @@ def cached_build(cfg):
     """:func:`ftqp.experiment.config.build` of `cfg`, served from this process's cache: the
     pristine setup is built on first use and every call gets a deep copy of it; a config that
     cannot be built raises :class:`SetupFailed` (remembered, not retried)."""
-    from ftqp.experiment.config import build
+    from ftqp.experiment.build import build
 
     key = _config_key(cfg)
     with _CACHE_LOCK:

@@ -344,7 +344,7 @@ def _check_config(file: Path | None, i: int, entry: ConfigEntry, variant: dict, 
 
 def parse_campaign(raw: Any, file: Path | str | None = None) -> Campaign:
     """Validate a campaign mapping (see the module docstring); paths resolve against the file's folder."""
-    from ftqp.experiment.config import load_config_robot
+    from ftqp.experiment.build.robot import load_config_robot
 
     file = Path(file) if file is not None else None
     if not isinstance(raw, dict):

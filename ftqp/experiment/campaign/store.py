@@ -35,7 +35,7 @@ import pyarrow.parquet as pq
 
 from ftqp.errors import InputError
 from ftqp.experiment import strictjson
-from ftqp.experiment.failures import FAILURE_METRICS
+from ftqp.experiment.loop.failures import FAILURE_METRICS
 from ftqp.experiment.outdir import _Lock
 
 #: the failure metrics of issue 8, section 3 (columns of the store, in this order)

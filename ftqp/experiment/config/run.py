@@ -1,0 +1,300 @@
+"""The run config as a whole (:class:`RunConfig`): its sections, reading it from YAML, and the
+checks across sections.
+
+.. code-block:: yaml
+
+    robot: robots/planar3.yaml              # paths are relative to this file (robot.py)
+    task: ../tasks/horizontal_line.yaml     # one hard frame task; or tasks: [...] (tasks.py)
+    limits: []                              # inequality rows (limits.py)
+    dt: 0.01                                # control period, s
+    initial: {search: best}                 # {q: [...]} | {keyframe: NAME} | {search: best | worst}
+    measure: {kind: torque, weights: normalized}   # or a list of terms (measure.py)
+    controller: {type: qp, cost: gradient, gain: 1.0, solver: daqp}   (controller.py)
+    plant: {type: kinematic}                # or mujoco (plant.py); failures: [...] (failures.py)
+    plots: {enabled: true}                  # (outputs.py)
+    tolerance: 0.01                         # m (position axes) and rad (rotation axes)
+    # optional: name, description, paper, horizon (s, default: the longest task path),
+    # damping (λ of gauss_newton), singular_threshold, settle_timeout
+
+:func:`parse_config` validates a mapping (every error a :class:`~ftqp.errors.ConfigError` naming
+the file and the dotted field), resolves the robot and task files against the config's folder and
+turns a ``task:`` into its ``tasks:`` item (:func:`ftqp.experiment.config.tasks.task_item`);
+:meth:`RunConfig.where` maps a field of that item back to where the user wrote it (the task file,
+or ``task.…`` inline), so that later errors name the user's own field.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import Discriminator, Field, PrivateAttr, Tag, ValidationError, field_validator, model_validator
+
+from ftqp.errors import ConfigError, InputError
+from ftqp.experiment.config.controller import ControllerSpec
+from ftqp.experiment.config.failures import FailureSpec, parse_fail
+from ftqp.experiment.config.limits import LimitItem
+from ftqp.experiment.config.measure import MeasureSpec
+from ftqp.experiment.config.outputs import PlotsSpec
+from ftqp.experiment.config.plant import PlantSpec
+from ftqp.experiment.config.robot import InitialSpec, RobotSpec
+from ftqp.experiment.config.tasks import TaskItem, task_item
+from ftqp.experiment.shipped import resolve_config
+from ftqp.model.robot import ERD_PREFIX, example_robot_data_urdf
+from ftqp.schema import Strict, config_error, finite_validator, read_yaml
+from ftqp.trajectory.paths import load_task, parse_task
+
+#: most control steps a run may take (10^7 rows of q, q̇, x, ...: about 1 GB for 7 joints)
+MAX_STEPS = 10_000_000
+
+
+class RunConfig(Strict):
+    """Schema of a run configuration; unknown keys are errors. After :func:`parse_config` the
+    robot path is absolute and ``tasks`` holds the run's tasks (a ``task:`` converted)."""
+
+    name: str | None = None
+    description: str | None = None
+    paper: str | None = Field(default=None, description="free text: what the paper reports")
+    robot: Annotated[
+        Annotated[str, Tag("str")] | Annotated[RobotSpec, Tag("RobotSpec")],
+        Discriminator(lambda v: "str" if isinstance(v, str) else "RobotSpec"),
+    ]
+    #: one hard frame task: a task file or the task inline (converted into ``tasks`` when parsed)
+    task: str | dict[str, Any] | None = None
+    tasks: list[TaskItem] | None = None
+    limits: list[LimitItem] = Field(default_factory=list)
+    dt: float = Field(default=0.01, gt=0.0, description="s")
+    horizon: float | None = Field(default=None, gt=0.0, description="s; default: the longest task path")
+    initial: InitialSpec = Field(default_factory=lambda: InitialSpec(search="best"))
+    measure: MeasureSpec | list[MeasureSpec]
+    controller: ControllerSpec = Field(default_factory=ControllerSpec)
+    damping: float = Field(default=1e-6, gt=0.0, description="λ of the gauss_newton cost")
+    plots: PlotsSpec = Field(default_factory=PlotsSpec)
+    tolerance: float = Field(default=0.01, gt=0.0, description="m for position axes, rad for rotation axes")
+    singular_threshold: float = Field(
+        default=1e-3, ge=0.0, description="least smallest singular value of the task Jacobian at the start"
+    )
+    plant: PlantSpec = Field(default_factory=PlantSpec)
+    failures: list[FailureSpec] = Field(default_factory=list)
+    settle_timeout: float = Field(default=30.0, gt=0.0, description="s after a failure, at most")
+
+    _source: Path | None = PrivateAttr(default=None)
+    #: where the converted task: came from: (task file or None when inline)
+    _task_form: bool = PrivateAttr(default=False)
+    _task_file: Path | None = PrivateAttr(default=None)
+
+    _finite = finite_validator(
+        "dt", "horizon", "damping", "tolerance", "singular_threshold", "settle_timeout",
+        message="must be a finite number",
+    )  # fmt: skip
+
+    @field_validator("robot", mode="before")
+    @classmethod
+    def _robot_form(cls, v: Any) -> Any:
+        if not isinstance(v, (str, dict, RobotSpec)):
+            raise ValueError(f"robot must be a file path or a mapping {{path, compiler, base}}, got {v!r}")
+        return v
+
+    @model_validator(mode="after")
+    def _task_or_tasks(self) -> RunConfig:
+        if (self.task is None) == (self.tasks is None):
+            raise ValueError("give exactly one of `task:` (one hard frame task) or `tasks:` (a list)")
+        if self.tasks is not None:
+            if not self.tasks:
+                raise ValueError("tasks: needs at least one task")
+            names = [t.name for t in self.tasks]
+            dup = sorted({n for n in names if names.count(n) > 1})
+            if dup:
+                raise ValueError(f"task names must be unique; repeated: {', '.join(dup)}")
+        return self
+
+    @property
+    def source(self) -> Path | None:
+        """The config file (absolute), or None for a config built in memory."""
+        return self._source
+
+    @property
+    def robot_path(self) -> Path:
+        return Path(self.robot if isinstance(self.robot, str) else self.robot.path)
+
+    @property
+    def robot_options(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`ftqp.model.robot.load_robot` given under ``robot:`` (compiler, base)."""
+        if isinstance(self.robot, str):
+            return {}
+        return {k: v for k, v in (("compiler", self.robot.compiler), ("base", self.robot.base)) if v is not None}
+
+    @property
+    def terms(self) -> list[MeasureSpec]:
+        return self.measure if isinstance(self.measure, list) else [self.measure]
+
+    @property
+    def stem(self) -> str:
+        return self._source.stem if self._source is not None else (self.name or "run")
+
+    @property
+    def task_form(self) -> bool:
+        """The config was written with ``task:`` (its one task is ``tasks[0]``)."""
+        return self._task_form
+
+    def where(self, fld: str | None) -> tuple[Path | None, str | None]:
+        """(file, dotted field) where the user wrote `fld`: the fields of a converted ``task:``
+        (``tasks.0.…``) are in its task file, or under ``task.`` inline."""
+        if self._task_form and fld is not None and (fld == "tasks.0" or fld.startswith("tasks.0.")):
+            rest = fld[len("tasks.0") :].lstrip(".")
+            if self._task_file is not None:
+                return self._task_file, rest or None
+            return self._source, f"task.{rest}" if rest else "task"
+        return self._source, fld
+
+    def error(self, message: str, fld: str | None = None) -> ConfigError:
+        """A :class:`ConfigError` at field `fld` (mapped by :meth:`where`)."""
+        file, f = self.where(fld)
+        return ConfigError(message, file=file, field=f)
+
+
+def _bare(exc: ConfigError) -> str:
+    """The message of a ConfigError without its ``file: field '...': `` prefix."""
+    where = [w for w in (exc.file, f"field '{exc.field}'" if exc.field else None) if w]
+    prefix = ": ".join(where) + ": " if where else ""
+    text = str(exc)
+    return text[len(prefix) :] if prefix and text.startswith(prefix) else text
+
+
+def parse_config(raw: Any, file: Path | str | None = None, base: Path | None = None) -> RunConfig:
+    """Validate a run-config mapping; relative paths resolve against `base` (default: cwd)."""
+    file = Path(file) if file is not None else None
+    if not isinstance(raw, dict):
+        raise ConfigError("a run config must be a mapping with keys robot, task or tasks, measure, ...", file=file)
+    try:
+        cfg = RunConfig.model_validate(raw)
+    except ValidationError as exc:
+        raise config_error(exc, file, RunConfig) from None
+    base = (base if base is not None else Path.cwd()).resolve()
+    fld = "robot" if isinstance(cfg.robot, str) else "robot.path"
+    if str(cfg.robot_path).startswith(ERD_PREFIX):
+        # a URDF of the optional example-robot-data package, kept as its name (load_robot finds
+        # it): a missing package or an unknown name is said here, with the config's field
+        try:
+            example_robot_data_urdf(str(cfg.robot_path)[len(ERD_PREFIX) :])
+        except ConfigError as exc:
+            raise ConfigError(_bare(exc), file=file, field=fld) from None
+    else:
+        robot = (base / cfg.robot_path).resolve()
+        if not robot.exists():
+            raise ConfigError(
+                f"robot file {robot} does not exist (relative paths start at {base})", file=file, field=fld
+            )
+        if isinstance(cfg.robot, str):
+            cfg.robot = str(robot)
+        else:
+            cfg.robot.path = str(robot)
+    if cfg.task is not None:  # one hard frame task: its tasks: item
+        if isinstance(cfg.task, str):
+            tfile = (base / cfg.task).resolve()
+            if not tfile.exists():
+                raise ConfigError(
+                    f"task file {tfile} does not exist (relative paths start at {base})", file=file, field="task"
+                )
+            cfg._task_file = tfile
+            spec = load_task(tfile)
+        else:
+            spec = parse_task(cfg.task, file, prefix="task")
+        cfg.tasks = [task_item(spec)]
+        cfg.task = None
+        cfg._task_form = True
+    cfg._source = file.resolve() if file is not None else None
+    check_plant(cfg)
+    return cfg
+
+
+def check_plant(cfg: RunConfig) -> None:
+    """Cross-section checks of ``plant`` and ``failures`` (joint names are checked against the
+    robot when the run is built)."""
+    if cfg.plant.type == "mujoco":
+        k = round(cfg.dt / cfg.plant.timestep)
+        if k < 1 or abs(k * cfg.plant.timestep - cfg.dt) > 1e-9:
+            raise ConfigError(
+                f"dt = {cfg.dt:g} s is not a multiple of plant.timestep = {cfg.plant.timestep:g} s; "
+                f"allowed: dt = k·timestep (k = 1, 2, ...), e.g. dt = {max(k, 1) * cfg.plant.timestep:g}",
+                file=cfg.source,
+                field="plant.timestep",
+            )
+    for i, f in enumerate(cfg.failures):
+        if cfg.plant.type == "kinematic" and f.mode == "free_swinging":
+            raise ConfigError(
+                f"a free_swinging failure of joint '{f.joint}' needs physics: the kinematic plant has no mass; "
+                "allowed: mode locked, or plant: {type: mujoco} (ftqp run --plant mujoco)",
+                file=cfg.source,
+                field=f"failures.{i}.mode",
+            )
+
+
+def load_config(path: str | Path) -> RunConfig:
+    """Read and validate a run config (a file, or the name of a shipped config such as ``fig5``:
+    :func:`ftqp.experiment.shipped.resolve_config`); the robot and task paths resolve against its folder."""
+    path = resolve_config(path)
+    return parse_config(read_yaml(path, "run config"), path, path.resolve().parent)
+
+
+def apply_overrides(cfg: RunConfig, plant: str | None = None, fail=None, **spec) -> None:
+    """Command-line overrides of a loaded config, checked as the config is: ``plant`` (kinematic |
+    mujoco), ``fail`` (a list of ``JOINT@TIME``) with ``spec`` (mode, damping, detect_delay,
+    response: the same for each; None keeps the default). Without ``fail``, ``spec`` changes the
+    config's own failures; with neither, it is refused (an option is never silently ignored)."""
+    if plant is not None:
+        if plant not in ("kinematic", "mujoco"):
+            raise InputError(f"--plant {plant!r}: allowed: kinematic, mujoco")
+        cfg.plant.type = plant
+    given = {k: v for k, v in spec.items() if v is not None}
+    if fail or given:
+        if fail:
+            base = [{"joint": j, "at": t} for j, t in map(parse_fail, fail)]
+        elif cfg.failures:  # the options change the config's own failures
+            base = [f.model_dump() for f in cfg.failures]
+        else:
+            opts = ", ".join(f"--{k.replace('_', '-')}" for k in given)
+            raise InputError(
+                f"{opts} set{'s' if len(given) == 1 else ''} a failure's behaviour, but the run has no failure: "
+                "give --fail JOINT@TIME, or failures: in the config"
+            )
+        try:
+            cfg.failures = [FailureSpec(**{**b, **given}) for b in base]
+        except ValidationError as exc:  # a bad mode / response / number: ftqp's field-level message
+            err = config_error(exc, None, FailureSpec)
+            raise InputError(f"--fail options: {_bare(err)}") from None
+    check_plant(cfg)
+
+
+def step_count(cfg: RunConfig, T: float) -> int:
+    """Rows of a run of `T` seconds at the config's ``dt``: ``round(T / dt) + 1`` (t = 0 included),
+    or a :class:`ConfigError` naming ``dt`` when T / dt exceeds :data:`MAX_STEPS` or is below one
+    step; checked before anything is allocated."""
+    ratio = T / cfg.dt
+    if not (math.isfinite(ratio) and ratio <= MAX_STEPS):
+        raise ConfigError(
+            f"dt = {cfg.dt:g} s gives {ratio:.3g} steps over the horizon of {T:g} s; "
+            f"allowed: at most {MAX_STEPS:.0e} steps (dt >= {T / MAX_STEPS:.3g} s)",
+            file=cfg.source,
+            field="dt",
+        )
+    if ratio < 1.0:
+        raise ConfigError(
+            f"dt = {cfg.dt:g} s gives {ratio:.3g} steps over the horizon of {T:g} s; "
+            f"allowed: at least one step (dt <= {T:g} s, the horizon)",
+            file=cfg.source,
+            field="dt",
+        )
+    return round(ratio) + 1
+
+
+__all__ = [
+    "MAX_STEPS",
+    "RunConfig",
+    "apply_overrides",
+    "check_plant",
+    "load_config",
+    "parse_config",
+    "step_count",
+]

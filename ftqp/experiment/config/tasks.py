@@ -1,0 +1,197 @@
+"""``tasks:`` of a run config: hard and soft tasks (one item each), and the ``task:`` form.
+
+.. code-block:: yaml
+
+    tasks:
+      - {type: contact, name: left_foot, frame: left_foot}              # always hard, 6D (pose) or position
+      - {type: frame, name: reach, frame: right_hand, hard: true, track: position,
+         path: {type: line, start: [...], end: [...], duration: 4}}     # or target: {pos: [...], rot: ...}
+      - {type: posture, name: posture, weight: 0.01}                    # soft: weight · ‖J u − v‖²
+
+Items: ``type`` (``frame``, ``relative_frame``, ``com``, ``posture``, ``joint``, ``contact``),
+``name`` (unique), ``hard: true`` or ``weight`` (> 0), ``feedback_gain`` (1/s, default the
+controller's; contacts 1/dt) and the type's own fields (the classes below).
+
+**The ``task:`` form** (a task file or an inline mapping: ``frame``, ``track``, ``path``, see
+:mod:`ftqp.trajectory.paths`) is one hard frame task: :func:`task_item` turns it into the item
+``{type: frame, name: task, hard: true, frame, track, path}`` when the config is parsed, and
+nothing after the parse knows the difference.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
+
+from ftqp.schema import Strict
+from ftqp.trajectory.paths import PathSpec, Pose, TaskSpec
+
+TASK_TYPE_NAMES = ("frame", "relative_frame", "com", "posture", "joint", "contact")
+
+#: the name of the one task of a ``task:`` config
+TASK_NAME = "task"
+
+
+def _finite(values, what: str) -> None:
+    if values is not None and not all(math.isfinite(v) for v in values):
+        raise ValueError(f"{what} must be finite numbers, got {list(values)}")
+
+
+class _TaskItem(Strict):
+    name: str
+    hard: bool | None = None
+    weight: float | None = Field(default=None, gt=0.0)
+    feedback_gain: float | None = Field(default=None, ge=0.0, description="1/s")
+
+    @model_validator(mode="after")
+    def _hard_or_weight(self):
+        if self.hard and self.weight is not None:
+            raise ValueError("give either hard: true or a weight, not both")
+        if not self.hard and self.weight is None:
+            raise ValueError("a task needs hard: true or a weight > 0 (a soft task)")
+        if self.weight is not None and not math.isfinite(self.weight):
+            raise ValueError("weight must be a finite number > 0")
+        if self.feedback_gain is not None and not math.isfinite(self.feedback_gain):
+            raise ValueError("feedback_gain must be a finite number >= 0 (1/s)")
+        return self
+
+
+class FrameItem(_TaskItem):
+    type: Literal["frame"]
+    #: a site or body; None: the robot's end effector (its default frame)
+    frame: str | None
+    track: str | list[str] = "position"
+    path: PathSpec | None = None
+    target: Pose | None = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        if self.path is not None and self.target is not None:
+            raise ValueError("give a path or a target, not both (neither: hold the start pose)")
+        return self
+
+
+class RelativeFrameItem(_TaskItem):
+    type: Literal["relative_frame"]
+    frame: str
+    relative_to: str
+    track: str | list[str] = "position"
+    target: Pose | None = None
+
+
+class ComItem(_TaskItem):
+    type: Literal["com"]
+    axes: list[Literal["x", "y", "z"]] = Field(default_factory=lambda: ["x", "y"])
+    target: list[float] | None = None
+    body: str | None = None
+
+    @model_validator(mode="after")
+    def _targets(self):
+        _finite(self.target, "target")
+        return self
+
+
+class PostureItem(_TaskItem):
+    type: Literal["posture"]
+    target: list[float] | None = None
+    keyframe: str | None = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        if self.target is not None and self.keyframe is not None:
+            raise ValueError("give a target (nq numbers) or a keyframe, not both (neither: the initial configuration)")
+        _finite(self.target, "target")
+        return self
+
+
+class JointItem(_TaskItem):
+    type: Literal["joint"]
+    joints: list[str] = Field(min_length=1)
+    targets: list[float] | None = None
+
+    @model_validator(mode="after")
+    def _targets(self):
+        _finite(self.targets, "targets")
+        return self
+
+
+class ContactItem(_TaskItem):
+    type: Literal["contact"]
+    frame: str
+    track: Literal["pose", "position"] = "pose"
+    hard: bool | None = True
+
+    @model_validator(mode="before")
+    @classmethod
+    def _always_hard(cls, v: Any) -> Any:
+        if isinstance(v, dict):
+            if v.get("hard") is False or v.get("weight") is not None:
+                raise ValueError("a contact is always hard: leave out hard: false and weight")
+        return v
+
+
+class UnknownTaskItem(Strict):
+    # only the type is wrong (or missing): the item's other keys are not reported as unknown
+    model_config = ConfigDict(extra="ignore")
+    type: Any = Field(default=None, validate_default=True)
+
+    @field_validator("type")
+    @classmethod
+    def _bad(cls, v):
+        if v is None:
+            raise ValueError(f"a task item needs a type; allowed: {', '.join(TASK_TYPE_NAMES)}")
+        if v == "mink":  # a Python-API feature: mink tasks are Python objects
+            raise ValueError(
+                "mink tasks have no YAML form: in Python, add ftqp.integrations.mink.MinkTask(task, weight) to a "
+                f"WholeBodyController's tasks; allowed here: {', '.join(TASK_TYPE_NAMES)}"
+            )
+        raise ValueError(f"unknown task type {v!r}; allowed: {', '.join(TASK_TYPE_NAMES)}")
+
+
+_ITEMS = {
+    "frame": FrameItem,
+    "relative_frame": RelativeFrameItem,
+    "com": ComItem,
+    "posture": PostureItem,
+    "joint": JointItem,
+    "contact": ContactItem,
+}
+
+
+def _task_tag(v: Any) -> str:
+    t = v.get("type") if isinstance(v, dict) else getattr(v, "type", None)
+    return _ITEMS[t].__name__ if t in _ITEMS else "UnknownTaskItem"
+
+
+TaskItem = Annotated[
+    Annotated[FrameItem, Tag("FrameItem")]
+    | Annotated[RelativeFrameItem, Tag("RelativeFrameItem")]
+    | Annotated[ComItem, Tag("ComItem")]
+    | Annotated[PostureItem, Tag("PostureItem")]
+    | Annotated[JointItem, Tag("JointItem")]
+    | Annotated[ContactItem, Tag("ContactItem")]
+    | Annotated[UnknownTaskItem, Tag("UnknownTaskItem")],
+    Discriminator(_task_tag),
+]
+
+
+def task_item(spec: TaskSpec) -> FrameItem:
+    """The ``tasks:`` item of a ``task:`` (a :class:`~ftqp.trajectory.paths.TaskSpec`): one hard
+    frame task named :data:`TASK_NAME` following the task's path."""
+    return FrameItem(type="frame", name=TASK_NAME, hard=True, frame=spec.frame, track=spec.track, path=spec.path)
+
+
+__all__ = [
+    "TASK_NAME",
+    "TASK_TYPE_NAMES",
+    "ComItem",
+    "ContactItem",
+    "FrameItem",
+    "JointItem",
+    "PostureItem",
+    "RelativeFrameItem",
+    "TaskItem",
+    "task_item",
+]

@@ -1,0 +1,293 @@
+"""The one loop of every run: a controller drives a plant for a control period at a time, the
+records take a row per period, and failures are events on the plant's clock
+(:mod:`ftqp.experiment.loop.failures`).
+
+The loop (a control period dt; a physics plant steps at its own timestep inside it)::
+
+    plant.reset(q0); q_ref = q0                      # a physics run starts at rest at q0
+    for t_k = k·dt:
+        q̇_k = controller.step(plant.q, t_k, qd=plant.qd)
+        plant.advance(q_ref, q̇_k, dt);  q_ref ← q_ref + dt·q̇_k
+
+The kinematic plant (:class:`ftqp.sim.plants.KinematicPlant`) executes the command exactly
+(q ← q + dt·q̇, ``mj_integratePos`` when nq ≠ nv); the mujoco plant servos the robot's model to
+it. Row k of the records (:class:`ftqp.experiment.records.Records`) holds t_k, the measured q_k,
+and q̇_k: the commanded rate on the kinematic plant, the measured rate at t_k on a physics plant.
+A control period is split at the failures' instants, so a failure can happen at any physics step.
+
+:meth:`Run.snapshot` / :meth:`Run.restore` / :meth:`Run.fork` let a sweep branch a failure from
+any time of one run (:mod:`ftqp.experiment.sweep`).
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+
+import mujoco
+import numpy as np
+
+from ftqp.errors import InputError, RunFailed
+from ftqp.experiment.loop.failures import Live, displacement
+from ftqp.experiment.records import Records
+from ftqp.sim.plants import MujocoPlant
+
+
+class Run:
+    """A run of `setup` on its plant with its failure events (or `events`); :meth:`step` takes
+    one control period, :meth:`finish` runs to the end (the horizon, then until every failure has
+    ended). ``settle_timeout`` defaults to the config's."""
+
+    def __init__(self, setup, events=None, *, settle_timeout: float | None = None):
+        cfg = setup.config
+        self.setup, self.plant = setup, setup.plant
+        self.ctrl = setup.controller
+        self.dt = float(cfg.dt)
+        self.h = float(getattr(self.plant, "timestep", self.dt))
+        self.T, self.steps = float(setup.horizon), int(setup.steps)
+        self.settle_timeout = float(cfg.settle_timeout if settle_timeout is None else settle_timeout)
+        self.tol = float(cfg.tolerance)
+        self.physics = isinstance(self.plant, MujocoPlant)
+        wb = setup.wb
+        self.names = list(wb.joint_names)
+        self._joint_dof = np.asarray(wb.joint_dof, dtype=int)
+        self._joint_qpos = np.asarray(wb.joint_qpos, dtype=int)
+        self._model = wb.model
+        self._data = mujoco.MjData(self._model)
+        self._frames = list(setup.frames)
+        self._flat = wb.nq == wb.nv
+        self.plant.reset(setup.q0)
+        self.q_ref = np.array(setup.q0, dtype=float)
+        self.k = 0
+        self.rec = Records(self.steps, wb.nq, wb.nv, 3 * len(self._frames), len(setup.tasks), len(setup.limits))
+        self.held_at: float | None = None  # plant time of a hold: the controller stops
+        self.live: list[Live] = []
+        self.failure: BaseException | None = None  # what stopped the run early, if anything
+        for e in setup.events if events is None else events:
+            self.add(e)
+
+    # -- failures ---------------------------------------------------------------------------------
+    def _round(self, t: float) -> float:
+        return round(t / self.h) * self.h
+
+    def add(self, e) -> None:
+        """Schedule failure `e` (its onset must not be in the past)."""
+        if e.joint not in self.names:
+            raise InputError(f"unknown joint '{e.joint}'; joints: {', '.join(self.names)}")
+        t_on = self._round(e.at)
+        if t_on < self.plant.time - 1e-12:
+            raise InputError(
+                f"failure of {e.joint} at {e.at:.12g} s is in the past (the plant is at {self.plant.time:.12g} s)"
+            )
+        i = self.names.index(e.joint)
+        self.live.append(
+            Live(e, i, int(self._joint_dof[i]), int(self._joint_qpos[i]), t_on, self._round(e.at + e.detect_delay))
+        )
+
+    def _ee(self, q) -> np.ndarray:
+        """The end-effector frames' positions at q, stacked (3 per frame)."""
+        d = self._data
+        d.qpos[:] = q
+        mujoco.mj_kinematics(self._model, d)
+        if not self._frames:
+            return np.zeros(0)
+        return np.concatenate([(d.site_xpos if site else d.xpos)[i] for site, i in self._frames])
+
+    def _onset(self, f: Live) -> None:
+        e = f.event
+        self.plant.fail(e.joint, e.mode, e.damping)
+        f.state = "failed"
+        f.q_on = self.plant.q
+        f.x_on = self._ee(f.q_on)
+        f.predict(self.setup.robot, f.q_on)
+
+    def _detect(self, f: Live) -> None:
+        e = f.event
+        if e.response == "hold":
+            if self.held_at is None:
+                self.plant.hold_others(e.joint)
+                self.held_at = self.plant.time
+        elif e.response == "brake_then_continue" and e.mode == "free_swinging":
+            self.plant.brake(e.joint)
+        f.state = "detected"
+
+    def _events_at(self, t: float) -> None:
+        for f in self.live:
+            if f.state == "pending" and f.t_on <= t + 1e-12:
+                self._onset(f)
+        for f in self.live:
+            if f.state == "failed" and f.t_detect <= t + 1e-12:
+                self._detect(f)
+
+    def _advance(self, qd: np.ndarray) -> None:
+        """One control period from the current time, split at the failures' instants."""
+        t0 = self.plant.time
+        t_end = t0 + self.dt
+        done = 0.0
+        while True:
+            t = t0 + done
+            self._events_at(t)
+            if self.physics and any(f.first_acc is None and f.state != "pending" for f in self.live):
+                seg = self.h
+            else:
+                nxt = [
+                    g
+                    for f in self.live
+                    for g in ((f.t_on,) if f.state == "pending" else (f.t_detect,) if f.state == "failed" else ())
+                    if t + 1e-12 < g < t_end - 1e-12
+                ]
+                seg = (min(nxt) - t) if nxt else self.dt - done  # exactly dt when nothing splits the period
+            if self.physics:
+                seg = min(max(self.h, round(seg / self.h) * self.h), self.dt - done)
+            if seg <= 1e-12:
+                break
+            self.plant.advance(self._ref(qd, done), qd, seg)
+            if self.physics:
+                for f in self.live:
+                    if f.first_acc is None and f.state != "pending":
+                        f.first_acc = float(self.plant.qacc[f.dof])
+            done += seg
+            if done >= self.dt - 1e-12:
+                break
+        self.q_ref = self._ref(qd, self.dt)
+
+    def _ref(self, qd: np.ndarray, s: float) -> np.ndarray:
+        """The servo reference s seconds into the period: q_ref ⊕ s·q̇ (``mj_integratePos`` when nq ≠ nv)."""
+        if self._flat:
+            return self.q_ref + s * qd
+        return self.setup.wb.integrate(self.q_ref, qd, s) if s else self.q_ref
+
+    def _tell(self) -> None:
+        for f in self.live:
+            if f.state == "detected" and not f.known and f.event.response != "hold":
+                mode = "locked" if f.event.response == "brake_then_continue" else f.event.mode
+                self.ctrl.fail_joint(f.event.joint, mode)
+                f.known = True
+
+    # -- stepping ---------------------------------------------------------------------------------
+    def step(self) -> None:
+        """One control period: a row of the records, then the plant advances."""
+        t = self.k * self.dt
+        self._events_at(self.plant.time)
+        q, qd_meas = self.plant.q, self.plant.qd
+        ctrl = self.ctrl
+        us = 0.0
+        if self.held_at is None:
+            self._tell()
+            t0 = time.perf_counter_ns()
+            qd = np.asarray(ctrl.step(q, t, qd=qd_meas), dtype=float)
+            us = (time.perf_counter_ns() - t0) * 1e-3
+            if qd.shape != qd_meas.shape or not np.all(np.isfinite(qd)):
+                raise RunFailed(f"the controller returned invalid joint rates at t = {t:.6g} s: {qd.tolist()}")
+        else:  # after a hold: the errors against the tasks' references at the hold; no step
+            ctrl.observe(q, self.held_at, qd_meas)
+            qd = np.zeros(self.plant.nv)
+            ctrl.info.s, ctrl.info.infeasible = 1.0, False
+        info = ctrl.info
+        x = self._ee(q)
+        self._record(t, q, qd_meas if self.physics else qd, x, info, us)
+        for f in self.live:
+            if f.state != "pending" and f.t_end is None:
+                f.measure(t, q, qd_meas, x, info, self.settle_timeout)
+        self._advance(qd)
+        self.k += 1
+
+    def _record(self, t: float, q, qd, x, info, us: float) -> None:
+        rec = self.rec
+        k = rec.rows
+        rec.reserve(k + 1)
+        rec.t[k], rec.q[k], rec.qd[k], rec.x[k] = t, q, qd, x
+        rec.task_error[k], rec.position_error[k], rec.rotation_error[k] = (
+            info.task_error, info.position_error, info.rotation_error,
+        )  # fmt: skip
+        rec.f[k], rec.s[k], rec.infeasible[k] = info.f, info.s, info.infeasible
+        rec.stuck[k] = bool(getattr(info, "stuck", False))
+        rec.step_us[k] = us
+        err = rec.err[k]
+        for j, task in enumerate(self.setup.tasks):
+            src = task.source
+            if src is None:  # the arm controllers: the step's errors are its one task's
+                err[j] = (info.position_error, info.rotation_error)
+            elif task.error_kind == "frame":
+                err[j] = (src.position_error, src.rotation_error)
+            else:
+                err[j] = (src.joint_error, 0.0)
+        for i, lim in enumerate(self.setup.limits):
+            rec.com_margin[k, i] = lim.inside_margin()
+        rec.rows = k + 1
+
+    def done(self) -> bool:
+        if self.k < self.steps:
+            return False
+        return all(f.t_end is not None for f in self.live)
+
+    def finish(self, progress=None) -> Run:
+        """Run on to the end: the horizon, then until every failure has ended."""
+        while not self.done():
+            self.step()
+            if progress is not None:
+                progress(self)
+        return self
+
+    def run_to(self, t: float) -> None:
+        """Step until the plant time reaches `t` (rounded down to a control step)."""
+        while (self.k + 1) * self.dt <= t + 1e-9:
+            self.step()
+
+    # -- branching ------------------------------------------------------------------------------
+    def snapshot(self) -> dict:
+        return {
+            "plant": self.plant.snapshot(),
+            "q_ref": self.q_ref.copy(),
+            "k": self.k,
+            "rows": self.rec.rows,
+            "ctrl": self.ctrl,
+            "held_at": self.held_at,
+            "live": copy.deepcopy(self.live),
+        }
+
+    def restore(self, snap: dict) -> None:
+        self.plant.restore(snap["plant"])
+        self.q_ref = snap["q_ref"].copy()
+        self.k = snap["k"]
+        self.rec.rows = snap["rows"]
+        self.ctrl = snap["ctrl"]
+        self.held_at = snap["held_at"]
+        self.live = copy.deepcopy(snap["live"])
+
+    def fork(self) -> None:
+        """Give this run its own copy of the controller (so a failure told to it stays in this
+        branch); see :class:`ftqp.control.controllers.Controller` on copies."""
+        self.ctrl = copy.deepcopy(self.ctrl)
+
+    # -- results ---------------------------------------------------------------------------------
+    def metrics(self) -> list[dict]:
+        """One dict per failure (:data:`ftqp.experiment.loop.failures.METRICS`)."""
+        return [f.metrics(self.tol, self.T, self.k >= self.steps) for f in self.live]
+
+
+def loop(run: Run, progress: bool = False) -> Run:
+    """Run `run` to its end with a progress display (:func:`ftqp.experiment.progress.progress`:
+    a bar on a terminal, else a line about every 10 %: the horizon's steps, then the settling of
+    the failures). An exception (an interrupt too) ends the loop, kept as ``run.failure`` with
+    the rows computed so far."""
+    from ftqp.experiment.progress import progress as progress_bar
+
+    cfg = run.setup.config
+    try:
+        with progress_bar(progress) as bar:
+            job = bar.add_task(cfg.name or cfg.stem, total=run.steps)
+            every = max(1, run.steps // 200)
+
+            def show(r: Run) -> None:
+                if r.k % every == 0:
+                    bar.update(job, completed=min(r.k, r.steps))
+
+            run.finish(show)
+            bar.update(job, completed=run.steps)
+    except BaseException as exc:
+        run.failure = exc
+    return run
+
+
+__all__ = ["Run", "displacement", "loop"]
