@@ -5,7 +5,7 @@ Each run config is loaded once; for every controller a copy of it is written to
 ``out_dir/configs/<config>__<controller>[_<solver>].yaml`` with the ``controller`` block's
 ``type`` (and ``solver`` for ``qp``) replaced, every other setting kept (cost, gain, rate cap,
 feedback gain, objective, start, measure), absolute robot and task paths and plots off. The copy
-is run by :func:`ftqp.experiment.runner.run` into ``out_dir/runs/<same name>/``, so every row of the table can
+is run by :func:`ftqp.experiment.run.run` into ``out_dir/runs/<same name>/``, so every row of the table can
 be rerun alone. Writes ``compare.md`` (one Markdown table) and ``compare.json`` (rows, machine,
 versions) to ``out_dir``.
 
@@ -31,7 +31,7 @@ from ftqp.solvers import chosen_solvers
 
 CONTROLLERS = ("qp", "gradient_projection", "minimum_norm")
 
-#: summary keys of :func:`ftqp.experiment.runner.run` reported, in table order, with their column titles
+#: summary keys of :func:`ftqp.experiment.run.run` reported, in table order, with their column titles
 COLUMNS = {
     "worst_normalized_criterion": "worst f / f_max",
     "mean_normalized_criterion": "mean f / f_max",
@@ -86,7 +86,8 @@ def variant_config(cfg, type_: str, solver: str | None, name: str) -> dict:
     raw = cfg.model_dump(mode="json", exclude_none=True)
     raw["name"] = name
     raw["robot"] = str(cfg.robot_path) if not cfg.robot_options else {**raw["robot"], "path": str(cfg.robot_path)}
-    if cfg.task_file is not None:
+    if cfg.task_file is not None:  # the task: form, naming its file (the tasks: item it became is left out)
+        raw.pop("tasks", None)
         raw["task"] = str(cfg.task_file)
     raw["controller"] = {**raw.get("controller", {}), "type": type_}
     raw["controller"].pop("solver", None)
@@ -100,7 +101,7 @@ def _default_runner() -> Callable[..., dict]:
     try:
         from ftqp.experiment.run import run
     except ImportError as exc:  # pragma: no cover - ftqp.experiment.run ships with ftqp
-        raise InputError(f"bench compare needs ftqp.experiment.runner.run ({exc})") from None
+        raise InputError(f"bench compare needs ftqp.experiment.run.run ({exc})") from None
     return run
 
 
@@ -126,13 +127,15 @@ def bench_compare(
     """Run every config under every controller; write ``compare.md`` and ``compare.json``.
 
     ``horizon`` (s) shortens every run (default: each config's own). ``runner`` is
-    :func:`ftqp.experiment.runner.run` unless given; it is called as ``runner(variant_yaml, run_out,
+    :func:`ftqp.experiment.run.run` unless given; it is called as ``runner(variant_yaml, run_out,
     horizon=horizon, progress=False)`` and returns the summary dict. A run that fails with an
     ftqp error is recorded with its message and the others go on. Returns
     ``{"machine", "settings", "rows", "files"}``.
     """
     import yaml
 
+    from ftqp.experiment.build.arm import why_not
+    from ftqp.experiment.build.robot import load_config_robot
     from ftqp.experiment.config import load_config
 
     if not configs:
@@ -145,10 +148,10 @@ def bench_compare(
     for c in configs:
         path = Path(c)
         cfg = load_config(path)
-        whole = cfg.tasks is not None
+        whole = why_not(cfg, load_config_robot(cfg)) is not None  # outside the paper's single-task setting
         for t, s in pairs:
             if whole and t not in WB_CONTROLLERS:
-                continue  # gradient projection has no tasks: form (one hard task only)
+                continue  # gradient projection needs the paper's setting (one hard frame task)
             name = variant_name(path.stem, t, s)
             file = out / "configs" / f"{name}.yaml"
             file.write_text(yaml.safe_dump(variant_config(cfg, t, s, name), sort_keys=False, allow_unicode=True))

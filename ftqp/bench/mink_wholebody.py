@@ -1,6 +1,6 @@
 """The mink problem of a whole-body config: the same tasks and limits as ftqp's QP, for ``mink.solve_ik``.
 
-:class:`MinkWholeBody` reads a built :class:`~ftqp.experiment.wholebody_config.WholeBodySetup` (its
+:class:`MinkWholeBody` reads a built :class:`~ftqp.experiment.build.Setup` (its
 controller's tasks, limits and parameters after ``reset(q0)``) and makes, once:
 
 * hard tasks → mink equality constraints (``solve_ik(constraints=...)``), soft tasks → mink tasks with

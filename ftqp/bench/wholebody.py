@@ -54,12 +54,14 @@ def wholebody_configs() -> list[Path]:
 def load_wholebody(config):
     """A validated ``tasks:`` run config (file, shipped name or :class:`RunConfig`); an arm config
     (``task:`` key) is an :class:`InputError` pointing to ``ftqp bench step``."""
+    from ftqp.experiment.build.arm import why_not
+    from ftqp.experiment.build.robot import load_config_robot
     from ftqp.experiment.config import RunConfig, load_config
 
     cfg = config if isinstance(config, RunConfig) else load_config(config)
-    if cfg.tasks is None:
+    if why_not(cfg, load_config_robot(cfg)) is None:
         raise InputError(
-            f"{cfg.source or config}: an arm config (one `task:`); bench wholebody times `tasks:` configs "
+            f"{cfg.source or config}: an arm config (one hard frame task on a fixed base); bench wholebody times whole-body configs "
             "(e.g. humanoid_reach, dual_arm_carry); for an arm use `ftqp bench step ROBOT`"
         )
     return cfg
@@ -70,7 +72,7 @@ def variant(cfg, controller_type: str, solver: str):
     out = cfg.model_copy(deep=True)
     out.controller.type = controller_type
     out.controller.solver = solver
-    for attr in ("_source", "_task_spec", "_task_file"):
+    for attr in ("_source", "_task_form", "_task_file"):
         if hasattr(cfg, attr):
             setattr(out, attr, getattr(cfg, attr))
     return out

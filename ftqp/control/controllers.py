@@ -14,7 +14,7 @@
 Rate caps (:attr:`ControllerParams.rate_cap`): None (no cap), one number (every joint; for
 gradient projection the norm ‖q̇‖, the paper's Fig. 8) or one number per joint (``inf``: that
 joint is not capped). A run config's ``rate_cap`` defaults to the model's joint velocity limits
-(:attr:`ftqp.model.robot.Robot.velocity_limit`), resolved by :func:`ftqp.experiment.config.build`.
+(:attr:`ftqp.model.robot.Robot.velocity_limit`), resolved by :func:`ftqp.experiment.build.build`.
 
 The measure is f = Σ_t scale_t k_tᵀ W_t k_t (2) over one or more terms, ∇f from (3).
 """

@@ -32,9 +32,11 @@ def columns(setup) -> list[str]:
     cols += ["x", "y", "z", "task_error"] if arm else []
     cols += ["f"] + (["f_normalized"] if arm else []) + ["s", "stuck", "step_us"]
     for t in setup.tasks:
-        cols += [f"{t.name}_position_error", f"{t.name}_rotation_error"] if t.error_kind == "frame" else [
-            f"{t.name}_joint_error"
-        ]
+        cols += (
+            [f"{t.name}_position_error", f"{t.name}_rotation_error"]
+            if t.error_kind == "frame"
+            else [f"{t.name}_joint_error"]
+        )
     cols += [f"com_margin_{i}" for i in range(len(setup.limits))]
     cols += [f"tau_{j}" for j in wb.joint_names] if arm else []
     return cols

@@ -38,9 +38,11 @@ _COLUMNS = {
 class Records:
     """Pre-allocated per-step arrays (see the module text); ``rows`` of them are filled."""
 
-    def __init__(self, capacity: int, nq: int, nv: int, nx: int = 0, ntasks: int = 0, nlim: int = 0):
+    def __init__(self, capacity: int, nq: int, nv: int, nx: int = 0, tasks=(), nlim: int = 0):
         self.rows = 0
-        self._dims = (nq, nv, nx, ntasks, nlim)
+        #: the task names, in the order of ``err``'s columns
+        self.task_names = list(tasks)
+        self._dims = (nq, nv, nx, len(self.task_names), nlim)
         cap = max(int(capacity), 1)
         for name, shape in _COLUMNS.items():
             tail, dtype = shape(self._dims)
@@ -63,6 +65,10 @@ class Records:
 
     def view(self, name: str) -> np.ndarray:
         return getattr(self, name)[: self.rows]
+
+    def errors(self, task: str) -> np.ndarray:
+        """The filled rows of one task's errors (position, rotation; or joint error, 0)."""
+        return self.err[: self.rows, self.task_names.index(task)]
 
 
 __all__ = ["Records"]

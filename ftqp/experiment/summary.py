@@ -176,7 +176,9 @@ def _plant(run) -> dict:
     p = run.plant
     plant = {"type": "mujoco" if run.physics else "kinematic"}
     if run.physics:
-        plant.update(timestep=p.timestep, kp=p.kp.tolist(), kd=p.kd.tolist(), joint_limits=bool(p._args["joint_limits"]))
+        plant.update(
+            timestep=p.timestep, kp=p.kp.tolist(), kd=p.kd.tolist(), joint_limits=bool(p._args["joint_limits"])
+        )
     return {"plant": plant, "failures": run.metrics(), "settle_timeout": run.settle_timeout}
 
 

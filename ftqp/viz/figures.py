@@ -79,7 +79,7 @@ def figure10_12(configs_dir: str | Path, results_dir: str | Path, out: str | Pat
     """Joint-2 torque (MuJoCo inverse dynamics along the executed motion) against distance along
     the path for the four K-1207i runs; returns the peak |τ| of each. `results_dir` holds one run
     folder per config and must not be an ftqp output folder itself (refused). Missing runs are made with
-    `run` (``ftqp.experiment.runner.run``); a run folder without a complete run is refused
+    `run` (``ftqp.experiment.run.run``); a run folder without a complete run is refused
     (:func:`check_complete`), before anything is drawn."""
     from ftqp.experiment.outdir import legacy_run, made_by_ftqp
 

@@ -164,10 +164,10 @@ def _task_path(cfg, t: np.ndarray) -> np.ndarray | None:
     """The task's desired positions at up to MAX_PATH_MARKS times of the run (None without one)."""
     from ftqp.trajectory.paths import path_from_spec
 
-    try:
-        path = path_from_spec(cfg.task_spec.path)
-    except Exception:  # a config without a single path task (e.g. several tasks): no path drawn
+    paths = [it.path for it in cfg.tasks if it.type == "frame" and it.hard and it.path is not None]
+    if len(paths) != 1:  # a config without a single path task (e.g. several tasks): no path drawn
         return None
+    path = path_from_spec(paths[0])
     times = np.linspace(float(t[0]), float(t[-1]), min(MAX_PATH_MARKS, len(t)))
     return np.array([path.sample(s)[0] for s in times])
 

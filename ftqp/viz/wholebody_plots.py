@@ -64,9 +64,7 @@ def _task_errors(setup, rec, r: int, title: str, out_dir: Path) -> str:
     col_of = {k.name: j for j, k in enumerate(tasks)}
     frame = [k for k in tasks if k.error_kind == "frame"]
     joint = [k for k in tasks if k.error_kind != "frame"]
-    panels = (["position"] if frame else []) + (
-        ["rotation"] if any(k.has_rot for k in frame) else []
-    )
+    panels = (["position"] if frame else []) + (["rotation"] if any(k.has_rot for k in frame) else [])
     panels += ["joint"] if joint else []
     fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.4 * len(panels) + 0.6), sharex=True, squeeze=False)
     tol = setup.config.tolerance

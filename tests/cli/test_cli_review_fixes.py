@@ -75,12 +75,12 @@ def test_no_progress_help_says_what_is_printed_without_it(command):
 
 
 def test_interrupt_before_the_first_step_prints_a_line_and_a_failed_verdict(tmp_path, monkeypatch, capsys):
-    from ftqp.experiment import runner
+    from ftqp.experiment import run as runmod
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(runner, "run", interrupted)
+    monkeypatch.setattr(runmod, "run", interrupted)
     out = tmp_path / "r"
     assert cli.main(["run", "fig5", "--out", str(out), "--no-progress"]) == 130
     err = capsys.readouterr().err

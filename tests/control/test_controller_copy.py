@@ -19,7 +19,7 @@ import pytest
 
 from ftqp import solvers
 from ftqp.control.controllers import make_controller
-from ftqp.experiment.config import build
+from ftqp.experiment.build import build
 from ftqp.solvers import make_backend
 from tests.conftest import ROOT
 
@@ -37,7 +37,7 @@ def setups():
 
 
 def _controller(setup, ctype: str, solver: str | None, cap):
-    robot, task, path = copy.deepcopy((setup.robot, setup.task, setup.path))
+    robot, task, path = copy.deepcopy((setup.robot, setup.arm.task, setup.arm.path))
     params = setup.params
     params = dataclasses.replace(params, type=ctype, solver=solver)
     if cap != "config":

@@ -18,7 +18,8 @@ import yaml
 import ftqp
 from ftqp.control.controllers import ControllerParams, MeasureTerm, make_controller
 from ftqp.errors import ConfigError, RobotError
-from ftqp.experiment.config import build, load_config
+from ftqp.experiment.build import build
+from ftqp.experiment.config import load_config
 from ftqp.measures.weights import normalized
 from ftqp.model.kinematics import FrameTask
 from ftqp.model.robot import robot_from_xml
@@ -207,7 +208,7 @@ def test_no_cap_known_warns_once(tmp_path, caplog):
     }
     p = tmp_path / "planar.yaml"
     p.write_text(yaml.safe_dump(cfg))
-    with caplog.at_level(logging.WARNING, logger="ftqp.experiment.config"):
+    with caplog.at_level(logging.WARNING, logger="ftqp.experiment.build"):
         s = build(load_config(p))
     assert s.rate_cap_source == "unknown" and s.rate_caps is None
     hits = [r for r in caplog.records if "no joint rate cap known" in r.getMessage()]
@@ -298,7 +299,7 @@ def test_minimum_norm_scalar_cap_is_per_joint_and_gradient_projection_keeps_the_
     assert ctrl.info.infeasible and np.linalg.norm(qd) > 1.0
     # on the Fig. 8 config the norm cap holds at every step
     s = build(load_config(ROOT / "configs/fig8.yaml"))
-    robot, task, path, terms = s.robot, s.task, s.path, s.terms
+    robot, task, path, terms = s.robot, s.arm.task, s.arm.path, s.terms
     gp = make_controller(robot, task, path, terms, ControllerParams(type="gradient_projection", rate_cap=1.0, gain=30))
     q = s.q0.copy()
     for k in range(100):

@@ -14,8 +14,8 @@ from ftqp.control.tasks import ComTask, ContactTask, FrameTask, JointTask, Postu
 from ftqp.control.tasks.base import Task
 from ftqp.control.wholebody import WholeBodyController, WholeBodyMeasure, WholeBodyParams
 from ftqp.errors import InputError
+from ftqp.experiment.build import build as build_wholebody
 from ftqp.experiment.config import load_config
-from ftqp.experiment.wholebody_config import build_wholebody
 from tests.conftest import ROOT
 from tests.helpers.robots_floating import random_floating_xml
 

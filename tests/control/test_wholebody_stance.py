@@ -12,7 +12,8 @@ from ftqp.control.state import WholeBodyModel
 from ftqp.control.tasks import ContactTask, FrameTask
 from ftqp.control.wholebody import WholeBodyController, WholeBodyMeasure, WholeBodyParams
 from ftqp.errors import ConfigError, InputError
-from ftqp.experiment.config import build, parse_config
+from ftqp.experiment.build import build
+from ftqp.experiment.config import parse_config
 from ftqp.schema import read_yaml
 from tests.conftest import ROOT
 

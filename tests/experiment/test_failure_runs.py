@@ -18,10 +18,12 @@ import yaml
 
 from ftqp.cli.main import main
 from ftqp.errors import ConfigError, InputError
-from ftqp.experiment import failures as fl
-from ftqp.experiment.config import build, load_config, step_count
-from ftqp.experiment.failures import FailureEvent, FailureRun, make_plant, wrap_angle
-from ftqp.experiment.runner import Records, _loop, run
+from ftqp.experiment import config as fl
+from ftqp.experiment import loop as loopmod
+from ftqp.experiment.build import FailureEvent, build, make_plant
+from ftqp.experiment.config import load_config, step_count
+from ftqp.experiment.loop import Run, wrap_angle
+from ftqp.experiment.run import run
 from ftqp.experiment.sweep import failure_sweep, fresh_failure_run, sweep_times
 from ftqp.measures.jointwise import jointwise
 from ftqp.sim.plants import KinematicPlant, MujocoPlant
@@ -100,18 +102,10 @@ def test_wrap_angle():
 
 
 # -- the loop -----------------------------------------------------------------------------------------
-def test_kinematic_plant_loop_is_todays_loop_bit_for_bit():
-    """The plant loop with the kinematic plant and no failure reproduces runner._loop exactly."""
-    cfg = load_config(ROOT / "configs" / "fig5.yaml")
-    setup = build(cfg)
-    steps = step_count(cfg, 1.0)
-    rec = Records(steps, setup.robot.nq)
-    _loop(setup, rec, steps, False)
-    fr = FailureRun(setup, KinematicPlant(setup.robot), (), horizon=1.0, steps=steps).finish()
-    got = fr.records()
-    assert got.rows == rec.rows
-    for k in ("q", "qd", "x", "task_error", "f"):
-        np.testing.assert_array_equal(got.view(k), rec.view(k))
+def FailureRun(setup, plant, events=(), *, horizon: float, steps: int, settle_timeout: float = 30.0) -> Run:
+    """The run loop of `setup` on `plant` with `events`, over `horizon` s (`steps` rows)."""
+    setup.plant, setup.horizon, setup.steps = plant, float(horizon), int(steps)
+    return Run(setup, list(events), settle_timeout=settle_timeout)
 
 
 @pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])
@@ -128,8 +122,8 @@ def test_physics_tracks_as_kinematic(config):
     setup.controller = copy.deepcopy(ctrl)
     cfg.plant.type = "mujoco"
     phys = FailureRun(setup, make_plant(cfg, setup.robot), (), horizon=T, steps=steps).finish()
-    ek = float(np.max(kin.records().view("position_error")))
-    ep = float(np.max(phys.records().view("position_error")))
+    ek = float(np.max(kin.rec.view("position_error")))
+    ep = float(np.max(phys.rec.view("position_error")))
     assert ep <= max(2 * ek, 1e-3), (config.stem, ep, ek)
 
 
@@ -187,7 +181,7 @@ def test_brake_then_continue_locks_joint_and_task_goes_on():
     cfg, setup = _setup()
     ev = FailureEvent("q3", 0.5, "free_swinging", 0.0, 0.05, "brake_then_continue")
     fr = FailureRun(setup, make_plant(cfg, setup.robot), [ev], horizon=1.5, steps=step_count(cfg, 1.5)).finish()
-    rec = fr.records()
+    rec = fr.rec
     t, q = rec.view("t"), rec.view("q")
     after = t >= 0.56
     assert np.ptp(q[after, 2]) < 1e-9
@@ -279,7 +273,7 @@ def test_failure_run_summary_and_exit_code(tmp_path, capsys):
     s = json.loads((out / "summary.json").read_text())
     assert s["verdict"] == "failed" and s["plant"]["type"] == "mujoco"
     (f,) = s["failures"]
-    for key in fl.METRICS:
+    for key in loopmod.METRICS:
         assert key in f
     assert f["joint"] == "q2" and f["at"] == pytest.approx(0.25) and f["response"] == "hold"
     assert f["peak_ee_displacement"] > 0.01 and f["task_completed"] is False
@@ -322,7 +316,7 @@ def test_sweep_branch_equals_fresh_run(response):
     for r in rows:
         fr = fresh_failure_run(cfg, FailureEvent("q2", r["time"], response=response), "qp", horizon=1.0)
         m = fr.metrics()[0]
-        for key in fl.METRICS:
+        for key in loopmod.METRICS:
             if key in ("joint", "at", "mode", "response"):
                 continue
             a, b = r[key], m[key]

@@ -18,7 +18,8 @@ import yaml
 import ftqp
 from ftqp.cli.main import main
 from ftqp.errors import ConfigError, InvalidFrame, RobotError
-from ftqp.experiment.config import RunConfig, load_config, load_config_robot, step_count
+from ftqp.experiment.build.robot import load_config_robot
+from ftqp.experiment.config import RunConfig, load_config, step_count
 from ftqp.model.kinematics import FrameTask
 from ftqp.model.robot import FloatingBase, robot_from_xml, urdf_base
 from ftqp.schema import load_yaml_text
@@ -425,7 +426,7 @@ def test_several_leaves_and_no_frame_named_lists_the_candidates_when_a_frame_is_
     task = {"track": ["x", "z"], "path": {"type": "line", "start": [0, 0, 1], "end": [0.1, 0, 1], "duration": 1.0}}
     cfg = _run_config(tmp_path, str(path), task=task)
     with pytest.raises(ConfigError, match=r"candidates: l2, l3") as info:
-        ftqp.experiment.config.build(cfg)
+        ftqp.experiment.build.build(cfg)
     assert info.value.field == "task.frame"
 
 

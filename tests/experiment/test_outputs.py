@@ -21,11 +21,12 @@ import pytest
 import yaml
 
 import ftqp.experiment.outdir as outdir
-import ftqp.experiment.runner as runmod
+import ftqp.experiment.run as runmod
 from ftqp.cli.main import main
 from ftqp.errors import ConfigError, InputError, OutputBusy
 from ftqp.experiment import strictjson
-from ftqp.experiment.runner import columns, run
+from ftqp.experiment.outputs import columns
+from ftqp.experiment.run import run
 from tests.conftest import ROOT
 from tests.helpers.runs import patch_step
 
@@ -181,7 +182,7 @@ def test_failure_before_anything_is_written_keeps_the_previous_results(tmp_path,
     run(FIG5, out, horizon=0.05, progress=False, plots=False)
     before = (out / "summary.json").read_text()
 
-    def broken(config):
+    def broken(config, *args, **kw):
         raise ConfigError("no such robot", file="x.yaml", field="robot")
 
     monkeypatch.setattr(runmod, "build", broken)
@@ -325,7 +326,9 @@ def test_two_real_runs_into_one_folder(tmp_path):
     rows = (out / "trajectory.csv").read_text().splitlines()
     header = rows[0].split(",")
     s = strict_load(out / "summary.json")
-    assert header == columns(s["joint_names"]) and len(rows) == 1 + 1001 and s["completed"] is True
+    from ftqp.experiment.build import build
+
+    assert header == columns(build(s["config"])) and len(rows) == 1 + 1001 and s["completed"] is True
     data = np.array([r.split(",") for r in rows[1:]], dtype=float)
     np.testing.assert_allclose(data[:, 0], np.arange(1001) * 0.01, atol=1e-9)
     assert not lock.exists() and leftovers(tmp_path) == []
@@ -364,14 +367,14 @@ def test_sigterm_ends_a_run_like_ctrl_c(tmp_path):
 #: signal lands mid-run at a point fixed by the run, not by the machine's load
 _SELF_TERM = """
 import os, signal, sys
-import ftqp.experiment.runner as runmod
+import ftqp.experiment.run as runmod
 from ftqp.cli.main import main
 
 real = runmod.build
 
 
-def build(config):
-    setup = real(config)
+def build(config, *args, **kw):
+    setup = real(config, *args, **kw)
     inner, calls = setup.controller.step, [0]
 
     def step(q, t, *args, **kw):

@@ -10,9 +10,12 @@ import numpy as np
 import pytest
 import yaml
 
-import ftqp.experiment.runner as runmod
+import ftqp.experiment.run as runmod
 from ftqp.cli.main import main
-from ftqp.experiment.runner import RunFailed, columns, run
+from ftqp.errors import RunFailed
+from ftqp.experiment.outputs import columns
+from ftqp.experiment.run import run
+from ftqp.experiment.torques import joint_torques
 from ftqp.measures.jointwise import jointwise
 from tests.conftest import ROOT
 from tests.helpers.runs import patch_step
@@ -64,7 +67,9 @@ def test_every_config_runs(config, tmp_path):
     assert s["machine"]["cores"] >= 1
     names = s["joint_names"]
     header, data = read_csv(tmp_path / "trajectory.csv")
-    assert header == columns(names)
+    from ftqp.experiment.build import build
+
+    assert header == columns(build(config))
     assert header[: 1 + 2 * len(names)] == ["t"] + [f"q_{j}" for j in names] + [f"qd_{j}" for j in names]
     assert data.shape == (31, len(header))
     col = {c: data[:, i] for i, c in enumerate(header)}
@@ -86,12 +91,16 @@ def test_plots_written(tmp_path):
         f = Path(s["files"][key])
         assert f.exists() and f.read_bytes()[:4] == b"\x89PNG", key
     # the k1207i path runs along y: plots against distance; gravity -x is the picture's vertical
-    setup = runmod.build(ROOT / "configs" / "fig9_min.yaml")
-    rec = runmod.Records(2, setup.robot.nq)
+    from ftqp.experiment.build import build
+    from ftqp.experiment.records import Records
+    from ftqp.viz.run_plots import abscissa, projection
+
+    setup = build(ROOT / "configs" / "fig9_min.yaml")
+    rec = Records(2, setup.robot.nq, setup.robot.nv, 3)
     rec.rows = 2
     rec.x[:] = [[-0.678, 0.6, 0.65], [-0.678, 0.5, 0.65]]
-    assert runmod.abscissa(setup, rec)[1].startswith("distance")
-    assert runmod.projection(setup, rec) == ((1, 0), False)
+    assert abscissa(setup, rec)[1].startswith("distance")
+    assert projection(setup, rec) == ((1, 0), False)
 
 
 def test_default_out_dir(tmp_path, monkeypatch):
@@ -139,9 +148,9 @@ def test_interrupt_before_first_step(tmp_path, monkeypatch):
 def test_non_finite_rates_stop_the_run(tmp_path, monkeypatch):
     real = runmod.build
 
-    def build(config):
-        setup = real(config)
-        setup.controller.step = lambda q, t: np.full_like(q, np.nan)
+    def build(config, *args, **kw):
+        setup = real(config, *args, **kw)
+        setup.controller.step = lambda q, t, qd=None: np.full_like(q, np.nan)
         return setup
 
     monkeypatch.setattr(runmod, "build", build)
@@ -184,7 +193,7 @@ def test_joint_torques_match_mass_matrix():
     t = np.linspace(0, 1, 101)
     q = np.column_stack([np.sin(t), 0.5 * t**2, np.cos(2 * t)])
     qd = np.gradient(q, t, axis=0)
-    tau, taug = runmod.joint_torques(robot, q, qd, t[1] - t[0])
+    tau, taug = joint_torques(robot, q, qd, t[1] - t[0])
     import mujoco
 
     m, d = robot.model, robot.data

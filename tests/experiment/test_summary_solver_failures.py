@@ -11,18 +11,18 @@ from tests.conftest import ROOT
 
 
 def test_summary_reports_solver_failures(tmp_path, monkeypatch, capsys):
-    from ftqp.experiment import runner
+    from ftqp.experiment import run as runner
 
     cfg = ROOT / "configs" / "fig5.yaml"
     real_build = runner.build
 
-    def build_with_failures(c):
-        setup = real_build(c)
+    def build_with_failures(c, *args, **kw):
+        setup = real_build(c, *args, **kw)
         ctrl = setup.controller
         step = ctrl.step
 
-        def failing_step(q, t):
-            out = step(q, t)
+        def failing_step(q, t, qd=None):
+            out = step(q, t, qd=qd)
             ctrl.solver_failures = getattr(ctrl, "solver_failures", 0) + (1 if t < 0.05 else 0)
             return out
 

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from ftqp.errors import ConfigError
-from ftqp.experiment.config import build, load_config, parse_config
+from ftqp.experiment.build import build
+from ftqp.experiment.config import load_config, parse_config
 from ftqp.schema import read_yaml
 from tests.conftest import ROOT
 
@@ -165,4 +166,4 @@ def test_initial_q_by_name_errors_name_the_field():
     e = _error(start({}), parse_only=True)
     assert e.field.startswith("initial") and "at least one coordinate" in str(e)
     e = _error(start({"right_elbow_joint": 9.0}))  # beyond the joint's range
-    assert e.field == "initial" and "right_elbow_joint" in str(e)
+    assert e.field == "initial.q" and "right_elbow_joint" in str(e)

@@ -13,10 +13,11 @@ import yaml
 
 from ftqp.cli.main import main
 from ftqp.errors import ConfigError
-from ftqp.experiment.config import build, load_config
-from ftqp.experiment.runner import run
-from ftqp.experiment.wholebody_run import loop
+from ftqp.experiment.build import build
+from ftqp.experiment.config import load_config
+from ftqp.experiment.run import run
 from tests.conftest import ROOT
+from tests.helpers.runs import run_steps
 
 CONFIG = ROOT / "configs" / "talos_reach.yaml"
 HAVE_ERD = any(d.metadata["Name"] == "example-robot-data" for d in metadata.distributions())
@@ -104,18 +105,19 @@ def test_start_is_half_sitting_with_flat_soles_on_the_ground():
     # the hand's line starts where the hand is
     start = ctrl.task("right_hand").path.sample(0.0)[0]
     assert np.linalg.norm(d.xpos[m.body("wrist_right_ft_tool_link").id] - start) < 1e-7
-    assert setup.initial == {"method": "given"}
+    assert setup.initial["method"] == "given"
 
 
 @needs_erd
 def test_short_run_holds_the_soles_and_tracks_the_hand():
     setup = build(load_config(CONFIG))
-    rec = loop(setup, 100)  # 0.5 s of the 2 s line
-    assert getattr(rec, "failure", None) is None and rec.rows == 100
+    r = run_steps(setup, 100)  # 0.5 s of the 2 s line
+    rec = r.rec
+    assert r.failure is None and rec.rows == 100
     for foot in ("left_foot", "right_foot"):
-        e = rec.err[foot]
+        e = rec.errors(foot)
         assert e[:, 0].max() < 1e-5 and e[:, 1].max() < 1e-5, foot
-    assert rec.err["right_hand"][:, 0].max() < 1e-3
+    assert rec.errors("right_hand")[:, 0].max() < 1e-3
     assert not rec.stuck.any() and not rec.infeasible.any()
     assert rec.com_margin.min() > 0.0
     assert rec.f[-1] < rec.f[0]  # the fault term is lowering the arm's criterion already

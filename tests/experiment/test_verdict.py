@@ -14,11 +14,13 @@ import pytest
 import yaml
 
 import ftqp
-import ftqp.experiment.runner as runmod
+import ftqp.experiment.run as runmod
 from ftqp.cli.main import main
 from ftqp.control.controllers import ControllerParams, MeasureTerm, make_controller
 from ftqp.errors import RunFailed
-from ftqp.experiment.config import build, load_config, start_check
+from ftqp.experiment.build import build
+from ftqp.experiment.build.arm import start_check
+from ftqp.experiment.config import load_config
 from ftqp.experiment.verdict import verdict
 from ftqp.measures.weights import normalized
 from ftqp.model.kinematics import FrameTask, exp_rotation
@@ -61,13 +63,19 @@ def _tail(text: str) -> list[str]:
 
 # -- the verdict function -----------------------------------------------------------------------------
 
+
+def _task(**errors) -> dict:
+    """The ``tasks`` entry of a run with one hard frame task, its errors replaced by `errors`."""
+    return {"tasks": {"task": {"type": "frame", "hard": True, "weight": None, "max_position_error": 1e-4,
+                               "max_rotation_error": None, **errors}}}  # fmt: skip
+
+
 GOOD = {
     "completed": True,
     "reason": None,
     "steps": 101,
     "tolerance": 0.01,
-    "max_position_error": 1e-4,
-    "max_rotation_error": None,
+    **_task(),
     "tolerance_exceeded_at": None,
     "start_check": {"sigma_min": 0.4, "singular_threshold": 1e-3},
     "max_limit_violation": 0.0,
@@ -92,10 +100,10 @@ def test_verdict_ok_when_nothing_is_wrong():
         ({"completed": False, "reason": "interrupted (KeyboardInterrupt)", "steps": 7}, ["stopped early", "7 steps"]),
         ({"completed": False, "reason": "RunFailed: bad rates"}, ["stopped early", "RunFailed"]),
         (
-            {"max_position_error": 0.0125, "tolerance_exceeded_at": {"t": 1.5}},
+            {**_task(max_position_error=0.0125), "tolerance_exceeded_at": {"t": 1.5, "task": "task"}},
             ["position error 0.0125 m", "tolerance 0.01 m", "t = 1.5 s"],
         ),
-        ({"max_rotation_error": 0.02}, ["rotation error 0.02 rad", "tolerance 0.01 rad"]),
+        (_task(max_rotation_error=0.02), ["rotation error 0.02 rad", "tolerance 0.01 rad"]),
         ({"start_check": {"sigma_min": 5.98e-4, "singular_threshold": 1e-3}}, ["singular", "0.000598", "0.001"]),
         ({"max_limit_violation": 0.2}, ["left its limits", "0.2"]),
         ({"max_limit_violation": 1e-3}, ["left its limits", "0.001"]),  # kinematic: 1e-9 slack
@@ -138,8 +146,8 @@ def test_verdict_degraded(change, words):
 
 
 def test_verdict_tolerance_is_inclusive_and_failures_come_first():
-    assert verdict({**GOOD, "max_position_error": 0.01})[0] == "ok"
-    v, reasons = verdict({**GOOD, "rate_cap_source": "unknown", "max_position_error": 0.5, "infeasible_steps": 1})
+    assert verdict({**GOOD, **_task(max_position_error=0.01)})[0] == "ok"
+    v, reasons = verdict({**GOOD, "rate_cap_source": "unknown", **_task(max_position_error=0.5), "infeasible_steps": 1})
     assert v == "failed" and len(reasons) == 3
     assert "position error" in reasons[0] and "steps scaled" in reasons[1] and "rate cap" in reasons[2]
     # a summary of an explicit `rate_cap: none` run records no cap reason
@@ -224,9 +232,9 @@ def test_start_outside_the_joint_limits_is_refused(tmp_path):
     # the start check itself, on a searched start (field `initial`)
     s = build(load_config(_config(tmp_path, "searched.yaml", task=_line([2.0, -1.9, 0.0], [1.0, -1.9, 0.0]))))
     with pytest.raises(ftqp.ConfigError) as info:
-        start_check(s.config, s.task, s.path, np.array([0.0, 3.3, 0.0]))
+        start_check(s.config, s.arm, np.array([0.0, 3.3, 0.0]))
     assert info.value.field == "initial" and "outside the joint limits" in str(info.value)
-    assert start_check(s.config, s.task, s.path, s.q0)["position_error"] < 1e-6
+    assert start_check(s.config, s.arm, s.q0)["position_error"] < 1e-6
 
 
 def test_more_tracked_axes_than_joints_is_refused(tmp_path):
@@ -330,15 +338,15 @@ def test_tolerance_must_be_positive(tmp_path):
 def _patch_step(monkeypatch, after: int, exc: BaseException):
     real = runmod.build
 
-    def patched(config):
-        setup = real(config)
+    def patched(config, *args, **kw):
+        setup = real(config, *args, **kw)
         inner, calls = setup.controller.step, [0]
 
-        def step(q, t):
+        def step(q, t, qd=None):
             if calls[0] == after:
                 raise exc
             calls[0] += 1
-            return inner(q, t)
+            return inner(q, t, qd=qd)
 
         setup.controller.step = step
         return setup

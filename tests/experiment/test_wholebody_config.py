@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from ftqp.errors import ConfigError
-from ftqp.experiment.config import build, parse_config
+from ftqp.experiment.build import build
+from ftqp.experiment.config import parse_config
 from ftqp.schema import read_yaml
 from tests.conftest import ROOT
 
@@ -90,7 +91,7 @@ def test_config_errors_name_the_task_field():
     assert "exactly one of" in str(e)
     with pytest.raises(ConfigError) as ei:
         build(_humanoid(type="gradient_projection"))
-    assert ei.value.field == "controller.type" and "single hard task" in str(ei.value)
+    assert ei.value.field == "controller.type" and "one hard frame task following a path" in str(ei.value)
     raw = copy.deepcopy(base)
     raw["initial"] = {"keyframe": "crouch"}
     with pytest.raises(ConfigError) as ei:
@@ -102,7 +103,7 @@ def test_humanoid_reach_closed_loop(tmp_path):
     """Both feet in 6D contact, the right hand on a line, com_support, torque measure on the right
     arm: contacts within 1e-6 m, CoM inside the (shrunk) polygon, hand within tolerance, and the
     fault term lowers the criterion against minimum_norm (the same QP without it)."""
-    from ftqp.experiment.runner import run
+    from ftqp.experiment.run import run
 
     out = {}
     for typ in ("qp", "minimum_norm"):
@@ -135,7 +136,7 @@ def test_humanoid_reach_closed_loop(tmp_path):
 
 
 def test_dual_arm_carry_runs_and_lowers_the_criterion(tmp_path):
-    from ftqp.experiment.runner import run
+    from ftqp.experiment.run import run
 
     s = run(CONFIGS / "dual_arm_carry.yaml", tmp_path / "qp", progress=False, plots=False)
     assert s["verdict"] == "ok", s["verdict_reasons"]

@@ -9,8 +9,9 @@ import pytest
 import yaml
 
 from ftqp.errors import ConfigError
-from ftqp.experiment.config import build, parse_config
-from ftqp.experiment.runner import run
+from ftqp.experiment.build import build
+from ftqp.experiment.config import parse_config
+from ftqp.experiment.run import run
 from ftqp.schema import read_yaml
 from tests.conftest import ROOT
 
@@ -201,13 +202,13 @@ def test_fields_a_wholebody_run_does_not_use_are_refused(mutate, field):
     """Before, each was accepted and had no effect (a typo'd torque_joint too)."""
     raw = _raw(H)
     mutate(raw)
-    _refused(raw, field, "no effect on a tasks: (whole-body) run", "leave it out")
+    _refused(raw, field, "has no effect on this run", "not one hard frame task", "leave it out")
 
 
 def test_the_fields_a_wholebody_run_uses_stay_allowed():
     raw = _raw(H)
     raw.update(plots={"enabled": False}, plant={"type": "kinematic"}, tolerance=0.02, horizon=0.5)
-    assert build(_parse(raw)).horizon == 2.0  # the path's (the config's horizon is the run's)
+    assert build(_parse(raw)).horizon == 0.5  # the config's horizon is the run's
 
 
 @pytest.mark.parametrize(

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from ftqp.errors import ConfigError
-from ftqp.experiment.runner import run
+from ftqp.experiment.run import run
 from tests.conftest import ROOT
 
 CONFIGS = ROOT / "configs"
@@ -50,11 +50,11 @@ def test_no_com_support_no_com_plot_and_plots_can_be_turned_off(tmp_path, capsys
 @pytest.mark.parametrize(
     ("change", "field", "says"),
     [
-        ({"plant": {"type": "mujoco"}}, "plant.type", "physics for floating-base tasks: runs is not available yet"),
+        ({"plant": {"type": "mujoco"}}, "plant.type", "needs an acceleration-level controller"),
         (
             {"failures": [{"joint": "right_elbow_joint", "at": 0.5, "mode": "locked"}]},
             "failures",
-            "no balance (contact-force) model",
+            "no contact forces to keep",
         ),
     ],
 )
@@ -85,7 +85,7 @@ def test_cli_physics_overrides_on_a_tasks_run_exit_2(tmp_path, option):
         timeout=120,
     )
     assert p.returncode == 2, p.stderr
-    assert "physics for floating-base tasks: runs is not available yet" in p.stderr and "Traceback" not in p.stderr
+    assert "needs an acceleration-level controller" in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "o").exists()
 
 

@@ -15,15 +15,15 @@ import yaml
 
 from ftqp.cli.main import main
 from ftqp.errors import ConfigError, InputError
-from ftqp.experiment.config import build, load_config, step_count
-from ftqp.experiment.failures import FAILURE_METRICS, FailureEvent, make_plant
-from ftqp.experiment.runner import run
-from ftqp.experiment.wholebody_physics import WholeBodyFailureRun
-from ftqp.experiment.wholebody_run import loop
+from ftqp.experiment.build import FailureEvent, build, make_plant
+from ftqp.experiment.config import load_config, step_count
+from ftqp.experiment.loop import FAILURE_METRICS, Run
+from ftqp.experiment.run import run
 from ftqp.measures.jointwise import jointwise
 from ftqp.model.robot import Robot
 from ftqp.sim.plants import MujocoPlant
 from tests.conftest import ROOT
+from tests.helpers.runs import run_steps
 
 CONFIGS = ROOT / "configs"
 
@@ -45,8 +45,14 @@ def _setup(**plant):
     return cfg, build(cfg)
 
 
+def WholeBodyFailureRun(setup, plant, events=(), *, horizon: float, steps: int, settle_timeout: float = 30.0) -> Run:
+    """The run loop of `setup` on `plant` with `events`, over `horizon` s (`steps` rows)."""
+    setup.plant, setup.horizon, setup.steps = plant, float(horizon), int(steps)
+    return Run(setup, list(events), settle_timeout=settle_timeout)
+
+
 def _hard_error(rec, ctrl) -> float:
-    return max(float(rec.err[t.name][: rec.rows, 0].max()) for t in ctrl.hard)
+    return max(float(rec.errors(t.name)[:, 0].max()) for t in ctrl.hard)
 
 
 def test_physics_tracks_as_kinematic():
@@ -58,10 +64,10 @@ def test_physics_tracks_as_kinematic():
     kin_setup = build(load_config(CONFIGS / "dual_arm_carry.yaml"))
     T = 1.5
     steps = step_count(cfg, T)
-    kin = loop(kin_setup, steps)
+    kin = run_steps(kin_setup, steps).rec
     fr = WholeBodyFailureRun(phys_setup, make_plant(cfg, phys_setup.robot), (), horizon=T, steps=steps).finish()
     assert isinstance(fr.plant, MujocoPlant)
-    phys = fr.wb_records()
+    phys = fr.rec
     assert phys.rows == kin.rows == steps
     ek, ep = _hard_error(kin, kin_setup.controller), _hard_error(phys, phys_setup.controller)
     assert 0 < ep <= max(2 * ek, 1e-3), (ep, ek)
@@ -199,7 +205,7 @@ def test_continue_passes_the_measured_rate_and_brake_locks():
     ev = FailureEvent(joint, 0.5, "free_swinging", 0.0, 0.0, "brake_then_continue")
     fr = WholeBodyFailureRun(setup, make_plant(cfg, setup.robot), [ev], horizon=1.0, steps=101, settle_timeout=0.5)
     fr.finish()
-    rec = fr.wb_records()
+    rec = fr.rec
     after = rec.t[: rec.rows] >= 0.5 + 1e-9
     assert np.ptp(rec.q[: rec.rows][after, i]) < 1e-9 and np.abs(rec.qd[: rec.rows][after, i]).max() < 1e-6
     m = fr.metrics()[0]
@@ -245,13 +251,25 @@ def test_bad_failures_name_file_and_field(tmp_path, failure, field, says):
     assert str(p) in msg and field in msg and says in msg, msg
 
 
-def test_failure_sweep_refuses_a_tasks_config():
-    """failure-sweep branches arm (task:) runs only: a tasks: config is a ConfigError naming the field
-    and the way that works (was an internal AttributeError)."""
-    from ftqp.experiment.sweep import failure_sweep
+def test_failure_sweep_takes_a_tasks_config():
+    """Issue 13 §4: failure-sweep branches tasks: runs on a fixed-base robot as it does arm runs,
+    under both controllers, each branch equal to a fresh run with that failure (1e-9); the paper's
+    gradient projection is refused there, naming its rule."""
+    from ftqp.experiment.sweep import failure_sweep, fresh_failure_run
 
-    with pytest.raises(ConfigError, match=r"field 'tasks'.*--fail JOINT@TIME"):
-        failure_sweep(CONFIGS / "dual_arm_carry.yaml", "left_elbow_joint", 2)
+    cfg = load_config(CONFIGS / "dual_arm_carry.yaml")
+    cfg.settle_timeout = 0.4
+    rows = failure_sweep(cfg, "left_elbow_joint", [0.5, 1.0], controllers=("qp", "minimum_norm"), horizon=1.2)
+    assert [(r["controller"], r["time"]) for r in rows] == [
+        ("qp", 0.5), ("qp", 1.0), ("minimum_norm", 0.5), ("minimum_norm", 1.0),
+    ]  # fmt: skip
+    for r in rows:
+        assert r["peak_ee_displacement"] > 1e-3 and set(FAILURE_METRICS) <= set(r)
+    fresh = fresh_failure_run(cfg, FailureEvent("left_elbow_joint", 1.0), "minimum_norm", horizon=1.2).metrics()[0]
+    for k in ("peak_ee_displacement", "settled_ee_displacement", "first_acceleration", "settled_angle"):
+        assert rows[3][k] == pytest.approx(fresh[k], rel=1e-9, abs=1e-12), k
+    with pytest.raises(ConfigError, match=r"field 'controller.type'.*gradient_projection.*one hard frame task"):
+        failure_sweep(cfg, "left_elbow_joint", 2, controllers=("gradient_projection",))
 
 
 def test_kinematic_plant_locked_failure(tmp_path):

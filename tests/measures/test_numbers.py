@@ -15,7 +15,7 @@ import yaml
 
 import ftqp
 from ftqp.cli.main import main
-from ftqp.experiment.runner import run
+from ftqp.experiment.run import run
 from ftqp.model.robot import robot_from_xml
 from ftqp.sim.failure import simulate_failure
 from tests.conftest import PLANAR, ROOT
@@ -224,7 +224,7 @@ def test_velocity_jumps_of_paths():
 
 
 def test_accelerations_are_not_differenced_across_a_jump():
-    from ftqp.experiment.runner import joint_accelerations, velocity_jump_rows
+    from ftqp.experiment.torques import joint_accelerations, velocity_jump_rows
 
     dt = 0.01
     t = np.arange(6) * dt

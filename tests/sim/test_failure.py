@@ -7,7 +7,7 @@ import pytest
 
 import ftqp
 from ftqp.cli.main import main
-from ftqp.experiment.runner import run
+from ftqp.experiment.run import run
 from ftqp.sim.failure import simulate_failure
 from tests.conftest import PLANAR, ROOT
 

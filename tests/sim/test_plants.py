@@ -549,7 +549,7 @@ def test_bench_physics_smoke(capsys, tmp_path):
 def _closed_loop(config: Path, plant_type: str) -> float:
     """The run loop with a plant: the controller reads the measured q, its rate drives the plant and
     the servo reference integrates it, q_ref ← q_ref + dt·q̇ (from q0); the largest task error."""
-    from ftqp.experiment.config import build
+    from ftqp.experiment.build import build
 
     setup = build(config)
     ctrl, dt = setup.controller, setup.config.dt
@@ -557,7 +557,7 @@ def _closed_loop(config: Path, plant_type: str) -> float:
     plant.reset(setup.q0)
     q_ref = setup.q0.copy()
     worst = 0.0
-    for k in range(round(setup.path.duration / dt) + 1):
+    for k in range(round(setup.arm.path.duration / dt) + 1):
         qd = np.asarray(ctrl.step(plant.q, k * dt), dtype=float)
         worst = max(worst, float(ctrl.info.task_error))
         plant.advance(q_ref, qd, dt)

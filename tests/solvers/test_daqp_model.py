@@ -11,8 +11,8 @@ import pytest
 
 from ftqp.control.qp import WholeBodyQP
 from ftqp.control.wholebody import WholeBodyController
+from ftqp.experiment.build import build as build_wholebody
 from ftqp.experiment.config import load_config
-from ftqp.experiment.wholebody_config import build_wholebody
 from ftqp.solvers.inequality import DaqpInequality
 from ftqp.solvers.registry import available_solvers
 from tests.conftest import ROOT

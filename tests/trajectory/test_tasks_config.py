@@ -10,7 +10,8 @@ import pytest
 import yaml
 
 from ftqp.errors import ConfigError
-from ftqp.experiment.config import build, installed_solvers, load_config, parse_config
+from ftqp.experiment.build import build
+from ftqp.experiment.config import installed_solvers, load_config, parse_config
 from ftqp.model.kinematics import exp_rotation, rotation_error
 from ftqp.trajectory.paths import Path3, TimeLaw, load_task, parse_task, path_from_spec
 from tests.conftest import ROBOTS, ROOT
@@ -221,7 +222,10 @@ def test_load_config_resolves_paths():
     cfg = load_config(ROOT / "configs" / "fig5.yaml")
     assert cfg.robot_path == (ROBOTS / "planar3.yaml").resolve()
     assert cfg.task_file == (ROOT / "tasks" / "horizontal_line.yaml").resolve()
-    assert cfg.task_spec.axes() == ["x", "y"]
+    # the task: is read as one hard frame task (issue 13 §1); nothing later knows the difference
+    (item,) = cfg.tasks
+    assert (item.type, item.name, item.hard, item.frame, item.track) == ("frame", "task", True, "ee", ["x", "y"])
+    assert cfg.task is None and cfg.task_form and item.path.type == "line"
     assert cfg.initial.search == "best" and cfg.dt == 0.01
     assert cfg.paper and "38%" in cfg.paper
 
@@ -340,8 +344,8 @@ def test_initial_search_best_and_worst(tmp_path):
     best = build(write(tmp_path, base_config(initial={"search": "best"}), "b.yaml"))
     worst = build(write(tmp_path, base_config(initial={"search": "worst"}), "w.yaml"))
     for s in (best, worst):
-        s.task.update(s.q0)
-        np.testing.assert_allclose(s.task.position()[:2], [2.0, -1.9], atol=1e-9)
+        s.arm.task.update(s.q0)
+        np.testing.assert_allclose(s.arm.task.position()[:2], [2.0, -1.9], atol=1e-9)
     lo, hi = best.initial["f_range"]
     assert best.initial["f0"] == lo and worst.initial["f0"] == hi and lo < hi
     assert best.initial["method"].startswith("trace")

@@ -15,7 +15,7 @@ import pytest
 
 from ftqp.cli.main import main
 from ftqp.errors import InputError
-from ftqp.experiment.runner import run
+from ftqp.experiment.run import run
 from ftqp.viz import render as R
 from ftqp.viz.render import RenderError, iter_frames, render_run
 from tests.conftest import ROOT

@@ -118,13 +118,13 @@ def _config_key(cfg) -> str:
     return canonical_json([str(cfg.source), cfg.model_dump(mode="json")])
 
 
-def cached_build(cfg):
-    """:func:`ftqp.experiment.config.build` of `cfg`, served from this process's cache: the
+def cached_build(cfg, horizon=None, events=None):
+    """:func:`ftqp.experiment.build.build` of `cfg` (and `horizon`, `events`), served from this process's cache: the
     pristine setup is built on first use and every call gets a deep copy of it; a config that
     cannot be built raises :class:`SetupFailed` (remembered, not retried)."""
     from ftqp.experiment.build import build
 
-    key = _config_key(cfg)
+    key = canonical_json([_config_key(cfg), horizon, None if events is None else [repr(e) for e in events]])
     with _CACHE_LOCK:
         hit = _CACHE.get(key)
         if hit is not None:
@@ -133,7 +133,7 @@ def cached_build(cfg):
     if hit is None:
         CACHE_STATS["builds"] += 1
         try:
-            hit = build(cfg)
+            hit = build(cfg, horizon, events)
         except Exception as exc:
             hit = SetupFailed(f"config {cfg.stem} cannot be built: {_error_text(exc)}")
         with _CACHE_LOCK:

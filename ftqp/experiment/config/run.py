@@ -134,6 +134,11 @@ class RunConfig(Strict):
         return self._source.stem if self._source is not None else (self.name or "run")
 
     @property
+    def task_file(self) -> Path | None:
+        """The task file a ``task:`` named (None: inline, or a ``tasks:`` config)."""
+        return self._task_file
+
+    @property
     def task_form(self) -> bool:
         """The config was written with ``task:`` (its one task is ``tasks[0]``)."""
         return self._task_form

@@ -59,7 +59,9 @@ class Run:
         self.plant.reset(setup.q0)
         self.q_ref = np.array(setup.q0, dtype=float)
         self.k = 0
-        self.rec = Records(self.steps, wb.nq, wb.nv, 3 * len(self._frames), len(setup.tasks), len(setup.limits))
+        self.rec = Records(
+            self.steps, wb.nq, wb.nv, 3 * len(self._frames), [t.name for t in setup.tasks], len(setup.limits)
+        )
         self.held_at: float | None = None  # plant time of a hold: the controller stops
         self.live: list[Live] = []
         self.failure: BaseException | None = None  # what stopped the run early, if anything
