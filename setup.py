@@ -1,7 +1,7 @@
 """Build hook (the rest of the metadata is in pyproject.toml): the wheel carries copies of the
 repository's top-level ``configs/`` and ``tasks/`` as ``ftqp/_shipped/configs`` and
-``ftqp/_shipped/tasks``, where :mod:`ftqp.experiment.shipped` finds them after a plain ``pip install .``.
-An editable install copies nothing: there ``ftqp.experiment.shipped`` uses the repository's own folders."""
+``ftqp/_shipped/tasks``, where :mod:`ftqp.files.shipped` finds them after a plain ``pip install .``.
+An editable install copies nothing: there ``ftqp.files.shipped`` uses the repository's own folders."""
 
 import shutil
 from pathlib import Path

@@ -19,6 +19,8 @@ class ConfigError(FtqpError, ValueError):
     def __init__(self, message: str, *, file: str | Path | None = None, field: str | None = None):
         self.file = str(file) if file is not None else None
         self.field = field
+        #: the message without its file and field (to re-raise it elsewhere)
+        self.message = message
         where = []
         if self.file:
             where.append(self.file)

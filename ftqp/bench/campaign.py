@@ -8,7 +8,7 @@ Per mode: the wall time from the first task to the last row (what runs per minut
 from; it includes each process building its setups once), the cluster's start-up apart (starting
 the workers and importing ftqp on them), and whether every row equals the serial run's (the metrics
 and verdicts, bit for bit). The machine (:func:`ftqp.provenance.host`, its load and the versions)
-is recorded; the JSON is strict (:mod:`ftqp.experiment.strictjson`).
+is recorded; the JSON is strict (:mod:`ftqp.files.strictjson`).
 """
 
 from __future__ import annotations

@@ -26,7 +26,7 @@ from qpsolvers.warnings import SparseConversionWarning
 
 from ftqp.bench.step import machine_info
 from ftqp.errors import FtqpError, InputError
-from ftqp.experiment import strictjson
+from ftqp.files import strictjson
 from ftqp.solvers import chosen_solvers
 
 CONTROLLERS = ("qp", "gradient_projection", "minimum_norm")

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ftqp.experiment import strictjson
+from ftqp.files import strictjson
 from ftqp.provenance import host, machine, machine_line
 
 SIZES = (6, 10, 14, 20, 26, 32, 38, 44)

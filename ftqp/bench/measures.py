@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from ftqp.errors import ConfigError, InputError
-from ftqp.experiment import strictjson
-from ftqp.experiment.shipped import robot_files, shipped_root
+from ftqp.files import strictjson
+from ftqp.files.shipped import robot_files, shipped_root
 from ftqp.provenance import machine, machine_line
 
 #: the shipped 7-DOF arms, relative to the working directory or to the shipped files' root
@@ -24,7 +24,7 @@ DEFAULT_ROBOTS = ("configs/robots/k1207i.yaml", "configs/robots/panda.xml")
 
 def shipped_robots(names=DEFAULT_ROBOTS) -> list[Path]:
     """The shipped robot files `names` (relative paths): each from the working directory if it
-    is there, else from :func:`ftqp.experiment.shipped.shipped_root` (the repository root in a checkout,
+    is there, else from :func:`ftqp.files.shipped.shipped_root` (the repository root in a checkout,
     ``ftqp/_shipped`` in an installed wheel); a :class:`ConfigError` naming the paths tried if a
     robot is in neither (``ftqp bench measures`` and ``bench step``)."""
     root = shipped_root()

@@ -28,7 +28,7 @@ import numpy as np
 
 from ftqp.bench.measures import shipped_robots
 from ftqp.errors import FtqpError, InputError
-from ftqp.experiment import strictjson
+from ftqp.files import strictjson
 from ftqp.model.robot import load_robot
 from ftqp.provenance import host, load_average, now, versions
 from ftqp.sim.plants import MujocoPlant

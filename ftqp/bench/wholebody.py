@@ -45,7 +45,7 @@ DEFAULT_STATES = 20
 # -- configs ----------------------------------------------------------------------------------------
 def wholebody_configs() -> list[Path]:
     """The shipped run configs with a ``tasks:`` list (the whole-body ones), by name."""
-    from ftqp.experiment.shipped import config_files
+    from ftqp.files.shipped import config_files
     from ftqp.schema import read_yaml
 
     return [p for _, p in sorted(config_files().items()) if "tasks" in (read_yaml(p, "run config") or {})]
@@ -288,7 +288,7 @@ def scaling_problems(folder: str | Path, nvs: Sequence[int] = range(7, 45)) -> l
     :func:`bench_scaling` with the reason)."""
     from ftqp.bench.wholebody_models import generated_config, panda_config
     from ftqp.experiment.config import parse_config
-    from ftqp.experiment.shipped import robots_dir
+    from ftqp.files.shipped import robots_dir
 
     out = []
     for nv in nvs:

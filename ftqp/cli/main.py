@@ -22,7 +22,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from ftqp.errors import FtqpError, InputError
-from ftqp.experiment import strictjson
+from ftqp.files import strictjson
 from ftqp.measures.kinds import KINDS
 
 #: columns of the tables and text when the output is not a terminal and COLUMNS is not set
@@ -118,7 +118,7 @@ def _load_cli_robot(args):
     """load_robot(args.robot) with ``--base``/``--compiler``; ``--compiler`` on a robot that is not a
     URDF is an :class:`InputError` about the option (load_robot would blame a ``compiler`` field)."""
     from ftqp import load_robot
-    from ftqp.experiment.shipped import ERD_PREFIX, resolve_robot
+    from ftqp.files.shipped import ERD_PREFIX, resolve_robot
 
     opts = _robot_options(args)
     if opts.get("compiler") and not str(args.robot).startswith(ERD_PREFIX):
@@ -200,7 +200,7 @@ def cmd_measure(args) -> int:
 def cmd_figure(args) -> int:
     from ftqp import load_robot
     from ftqp.control.selfmotion import trace
-    from ftqp.experiment.shipped import configs_dir as shipped_configs_dir
+    from ftqp.files.shipped import configs_dir as shipped_configs_dir
     from ftqp.measures.weights import Term, criterion_values, global_max, normalized
     from ftqp.model.kinematics import FrameTask
     from ftqp.viz.figures import DEFAULT_OUT
@@ -270,7 +270,7 @@ def _bench_unused(args) -> None:
 
 def cmd_bench(args) -> int:
     from ftqp.bench import measures as bm
-    from ftqp.experiment.outdir import check_out_folder
+    from ftqp.files.outdir import check_out_folder
 
     _bench_unused(args)
     if args.repeat is None:
@@ -544,7 +544,7 @@ def cmd_run(args) -> int:
                 response=args.response,
             )
     except BaseException as exc:
-        # the staging folder is moved into place also when a run stops early (ftqp.experiment.outdir.run_folder)
+        # the staging folder is moved into place also when a run stops early (ftqp.files.outdir.run_folder)
         where = getattr(exc, "partial_results", None)
         stopped = _interrupt_in(exc)  # also when it hit an import ("ImportError: initialization failed")
         if isinstance(stopped, _Terminated):
@@ -641,7 +641,7 @@ def cmd_run(args) -> int:
 
 def cmd_render(args) -> int:
     """Offscreen MuJoCo movie of a run folder (ftqp.viz.render)."""
-    from ftqp.experiment.progress import progress as _progress
+    from ftqp.files.progress import progress as _progress
     from ftqp.viz.render import render_run
 
     out = Path(args.out) if args.out else Path(args.run_dir) / "render.gif"
@@ -684,7 +684,7 @@ def _add_failure_options(r) -> None:
 
 
 def cmd_failure_sweep(args) -> int:
-    from ftqp.experiment.sweep import cli_sweep
+    from ftqp.cli.sweep import cli_sweep
 
     return cli_sweep(args, console, err_console)
 
@@ -722,7 +722,7 @@ def cmd_campaign(args) -> int:
 
 
 def cmd_configs(args) -> int:
-    from ftqp.experiment import shipped
+    from ftqp.files import shipped
 
     rows = shipped.describe_configs()
     if not rows:

@@ -1,6 +1,6 @@
 """The files of a run: ``trajectory.csv`` (:func:`write_csv`), ``summary.json`` (strict JSON:
 :func:`write_summary`) and the pictures (:func:`write_plots`), written into the staging folder of
-:func:`ftqp.experiment.outdir.run_folder`.
+:func:`ftqp.files.outdir.run_folder`.
 
 ``trajectory.csv``, row k (one per control step): ``t``, ``q_<qpos_name>`` (nq), ``qd_<dof_name>``
 (nv, MuJoCo's qvel); in the paper's setting ``x, y, z`` (the end effector) and ``task_error``;
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ftqp.experiment import strictjson
+from ftqp.files import strictjson
 
 log = logging.getLogger("ftqp.experiment.outputs")
 

@@ -1,7 +1,7 @@
 """A run, walking down the floors once: parse (:mod:`ftqp.experiment.config`) → build
 (:mod:`ftqp.experiment.build`) → loop (:mod:`ftqp.experiment.loop`) → records and summary
 (:mod:`ftqp.experiment.summary`, :mod:`ftqp.experiment.verdict`) → outputs
-(:mod:`ftqp.experiment.outputs`, in the staging folder of :mod:`ftqp.experiment.outdir`).
+(:mod:`ftqp.experiment.outputs`, in the staging folder of :mod:`ftqp.files.outdir`).
 
 ``summary.json`` says whether the run worked: ``verdict`` (``ok``, ``degraded`` or ``failed``)
 and ``verdict_reasons``. A failed verdict is not an exception: :func:`run` returns it. Rows
@@ -19,9 +19,9 @@ from ftqp.errors import InputError
 from ftqp.experiment.build import build
 from ftqp.experiment.config import apply_overrides, load_config
 from ftqp.experiment.loop import Run, loop
-from ftqp.experiment.outdir import run_folder
 from ftqp.experiment.outputs import write_csv, write_plots, write_summary
 from ftqp.experiment.summary import summarize
+from ftqp.files.outdir import run_folder
 
 log = logging.getLogger("ftqp.experiment.run")
 
@@ -57,7 +57,7 @@ def run(
     mid-run still writes the rows computed so far and a summary with ``"completed": false`` and
     the reason, then propagates (the exception's ``partial_results`` names the folder).
 
-    `out` is written through :func:`ftqp.experiment.outdir.run_folder`: locked against a second
+    `out` is written through :func:`ftqp.files.outdir.run_folder`: locked against a second
     run (:class:`~ftqp.errors.OutputBusy`), refused when it is a file or a non-empty folder ftqp did
     not make (:class:`~ftqp.errors.InputError`, before anything is computed), written in a staging
     folder beside it and moved into place at the end, replacing a previous run completely.

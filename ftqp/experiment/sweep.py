@@ -16,15 +16,13 @@ verdict — the robot left its path — is a result here, not an error). Every c
 fixed-base robot can be swept (``task:`` and ``tasks:`` alike); ``gradient_projection`` only in the
 paper's setting (one hard frame task following a path). :func:`write_sweep` writes
 ``sweep.csv``, ``sweep.png`` (peak and settled displacement along the path per controller) and
-``sweep.md`` (median and worst per controller and joint). ``ftqp failure-sweep`` does both.
+``sweep.md`` (median and worst per controller and joint). ``ftqp failure-sweep`` (:mod:`ftqp.cli.sweep`) does both.
 """
 
 from __future__ import annotations
 
 import csv
 import math
-import sys
-import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
@@ -240,63 +238,6 @@ def write_sweep(rows: list[dict], folder: str | Path, title: str = "") -> dict:
     fig.savefig(png_path, dpi=110)
     plt.close(fig)
     return {"csv": csv_path, "md": md_path, "png": png_path}
-
-
-def cli_sweep(args, console, err_console) -> int:
-    """``ftqp failure-sweep``: run, write, print the table. Exit 0 (failed verdicts are results)."""
-    from ftqp.experiment.outdir import run_folder
-
-    cfg = load_config(args.config)
-    if args.settle_timeout is not None:
-        if not (math.isfinite(args.settle_timeout) and args.settle_timeout > 0):
-            raise InputError(f"--settle-timeout must be a number of seconds > 0, got {args.settle_timeout}")
-        cfg.settle_timeout = float(args.settle_timeout)
-    if args.horizon is not None and not (math.isfinite(args.horizon) and args.horizon > 0):
-        raise InputError(f"--horizon must be a number of seconds > 0, got {args.horizon}")
-    joints = [j.strip() for j in args.joint.split(",") if j.strip()]
-    ctrls = [c.strip() for c in args.controllers.split(",") if c.strip()]
-    stem = cfg.source.stem if cfg.source is not None else (cfg.name or "run")
-    out = Path(args.out) if args.out else Path("results") / f"{stem}-sweep-{'-'.join(joints)}"
-    total = len(joints) * args.times * len(ctrls)
-    done = [0]
-    t0 = time.monotonic()
-    show = not args.no_progress
-
-    def progress(row: dict) -> None:
-        done[0] += 1
-        if not show:
-            return
-        el = time.monotonic() - t0
-        eta = el / done[0] * (total - done[0])
-        pk = row["peak_ee_displacement"]
-        msg = (
-            f"[{done[0]}/{total}] {row['controller']} {row['joint']} at {row['time']:.3f} s: "
-            f"peak {pk:.3g} m, {row['verdict']}  ({el:.0f} s, ~{eta:.0f} s left)"
-        )
-        err_console.print(msg, highlight=False, markup=False)
-        sys.stderr.flush()
-
-    with run_folder(out, kind="sweep") as stage:
-        rows = failure_sweep(
-            cfg,
-            joints,
-            args.times,
-            controllers=ctrls,
-            response=args.response,
-            mode=args.mode,
-            damping=args.damping,
-            detect_delay=args.detect_delay,
-            horizon=args.horizon,
-            progress=progress,
-        )
-        title = (
-            f"{stem}: {args.mode}, {args.response}, damping {args.damping:g}, {args.times} times, "
-            f"settle_timeout {cfg.settle_timeout:g} s"
-        )
-        files = write_sweep(rows, stage, title)
-    print(table(rows))
-    console.print(f"wrote {out}/: " + ", ".join(p.name for p in files.values()))
-    return 0
 
 
 __all__ = ["COLUMNS", "failure_sweep", "fresh_failure_run", "sweep_times", "table", "write_sweep"]

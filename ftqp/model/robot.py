@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from ftqp.errors import ConfigError, FtqpError, InputError, InvalidFrame, RobotError
-from ftqp.experiment.shipped import resolve_robot
+from ftqp.files.shipped import resolve_robot
 
 HINGE = 0
 SLIDE = 1

@@ -81,7 +81,7 @@ def figure10_12(configs_dir: str | Path, results_dir: str | Path, out: str | Pat
     folder per config and must not be an ftqp output folder itself (refused). Missing runs are made with
     `run` (``ftqp.experiment.run.run``); a run folder without a complete run is refused
     (:func:`check_complete`), before anything is drawn."""
-    from ftqp.experiment.outdir import legacy_run, made_by_ftqp
+    from ftqp.files.outdir import legacy_run, made_by_ftqp
 
     configs_dir, results_dir, out = Path(configs_dir), Path(results_dir), Path(out)
     if made_by_ftqp(results_dir) or legacy_run(results_dir):

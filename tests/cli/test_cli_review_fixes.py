@@ -114,7 +114,7 @@ def test_failure_and_measure_messages_name_the_argument(argv, said, capsys):
 
 
 def test_figure10_refuses_a_run_folder_as_results(tmp_path, capsys):
-    from ftqp.experiment.outdir import run_folder
+    from ftqp.files.outdir import run_folder
 
     runs = tmp_path / "fig5"
     with run_folder(runs) as stage:  # an output folder, as ftqp run makes it (with its marker)

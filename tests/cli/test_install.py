@@ -20,7 +20,7 @@ import pytest
 import ftqp
 from ftqp import _numba_cache
 from ftqp.cli.main import main
-from ftqp.experiment import shipped
+from ftqp.files import shipped
 from tests.conftest import ROOT
 
 NUMBA_SUFFIXES = (".nbi", ".nbc")
@@ -334,7 +334,7 @@ def test_wheel_ships_configs_and_tasks(wheel):
         for f in (ROOT / folder).rglob("*"):
             if f.is_file() and "__pycache__" not in f.parts:
                 assert f"ftqp/_shipped/{f.relative_to(ROOT).as_posix()}" in names, f
-    assert "ftqp/experiment/shipped.py" in names and "ftqp/_numba_cache.py" in names
+    assert "ftqp/files/shipped.py" in names and "ftqp/_numba_cache.py" in names
     assert not any(n.endswith(NUMBA_SUFFIXES) or "__pycache__" in n for n in names)
 
 
@@ -354,7 +354,7 @@ def test_installed_wheel_finds_its_configs_read_only(wheel, tmp_path):
     shutil.rmtree(site / "bin", ignore_errors=True)
     before = _files(site)
     script = (
-        "import json, ftqp, ftqp.experiment.shipped as s\n"
+        "import json, ftqp, ftqp.files.shipped as s\n"
         "from ftqp.experiment.config import load_config\n"
         "c = load_config('fig5')\n"
         "r = ftqp.load_robot('panda')\n"

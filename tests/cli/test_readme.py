@@ -6,7 +6,7 @@ import re
 import subprocess
 
 from ftqp.cli.main import build_parser
-from ftqp.experiment.shipped import resolve_config
+from ftqp.files.shipped import resolve_config
 from tests.conftest import ROOT
 
 README = (ROOT / "README.md").read_text()

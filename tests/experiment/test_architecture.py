@@ -16,7 +16,7 @@ PKG = ROOT / "ftqp" / "experiment"
 
 #: the floors, from the ground up: a module name (dotted, under ftqp.experiment) or a package prefix
 FLOORS = [
-    ("shipped", "strictjson", "progress", "outdir", "records", "verdict"),  # leaves: data and helpers
+    ("records", "verdict"),  # leaves: the record type and the verdict (pure functions of data)
     ("config",),  # parse
     ("build",),  # build
     ("loop",),  # loop

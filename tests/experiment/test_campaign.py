@@ -324,7 +324,7 @@ def test_no_cluster_is_campaign_failed(tmp_path):
 def test_bench_campaign_on_a_local_cluster_of_two_workers():
     """Also the default path of run_campaign: a LocalCluster of `workers` processes."""
     from ftqp.bench.campaign import bench_campaign, format_markdown
-    from ftqp.experiment import strictjson
+    from ftqp.files import strictjson
 
     c = parse_campaign({**SMALL, "failures": {"joints": ["q2"], "times": [0.1, 0.2, 0.4, 0.5]}})
     r = bench_campaign(c, modes=["serial", 2], runner=campaign_fakes.fake_runner, chunk=2)

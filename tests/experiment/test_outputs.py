@@ -20,13 +20,13 @@ import numpy as np
 import pytest
 import yaml
 
-import ftqp.experiment.outdir as outdir
 import ftqp.experiment.run as runmod
+import ftqp.files.outdir as outdir
 from ftqp.cli.main import main
 from ftqp.errors import ConfigError, InputError, OutputBusy
-from ftqp.experiment import strictjson
 from ftqp.experiment.outputs import columns
 from ftqp.experiment.run import run
+from ftqp.files import strictjson
 from tests.conftest import ROOT
 from tests.helpers.runs import patch_step
 
@@ -273,7 +273,7 @@ def test_stale_lock_of_a_dead_process_is_taken_over(tmp_path, lock_kind, caplog)
     pid = dead_pid()
     lock = tmp_path / "fig5.lock"
     lock.write_text(json.dumps({"pid": pid, "host": socket.gethostname(), "started": "2026-01-01 00:00:00 UTC"}))
-    with caplog.at_level(logging.WARNING, logger="ftqp.experiment.outdir"):
+    with caplog.at_level(logging.WARNING, logger="ftqp.files.outdir"):
         s = run(FIG5, tmp_path / "fig5", horizon=0.05, progress=False, plots=False)
     assert s["completed"] is True
     warned = " ".join(r.getMessage() for r in caplog.records)
@@ -465,7 +465,7 @@ def test_bench_json_is_strict(tmp_path):
 
 
 def test_every_json_writer_in_ftqp_is_strict():
-    """Each json.dump(s) call in the package says allow_nan=False, or goes through ftqp.experiment.strictjson."""
+    """Each json.dump(s) call in the package says allow_nan=False, or goes through ftqp.files.strictjson."""
     loose = []
     for f in sorted((ROOT / "ftqp").rglob("*.py")):
         if f.name == "strictjson.py":

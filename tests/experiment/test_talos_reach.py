@@ -51,7 +51,7 @@ def test_without_example_robot_data_the_config_says_install_the_extra(monkeypatc
 
 
 def test_the_description_says_it_needs_the_robots_extra():
-    from ftqp.experiment.shipped import describe_configs
+    from ftqp.files.shipped import describe_configs
 
     rows = {name: text for name, text, _ in describe_configs()}
     assert "ftqp[robots]" in rows["talos_reach"]

@@ -514,7 +514,7 @@ import mink
 import mujoco
 from ftqp.control.tasks import ContactTask, PostureTask
 from ftqp.control.wholebody import WholeBodyController, WholeBodyParams
-from ftqp.experiment.shipped import resolve_robot
+from ftqp.files.shipped import resolve_robot
 from ftqp.integrations.mink import MinkTask
 
 model = mujoco.MjModel.from_xml_path(str(resolve_robot("humanoid")))  # free joint at the pelvis

@@ -97,7 +97,7 @@ def run_case(name: str, out: Path) -> dict:
     import numpy as np
 
     import ftqp
-    from ftqp.experiment.shipped import resolve_config
+    from ftqp.files.shipped import resolve_config
     from ftqp.schema import read_yaml
 
     spec = dict(CASES[name])

@@ -89,7 +89,7 @@ CACHE_STATS = {"builds": 0, "hits": 0}
 def _config_file(spec: RunSpec) -> Path:
     """The spec's config file here: its recorded path, else the shipped config of its name; its
     digest must match (a worker that sees another file refuses)."""
-    from ftqp.experiment.shipped import resolve_config
+    from ftqp.files.shipped import resolve_config
 
     p = Path(spec.config_path)
     if not p.exists():

@@ -46,7 +46,7 @@ from pydantic import ConfigDict, Field, ValidationError, field_validator, model_
 
 from ftqp.errors import ConfigError
 from ftqp.experiment.campaign.spec import RunSpec, canonical_json, file_digest
-from ftqp.experiment.shipped import configs_dir, resolve_config
+from ftqp.files.shipped import configs_dir, resolve_config
 from ftqp.schema import Strict, config_error, read_yaml
 
 RESPONSES = ("hold", "brake_then_continue", "continue")

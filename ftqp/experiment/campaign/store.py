@@ -14,7 +14,7 @@
 * **Resumable.** :meth:`Store.keys` are the keys already stored; a campaign run again skips them.
   A process killed at any moment (SIGKILL included) loses at most the rows it had not yet
   written; leftover dot files are removed by the next writer.
-* **One writer.** ``STORE/.lock`` is held with the lock of :mod:`ftqp.experiment.outdir`
+* **One writer.** ``STORE/.lock`` is held with the lock of :mod:`ftqp.files.outdir`
   (``flock``; a lock left by a dead process is taken over): a second campaign into the same
   store gets :class:`~ftqp.errors.OutputBusy` at once.
 * ``STORE/campaign.json`` records the campaign (name, file, varied keys, columns, ftqp version);
@@ -34,9 +34,9 @@ import pyarrow.dataset as pads
 import pyarrow.parquet as pq
 
 from ftqp.errors import InputError
-from ftqp.experiment import strictjson
 from ftqp.experiment.loop.failures import FAILURE_METRICS
-from ftqp.experiment.outdir import _Lock
+from ftqp.files import strictjson
+from ftqp.files.outdir import _Lock
 
 #: the failure metrics of issue 8, section 3 (columns of the store, in this order)
 METRICS = FAILURE_METRICS

@@ -40,7 +40,7 @@ from ftqp.experiment.config.outputs import PlotsSpec
 from ftqp.experiment.config.plant import PlantSpec
 from ftqp.experiment.config.robot import InitialSpec, RobotSpec
 from ftqp.experiment.config.tasks import TaskItem, task_item
-from ftqp.experiment.shipped import resolve_config
+from ftqp.files.shipped import resolve_config
 from ftqp.model.robot import ERD_PREFIX, example_robot_data_urdf
 from ftqp.schema import Strict, config_error, finite_validator, read_yaml
 from ftqp.trajectory.paths import load_task, parse_task
@@ -159,14 +159,6 @@ class RunConfig(Strict):
         return ConfigError(message, file=file, field=f)
 
 
-def _bare(exc: ConfigError) -> str:
-    """The message of a ConfigError without its ``file: field '...': `` prefix."""
-    where = [w for w in (exc.file, f"field '{exc.field}'" if exc.field else None) if w]
-    prefix = ": ".join(where) + ": " if where else ""
-    text = str(exc)
-    return text[len(prefix) :] if prefix and text.startswith(prefix) else text
-
-
 def parse_config(raw: Any, file: Path | str | None = None, base: Path | None = None) -> RunConfig:
     """Validate a run-config mapping; relative paths resolve against `base` (default: cwd)."""
     file = Path(file) if file is not None else None
@@ -184,7 +176,7 @@ def parse_config(raw: Any, file: Path | str | None = None, base: Path | None = N
         try:
             example_robot_data_urdf(str(cfg.robot_path)[len(ERD_PREFIX) :])
         except ConfigError as exc:
-            raise ConfigError(_bare(exc), file=file, field=fld) from None
+            raise ConfigError(exc.message, file=file, field=fld) from None
     else:
         robot = (base / cfg.robot_path).resolve()
         if not robot.exists():
@@ -238,7 +230,7 @@ def check_plant(cfg: RunConfig) -> None:
 
 def load_config(path: str | Path) -> RunConfig:
     """Read and validate a run config (a file, or the name of a shipped config such as ``fig5``:
-    :func:`ftqp.experiment.shipped.resolve_config`); the robot and task paths resolve against its folder."""
+    :func:`ftqp.files.shipped.resolve_config`); the robot and task paths resolve against its folder."""
     path = resolve_config(path)
     return parse_config(read_yaml(path, "run config"), path, path.resolve().parent)
 
@@ -268,7 +260,7 @@ def apply_overrides(cfg: RunConfig, plant: str | None = None, fail=None, **spec)
             cfg.failures = [FailureSpec(**{**b, **given}) for b in base]
         except ValidationError as exc:  # a bad mode / response / number: ftqp's field-level message
             err = config_error(exc, None, FailureSpec)
-            raise InputError(f"--fail options: {_bare(err)}") from None
+            raise InputError(f"--fail options: {err.message}") from None
     check_plant(cfg)
 
 

@@ -269,11 +269,11 @@ class Run:
 
 
 def loop(run: Run, progress: bool = False) -> Run:
-    """Run `run` to its end with a progress display (:func:`ftqp.experiment.progress.progress`:
+    """Run `run` to its end with a progress display (:func:`ftqp.files.progress.progress`:
     a bar on a terminal, else a line about every 10 %: the horizon's steps, then the settling of
     the failures). An exception (an interrupt too) ends the loop, kept as ``run.failure`` with
     the rows computed so far."""
-    from ftqp.experiment.progress import progress as progress_bar
+    from ftqp.files.progress import progress as progress_bar
 
     cfg = run.setup.config
     try:

@@ -47,7 +47,7 @@ try:  # POSIX
 except ImportError:  # pragma: no cover - Windows
     fcntl = None  # type: ignore[assignment]
 
-log = logging.getLogger("ftqp.experiment.outdir")
+log = logging.getLogger("ftqp.files.outdir")
 
 #: the file that marks a folder as made by ftqp (JSON: ftqp version, kind, when, by whom)
 MARKER = ".ftqp"
