@@ -1,0 +1,114 @@
+"""The plant of a run and its failure events: what the controller's commands act on
+(:mod:`ftqp.sim.plants`), and the ``failures:`` checked against the robot and the horizon."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ftqp.errors import ConfigError, InputError
+from ftqp.experiment.config.failures import MODES, RESPONSES
+from ftqp.sim.plants import KinematicPlant, MujocoPlant, Plant
+
+#: why a floating-base robot has no physics yet (the message after "plant.type: ...")
+FLOATING_REFUSED = (
+    "physics for a floating-base robot needs an acceleration-level controller (contact forces and torques: "
+    "controller: {level: acceleration}, not available yet): a velocity QP has no contact forces to keep the "
+    "unactuated base up"
+)
+
+
+@dataclass(frozen=True)
+class FailureEvent:
+    """One failure to happen (a :class:`~ftqp.experiment.config.failures.FailureSpec`, validated)."""
+
+    joint: str
+    at: float
+    mode: str = "free_swinging"
+    damping: float = 0.0
+    detect_delay: float = 0.0
+    response: str = "hold"
+
+
+def events_from_config(cfg) -> list[FailureEvent]:
+    return [
+        FailureEvent(f.joint, float(f.at), f.mode, float(f.damping), float(f.detect_delay), f.response)
+        for f in cfg.failures
+    ]
+
+
+def _fmt(t: float) -> str:
+    """A time as the user would write it: no float artefacts (12 digits)."""
+    return f"{t:.12g}"
+
+
+def check_failures(cfg, joint_names, events=None, *, once: bool = True, horizon: float | None = None) -> list:
+    """The failures of `cfg` (or `events`) checked against the robot's joints: a ConfigError
+    naming the field and what is allowed (an unknown joint lists the joints). `once`: a joint may
+    fail only once in the run (a sweep's failures are alternatives, each in its own branch).
+    `horizon` (s, when given): a failure must happen within it."""
+    events = events_from_config(cfg) if events is None else list(events)
+    seen = set()
+    for i, e in enumerate(events):
+        fld = f"failures.{i}"
+        if e.joint not in joint_names:
+            raise ConfigError(
+                f"unknown joint '{e.joint}'; allowed: the joints of the robot: {', '.join(joint_names)}",
+                file=cfg.source,
+                field=f"{fld}.joint",
+            )
+        if once and e.joint in seen:
+            raise ConfigError(f"joint '{e.joint}' fails twice; a joint can fail once", file=cfg.source, field=fld)
+        seen.add(e.joint)
+        if e.mode not in MODES:
+            raise ConfigError(f"got {e.mode!r}; allowed: {', '.join(MODES)}", file=cfg.source, field=f"{fld}.mode")
+        if e.response not in RESPONSES:
+            raise ConfigError(
+                f"got {e.response!r}; allowed: {', '.join(RESPONSES)}", file=cfg.source, field=f"{fld}.response"
+            )
+        if cfg.plant.type == "kinematic" and e.mode == "free_swinging":
+            raise ConfigError(
+                f"a free_swinging failure of joint '{e.joint}' needs physics: the kinematic plant has no mass; "
+                "allowed: mode locked, or plant: {type: mujoco} (--plant mujoco)",
+                file=cfg.source,
+                field=f"{fld}.mode",
+            )
+        for name, v in (("at", e.at), ("damping", e.damping), ("detect_delay", e.detect_delay)):
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ConfigError(f"got {v!r}; allowed: a finite number >= 0", file=cfg.source, field=f"{fld}.{name}")
+        if horizon is not None and e.at > horizon + 1e-9:
+            raise ConfigError(
+                f"a failure at {_fmt(e.at)} s is past the run's horizon of {_fmt(horizon)} s; "
+                f"allowed: 0 <= at <= {_fmt(horizon)}",
+                file=cfg.source,
+                field=f"{fld}.at",
+            )
+    return events
+
+
+def check_physics(cfg, wb) -> None:
+    """A mujoco plant or failures need a fixed-base robot with hinge and slide joints only
+    (nq = nv) at the velocity level: a ConfigError naming ``plant.type`` (or ``failures``)."""
+    if wb.free_dof >= 0 or wb.nq != wb.nv or len(wb.joint_names) != wb.nv:
+        fld = "plant.type" if cfg.plant.type != "kinematic" else "failures"
+        what = f"plant: {cfg.plant.type}" if cfg.plant.type != "kinematic" else "failures"
+        raise ConfigError(
+            f"{FLOATING_REFUSED} ({what} asked for on {wb.name}, nq = {wb.nq}, nv = {wb.nv}); allowed on this "
+            "robot: plant: kinematic with no failures",
+            file=cfg.source,
+            field=fld,
+        )
+
+
+def make_plant(cfg, robot) -> Plant:
+    """The plant of a run config (``plant:``)."""
+    p = cfg.plant
+    if p.type == "kinematic":
+        return KinematicPlant(robot)
+    try:
+        return MujocoPlant(robot, timestep=p.timestep, kp=p.servo.kp, kd=p.servo.kd, joint_limits=p.joint_limits)
+    except InputError as exc:
+        raise ConfigError(str(exc), file=cfg.source, field="plant") from None
+
+
+__all__ = ["FLOATING_REFUSED", "FailureEvent", "check_failures", "check_physics", "events_from_config", "make_plant"]
