@@ -285,7 +285,7 @@ class KinematicState:
 
 class KinematicPlant(Plant):
     """q ← q + duration·q̇_ref (``mj_integratePos`` for nq ≠ nv): the joints move exactly as
-    commanded. q_ref is checked, not used. A ``locked`` joint's rate is zero from its failure on;
+    commanded. q_ref's size is checked; it is not used. A ``locked`` joint's rate is zero from its failure on;
     a free-swinging failure needs physics (:class:`MujocoPlant`).
 
     As the kinematic run loop, a step that ends within 1e-9·max(1, |limit|) beyond a joint limit
@@ -319,7 +319,8 @@ class KinematicPlant(Plant):
     def advance(self, q_ref, qd_ref, duration: float) -> None:
         if not self._ready:
             raise InputError("the plant has not been reset: call reset(q0) first")
-        self._vector(q_ref, self.nq, "q_ref")
+        if np.shape(q_ref) != (self.nq,):  # the reference is not used here: its size is checked
+            self._vector(q_ref, self.nq, "q_ref")
         qd = self._vector(qd_ref, self.nv, "qd_ref")
         duration = float(duration)
         if not math.isfinite(duration) or duration <= 0.0:

@@ -23,8 +23,9 @@ from ftqp.experiment.config.run import RunConfig, load_config, step_count
 @dataclass(frozen=True)
 class TaskInfo:
     """What the records and the summary know of one task: its config item's facts, and where its
-    errors are read each step (``source``: the task object, or None for the arm controllers,
-    whose one task's errors are the step's)."""
+    errors are read each step (``source``: the task object — the loop reads the one at the same
+    index of its own controller's ``tasks``, a branch's copy after a fork — or None for the arm
+    controllers, whose one task's errors are the step's)."""
 
     name: str
     type: str

@@ -123,6 +123,10 @@ class Run:
 
     def _advance(self, qd: np.ndarray) -> None:
         """One control period from the current time, split at the failures' instants."""
+        if not self.live:  # nothing splits the period
+            self.plant.advance(self.q_ref, qd, self.dt)
+            self.q_ref = self._ref(qd, self.dt)
+            return
         t0 = self.plant.time
         t_end = t0 + self.dt
         done = 0.0
@@ -186,11 +190,11 @@ class Run:
             qd = np.zeros(self.plant.nv)
             ctrl.info.s, ctrl.info.infeasible = 1.0, False
         info = ctrl.info
-        x = self._ee(q)
+        watched = [f for f in self.live if f.state != "pending" and f.t_end is None]
+        x = self._ee(q) if watched else None  # the other rows' positions: after the loop (positions)
         self._record(t, q, qd_meas if self.physics else qd, x, info, us)
-        for f in self.live:
-            if f.state != "pending" and f.t_end is None:
-                f.measure(t, q, qd_meas, x, info, self.settle_timeout)
+        for f in watched:
+            f.measure(t, q, qd_meas, x, info, self.settle_timeout)
         self._advance(qd)
         self.k += 1
 
@@ -198,7 +202,9 @@ class Run:
         rec = self.rec
         k = rec.rows
         rec.reserve(k + 1)
-        rec.t[k], rec.q[k], rec.qd[k], rec.x[k] = t, q, qd, x
+        rec.t[k], rec.q[k], rec.qd[k] = t, q, qd
+        if x is not None:
+            rec.x[k] = x
         rec.task_error[k], rec.position_error[k], rec.rotation_error[k] = (
             info.task_error, info.position_error, info.rotation_error,
         )  # fmt: skip
@@ -206,15 +212,16 @@ class Run:
         rec.stuck[k] = bool(getattr(info, "stuck", False))
         rec.step_us[k] = us
         err = rec.err[k]
+        ctrl = self.ctrl  # this run's controller (a branch's copy after fork), its tasks and limits
+        objs = getattr(ctrl, "tasks", None)
         for j, task in enumerate(self.setup.tasks):
-            src = task.source
-            if src is None:  # the arm controllers: the step's errors are its one task's
+            if task.source is None:  # the arm controllers: the step's errors are its one task's
                 err[j] = (info.position_error, info.rotation_error)
             elif task.error_kind == "frame":
-                err[j] = (src.position_error, src.rotation_error)
+                err[j] = (objs[j].position_error, objs[j].rotation_error)
             else:
-                err[j] = (src.joint_error, 0.0)
-        for i, lim in enumerate(self.setup.limits):
+                err[j] = (objs[j].joint_error, 0.0)
+        for i, lim in enumerate(getattr(ctrl, "limits", ())):
             rec.com_margin[k, i] = lim.inside_margin()
         rec.rows = k + 1
 
@@ -224,12 +231,25 @@ class Run:
         return all(f.t_end is not None for f in self.live)
 
     def finish(self, progress=None) -> Run:
-        """Run on to the end: the horizon, then until every failure has ended."""
-        while not self.done():
-            self.step()
-            if progress is not None:
-                progress(self)
+        """Run on to the end: the horizon, then until every failure has ended; then
+        :meth:`positions`."""
+        try:
+            while not self.done():
+                self.step()
+                if progress is not None:
+                    progress(self)
+        finally:
+            self.positions()
         return self
+
+    def positions(self) -> None:
+        """The end-effector positions of every recorded row (``rec.x``), from its q: computed
+        after the steps, not between them (only a failure under way needs them as it goes)."""
+        rec = self.rec
+        if not self._frames:
+            return
+        for k in range(rec.rows):
+            rec.x[k] = self._ee(rec.q[k])
 
     def run_to(self, t: float) -> None:
         """Step until the plant time reaches `t` (rounded down to a control step)."""
