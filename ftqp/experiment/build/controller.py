@@ -20,7 +20,6 @@ from ftqp.errors import ConfigError, FtqpError, InputError
 log = logging.getLogger("ftqp.experiment.build")
 
 
-
 def rate_cap(cfg, velocity_limit: np.ndarray) -> tuple[float | tuple[float, ...] | None, str]:
     """(the controllers' ``rate_cap``, its source): a number ("config"); the model's velocity
     limits ("model"); None with source "none" (the config said ``none``) or "unknown" (nothing

@@ -11,7 +11,6 @@ from ftqp.errors import ConfigError, InputError
 from ftqp.model.robot import ERD_PREFIX, FloatingBase, Robot, load_robot
 
 
-
 def load_config_robot(cfg) -> Robot:
     """The robot of a config, loaded with the options under ``robot:`` (``compiler``, ``base``);
     an error about those options names the config's field."""
