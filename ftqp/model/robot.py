@@ -815,7 +815,6 @@ def load_robot(
     here: after editing the model, load or construct a new Robot.
     """
     from ftqp.model.dh import load_dh
-    from ftqp.schema import read_text
 
     if isinstance(path, str) and path.startswith(ERD_PREFIX):
         return load_robot(
@@ -848,30 +847,7 @@ def load_robot(
             return Robot(
                 model=model, name=dh.name, source=path, ee_frame=ee_frame or "ee", armature=armature, base=base
             )
-        if suffix == ".xml":
-            read_text(path, "MJCF robot")
-            spec = mujoco.MjSpec.from_file(str(path))
-        elif suffix == ".urdf":
-            root = ET.fromstring(read_text(path, "URDF robot"))
-            kind, why = urdf_base(root)
-            if kind == "floating" and base is None:
-                raise FloatingBase(
-                    f"{path}: this URDF describes a floating-base robot ({why}), and MuJoCo's URDF import "
-                    'attaches its root to the world: say which you mean, load_robot(path, base="floating") '
-                    '(a free joint at the root) or base="fixed" (the root welded to the world); in a run config '
-                    "robot: {path: ..., base: floating | fixed}; on the command line --base floating or --base fixed"
-                )
-            spec = mujoco.MjSpec.from_string(_urdf_text(root, opts))
-            _weld_mimic(spec, path)
-            add_velocity_limits(spec, urdf_velocity_limits(root))
-        else:
-            raise ConfigError(
-                f"unknown robot file type '{suffix}'; allowed: .yaml/.yml (DH), .xml (MJCF), .urdf", file=path
-            )
-        if base == "fixed":
-            _weld_free(spec)
-        elif base == "floating":
-            _add_free(spec, path)
+        spec = _file_spec(path, suffix, opts, base)
         model = spec.compile()
     except ET.ParseError as exc:
         raise ConfigError(f"not valid XML: {exc}", file=path) from None
@@ -883,7 +859,63 @@ def load_robot(
     robot = Robot(model=model, name=name, source=path, ee_frame=ee_frame, armature=armature, base=base)
     # how it was loaded (weights on a floating base load it again with base="fixed")
     robot.__dict__["_load"] = (path, {"ee_frame": ee_frame, "armature": armature, "compiler": compiler})
+    robot.__dict__["_load_base"] = base
     return robot
+
+
+def _file_spec(path: Path, suffix: str, opts: Mapping[str, str], base: str | None) -> mujoco.MjSpec:
+    """The MjSpec of an MJCF or URDF file as :func:`load_robot` compiles it (meshes stripped from
+    a URDF, mimic joints welded, velocity limits written, the base added or welded)."""
+    from ftqp.schema import read_text
+
+    if suffix == ".xml":
+        read_text(path, "MJCF robot")
+        spec = mujoco.MjSpec.from_file(str(path))
+    elif suffix == ".urdf":
+        root = ET.fromstring(read_text(path, "URDF robot"))
+        kind, why = urdf_base(root)
+        if kind == "floating" and base is None:
+            raise FloatingBase(
+                f"{path}: this URDF describes a floating-base robot ({why}), and MuJoCo's URDF import "
+                'attaches its root to the world: say which you mean, load_robot(path, base="floating") '
+                '(a free joint at the root) or base="fixed" (the root welded to the world); in a run config '
+                "robot: {path: ..., base: floating | fixed}; on the command line --base floating or --base fixed"
+            )
+        spec = mujoco.MjSpec.from_string(_urdf_text(root, opts))
+        _weld_mimic(spec, path)
+        add_velocity_limits(spec, urdf_velocity_limits(root))
+    else:
+        raise ConfigError(
+            f"unknown robot file type '{suffix}'; allowed: .yaml/.yml (DH), .xml (MJCF), .urdf", file=path
+        )
+    if base == "fixed":
+        _weld_free(spec)
+    elif base == "floating":
+        _add_free(spec, path)
+    return spec
+
+
+def robot_spec(robot: Robot) -> mujoco.MjSpec:
+    """A fresh MjSpec of a robot loaded from a file by :func:`load_robot` (to edit it, e.g. a
+    plant's floor and contact geometry, and compile it again); an :class:`InputError` for a robot
+    made from a compiled model only."""
+    from ftqp.model.dh import load_dh
+
+    load = robot.__dict__.get("_load")
+    if load is not None:
+        path, kw = load
+        return _file_spec(
+            Path(path), Path(path).suffix.lower(), urdf_compiler(kw.get("compiler")), robot.__dict__.get("_load_base")
+        )
+    src = robot.source
+    if src is not None and Path(src).suffix.lower() in (".yaml", ".yml"):
+        _, spec = load_dh(Path(src))
+        if robot.base == "floating":
+            _add_free(spec, Path(src))
+        return spec
+    raise InputError(
+        f"robot '{robot.name}' was not loaded from a file (ftqp.load_robot): give its mujoco.MjSpec instead"
+    )
 
 
 ERD_PREFIX = "example-robot-data:"

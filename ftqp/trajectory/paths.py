@@ -176,6 +176,18 @@ class TimeLaw:
         full rate (t = 0) and stops dead at t = T; the trapezoid's σ̇ is continuous."""
         return [0.0, self.T] if self.profile == "constant" else []
 
+    def acceleration(self, t: float) -> float:
+        """σ̈ (1/s²): v/ta while accelerating, −v/td while decelerating, 0 elsewhere (the
+        constant profile's start and stop are impulses: :meth:`rate_jumps`, not values)."""
+        T, ta, td, v = self.T, self.ta, self.td, self.v
+        if t < 0.0 or t >= T:
+            return 0.0
+        if t < ta:
+            return v / ta
+        if t > T - td:
+            return -v / td
+        return 0.0
+
     def time_at(self, sigma: float) -> float:
         """The first t with σ(t) = sigma (σ is continuous and non-decreasing; bisection)."""
         lo, hi = 0.0, self.T
@@ -324,6 +336,27 @@ class Path3:
         ut = u * self._theta[k]
         out = self._C[k] @ np.array((1.0, u, rate, math.sin(ut), 1.0 - math.cos(ut)))
         return out[0:3], out[3:6], out[6:15].reshape(3, 3), out[15:18]
+
+    def acceleration(self, t: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """Desired (linear (3,), angular (3,) or None) acceleration at time t: within a segment
+        p̈ = σ̈ · total · d_k / L_k and ω̇ = σ̈ · total · θ_k â_k / L_k (the axis of a segment is fixed);
+        the impulses at :meth:`velocity_jumps` are not values and are left out."""
+        sdd = self.law.acceleration(float(t))
+        total = self.total
+        lin = np.zeros(3)
+        ang = None if self.rotations is None else np.zeros(3)
+        if total == 0.0 or sdd == 0.0:
+            return lin, ang
+        sigma, _ = self.law(float(t))
+        k, _u = self._locate(sigma * total)
+        L = self._len[k]
+        if L <= 0.0:
+            return lin, ang
+        r = sdd * total / L
+        lin[:] = r * self._d[k]
+        if ang is not None:
+            ang[:] = r * self.seg_rot[k]
+        return lin, ang
 
     def velocity_jumps(self) -> list[float]:
         """Times in [0, T] at which the desired velocity (linear or angular) jumps: where the time

@@ -1,6 +1,8 @@
 """``com``: the centre of mass of a body's subtree (default: the whole model) on chosen world
 axes (default ``x, y``), towards a fixed target (default: where it is at the start).
-J = rows of ``mj_jacSubtreeCom``, v = K (c_d − c)."""
+J = rows of ``mj_jacSubtreeCom``, v = K (c_d − c). Acceleration level: J̇v = the subtree CoM's
+acceleration at v̇ = 0, Σ_b m_b a_b / Σ_b m_b over the subtree's bodies (a_b the classical
+acceleration of body b's centre of mass; :meth:`RigidBodyTerms.com_acc`)."""
 
 from __future__ import annotations
 
@@ -65,7 +67,11 @@ class ComTask(Task):
         e = self.target - self.c[self.axes]
         self.J[:] = self.jac[self.axes]
         self.v[:] = self.K * e
+        self.e[:] = e
         self.position_error = float(np.linalg.norm(e))
+
+    def drift(self, terms):
+        self.jdv[:] = terms.com_acc(self.body)[self.axes]
 
 
 __all__ = ["ComTask", "com_axes"]

@@ -4,6 +4,10 @@ Axes as :class:`ftqp.model.kinematics.FrameTask` (``x, y, z, rx, ry, rz``, ``pos
 ``pose``); the error is x_d − x, rotation part the rotation vector of R_d Rᵀ
 (:func:`ftqp.model.kinematics.rotation_error`), the Jacobian MuJoCo's ``mj_jacSite`` /
 ``mj_jacBody`` rows, v = ẋ_d + K e (the arm step's row, ``math.md`` §5).
+
+Acceleration level (issue 14 §1): ``ff`` = ẋ_d, ``ffa`` = ẍ_d (a path's :meth:`acceleration`
+when it has one), ``jdv`` = J̇v = (classical linear acceleration of the frame's origin, angular
+acceleration) at v̇ = 0 (:meth:`FrameTask.drift`).
 """
 
 from __future__ import annotations
@@ -47,6 +51,19 @@ class FramePoint:
     def R(self) -> np.ndarray:
         return self.mat.reshape(3, 3)
 
+    @property
+    def body(self) -> int:
+        """The body the frame is fixed to."""
+        return int(self._m.site_bodyid[self.id]) if self.obj == mujoco.mjtObj.mjOBJ_SITE else int(self.id)
+
+    def bias(self, terms, out: np.ndarray) -> np.ndarray:
+        """J̇v of the 6 × nv Jacobian (out, 6): the frame origin's classical linear acceleration and
+        the body's angular acceleration at v̇ = 0 (`terms`: RigidBodyTerms at (q, v))."""
+        b = self.body
+        out[:3] = terms.point_acc(b, self.pos)
+        out[3:] = terms.ang_acc(b)
+        return out
+
     def jacobian(self) -> np.ndarray:
         self._jacfn(self._m, self._d, self.jac[:3], self.jac[3:], self.id)
         return self.jac
@@ -65,6 +82,8 @@ class FrameTask(Task):
         self.target = target  #: (pos, rot or None) or None: the pose at the start
         self._e = np.zeros(6)
         self._ff = np.zeros(6)
+        self._ffa = np.zeros(6)
+        self._b6 = np.zeros(6)
 
     def bind(self, wb, default_gain, dt=None):
         super().bind(wb, default_gain, dt)
@@ -83,6 +102,11 @@ class FrameTask(Task):
                 raise InputError(f"task '{self.name}' tracks rotation axes but its path gives no rotation at t = {t}")
             self._ff[:3] = vel
             self._ff[3:] = 0.0 if omega is None else omega
+            acc = getattr(self.path, "acceleration", None)
+            if acc is not None:
+                lin, ang = acc(t)
+                self._ffa[:3] = lin
+                self._ffa[3:] = 0.0 if ang is None else ang
             return pos, rot
         return self.target
 
@@ -96,9 +120,15 @@ class FrameTask(Task):
         ax = self.axes
         self.J[:] = jac[ax]
         self.v[:] = self._ff[ax] + self.K * e[ax]
+        self.e[:] = e[ax]
+        self.ff[:] = self._ff[ax]
+        self.ffa[:] = self._ffa[ax]
         pa, ra = ax[ax < 3], ax[ax >= 3]
         self.position_error = float(np.linalg.norm(e[pa])) if pa.size else 0.0
         self.rotation_error = float(np.linalg.norm(e[ra])) if ra.size else 0.0
+
+    def drift(self, terms) -> None:
+        self.jdv[:] = self.point.bias(terms, self._b6)[self.axes]
 
 
 __all__ = ["FramePoint", "FrameTask"]

@@ -37,6 +37,7 @@ class JointTask(Task):
     def update(self, q, t):
         e = self.targets - q[self.qadr]
         self.v[:] = self.K * e
+        self.e[:] = e
         self.joint_error = float(np.linalg.norm(e))
 
 

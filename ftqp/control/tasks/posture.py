@@ -35,6 +35,7 @@ class PostureTask(Task):
     def update(self, q, t):
         e = self.wb.difference(q, self.target)[self.dofs]
         self.v[:] = self.K * e
+        self.e[:] = e
         self.joint_error = float(np.linalg.norm(e))
 
 

@@ -7,6 +7,12 @@ p = R_Bᵀ (p_A − p_B), R = R_Bᵀ R_A. With d = p_A − p_B and world Jacobia
 
 the rotation error is the rotation vector of R_d Rᵀ, in B's frame. Axes (``x … rz``) are B's.
 Target: a fixed relative pose (default: the one at the start).
+
+Acceleration level (J̇v at v̇ = 0, world bias accelerations a_A⁰, a_B⁰, α_A⁰, α_B⁰ of the two
+origins and bodies, ω the world angular velocities, ḋ = ṗ_A − ṗ_B; d/dt Rᵀx = Rᵀ(ẋ − ω_B × x)):
+
+    J̇v_lin = R_Bᵀ (a_A⁰ − a_B⁰ − α_B⁰ × d − 2 ω_B × ḋ + ω_B × (ω_B × d))
+    J̇v_ang = R_Bᵀ (α_A⁰ − α_B⁰ − ω_B × (ω_A − ω_B))
 """
 
 from __future__ import annotations
@@ -38,6 +44,7 @@ class RelativeFrameTask(Task):
         self._j6 = None
         self._e = np.zeros(6)
         self._S = np.zeros((3, 3))
+        self._b6 = np.zeros(6)
 
     def bind(self, wb, default_gain, dt=None):
         super().bind(wb, default_gain, dt)
@@ -71,9 +78,25 @@ class RelativeFrameTask(Task):
         ax = self.axes
         self.J[:] = j6[ax]
         self.v[:] = self.K * e[ax]
+        self.e[:] = e[ax]
         pa, ra = ax[ax < 3], ax[ax >= 3]
         self.position_error = float(np.linalg.norm(e[pa])) if pa.size else 0.0
         self.rotation_error = float(np.linalg.norm(e[ra])) if ra.size else 0.0
+
+    def drift(self, terms):
+        a, b = self.a, self.b
+        ba, bb = a.body, b.body
+        RB = b.R()
+        d = a.pos - b.pos
+        wa, wb = terms.omega(ba), terms.omega(bb)
+        dd = terms.point_vel(ba, a.pos) - terms.point_vel(bb, b.pos)
+        lin = terms.point_acc(ba, a.pos) - terms.point_acc(bb, b.pos)
+        lin -= np.cross(terms.ang_acc(bb), d) + 2.0 * np.cross(wb, dd) - np.cross(wb, np.cross(wb, d))
+        ang = terms.ang_acc(ba) - terms.ang_acc(bb) - np.cross(wb, wa - wb)
+        j6 = self._b6
+        j6[:3] = RB.T @ lin
+        j6[3:] = RB.T @ ang
+        self.jdv[:] = j6[self.axes]
 
 
 __all__ = ["RelativeFrameTask"]

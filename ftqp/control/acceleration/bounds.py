@@ -1,0 +1,99 @@
+"""Joint position and velocity limits, and the base velocity limit, as bounds on v̇ (issue 14 §1).
+
+The control period T = k h (k physics steps of h; the controller's ``dt`` and ``timestep``) holds
+v̇ constant; MuJoCo's semi-implicit Euler step (v ← v + h v̇, then q ← q + h v) gives after k steps
+
+    v_k = v + T v̇,        q_k = q + T v + c v̇,   c = h² k (k + 1) / 2   (c = T² for k = 1)
+
+(``docs/math.md`` § "Acceleration level"). With the velocity inside its limit at every intermediate
+step (v_j is between v and v_k) and q_k inside, the bounds are
+
+    (−v_max − v)/T ≤ v̇ ≤ (v_max − v)/T,        (q_min − q − T v)/c ≤ v̇ ≤ (q_max − q − T v)/c
+
+intersected. Where the two conflict (a joint at speed right at a limit: lb > ub) the position
+bound wins (lb = ub = the position bound nearest the velocity bound): a joint limit is a hard stop
+in the plant, a velocity limit is not. Free and ball dofs get none; the base velocity limit is
+|v_ang + T v̇_ang| ≤ angular on the free joint's angular dofs (base frame in MuJoCo's qvel) and
+|Rᵀ(v_lin + T v̇_lin)| ≤ linear as 6 inequality rows (the linear velocity is world-frame in qvel;
+the limit is in the base frame, as at velocity level).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def horizon(dt: float, timestep: float | None) -> tuple[float, float]:
+    """(T, c) of the module text for a control period `dt` made of steps of `timestep`."""
+    h = float(dt if timestep is None else timestep)
+    k = max(1, round(float(dt) / h))
+    return k * h, h * h * k * (k + 1) / 2.0
+
+
+class JointBounds:
+    """Position and velocity limits of the hinge/slide dofs as bounds on v̇ (see the module text)."""
+
+    def __init__(self, wb, dt: float, timestep: float | None = None, position: bool = True, velocity: bool = True):
+        self.dofs, self.qadr = wb.joint_dof, wb.joint_qpos
+        self.lower = wb.lower if position else np.full(len(self.dofs), -np.inf)
+        self.upper = wb.upper if position else np.full(len(self.dofs), np.inf)
+        vl = np.asarray(wb.velocity_limit, dtype=float) if velocity else np.full(len(self.dofs), np.inf)
+        self.vmax = np.where(vl > 0, vl, np.inf)
+        self.T, self.c = horizon(dt, timestep)
+
+    def apply(self, q: np.ndarray, v: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
+        d = self.dofs
+        qj, vj = q[self.qadr], v[d]
+        T, c = self.T, self.c
+        plo = (self.lower - qj - T * vj) / c
+        phi = (self.upper - qj - T * vj) / c
+        vlo = (-self.vmax - vj) / T
+        vhi = (self.vmax - vj) / T
+        lo = np.maximum(plo, vlo)
+        hi = np.minimum(phi, vhi)
+        bad = lo > hi
+        if bad.any():
+            # the position bound wins: the bound of it nearest the velocity range
+            keep = np.where(plo > vhi, plo, phi)
+            lo = np.where(bad, keep, lo)
+            hi = np.where(bad, keep, hi)
+        lb[d] = np.maximum(lb[d], lo)
+        ub[d] = np.minimum(ub[d], hi)
+
+
+class BaseVelocityBound:
+    """|Rᵀ(v_lin + T v̇_lin)| ≤ linear (6 rows), |v_ang + T v̇_ang| ≤ angular (bounds)."""
+
+    rows = 6
+
+    def __init__(self, wb, linear: float, angular: float, dt: float, timestep: float | None = None):
+        from ftqp.errors import InputError
+
+        if wb.free_dof < 0:
+            raise InputError("base_velocity_limit: the robot has no floating base (free joint)")
+        for nm, x in (("linear", linear), ("angular", angular)):
+            if not (x > 0):
+                raise InputError(f"base_velocity_limit.{nm} must be > 0, got {x}")
+        self.wb = wb
+        self.a = wb.free_dof
+        self.linear, self.angular = float(linear), float(angular)
+        self.T, _ = horizon(dt, timestep)
+
+    def apply(self, v: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
+        s = slice(self.a + 3, self.a + 6)
+        lb[s] = np.maximum(lb[s], (-self.angular - v[s]) / self.T)
+        ub[s] = np.minimum(ub[s], (self.angular - v[s]) / self.T)
+
+    def rows_into(self, v: np.ndarray, G: np.ndarray, h: np.ndarray) -> None:
+        """G (6 × n, the v̇ columns of the base's linear dofs), h (6)."""
+        R = self.wb.base_rotation()
+        a = self.a
+        vb = R.T @ v[a : a + 3]
+        G[:] = 0.0
+        G[:3, a : a + 3] = self.T * R.T
+        G[3:, a : a + 3] = -self.T * R.T
+        h[:3] = self.linear - vb
+        h[3:] = self.linear + vb
+
+
+__all__ = ["BaseVelocityBound", "JointBounds", "horizon"]

@@ -1,0 +1,440 @@
+"""The acceleration-level whole-body controller (issue 14 §1): one QP in (v̇, λ) per step, τ recovered.
+
+Variables x = (v̇ ∈ ℝ^nv, λ ∈ ℝ^3P): the accelerations in MuJoCo's qvel coordinates and a world-frame
+3D force at each of the P contact points (:mod:`ftqp.control.acceleration.contacts`). The torques
+are **eliminated**: with S selecting the actuated dofs A (:mod:`ftqp.control.acceleration.actuation`)
+and U the others (the floating base, unactuated joints, joints failed free-swinging), the equation
+of motion M v̇ + h = Sᵀτ + J_λᵀλ splits into
+
+    M_U v̇ − J_λ,Uᵀ λ = −h_U                      (equalities: the base's rows, τ_U = 0)
+    τ_A = M_A v̇ + h_A − J_λ,Aᵀ λ                 (τ recovered from the solution)
+
+so the QP has nv + 3P variables instead of nv + 3P + na (TSID makes the same choice), τ_U = 0 is
+exact by construction (a free-swinging joint's τ_i is 0, not a bound the solver meets to 1e-9),
+and the torque limits become rows τ_min ≤ M_A v̇ + h_A − J_λ,Aᵀλ ≤ τ_max. The QP::
+
+    minimise   ½ w_a ‖v̇‖² + ½ w_f ‖λ‖² + Σ_soft ½ w ‖J v̇ − a_ref‖² + fault term
+    subject to M_U v̇ − J_λ,Uᵀ λ = −h_U                              dynamics (never scaled)
+               J_c v̇ = −J̇_c v − K_c J_c v                            contacts (never scaled)
+               v̇_i = −v_i / t_lock                                    locked joints (never scaled)
+               J v̇ = s (a_ref − J̇ v)                                   hard tasks (s = 1 unless infeasible)
+               friction pyramids, n·f ≥ f_min                          (per contact point)
+               τ_min ≤ τ_A ≤ τ_max                                     torque limits
+               joint position/velocity limits, base velocity limit   (:mod:`.bounds`)
+               CoM support (``com_support`` limits, second order)
+
+with a_ref = ẍ_ref + K_d (ẋ_ref − J v) + K_p e per task (``kp``, ``kd``: the task's, else
+:class:`~ftqp.control.acceleration.params.AccelerationParams`' ``kp`` and 2√kp). The
+regularisation weights are ``reg_acceleration`` and ``reg_force``. Priorities:
+:mod:`ftqp.control.acceleration.priorities` (s < 1 scaled, stuck recorded, never an exception;
+a stuck step solves the QP without the scaled rows, and if even that fails returns the bias
+torque h_A clipped to the limits with v̇ = 0, λ = 0 recorded).
+
+``step(q, v, t)`` returns τ as an **nv-vector of generalised forces** (joint torques on the
+actuated dofs, exactly 0 elsewhere); the plant maps it to the model's motors
+(:meth:`Actuation.to_ctrl`) or to ``qfrc_applied`` (:class:`ftqp.sim.torque_plant.TorquePlant`).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ftqp.control.acceleration.actuation import Actuation
+from ftqp.control.acceleration.bounds import BaseVelocityBound, JointBounds, horizon
+from ftqp.control.acceleration.contacts import ContactPoints
+from ftqp.control.acceleration.dynamics import RigidBodyTerms
+from ftqp.control.acceleration.fault import FaultTerm
+from ftqp.control.acceleration.params import AccelerationParams
+from ftqp.control.acceleration.priorities import Scaler, acceptable
+from ftqp.control.qp import WholeBodyQP
+from ftqp.control.state import WholeBodyModel
+from ftqp.errors import ConfigError, InputError
+from ftqp.solvers.inequality import make_inequality_backend
+from ftqp.solvers.registry import default_solver
+
+log = logging.getLogger("ftqp.acceleration")
+
+
+@dataclass
+class AccelerationStepInfo:
+    s: float = 1.0  #: fraction of the non-contact hard tasks' commanded acceleration achieved
+    f: float = 0.0  #: the fault measure at q
+    infeasible: bool = False  #: the step was scaled (s < 1)
+    stuck: bool = False  #: even s = 0 was infeasible (see the module text)
+    solver: str = ""
+    position_error: float = 0.0  #: largest over the hard frame-like non-contact tasks (m)
+    rotation_error: float = 0.0  #: (rad)
+    task_error: float = 0.0
+    errors: dict = field(default_factory=dict)  #: per task name: its errors at q
+    vdot: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: the QP's v̇ (nv, qvel coordinates)
+    forces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  #: per contact point, world (N)
+    tau: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: the returned τ (nv)
+    #: max |M v̇ + h − τ − J_λᵀλ| over every dof at the returned (v̇, λ, τ) (N m)
+    dynamics_residual: float = 0.0
+
+
+class AccelerationController:
+    """See the module text. ``tasks``: unbound :class:`~ftqp.control.tasks.base.Task` objects
+    (contacts among them); ``measures``: :class:`~ftqp.control.wholebody.WholeBodyMeasure` terms;
+    ``limits``: :class:`~ftqp.control.limits.ComSupport` objects."""
+
+    def __init__(self, robot, tasks, measures=(), params: AccelerationParams | None = None, limits=()):
+        from ftqp.measures.general import check_contacts
+
+        self.params = p = params or AccelerationParams()
+        self.wb = wb = robot if isinstance(robot, WholeBodyModel) else WholeBodyModel(robot)
+        self.robot = robot
+        self.tasks = list(tasks)
+        names = [t.name for t in self.tasks]
+        if len(set(names)) != len(names):
+            raise InputError(f"task names must be unique: {names}")
+        for t in self.tasks:
+            t.bind(wb, 1.0, p.dt)
+        self.contacts = [t for t in self.tasks if t.is_contact]
+        self.others = [t for t in self.tasks if t.hard and not t.is_contact]
+        self.soft = [t for t in self.tasks if not t.hard]
+        for t in self.contacts:
+            if not hasattr(t, "f_min"):
+                raise ConfigError(f"contact '{t.name}' is not a ContactTask", field=f"{t.name}.type")
+        self.points = [ContactPoints(t, wb) for t in self.contacts]
+        self.P = sum(cp.k for cp in self.points)
+        #: per contact point: (contact name, index in the contact)
+        self.force_labels = [(cp.name, i) for cp in self.points for i in range(cp.k)]
+        self.gains = {}
+        for t in self.tasks:
+            if t.is_contact:
+                self.gains[t.name] = (0.0, p.contact_gain if t.kd is None else t.kd)
+            else:
+                kp = p.kp if t.kp is None else t.kp
+                kd = (
+                    t.kd if t.kd is not None else (p.kd if (p.kd is not None and t.kp is None) else 2.0 * math.sqrt(kp))
+                )
+                self.gains[t.name] = (kp, kd)
+        self.actuation = Actuation(wb.model)
+        self.terms = RigidBodyTerms(wb)
+        self.joint_bounds = JointBounds(wb, p.dt, p.timestep, p.joint_limits, p.velocity_limits)
+        self.base_bound = (
+            None if p.base_velocity_limit is None else BaseVelocityBound(wb, *p.base_velocity_limit, p.dt, p.timestep)
+        )
+        self.T, self.c2 = horizon(p.dt, p.timestep)
+        self.limits = list(limits)
+        for lim in self.limits:
+            lim.bind(wb, p.dt)
+        kd_f = p.fault_kd if p.fault_kd is not None else 2.0 * math.sqrt(p.fault_kp)
+        self._report = [FaultTerm(wb, term, p.fault_kp, kd_f) for term in measures]
+        for ft in self._report:
+            check_contacts(wb.model, ft.term.joints, [t.frame for t in self.contacts])
+        self.faults = [] if p.type == "minimum_norm" else self._report
+        self.solver_name = p.solver or default_solver()
+        self.backend = make_inequality_backend(self.solver_name)
+        self._stage1 = make_inequality_backend(self.solver_name)
+        self._fallback = make_inequality_backend(self.solver_name)
+        self._scaler = Scaler()
+        self._tol = 1e-6
+        self.info = AccelerationStepInfo(solver=self.solver_name)
+        self.infeasible_steps = 0
+        self.stuck_steps = 0
+        self.solver_failures = 0
+        #: joints that have failed (:meth:`fail_joint`): name -> mode
+        self.failed_joints: dict[str, str] = {}
+        self._passive = np.zeros(wb.nv, dtype=bool)  # free-swinging failed dofs
+        self._locked: list[int] = []
+        #: active rows per task (a failed joint's posture/joint rows leave)
+        self._rows = {t.name: np.arange(t.rows) for t in self.tasks}
+        self.q0: np.ndarray | None = None
+        self.qp: WholeBodyQP | None = None
+
+    # -- layout ------------------------------------------------------------------------------------
+
+    def _layout(self) -> None:
+        wb, act = self.wb, self.actuation
+        nv = wb.nv
+        actuated = act.actuated & ~self._passive
+        self.A_dofs = np.flatnonzero(actuated)
+        self.U_dofs = np.flatnonzero(~actuated)
+        locked = np.zeros(nv, dtype=bool)
+        locked[self._locked] = True
+        lim = actuated & ~locked
+        self.hi_dofs = np.flatnonzero(lim & np.isfinite(act.upper))
+        self.lo_dofs = np.flatnonzero(lim & np.isfinite(act.lower))
+        self.n = nv + 3 * self.P
+        self.mc = len(self.U_dofs) + sum(t.rows for t in self.contacts) + len(self._locked)
+        self.m = self.mc + sum(len(self._rows[t.name]) for t in self.others)
+        self.p_cone = sum(cp.k * cp.rows_per_point for cp in self.points)
+        self.p = (
+            self.p_cone
+            + len(self.hi_dofs)
+            + len(self.lo_dofs)
+            + (6 if self.base_bound is not None else 0)
+            + sum(lim.rows for lim in self.limits)
+        )
+        self.qp = WholeBodyQP.empty(self.n, self.m, self.p)
+        self._Jl = np.zeros((3 * self.P, nv))
+        self._jcom = np.zeros((3, nv))
+
+    # -- copies and pickles: every part rebinds its views on its own copy of the model's data ---------
+
+    def __getstate__(self):
+        return self.__dict__.copy()
+
+    # -- state -------------------------------------------------------------------------------------
+
+    def _check(self, q, v=None):
+        wb = self.wb
+        q = np.asarray(q, dtype=float)
+        if q.shape != (wb.nq,) or not np.all(np.isfinite(q)):
+            raise InputError(f"q must be {wb.nq} finite numbers (MuJoCo's qpos layout), got shape {q.shape}")
+        v = np.zeros(wb.nv) if v is None else np.asarray(v, dtype=float)
+        if v.shape != (wb.nv,) or not np.all(np.isfinite(v)):
+            raise InputError(f"v must be {wb.nv} finite numbers (MuJoCo's qvel layout), got shape {v.shape}")
+        return q, v
+
+    def reset(self, q0, v0=None) -> None:
+        """Targets that default to the start (contacts, fixed frames, posture, the CoM) taken at q0."""
+        q0, v0 = self._check(q0, v0)
+        self.wb.kinematics(q0)
+        for t in self.tasks:
+            t.reset(q0)
+        for lim in self.limits:
+            lim.reset(q0)
+        self.q0 = q0.copy()
+        self._layout()
+
+    # -- the QP --------------------------------------------------------------------------------------
+
+    def _reference(self, t, v: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """a_ref − J̇v on the active rows of task t."""
+        kp, kd = self.gains[t.name]
+        J = t.J[rows]
+        return t.ffa[rows] + kd * (t.ff[rows] - J @ v) + kp * t.e[rows] - t.jdv[rows]
+
+    def build(self, q, v, t: float) -> WholeBodyQP:
+        """The step QP at (q, v, t) (also for tests to inspect); see the module text."""
+        q, v = self._check(q, v)
+        if self.q0 is None:
+            self.reset(q, v)
+        wb, p, qp, terms = self.wb, self.params, self.qp, self.terms
+        nv, P = wb.nv, self.P
+        terms.compute(q, v)
+        M, h = terms.M, terms.h
+        for task in self.tasks:
+            task.update(q, t)
+            task.drift(terms)
+        Jl = self._Jl
+        off = 0
+        for cp in self.points:
+            cp.update()
+            Jl[3 * off : 3 * (off + cp.k)] = cp.jac
+            off += cp.k
+        # cost
+        H, c = qp.H, qp.c
+        H[:] = 0.0
+        c[:] = 0.0
+        H.flat[: nv * (self.n + 1) : self.n + 1] = p.reg_acceleration
+        H.flat[nv * (self.n + 1) :: self.n + 1] = p.reg_force
+        Hv, cv = H[:nv, :nv], c[:nv]
+        for task in self.soft:
+            r = self._rows[task.name]
+            if not len(r):
+                continue
+            J = task.J[r]
+            a = self._reference(task, v, r)
+            Hv += task.weight * (J.T @ J)
+            cv -= task.weight * (J.T @ a)
+        f = 0.0
+        for ft in self._report:
+            f += ft.compute(q, v)
+        for ft in self.faults:
+            w = p.gain * ft.term.scale
+            Hv += w * (ft.J.T @ ft.J)
+            cv -= w * (ft.J.T @ ft.r)
+        self.info.f = f
+        # equalities
+        A, b = qp.A, qp.b
+        A[:] = 0.0
+        r0 = 0
+        U = self.U_dofs
+        nU = len(U)
+        A[:nU, :nv] = M[U]
+        A[:nU, nv:] = -Jl[:, U].T
+        b[:nU] = -h[U]
+        r0 = nU
+        for task in self.contacts:
+            k = task.rows
+            kc = self.gains[task.name][1]
+            A[r0 : r0 + k, :nv] = task.J
+            b[r0 : r0 + k] = -task.jdv - kc * (task.J @ v)
+            r0 += k
+        tl = p.lock_time or p.dt
+        for dof in self._locked:
+            A[r0, dof] = 1.0
+            b[r0] = -v[dof] / tl
+            r0 += 1
+        for task in self.others:
+            r = self._rows[task.name]
+            k = len(r)
+            A[r0 : r0 + k, :nv] = task.J[r]
+            b[r0 : r0 + k] = self._reference(task, v, r)
+            r0 += k
+        # inequalities
+        G, hh = qp.G, qp.h
+        G[:] = 0.0
+        r0, off = 0, 0
+        for cp in self.points:
+            rows = cp.k * cp.rows_per_point
+            cp.cone_rows(G[r0 : r0 + rows, nv + 3 * off : nv + 3 * (off + cp.k)], hh[r0 : r0 + rows])
+            r0 += rows
+            off += cp.k
+        act = self.actuation
+        for dofs, sign, bound in ((self.hi_dofs, 1.0, act.upper), (self.lo_dofs, -1.0, act.lower)):
+            k = len(dofs)
+            G[r0 : r0 + k, :nv] = sign * M[dofs]
+            G[r0 : r0 + k, nv:] = -sign * Jl[:, dofs].T
+            hh[r0 : r0 + k] = sign * (bound[dofs] - h[dofs])
+            r0 += k
+        if self.base_bound is not None:
+            self.base_bound.rows_into(v, G[r0 : r0 + 6, :nv], hh[r0 : r0 + 6])
+            r0 += 6
+        for lim in self.limits:
+            k = lim.rows
+            self._com_rows(lim, v, G[r0 : r0 + k, :nv], hh[r0 : r0 + k])
+            r0 += k
+        # bounds
+        qp.lb[:] = -np.inf
+        qp.ub[:] = np.inf
+        self.joint_bounds.apply(q, v, qp.lb, qp.ub)
+        if self.base_bound is not None:
+            self.base_bound.apply(v, qp.lb, qp.ub)
+        del P
+        return qp
+
+    def _com_rows(self, lim, v, G, h) -> None:
+        """n_iᵀ (c + T ċ + c₂ c̈)_xy ≤ d_i − margin with c̈ = J_c v̇ + J̇_c v (the CoM after the period)."""
+        import mujoco
+
+        wb = self.wb
+        mujoco.mj_jacSubtreeCom(wb.model, wb.data, self._jcom, lim.body)
+        Jxy = self._jcom[:2]
+        cxy = lim.com_xy()
+        acc = self.terms.com_acc(lim.body)[:2]
+        N = lim.normals
+        G[:] = self.c2 * (N @ Jxy)
+        h[:] = lim.offsets - lim.margin - N @ (cxy + self.T * (Jxy @ v) + self.c2 * acc)
+
+    # -- the step ------------------------------------------------------------------------------------
+
+    def step(self, q, v, t: float) -> np.ndarray:
+        """τ (nv generalised forces; see the module text) for the state (q, v) at time t."""
+        qp = self.build(q, v, t)
+        q, v = self._check(q, v)
+        info = self.info
+        info.s, info.infeasible, info.stuck = 1.0, False, False
+        x = self.backend.solve(qp)
+        if not acceptable(qp, x, self._tol):
+            x, s, failed = self._scaler.solve(qp, self.mc, self.backend, self._stage1, self._tol)
+            self.solver_failures += int(failed)
+            info.s, info.infeasible = s, True
+            self.infeasible_steps += 1
+            if x is None:
+                info.stuck = True
+                self.stuck_steps += 1
+                if self.stuck_steps == 1:
+                    log.warning("t=%.4f: stuck: dynamics, contacts and limits admit no step even with s = 0", t)
+                x = self._stuck(qp)
+            else:
+                log.info("t=%.4f: hard task accelerations infeasible; scaled by s=%.6f", t, s)
+        return self._finish(x, v)
+
+    def _stuck(self, qp: WholeBodyQP):
+        """The QP without the scaled rows; None when even that fails (bias torque, see module text)."""
+        mc = self.mc
+        sub = WholeBodyQP(qp.H, qp.c, qp.A[:mc], qp.b[:mc], qp.G, qp.h, qp.lb, qp.ub)
+        x = self._fallback.solve(sub)
+        return x if acceptable(sub, x, self._tol) else None
+
+    def _finish(self, x, v) -> np.ndarray:
+        wb, terms, act, info = self.wb, self.terms, self.actuation, self.info
+        nv = wb.nv
+        M, h, Jl = terms.M, terms.h, self._Jl
+        tau = np.zeros(nv)
+        A = self.A_dofs
+        if x is None:
+            vdot, lam = np.zeros(nv), np.zeros(3 * self.P)
+            tau[A] = h[A]
+        else:
+            vdot, lam = x[:nv].copy(), x[nv:].copy()
+            tau[A] = M[A] @ vdot + h[A] - Jl[:, A].T @ lam
+        locked = np.zeros(nv, dtype=bool)
+        locked[self._locked] = True
+        clip = np.zeros(nv, dtype=bool)
+        clip[A] = True
+        clip &= ~locked
+        tau[clip] = np.clip(tau[clip], act.lower[clip], act.upper[clip])
+        info.vdot = vdot
+        info.forces = lam.reshape(self.P, 3)
+        info.tau = tau
+        info.dynamics_residual = float(np.max(np.abs(M @ vdot + h - tau - Jl.T @ lam))) if nv else 0.0
+        self._errors()
+        return tau.copy()
+
+    def _errors(self) -> None:
+        info = self.info
+        pe = re = 0.0
+        for task in self.tasks:
+            info.errors[task.name] = task.errors()
+            if task.hard and not task.is_contact and task.error_kind == "frame":
+                pe, re = max(pe, task.position_error), max(re, task.rotation_error)
+        info.position_error, info.rotation_error = pe, re
+        info.task_error = float(np.hypot(pe, re))
+
+    # -- failures (issue 15) ---------------------------------------------------------------------------
+
+    def fail_joint(self, name: str, mode: str = "free_swinging", damping: float | None = None) -> None:
+        """Hinge/slide joint `name` has failed (the controller knows from the next step on).
+
+        ``free_swinging``: its dof leaves the actuated set (its dynamics row becomes an equality
+        with τ_i = 0 exactly, its torque-limit rows go); `damping` (N m s/rad, the plant's failure
+        damping) replaces the model's joint damping in h (None: the model's kept). ``locked``: the
+        row v̇_i = −v_i / t_lock (``lock_time``, default dt) is added; the joint keeps its actuator
+        as the brake (no torque-limit rows). Either way the joint leaves every posture and joint
+        task row that targets it (a task chasing a failed joint's target throws the robot over:
+        ``shared/reference/wbc/README.md``) and the fault measure (its row and column of W zeroed).
+        """
+        wb = self.wb
+        i = wb.joint_index(name)
+        if mode not in ("free_swinging", "locked"):
+            raise InputError(f"unknown failure mode '{mode}'; allowed: free_swinging, locked")
+        if name in self.failed_joints:
+            raise InputError(f"joint '{name}' has already failed ({self.failed_joints[name]})")
+        dof = int(wb.joint_dof[i])
+        self.failed_joints[name] = mode
+        if mode == "free_swinging":
+            self._passive[dof] = True
+            if damping is not None:
+                if not (math.isfinite(damping) and damping >= 0):
+                    raise InputError(f"failure damping must be finite and >= 0, got {damping}")
+                self.terms.damping_change[dof] = float(damping) - float(wb.model.dof_damping[dof])
+        else:
+            self._locked.append(dof)
+        for t in self.tasks:
+            dofs = getattr(t, "dofs", None) if t.type == "posture" else getattr(t, "dadr", None)
+            if t.type in ("posture", "joint") and dofs is not None:
+                keep = self._rows[t.name]
+                self._rows[t.name] = keep[np.asarray(dofs)[keep] != dof]
+        for ft in self._report:
+            ft.drop_joint(name)
+        if self.q0 is not None:
+            self._layout()
+
+    def task(self, name: str):
+        for t in self.tasks:
+            if t.name == name:
+                return t
+        raise InputError(f"no task named '{name}'; tasks: {', '.join(t.name for t in self.tasks)}")
+
+
+__all__ = ["AccelerationController", "AccelerationStepInfo"]

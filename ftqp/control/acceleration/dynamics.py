@@ -1,0 +1,131 @@
+"""The rigid-body terms of one acceleration-level step at (q, v): M, h and the bias accelerations.
+
+``compute(q, v)`` runs MuJoCo's smooth dynamics stages on the controller's own ``MjData``
+(no collision, no constraint solve): ``mj_kinematics``, ``mj_comPos``, ``mj_crb`` (with armature:
+the M of MuJoCo's forward dynamics), ``mj_comVel``, ``mj_passive`` and ``mj_rne`` (bias, v̇ = 0).
+
+* ``M`` (nv × nv, dense, ``mj_fullM``) and ``h = qfrc_bias − qfrc_passive`` (nv): the equation of
+  motion is M v̇ + h = Sᵀτ + J_cᵀλ (issue 14 §1), joint damping and springs counted in h (the
+  README's prototype: without the passive forces the model's 0.5 N m s/rad damping is a torque
+  error). ``damping_change`` (per dof) corrects the damping a failure changes in the plant.
+* **bias accelerations** (J̇v): ``mj_rnePostConstraint`` with ``qacc = 0`` gives every body's
+  spatial acceleration ``cacc`` at v̇ = 0 (about the root's subtree CoM, world axes; MuJoCo seeds
+  the world with −gravity, removed here). The classical acceleration of a point p fixed to body b
+  (ω, v_0 the body's angular and linear velocity at the reference point o, α, a_0 likewise):
+  a_p = a_0 + α × (p − o) + ω × v_p, v_p = v_0 + ω × (p − o). J̇v of every task follows from these
+  (``tests/control/test_acceleration_drift.py`` checks each against central differences).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+
+class RigidBodyTerms:
+    """M, h and bias accelerations of a :class:`~ftqp.control.state.WholeBodyModel` at (q, v)."""
+
+    def __init__(self, wb):
+        self.wb = wb
+        m = wb.model
+        self.nv = int(m.nv)
+        self.M = np.zeros((self.nv, self.nv))
+        self.h = np.zeros(self.nv)
+        self.v = np.zeros(self.nv)
+        #: per dof: damping added (+) or removed (−) in the plant since the model was read
+        self.damping_change = np.zeros(self.nv)
+        self.gravity = np.array(m.opt.gravity, dtype=float)
+        self.mass = np.array(m.body_mass, dtype=float)
+        self.root = np.array(m.body_rootid, dtype=np.int64)
+        parent = np.array(m.body_parentid, dtype=np.int64)
+        nb = m.nbody
+        #: in_subtree[b]: mask of the bodies in the subtree of body b
+        self.in_subtree = np.zeros((nb, nb), dtype=bool)
+        for c in range(nb):
+            b = c
+            while True:
+                self.in_subtree[b, c] = True
+                if b == 0:
+                    break
+                b = int(parent[b])
+        self._bias = np.zeros(self.nv)
+        self._com = {}
+        self._views()
+
+    def _views(self) -> None:
+        d = self.wb.data
+        self.cacc, self.cvel = d.cacc, d.cvel
+        self.xipos, self.subtree_com = d.xipos, d.subtree_com
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        for k in ("cacc", "cvel", "xipos", "subtree_com"):
+            state.pop(k, None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._views()
+
+    def compute(self, q: np.ndarray, v: np.ndarray) -> None:
+        wb = self.wb
+        m, d = wb.model, wb.data
+        d.qpos[:] = q
+        d.qvel[:] = v
+        self.v[:] = v
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_crb(m, d)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_passive(m, d)
+        mujoco.mj_rne(m, d, 0, self._bias)
+        d.qfrc_bias[:] = self._bias
+        mujoco.mj_fullM(m, d, self.M)
+        np.subtract(self._bias, d.qfrc_passive, out=self.h)
+        if self.damping_change.any():
+            self.h += self.damping_change * v
+        d.qacc[:] = 0.0
+        mujoco.mj_rnePostConstraint(m, d)
+        self._com.clear()
+
+    # -- velocities and bias accelerations (world frame) ------------------------------------------------
+
+    def _ref(self, b: int) -> np.ndarray:
+        return self.subtree_com[self.root[b]]
+
+    def omega(self, b: int) -> np.ndarray:
+        return self.cvel[b, :3]
+
+    def point_vel(self, b: int, p: np.ndarray) -> np.ndarray:
+        c = self.cvel[b]
+        return c[3:] + np.cross(c[:3], p - self._ref(b))
+
+    def ang_acc(self, b: int) -> np.ndarray:
+        return self.cacc[b, :3].copy()
+
+    def point_acc(self, b: int, p: np.ndarray) -> np.ndarray:
+        """Classical acceleration at v̇ = 0 of the world point p fixed to body b."""
+        c, a = self.cvel[b], self.cacc[b]
+        r = p - self._ref(b)
+        vp = c[3:] + np.cross(c[:3], r)
+        return a[3:] + np.cross(a[:3], r) + np.cross(c[:3], vp) + self.gravity
+
+    def com_acc(self, body: int = 0) -> np.ndarray:
+        """Acceleration at v̇ = 0 of the centre of mass of the subtree of `body` (0: the model)."""
+        out = self._com.get(body)
+        if out is not None:
+            return out
+        mask = self.in_subtree[body].copy()
+        mask[0] = False
+        ids = np.flatnonzero(mask & (self.mass > 0))
+        r = self.xipos[ids] - self.subtree_com[self.root[ids]]
+        c, a = self.cvel[ids], self.cacc[ids]
+        vp = c[:, 3:] + np.cross(c[:, :3], r)
+        acc = a[:, 3:] + np.cross(a[:, :3], r) + np.cross(c[:, :3], vp)
+        w = self.mass[ids]
+        out = (w @ acc) / w.sum() + self.gravity
+        self._com[body] = out
+        return out
+
+
+__all__ = ["RigidBodyTerms"]
