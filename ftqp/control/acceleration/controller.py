@@ -17,18 +17,24 @@ and the torque limits become rows τ_min ≤ M_A v̇ + h_A − J_λ,Aᵀλ ≤ �
     subject to M_U v̇ − J_λ,Uᵀ λ = −h_U                              dynamics (never scaled)
                J_c v̇ = −J̇_c v − K_c J_c v                            contacts (never scaled)
                v̇_i = −v_i / t_lock                                    locked joints (never scaled)
-               J v̇ = s (a_ref − J̇ v)                                   hard tasks (s = 1 unless infeasible)
+               J v̇ = s b_s + b_f                                      hard tasks (s = 1 unless infeasible)
                friction pyramids, n·f ≥ f_min                          (per contact point)
                τ_min ≤ τ_A ≤ τ_max                                     torque limits
                joint position/velocity limits, base velocity limit   (:mod:`.bounds`)
                CoM support (``com_support`` limits, second order)
 
-with a_ref = ẍ_ref + K_d (ẋ_ref − J v) + K_p e per task (``kp``, ``kd``: the task's, else
+with a_ref = ẍ_ref + K_d (ẋ_ref − J v) + K_p e per task, b_s + b_f = a_ref − J̇v (b_f = −K_d J v − J̇v,
+the braking part; :mod:`.priorities`) (``kp``, ``kd``: the task's, else
 :class:`~ftqp.control.acceleration.params.AccelerationParams`' ``kp`` and 2√kp). The
 regularisation weights are ``reg_acceleration`` and ``reg_force``. Priorities:
-:mod:`ftqp.control.acceleration.priorities` (s < 1 scaled, stuck recorded, never an exception;
-a stuck step solves the QP without the scaled rows, and if even that fails returns the bias
-torque h_A clipped to the limits with v̇ = 0, λ = 0 recorded).
+:mod:`ftqp.control.acceleration.priorities` (s < 1 scaled, never an exception). Unlike the
+velocity level, s = 0 (J v̇ = 0: the task frame does not accelerate) need not be feasible: with a
+free-swinging elbow holding the hand still can need more torque than the shoulder has. Then the
+s = 0 rows (the hard frames braking) enter as one weighted term ½ w_relax ‖J v̇ − b_f‖²
+(``relax_weight``) under the never-scaled rows (and, if that is infeasible too, without the joint
+position/velocity bounds) (:attr:`AccelerationStepInfo.relaxed`, s = 0 reported); only when the
+dynamics, contacts and limits alone are infeasible is the step **stuck**: the bias torque h_A
+clipped to the limits is returned, v̇ = 0, λ = 0 recorded.
 
 ``step(q, v, t)`` returns τ as an **nv-vector of generalised forces** (joint torques on the
 actuated dofs, exactly 0 elsewhere); the plant maps it to the model's motors
@@ -64,7 +70,9 @@ class AccelerationStepInfo:
     s: float = 1.0  #: fraction of the non-contact hard tasks' commanded acceleration achieved
     f: float = 0.0  #: the fault measure at q
     infeasible: bool = False  #: the step was scaled (s < 1)
-    stuck: bool = False  #: even s = 0 was infeasible (see the module text)
+    #: even s = 0 was infeasible: the hard non-contact tasks entered as weighted terms (s = 0 reported)
+    relaxed: bool = False
+    stuck: bool = False  #: even the dynamics, contacts and limits alone were infeasible (see the module text)
     solver: str = ""
     position_error: float = 0.0  #: largest over the hard frame-like non-contact tasks (m)
     rotation_error: float = 0.0  #: (rad)
@@ -75,6 +83,8 @@ class AccelerationStepInfo:
     tau: np.ndarray = field(default_factory=lambda: np.zeros(0))  #: the returned τ (nv)
     #: max |M v̇ + h − τ − J_λᵀλ| over every dof at the returned (v̇, λ, τ) (N m)
     dynamics_residual: float = 0.0
+    #: 1 + max |h| (N m): the scale of the residual (the solver's equality accuracy is relative)
+    dynamics_scale: float = 1.0
 
 
 class AccelerationController:
@@ -138,6 +148,7 @@ class AccelerationController:
         self.info = AccelerationStepInfo(solver=self.solver_name)
         self.infeasible_steps = 0
         self.stuck_steps = 0
+        self.relaxed_steps = 0
         self.solver_failures = 0
         #: joints that have failed (:meth:`fail_joint`): name -> mode
         self.failed_joints: dict[str, str] = {}
@@ -173,6 +184,7 @@ class AccelerationController:
             + sum(lim.rows for lim in self.limits)
         )
         self.qp = WholeBodyQP.empty(self.n, self.m, self.p)
+        self._bfix = np.zeros(self.m - self.mc)  # the braking part of the scaled rows (priorities)
         self._Jl = np.zeros((3 * self.P, nv))
         self._jcom = np.zeros((3, nv))
 
@@ -274,11 +286,14 @@ class AccelerationController:
             A[r0, dof] = 1.0
             b[r0] = -v[dof] / tl
             r0 += 1
+        bfix = self._bfix
         for task in self.others:
             r = self._rows[task.name]
             k = len(r)
-            A[r0 : r0 + k, :nv] = task.J[r]
+            J = task.J[r]
+            A[r0 : r0 + k, :nv] = J
             b[r0 : r0 + k] = self._reference(task, v, r)
+            bfix[r0 - self.mc : r0 - self.mc + k] = -self.gains[task.name][1] * (J @ v) - task.jdv[r]
             r0 += k
         # inequalities
         G, hh = qp.G, qp.h
@@ -307,6 +322,9 @@ class AccelerationController:
         qp.lb[:] = -np.inf
         qp.ub[:] = np.inf
         self.joint_bounds.apply(q, v, qp.lb, qp.ub)
+        if self._passive.any():  # a free-swinging joint is moved by the others, not bounded (the plant's stop is)
+            qp.lb[:nv][self._passive] = -np.inf
+            qp.ub[:nv][self._passive] = np.inf
         if self.base_bound is not None:
             self.base_bound.apply(v, qp.lb, qp.ub)
         del P
@@ -332,27 +350,45 @@ class AccelerationController:
         qp = self.build(q, v, t)
         q, v = self._check(q, v)
         info = self.info
-        info.s, info.infeasible, info.stuck = 1.0, False, False
+        info.s, info.infeasible, info.stuck, info.relaxed = 1.0, False, False, False
         x = self.backend.solve(qp)
         if not acceptable(qp, x, self._tol):
-            x, s, failed = self._scaler.solve(qp, self.mc, self.backend, self._stage1, self._tol)
+            x, s, failed = self._scaler.solve(qp, self.mc, self._bfix, self.backend, self._stage1, self._tol)
             self.solver_failures += int(failed)
             info.s, info.infeasible = s, True
             self.infeasible_steps += 1
             if x is None:
-                info.stuck = True
-                self.stuck_steps += 1
-                if self.stuck_steps == 1:
-                    log.warning("t=%.4f: stuck: dynamics, contacts and limits admit no step even with s = 0", t)
-                x = self._stuck(qp)
+                x = self._relaxed(qp)
+                info.relaxed = x is not None
+                self.relaxed_steps += int(x is not None)
+                if x is None:
+                    info.stuck = True
+                    self.stuck_steps += 1
+                    if self.stuck_steps == 1:
+                        log.warning("t=%.4f: stuck: the dynamics, contacts and limits admit no step", t)
+                else:
+                    log.info("t=%.4f: hard tasks infeasible even at s = 0; followed as weighted terms", t)
             else:
                 log.info("t=%.4f: hard task accelerations infeasible; scaled by s=%.6f", t, s)
         return self._finish(x, v)
 
-    def _stuck(self, qp: WholeBodyQP):
-        """The QP without the scaled rows; None when even that fails (bias torque, see module text)."""
+    def _relaxed(self, qp: WholeBodyQP):
+        """Stage 3 (s = 0 infeasible): the s = 0 rows (the hard frames braking, A_o x = b_f) as a
+        weighted term ½ w_relax ‖A_o x − b_f‖² under the never-scaled rows; then, if that fails,
+        the same without the joint position/velocity bounds (a joint that hit a stop in the plant,
+        or a failed joint's impact, can leave no v̇ inside them that the torques can make); None
+        when even that fails (stuck)."""
         mc = self.mc
-        sub = WholeBodyQP(qp.H, qp.c, qp.A[:mc], qp.b[:mc], qp.G, qp.h, qp.lb, qp.ub)
+        Ao, bo = qp.A[mc:], self._bfix
+        w = self.params.relax_weight
+        H, c = qp.H + w * (Ao.T @ Ao), qp.c - w * (Ao.T @ bo)
+        sub = WholeBodyQP(H, c, qp.A[:mc], qp.b[:mc], qp.G, qp.h, qp.lb, qp.ub)
+        x = self._fallback.solve(sub)
+        if acceptable(sub, x, self._tol):
+            return x
+        lb, ub = qp.lb.copy(), qp.ub.copy()
+        lb[self.wb.joint_dof], ub[self.wb.joint_dof] = -np.inf, np.inf
+        sub = WholeBodyQP(H, c, qp.A[:mc], qp.b[:mc], qp.G, qp.h, lb, ub)
         x = self._fallback.solve(sub)
         return x if acceptable(sub, x, self._tol) else None
 
@@ -378,6 +414,7 @@ class AccelerationController:
         info.forces = lam.reshape(self.P, 3)
         info.tau = tau
         info.dynamics_residual = float(np.max(np.abs(M @ vdot + h - tau - Jl.T @ lam))) if nv else 0.0
+        info.dynamics_scale = 1.0 + float(np.max(np.abs(h))) if nv else 1.0
         self._errors()
         return tau.copy()
 

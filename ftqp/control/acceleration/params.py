@@ -31,6 +31,8 @@ class AccelerationParams:
     #: convex and picks the least-norm force distribution among the contact points
     reg_acceleration: float = 1e-6
     reg_force: float = 1e-5
+    #: weight of the hard non-contact tasks when even s = 0 is infeasible (controller module text)
+    relax_weight: float = 1.0
     solver: str | None = None
     #: (linear m/s, angular rad/s) in the base frame, or None
     base_velocity_limit: tuple[float, float] | None = None
@@ -43,7 +45,7 @@ class AccelerationParams:
             raise ConfigError(f"got {self.type!r}; allowed: qp, minimum_norm", field="controller.type")
         if self.objective != "minimize":
             raise ConfigError("the acceleration level minimises the fault measure only", field="controller.objective")
-        for name in ("dt", "kp", "contact_gain", "fault_kp", "reg_acceleration", "reg_force", "gain"):
+        for name in ("dt", "kp", "contact_gain", "fault_kp", "reg_acceleration", "reg_force", "gain", "relax_weight"):
             x = getattr(self, name)
             ok = math.isfinite(x) and (x > 0 if name in ("dt", "reg_acceleration", "reg_force") else x >= 0)
             if not ok:

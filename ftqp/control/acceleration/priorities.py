@@ -1,15 +1,21 @@
 """Priorities on an infeasible acceleration step (issue 14 §1, as at velocity level, issue 7 §4).
 
 The first ``mc`` equality rows (floating-base dynamics, contacts, locked joints) are never
-scaled; the other hard tasks' right-hand sides are scaled by the largest common s ∈ [0, 1]:
+scaled; the other hard tasks' rows J v̇ = ẍ_ref + K_d (ẋ_ref − J v) + K_p e − J̇v are split into
+b_o = b_s + b_f with b_f = −K_d J v − J̇v (the braking part) and b_s = ẍ_ref + K_d ẋ_ref + K_p e (the
+commanded part), and the commanded part is scaled by the largest common s ∈ [0, 1]:
 
-    stage 1:  maximise s over (x, s):  A_c x = b_c,  A_o x = s b_o,  G x ≤ h,  lb ≤ x ≤ ub
+    stage 1:  maximise s over (x, s):  A_c x = b_c,  A_o x = s b_s + b_f,  G x ≤ h,  lb ≤ x ≤ ub
+
+s = 0 is the acceleration-level "hold still" of the velocity level (J u = 0): the task frame brakes
+to rest with its K_d (it does not keep its velocity, as J v̇ = 0 would).
               (minimise ½ε‖y‖² + ½s² − s over y = x/σ: σ = 1, ε = 1e-9, then σ the largest
               finite bound and ε = 1e-7 when the solver declines the first)
     stage 2:  the step QP with b_o scaled by that s (stage 1's x when stage 2 fails).
 
-Stage 1 infeasible even at s = 0: the step is **stuck** (recorded by the controller, never an
-exception).
+Stage 1 infeasible even at s = 0: the controller's stage 3 (the hard rows as a weighted term,
+:meth:`AccelerationController._relaxed`) or, when even that fails, a **stuck** step (recorded by the
+controller, never an exception).
 """
 
 from __future__ import annotations
@@ -19,12 +25,15 @@ import numpy as np
 from ftqp.control.qp import WholeBodyQP
 
 
-def acceptable(qp: WholeBodyQP, x, tol: float) -> bool:
+def acceptable(qp: WholeBodyQP, x, tol: float, eq_tol: float = 1e-9) -> bool:
+    """A finite x with max|A x − b| ≤ eq_tol (1 + max|b|) (the dynamics rows: 1e-9 relative) and
+    the inequality rows and bounds within tol (1 + max|h|)."""
     if x is None or not np.all(np.isfinite(x)):
         return False
     eq, ineq, viol = qp.residuals(x)
-    scale = 1.0 + (float(np.max(np.abs(qp.b))) if qp.m else 0.0) + (float(np.max(np.abs(qp.h))) if qp.p else 0.0)
-    return eq <= tol * scale and ineq <= tol * scale and viol <= tol * scale
+    eq_scale = 1.0 + (float(np.max(np.abs(qp.b))) if qp.m else 0.0)
+    scale = 1.0 + (float(np.max(np.abs(qp.h))) if qp.p else 0.0)
+    return eq <= eq_tol * eq_scale and ineq <= tol * scale and viol <= tol * scale
 
 
 class Scaler:
@@ -36,8 +45,8 @@ class Scaler:
     def __getstate__(self):
         return {"_sp": None}
 
-    def solve(self, qp: WholeBodyQP, mc: int, backend, stage1_backend, tol: float):
-        """(x or None, s, stage-2 failed)."""
+    def solve(self, qp: WholeBodyQP, mc: int, bfix: np.ndarray, backend, stage1_backend, tol: float):
+        """(x or None, s, stage-2 failed); ``qp.b[mc:]`` = b_s + b_f, `bfix` = b_f."""
         n, m = qp.n, qp.m
         finite = np.concatenate([qp.lb[np.isfinite(qp.lb)], qp.ub[np.isfinite(qp.ub)]])
         big = max(1.0, float(np.max(np.abs(finite)))) if finite.size else 1.0
@@ -54,9 +63,9 @@ class Scaler:
             sp.c[n] = -1.0
             sp.A[:, :n] = sigma * qp.A
             sp.A[:, n] = 0.0
-            sp.b[:] = 0.0
             sp.b[:mc] = qp.b[:mc]
-            sp.A[mc:, n] = -qp.b[mc:]
+            sp.b[mc:] = bfix
+            sp.A[mc:, n] = -(qp.b[mc:] - bfix)
             sp.G[:, :n] = sigma * qp.G
             sp.h[:] = qp.h
             sp.lb[:n], sp.ub[:n] = qp.lb / sigma, qp.ub / sigma
@@ -71,7 +80,7 @@ class Scaler:
         b_full = qp.b.copy()
         failed = False
         try:
-            qp.b[mc:] *= s
+            qp.b[mc:] = s * (b_full[mc:] - bfix) + bfix
             x = backend.solve(qp)
             if not acceptable(qp, x, tol):
                 failed = True

@@ -1,0 +1,232 @@
+"""The acceleration-level QP against MuJoCo's inverse dynamics (issue 14 §§1, 4; issue 15 §4).
+
+Independent truth: ``mj_inverse`` (qfrc_inverse = M v̇ + qfrc_bias − qfrc_passive at (q, v, v̇)) and
+``mj_applyFT`` (the generalised force of the QP's point forces, not the controller's own Jacobians):
+τ = qfrc_inverse − Σ_p applyFT(λ_p, p) on every dof, so the free joint's six entries are 0 (the
+floating-base dynamics rows) and the actuated ones equal the returned τ.
+"""
+
+from __future__ import annotations
+
+import copy
+import pickle
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import ftqp
+from ftqp.control.acceleration import AccelerationController, AccelerationParams
+from ftqp.control.tasks import ComTask, ContactTask, FrameTask, PostureTask
+from ftqp.control.wholebody import WholeBodyMeasure
+from ftqp.errors import ConfigError, FtqpError
+
+HUMANOID = Path(__file__).resolve().parents[2] / "configs" / "robots" / "humanoid.xml"
+ARM = [
+    "right_shoulder_pitch_joint", "right_shoulder_roll_joint", "right_shoulder_yaw_joint", "right_elbow_joint",
+    "right_wrist_yaw_joint", "right_wrist_pitch_joint", "right_wrist_roll_joint",
+]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return ftqp.load_robot(HUMANOID)
+
+
+def _controller(robot, hand=None, measures=(), **kw):
+    tasks = [
+        ContactTask("left_foot", "left_foot"),
+        ContactTask("right_foot", "right_foot"),
+        ComTask("com", axes=("x", "y", "z"), weight=10.0),
+        PostureTask("posture", weight=1.0),
+    ]
+    if hand is not None:
+        tasks.append(FrameTask("hand", "right_hand", track="position", target=(np.asarray(hand), None), hard=True))
+    return AccelerationController(robot, tasks, measures, params=AccelerationParams(dt=0.002, **kw))
+
+
+def _inverse_torque(robot, ctl, q, v):
+    """τ from mj_inverse with the QP's v̇ and contact forces (see the module text)."""
+    m = robot.model
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:] = q, v
+    mujoco.mj_forward(m, d)
+    d.qacc[:] = ctl.info.vdot
+    mujoco.mj_inverse(m, d)
+    fc = np.zeros(m.nv)
+    k = 0
+    for cp in ctl.points:
+        for i in range(cp.k):
+            mujoco.mj_applyFT(m, d, ctl.info.forces[k], np.zeros(3), cp.world[i], cp.body, fc)
+            k += 1
+    return d.qfrc_inverse - fc
+
+
+def test_at_rest_in_double_support_tau_equals_mj_inverse(robot):
+    ctl = _controller(robot)
+    q = robot.keyframe("stand")
+    v = np.zeros(robot.nv)
+    ctl.reset(q)
+    tau = ctl.step(q, v, 0.0)
+    ref = _inverse_torque(robot, ctl, q, v)
+    assert np.max(np.abs(ref - tau)) <= 1e-9
+    assert np.max(np.abs(ref[:6])) <= 1e-9  # the floating base needs no torque
+    assert np.all(tau[:6] == 0.0)
+    fz = ctl.info.forces[:, 2]
+    weight = robot.model.body_subtreemass[0] * 9.81
+    assert abs(fz.sum() - weight) <= 1e-3 * weight  # the feet carry the robot
+    assert fz.min() >= 1.0 - 1e-9  # f_min
+    assert ctl.info.s == 1.0 and not ctl.info.stuck
+
+
+def test_dynamics_rows_hold_while_moving(robot):
+    rng = np.random.default_rng(3)
+    ctl = _controller(robot, hand=[0.40, -0.20, 0.95])
+    q = robot.keyframe("stand")
+    ctl.reset(q)
+    v = 0.2 * rng.standard_normal(robot.nv)
+    tau = ctl.step(q, v, 0.0)
+    ref = _inverse_torque(robot, ctl, q, v)
+    assert np.max(np.abs(ref - tau)) <= 1e-9 * max(1.0, np.max(np.abs(tau)))
+    assert ctl.info.dynamics_residual <= 1e-9
+    # the contact rows: each sole's 6D acceleration is −K_c times its velocity (J̇v included)
+    for task in ctl.contacts:
+        acc = task.J @ ctl.info.vdot + task.jdv
+        assert np.max(np.abs(acc + 50.0 * (task.J @ v))) <= 1e-8
+
+
+def test_torque_limits_hold_exactly_and_unreachable_task_is_scaled(robot):
+    ctl = _controller(robot, hand=[1.2, -0.2, 0.9], kp=400.0)
+    q = robot.keyframe("stand")
+    ctl.reset(q)
+    tau = ctl.step(q, np.zeros(robot.nv), 0.0)
+    act = ctl.actuation
+    assert np.all(tau >= act.lower - 0.0) and np.all(tau <= act.upper + 0.0)
+    assert ctl.info.infeasible and 0.0 <= ctl.info.s < 1.0 and not ctl.info.stuck
+    assert ctl.info.dynamics_residual <= 1e-7
+    assert np.max(np.abs(tau) / np.where(np.isfinite(act.upper), act.upper, np.inf)) > 0.999  # a limit binds
+
+
+def test_passive_joint_has_zero_torque_and_its_row_holds(robot):
+    ctl = _controller(robot, hand=[0.36, -0.18, 0.92])
+    q = robot.keyframe("stand")
+    ctl.reset(q)
+    ctl.step(q, np.zeros(robot.nv), 0.0)
+    ctl.fail_joint("right_elbow_joint", "free_swinging", damping=0.0)
+    dof = int(robot.model.jnt_dofadr[mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_JOINT, "right_elbow_joint")])
+    rng = np.random.default_rng(1)
+    for k in range(5):
+        v = 0.1 * rng.standard_normal(robot.nv)
+        tau = ctl.step(q, v, 0.002 * k)
+        assert abs(tau[dof]) <= 1e-12
+        assert ctl.info.dynamics_residual <= 1e-9
+        # the elbow's own row with the plant's damping (0 after the failure, the model's 0.5 replaced)
+        m = robot.model
+        d = mujoco.MjData(m)
+        d.qpos[:], d.qvel[:] = q, v
+        mujoco.mj_forward(m, d)
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        row = M[dof] @ ctl.info.vdot + d.qfrc_bias[dof]  # no passive force: damping 0
+        assert abs(row) <= 1e-9
+    # the posture task no longer has the elbow's row
+    assert dof not in ctl.task("posture").dofs[ctl._rows["posture"]]
+
+
+def test_locked_joint_is_held(robot):
+    ctl = _controller(robot)
+    q = robot.keyframe("stand")
+    ctl.reset(q)
+    ctl.fail_joint("left_elbow_joint", "locked")
+    dof = int(robot.model.jnt_dofadr[mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_JOINT, "left_elbow_joint")])
+    v = np.zeros(robot.nv)
+    v[dof] = 0.4
+    ctl.step(q, v, 0.0)
+    assert abs(ctl.info.vdot[dof] + 0.4 / 0.002) <= 1e-8
+
+
+def test_copies_and_pickles_step_equally(robot):
+    ctl = _controller(robot, hand=[0.40, -0.20, 0.95], measures=[WholeBodyMeasure("torque", np.eye(7), tuple(ARM))])
+    q = robot.keyframe("stand")
+    ctl.reset(q)
+    rng = np.random.default_rng(2)
+    states = [(q, 0.05 * rng.standard_normal(robot.nv)) for _ in range(4)]
+    for qq, vv in states[:2]:
+        ctl.step(qq, vv, 0.0)
+    ctl.fail_joint("right_wrist_roll_joint", "free_swinging")
+    twins = [copy.deepcopy(ctl), pickle.loads(pickle.dumps(ctl))]
+    for k, (qq, vv) in enumerate(states[2:]):
+        tau = ctl.step(qq, vv, 0.002 * k)
+        for tw in twins:
+            assert np.allclose(tw.step(qq, vv, 0.002 * k), tau, rtol=0, atol=1e-9)
+            assert tw.info.f == pytest.approx(ctl.info.f, rel=1e-12)
+    assert twins[0].wb.data is not ctl.wb.data
+
+
+def test_fault_term_lowers_the_measure_against_minimum_norm(robot):
+    """Integrating each QP's own v̇ (no physics) along a reach: the run's mean f is lower with the term."""
+    W = np.eye(7)
+    means = {}
+    for kind in ("qp", "minimum_norm"):
+        tasks = [
+            ContactTask("left_foot", "left_foot"),
+            ContactTask("right_foot", "right_foot"),
+            ComTask("com", axes=("x", "y", "z"), weight=10.0),
+            PostureTask("posture", weight=0.01),
+            FrameTask(
+                "hand", "right_hand", track="position", target=(np.array([0.40, -0.22, 0.95]), None), hard=True, kp=25.0
+            ),
+        ]
+        ctl = AccelerationController(
+            robot, tasks, [WholeBodyMeasure("torque", W, tuple(ARM))], params=AccelerationParams(dt=0.01, type=kind)
+        )
+        q = robot.keyframe("stand")
+        v = np.zeros(robot.nv)
+        ctl.reset(q)
+        fs = []
+        for k in range(80):
+            ctl.step(q, v, 0.01 * k)
+            fs.append(ctl.info.f)
+            v = v + 0.01 * ctl.info.vdot
+            q = robot.integrate(q, v, 0.01)
+        means[kind] = np.mean(fs)
+        assert ctl.info.position_error < 0.02
+    assert means["qp"] < 0.9 * means["minimum_norm"], means
+
+
+@pytest.mark.parametrize(
+    ("kw", "field"),
+    [
+        ({"points": []}, "left_foot.points"),
+        ({"points": [[0, 0]]}, "left_foot.points"),
+        ({"mu": 0.0}, "left_foot.mu"),
+        ({"mu": -0.5}, "left_foot.mu"),
+        ({"f_min": -1.0}, "left_foot.f_min"),
+        ({"faces": 3}, "left_foot.faces"),
+    ],
+)
+def test_bad_contact_inputs_name_their_field(kw, field):
+    with pytest.raises(ConfigError) as exc:
+        ContactTask("left_foot", "left_foot", **kw)
+    assert exc.value.field == field
+    assert isinstance(exc.value, FtqpError)
+
+
+def test_a_6d_contact_without_points_is_refused(robot):
+    # the hand's box does not collide: no sole to take the corners from
+    with pytest.raises(ConfigError, match="has no points") as exc:
+        AccelerationController(robot, [ContactTask("hand", "right_hand")])
+    assert exc.value.field == "hand.points"
+
+
+def test_contact_points_from_sites_box_and_points_agree(robot):
+    sites = [f"left_foot_c{i}" for i in range(4)]
+    local = [[-0.09, -0.03, 0.0], [0.09, -0.03, 0.0], [0.09, 0.03, 0.0], [-0.09, 0.03, 0.0]]
+    made = []
+    for kw in ({}, {"sites": sites}, {"points": local}):
+        ctl = AccelerationController(robot, [ContactTask("left_foot", "left_foot", **kw)])
+        made.append(ctl.points[0])
+    assert made[0].source == "box" and made[0].mu == 1.0 and made[0].mu_source == "geom"
+    for cp in made[1:]:
+        assert np.allclose(np.sort(cp.local, axis=0), np.sort(made[0].local, axis=0), atol=1e-12)
