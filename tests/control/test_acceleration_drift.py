@@ -105,3 +105,26 @@ def test_terms_equal_mujoco_forward_dynamics_quantities():
     again = copy.deepcopy(terms)
     again.compute(q, v)
     assert np.array_equal(again.h, terms.h)
+
+
+def test_path_acceleration_matches_differences_of_its_velocity():
+    """ẍ_ref of a trapezoid-timed polyline (a rotating one too) against central differences of
+    its velocity, away from the corners (where the reference acceleration is an impulse)."""
+    from ftqp.trajectory.paths import Path3, TimeLaw
+
+    R0 = np.eye(3)
+    c, s = np.cos(0.5), np.sin(0.5)
+    R1 = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    path = Path3([[0, 0, 0], [0.2, 0.1, 0.0], [0.3, 0.3, 0.1]], [R0, R1, R0], law=TimeLaw(2.0, "trapezoid"))
+    eps = 1e-6
+    checked = 0
+    for t in np.linspace(0.05, 1.95, 40):
+        lin, ang = path.acceleration(t)
+        _, vp, _, wp = path.sample(t + eps)
+        _, vm, _, wm = path.sample(t - eps)
+        if np.linalg.norm(vp - vm) / (2 * eps) > 50.0:  # straddles a corner
+            continue
+        assert np.allclose(lin, (vp - vm) / (2 * eps), atol=1e-5)
+        assert np.allclose(ang, (wp - wm) / (2 * eps), atol=1e-5)
+        checked += np.linalg.norm(lin) > 0.01
+    assert checked >= 10  # the accelerating and decelerating phases were compared

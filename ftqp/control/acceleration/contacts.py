@@ -122,6 +122,9 @@ class ContactPoints:
         self._mu_c = self.mu * math.cos(math.pi / nf)
         #: rows of the friction cone per point: faces + the least normal force
         self.rows_per_point = nf + 1
+        self._F = np.zeros((nf + 1, 3))
+        self._eye = np.eye(self.k)
+        self._h = np.tile(np.r_[np.zeros(nf), -self.f_min], self.k)
         self.world = np.zeros((self.k, 3))
         self.jac = np.zeros((3 * self.k, wb.nv))
         self.n = np.zeros(3)
@@ -148,21 +151,21 @@ class ContactPoints:
         a = np.array([1.0, 0.0, 0.0]) if abs(self.n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
         t1 = a - (a @ self.n) * self.n
         self.t1[:] = t1 / np.linalg.norm(t1)
-        self.t2[:] = np.cross(self.n, self.t1)
+        t = self.t1
+        n = self.n
+        self.t2[:] = (n[1] * t[2] - n[2] * t[1], n[2] * t[0] - n[0] * t[2], n[0] * t[1] - n[1] * t[0])
         for i in range(self.k):
             mujoco.mj_jac(self._m, self._d, self.jac[3 * i : 3 * i + 3], None, self.world[i], self.body)
 
     def cone_rows(self, G: np.ndarray, h: np.ndarray) -> None:
         """The cone rows on the k stacked forces: G (k·(faces+1) × 3k), h (k·(faces+1))."""
-        G[:] = 0.0
-        U = self._cs[:, :1] * self.t1 + self._cs[:, 1:] * self.t2  # faces × 3
-        face = U - self._mu_c * self.n
-        r = self.rows_per_point
-        for i in range(self.k):
-            G[r * i : r * i + self.faces, 3 * i : 3 * i + 3] = face
-            G[r * i + self.faces, 3 * i : 3 * i + 3] = -self.n
-            h[r * i : r * i + self.faces] = 0.0
-            h[r * i + self.faces] = -self.f_min
+        F = self._F
+        np.multiply(self._cs[:, :1], self.t1, out=F[: self.faces])
+        F[: self.faces] += self._cs[:, 1:] * self.t2
+        F[: self.faces] -= self._mu_c * self.n
+        F[self.faces] = -self.n
+        G[:] = np.kron(self._eye, F)
+        h[:] = self._h
 
     def normal_forces(self, f: np.ndarray) -> np.ndarray:
         """n · f per point of stacked forces f (3k)."""

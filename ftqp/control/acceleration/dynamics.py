@@ -22,6 +22,15 @@ import mujoco
 import numpy as np
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of 3-vectors (or of rows of n × 3 arrays): ``np.cross`` costs ~20× more on these sizes."""
+    if a.ndim == 1 and b.ndim == 1:
+        return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]))
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
 class RigidBodyTerms:
     """M, h and bias accelerations of a :class:`~ftqp.control.state.WholeBodyModel` at (q, v)."""
 
@@ -98,7 +107,7 @@ class RigidBodyTerms:
 
     def point_vel(self, b: int, p: np.ndarray) -> np.ndarray:
         c = self.cvel[b]
-        return c[3:] + np.cross(c[:3], p - self._ref(b))
+        return c[3:] + cross(c[:3], p - self._ref(b))
 
     def ang_acc(self, b: int) -> np.ndarray:
         return self.cacc[b, :3].copy()
@@ -107,8 +116,8 @@ class RigidBodyTerms:
         """Classical acceleration at v̇ = 0 of the world point p fixed to body b."""
         c, a = self.cvel[b], self.cacc[b]
         r = p - self._ref(b)
-        vp = c[3:] + np.cross(c[:3], r)
-        return a[3:] + np.cross(a[:3], r) + np.cross(c[:3], vp) + self.gravity
+        vp = c[3:] + cross(c[:3], r)
+        return a[3:] + cross(a[:3], r) + cross(c[:3], vp) + self.gravity
 
     def com_acc(self, body: int = 0) -> np.ndarray:
         """Acceleration at v̇ = 0 of the centre of mass of the subtree of `body` (0: the model)."""
@@ -120,8 +129,8 @@ class RigidBodyTerms:
         ids = np.flatnonzero(mask & (self.mass > 0))
         r = self.xipos[ids] - self.subtree_com[self.root[ids]]
         c, a = self.cvel[ids], self.cacc[ids]
-        vp = c[:, 3:] + np.cross(c[:, :3], r)
-        acc = a[:, 3:] + np.cross(a[:, :3], r) + np.cross(c[:, :3], vp)
+        vp = c[:, 3:] + cross(c[:, :3], r)
+        acc = a[:, 3:] + cross(a[:, :3], r) + cross(c[:, :3], vp)
         w = self.mass[ids]
         out = (w @ acc) / w.sum() + self.gravity
         self._com[body] = out

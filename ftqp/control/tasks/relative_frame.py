@@ -84,6 +84,8 @@ class RelativeFrameTask(Task):
         self.rotation_error = float(np.linalg.norm(e[ra])) if ra.size else 0.0
 
     def drift(self, terms):
+        from ftqp.control.acceleration.dynamics import cross
+
         a, b = self.a, self.b
         ba, bb = a.body, b.body
         RB = b.R()
@@ -91,8 +93,8 @@ class RelativeFrameTask(Task):
         wa, wb = terms.omega(ba), terms.omega(bb)
         dd = terms.point_vel(ba, a.pos) - terms.point_vel(bb, b.pos)
         lin = terms.point_acc(ba, a.pos) - terms.point_acc(bb, b.pos)
-        lin -= np.cross(terms.ang_acc(bb), d) + 2.0 * np.cross(wb, dd) - np.cross(wb, np.cross(wb, d))
-        ang = terms.ang_acc(ba) - terms.ang_acc(bb) - np.cross(wb, wa - wb)
+        lin -= cross(terms.ang_acc(bb), d) + 2.0 * cross(wb, dd) - cross(wb, cross(wb, d))
+        ang = terms.ang_acc(ba) - terms.ang_acc(bb) - cross(wb, wa - wb)
         j6 = self._b6
         j6[:3] = RB.T @ lin
         j6[3:] = RB.T @ ang
