@@ -10,7 +10,13 @@ step (v_j is between v and v_k) and q_k inside, the bounds are
 
     (−v_max − v)/T ≤ v̇ ≤ (v_max − v)/T,        (q_min − q − T v)/c ≤ v̇ ≤ (q_max − q − T v)/c
 
-intersected. Where the two conflict (a joint at speed right at a limit: lb > ub) the position
+and, because those alone let a joint reach its limit at a speed no torque can stop within one
+period (the QP then has no solution), a critically damped approach with ω = ``limit_omega``:
+
+    v̇ ≤ ω² (q_max − q) − 2ω v,        v̇ ≥ ω² (q_min − q) − 2ω v
+
+(inactive far from a limit; near it the joint approaches like a critically damped spring, which
+does not overshoot), all intersected. Where they conflict (a joint at speed right at a limit: lb > ub) the position
 bound wins (lb = ub = the position bound nearest the velocity bound): a joint limit is a hard stop
 in the plant, a velocity limit is not. Free and ball dofs get none; the base velocity limit is
 |v_ang + T v̇_ang| ≤ angular on the free joint's angular dofs (base frame in MuJoCo's qvel) and
@@ -33,20 +39,30 @@ def horizon(dt: float, timestep: float | None) -> tuple[float, float]:
 class JointBounds:
     """Position and velocity limits of the hinge/slide dofs as bounds on v̇ (see the module text)."""
 
-    def __init__(self, wb, dt: float, timestep: float | None = None, position: bool = True, velocity: bool = True):
+    def __init__(
+        self,
+        wb,
+        dt: float,
+        timestep: float | None = None,
+        position: bool = True,
+        velocity: bool = True,
+        omega: float = 20.0,
+    ):
         self.dofs, self.qadr = wb.joint_dof, wb.joint_qpos
         self.lower = wb.lower if position else np.full(len(self.dofs), -np.inf)
         self.upper = wb.upper if position else np.full(len(self.dofs), np.inf)
         vl = np.asarray(wb.velocity_limit, dtype=float) if velocity else np.full(len(self.dofs), np.inf)
         self.vmax = np.where(vl > 0, vl, np.inf)
         self.T, self.c = horizon(dt, timestep)
+        self.omega = float(omega)
 
     def apply(self, q: np.ndarray, v: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
         d = self.dofs
         qj, vj = q[self.qadr], v[d]
         T, c = self.T, self.c
-        plo = (self.lower - qj - T * vj) / c
-        phi = (self.upper - qj - T * vj) / c
+        w = self.omega
+        plo = np.maximum((self.lower - qj - T * vj) / c, w * w * (self.lower - qj) - 2.0 * w * vj)
+        phi = np.minimum((self.upper - qj - T * vj) / c, w * w * (self.upper - qj) - 2.0 * w * vj)
         vlo = (-self.vmax - vj) / T
         vhi = (self.vmax - vj) / T
         lo = np.maximum(plo, vlo)

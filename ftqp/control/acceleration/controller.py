@@ -126,7 +126,7 @@ class AccelerationController:
                 self.gains[t.name] = (kp, kd)
         self.actuation = Actuation(wb.model)
         self.terms = RigidBodyTerms(wb)
-        self.joint_bounds = JointBounds(wb, p.dt, p.timestep, p.joint_limits, p.velocity_limits)
+        self.joint_bounds = JointBounds(wb, p.dt, p.timestep, p.joint_limits, p.velocity_limits, p.limit_omega)
         self.base_bound = (
             None if p.base_velocity_limit is None else BaseVelocityBound(wb, *p.base_velocity_limit, p.dt, p.timestep)
         )
@@ -181,7 +181,7 @@ class AccelerationController:
             + len(self.hi_dofs)
             + len(self.lo_dofs)
             + (6 if self.base_bound is not None else 0)
-            + sum(lim.rows for lim in self.limits)
+            + 2 * sum(lim.rows for lim in self.limits)
         )
         self.qp = WholeBodyQP.empty(self.n, self.m, self.p)
         self._bfix = np.zeros(self.m - self.mc)  # the braking part of the scaled rows (priorities)
@@ -315,7 +315,7 @@ class AccelerationController:
             self.base_bound.rows_into(v, G[r0 : r0 + 6, :nv], hh[r0 : r0 + 6])
             r0 += 6
         for lim in self.limits:
-            k = lim.rows
+            k = 2 * lim.rows
             self._com_rows(lim, v, G[r0 : r0 + k, :nv], hh[r0 : r0 + k])
             r0 += k
         # bounds
@@ -331,17 +331,26 @@ class AccelerationController:
         return qp
 
     def _com_rows(self, lim, v, G, h) -> None:
-        """n_iᵀ (c + T ċ + c₂ c̈)_xy ≤ d_i − margin with c̈ = J_c v̇ + J̇_c v (the CoM after the period)."""
+        """Per edge i (n_i, d_i; margin m), with c̈ = J_c v̇ + J̇_c v (2 rows per edge):
+        n_iᵀ (c + T ċ + c₂ c̈)_xy ≤ d_i − m (the CoM after the period) and
+        n_iᵀ c̈ ≤ ω² (d_i − m − n_iᵀc) − 2ω n_iᵀċ (a critically damped approach to the edge,
+        ω = ``com_limit_omega``: without it the CoM reaches the edge at a speed the feet cannot stop)."""
         import mujoco
 
         wb = self.wb
         mujoco.mj_jacSubtreeCom(wb.model, wb.data, self._jcom, lim.body)
         Jxy = self._jcom[:2]
         cxy = lim.com_xy()
+        cd = Jxy @ v
         acc = self.terms.com_acc(lim.body)[:2]
         N = lim.normals
-        G[:] = self.c2 * (N @ Jxy)
-        h[:] = lim.offsets - lim.margin - N @ (cxy + self.T * (Jxy @ v) + self.c2 * acc)
+        k = len(N)
+        room = lim.offsets - lim.margin - N @ cxy
+        w = self.params.com_limit_omega
+        G[:k] = self.c2 * (N @ Jxy)
+        h[:k] = room - N @ (self.T * cd + self.c2 * acc)
+        G[k:] = N @ Jxy
+        h[k:] = w * w * room - 2.0 * w * (N @ cd) - N @ acc
 
     # -- the step ------------------------------------------------------------------------------------
 

@@ -36,6 +36,10 @@ class AccelerationParams:
     solver: str | None = None
     #: (linear m/s, angular rad/s) in the base frame, or None
     base_velocity_limit: tuple[float, float] | None = None
+    #: ω (1/s) of the critically damped approach to a joint limit, and to the CoM support's edge
+    #: (:mod:`.bounds`; ``docs/math.md`` § "Acceleration level" 4)
+    limit_omega: float = 20.0
+    com_limit_omega: float = 5.0
     joint_limits: bool = True
     velocity_limits: bool = True
     objective: str = "minimize"
@@ -45,7 +49,18 @@ class AccelerationParams:
             raise ConfigError(f"got {self.type!r}; allowed: qp, minimum_norm", field="controller.type")
         if self.objective != "minimize":
             raise ConfigError("the acceleration level minimises the fault measure only", field="controller.objective")
-        for name in ("dt", "kp", "contact_gain", "fault_kp", "reg_acceleration", "reg_force", "gain", "relax_weight"):
+        for name in (
+            "dt",
+            "kp",
+            "contact_gain",
+            "fault_kp",
+            "reg_acceleration",
+            "reg_force",
+            "gain",
+            "relax_weight",
+            "limit_omega",
+            "com_limit_omega",
+        ):
             x = getattr(self, name)
             ok = math.isfinite(x) and (x > 0 if name in ("dt", "reg_acceleration", "reg_force") else x >= 0)
             if not ok:
