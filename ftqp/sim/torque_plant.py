@@ -45,7 +45,7 @@ import numpy as np
 
 from ftqp.control.acceleration.actuation import Actuation
 from ftqp.errors import InputError
-from ftqp.sim.plants import MODES, Failure, hold_joints, impulsive_lock, pin, steps_per_period
+from ftqp.sim.plants import MODES, Failure, hold_joints, impulsive_lock, steps_per_period
 
 #: thickness (m) of a sole box added from a contact's points
 SOLE_THICKNESS = 0.01
@@ -263,7 +263,9 @@ class TorquePlant:
             if callback is not None:
                 callback(self)
         if self._locked.any():
-            pin(d, self._qmask(), self._lock_q, np.zeros(self.nq))
+            mask = self._qmask()
+            d.qpos[mask] = self._lock_q[mask]
+            d.qvel[self._locked] = 0.0
 
     def _qmask(self) -> np.ndarray:
         mask = np.zeros(self.nq, dtype=bool)

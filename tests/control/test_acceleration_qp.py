@@ -230,3 +230,20 @@ def test_contact_points_from_sites_box_and_points_agree(robot):
     assert made[0].source == "box" and made[0].mu == 1.0 and made[0].mu_source == "geom"
     for cp in made[1:]:
         assert np.allclose(np.sort(cp.local, axis=0), np.sort(made[0].local, axis=0), atol=1e-12)
+
+
+def test_a_robot_without_torque_limits_is_flagged_with_a_warning(caplog):
+    panda = ftqp.load_robot("panda")  # no actuators, no actuatorfrcrange: torques unbounded
+    with caplog.at_level("WARNING", logger="ftqp.acceleration"):
+        ctl = AccelerationController(panda, [PostureTask("posture", weight=1.0)])
+    assert not ctl.torque_limited
+    assert "no torque limits on 7 actuated joint(s)" in caplog.text
+
+
+def test_torque_limits_come_from_the_model(robot):
+    act = AccelerationController(robot, [PostureTask("posture", weight=1.0)]).actuation
+    m = robot.model
+    for a in range(m.nu):
+        dof = int(m.jnt_dofadr[m.actuator_trnid[a, 0]])
+        assert act.upper[dof] == m.actuator_ctrlrange[a, 1] * m.actuator_gear[a, 0]
+    assert not act.actuated[:6].any() and act.actuated[6:].all()

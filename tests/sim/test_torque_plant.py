@@ -10,6 +10,7 @@ summed force within 1e-3 of the robot's weight, after 0.1 s of settling into the
 
 from __future__ import annotations
 
+from importlib import metadata
 from pathlib import Path
 
 import mujoco
@@ -22,6 +23,7 @@ from ftqp.control.tasks import ComTask, ContactTask, FrameTask, PostureTask
 from ftqp.sim.torque_plant import TorquePlant
 from ftqp.trajectory.paths import Path3, TimeLaw
 
+HAVE_ERD = any(d.metadata["Name"] == "example-robot-data" for d in metadata.distributions())
 HUMANOID = Path(__file__).resolve().parents[2] / "configs" / "robots" / "humanoid.xml"
 DT = 0.001
 
@@ -163,15 +165,24 @@ def test_fixed_base_arm_tracks_a_path_in_physics():
     assert ctl.stuck_steps == 0
 
 
-def test_urdf_robot_gets_contact_geometry_and_floor():
+@pytest.mark.skipif(not HAVE_ERD, reason="example-robot-data not installed (pip install '.[robots]')")
+def test_urdf_robot_gets_contact_geometry_and_floor_and_stands():
+    from ftqp.bench.wbc import TALOS_Q
+
     talos = ftqp.load_robot("example-robot-data:talos_reduced", base="floating", compiler={"fusestatic": False})
     sole = [[0.105, 0.065, 0.0], [0.105, -0.065, 0.0], [-0.105, -0.065, 0.0], [-0.105, 0.065, 0.0]]
     tasks = [
         ContactTask("left_foot", "left_sole_link", points=sole, mu=0.7),
         ContactTask("right_foot", "right_sole_link", points=sole, mu=0.7),
+        ComTask("com", axes=("x", "y", "z"), weight=10.0),
+        PostureTask("posture", weight=1.0),
     ]
-    ctl = AccelerationController(talos, tasks)
-    plant = TorquePlant(talos, contacts=ctl.points)
+    ctl = AccelerationController(talos, tasks, params=AccelerationParams(dt=DT))
+    q0 = talos.neutral()
+    for k, val in TALOS_Q.items():
+        q0[talos.qpos_names.index(k)] = val
+    ctl.reset(q0)
+    plant = TorquePlant(talos, contacts=ctl.points, timestep=DT)
     assert plant.added[0].startswith("floor")
     assert any("left_foot: a 0.210 × 0.130 m sole box on body 'left_sole_link'" in a for a in plant.added)
     m = plant.model
@@ -186,3 +197,38 @@ def test_urdf_robot_gets_contact_geometry_and_floor():
     corner_z = (R.T @ (d.geom_xpos[g] - d.xpos[b]))[2] - m.geom_size[g, 2]
     assert abs(corner_z) <= 1e-12
     assert plant.actuation.mode == "applied" and plant.actuation.torque_limited
+    # it stands on the added soles: 0.5 s, the base within 0.5 mm, each sole's force MuJoCo's
+    plant.reset(q0)
+    plant.advance(ctl, 0.5)
+    assert np.linalg.norm(plant.q[:3] - q0[:3]) <= 5e-4
+    forces = plant.contact_forces()
+    weight = talos.model.body_subtreemass[0] * 9.81
+    for name, sl in (("left_sole_link", slice(0, 4)), ("right_sole_link", slice(4, 8))):
+        assert np.max(np.abs(forces[name] - ctl.info.forces[sl].sum(axis=0))) <= 1e-3 * weight
+    assert ctl.stuck_steps == 0 and ctl.infeasible_steps == 0
+
+
+def test_snapshot_restore_and_locked_joint(humanoid):
+    ctl, q = _standing(humanoid)
+    plant = TorquePlant(humanoid, contacts=ctl.points, timestep=DT)
+    plant.reset(q)
+    plant.advance(ctl, 0.05)
+    snap = plant.snapshot()
+    import copy
+
+    twin = copy.deepcopy(ctl)
+    plant.advance(ctl, 0.05)
+    first = plant.q
+    plant.restore(snap)
+    plant.advance(twin, 0.05)
+    assert np.allclose(plant.q, first, rtol=0, atol=1e-9)
+    # a locked elbow: the brake stops it at once and holds it, the controller holds v̇_i = −v_i/dt
+    m = humanoid.model
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "left_elbow_joint")
+    dof, qadr = int(m.jnt_dofadr[j]), int(m.jnt_qposadr[j])
+    plant.fail("left_elbow_joint", "locked")
+    twin.fail_joint("left_elbow_joint", "locked")
+    held = plant.q[qadr]
+    plant.advance(twin, 0.1)
+    assert plant.qd[dof] == 0.0 and plant.q[qadr] == held
+    assert abs(plant.q[2] - q[2]) <= 1e-3 and twin.stuck_steps == 0

@@ -125,6 +125,20 @@ class AccelerationController:
                 )
                 self.gains[t.name] = (kp, kd)
         self.actuation = Actuation(wb.model)
+        #: every actuated dof has finite torque limits (False: the QP has no torque rows on some;
+        #: the pipeline warns and degrades the verdict, as for missing rate caps)
+        self.torque_limited = self.actuation.torque_limited
+        if not self.torque_limited:
+            act = self.actuation
+            missing = [
+                wb.dof_names[d]
+                for d in np.flatnonzero(act.actuated & ~(np.isfinite(act.lower) & np.isfinite(act.upper)))
+            ]
+            log.warning(
+                "%s: no torque limits on %d actuated joint(s) (%s): the acceleration-level QP bounds no torque there "
+                "(give <motor ctrlrange>, forcerange or actuatorfrcrange, or URDF <limit effort>)",
+                wb.name, len(missing), ", ".join(missing[:6]) + (", ..." if len(missing) > 6 else ""),
+            )  # fmt: skip
         self.terms = RigidBodyTerms(wb)
         self.joint_bounds = JointBounds(wb, p.dt, p.timestep, p.joint_limits, p.velocity_limits, p.limit_omega)
         self.base_bound = (
