@@ -9,6 +9,14 @@ normal force (N), the largest |τ|/limit, the stuck/scaled step counts and the m
 one controller step (µs, ``time.perf_counter`` around ``controller.step``; the machine's load
 average is printed beside it). Nothing is asserted: ``tests/sim/test_torque_plant.py`` asserts
 the 1 s version.
+
+``--reach``: humanoid_reach in physics (issue 14 §3's ``humanoid_reach_physics``, before the
+pipeline ships it): the soles held, the right hand follows humanoid_reach's 0.21 m line (2 s,
+trapezoid, hard, K_p 100), the base kept upright (soft), the CoM height (soft) and inside the 8
+sole corners' polygon shrunk by 2 cm, a light posture, the torque measure of the right arm
+(normalised weights on those 7 joints) as the fault term, beside ``minimum_norm``; 2.5 s at 1 ms.
+Printed per controller: the run's mean f, the largest hand error, the least CoM margin, the
+largest |τ|/limit, the base's height change, scaled and stuck steps.
 """
 
 from __future__ import annotations
@@ -95,13 +103,88 @@ def stand(duration: float = 10.0, timestep: float = 0.001, model_contact: bool =
     }
 
 
+def reach(duration: float = 2.5, timestep: float = 0.001, robot_path=HUMANOID) -> dict:
+    import ftqp
+    from ftqp.control.acceleration import AccelerationController, AccelerationParams
+    from ftqp.control.limits import ComSupport
+    from ftqp.control.tasks import ComTask, ContactTask, FrameTask, PostureTask
+    from ftqp.control.wholebody import WholeBodyMeasure
+    from ftqp.measures.weights import weights_matrix
+    from ftqp.sim.torque_plant import TorquePlant
+    from ftqp.trajectory.paths import Path3, TimeLaw
+
+    robot = ftqp.load_robot(robot_path)
+    arm = [
+        f"right_{j}_joint"
+        for j in ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist_yaw", "wrist_pitch", "wrist_roll")
+    ]
+    W = weights_matrix(robot, "normalized", "torque", arm)
+    line = [[0.32500764, -0.1680579, 0.89474555], [0.47500764, -0.2680579, 0.99474555]]  # humanoid_reach.yaml
+    sites = [f"{s}_foot_c{i}" for s in ("left", "right") for i in range(4)]
+    out = {}
+    for kind in ("qp", "minimum_norm"):
+        tasks = [
+            ContactTask("left_foot", "left_foot"),
+            ContactTask("right_foot", "right_foot"),
+            FrameTask(
+                "right_hand",
+                "right_hand",
+                track="position",
+                path=Path3(line, law=TimeLaw(2.0, "trapezoid")),
+                hard=True,
+                kp=100.0,
+            ),
+            FrameTask("upright", "pelvis", track=["rx", "ry"], weight=10.0),
+            ComTask("com_height", axes=("z",), weight=1.0),
+            PostureTask("posture", weight=0.01),
+        ]
+        support = ComSupport(sites=sites, margin=0.02)
+        ctl = AccelerationController(
+            robot,
+            tasks,
+            [WholeBodyMeasure("torque", W, tuple(arm))],
+            params=AccelerationParams(dt=timestep, type=kind),
+            limits=[support],
+        )
+        q0 = robot.keyframe("stand")
+        ctl.reset(q0)
+        plant = TorquePlant(robot, contacts=ctl.points, timestep=timestep)
+        plant.reset(q0)
+        act = ctl.actuation.actuated
+        upper = ctl.actuation.upper
+        rec = {"f": [], "err": 0.0, "ratio": 0.0, "margin": np.inf}
+
+        def check(p, rec=rec, ctl=ctl, support=support):
+            rec["f"].append(ctl.info.f)
+            rec["err"] = max(rec["err"], ctl.info.position_error)
+            rec["ratio"] = max(rec["ratio"], float(np.max(np.abs(p.tau[act]) / upper[act])))
+            rec["margin"] = min(rec["margin"], support.inside_margin())
+
+        plant.advance(ctl, duration, check)
+        out[kind] = {
+            "mean_f": float(np.mean(rec["f"])),
+            "max_hand_error_m": rec["err"],
+            "min_com_margin_m": float(rec["margin"]),
+            "max_torque_ratio": rec["ratio"],
+            "base_height_change_m": float(plant.q[2] - q0[2]),
+            "scaled_steps": ctl.infeasible_steps,
+            "stuck_steps": ctl.stuck_steps,
+        }
+    out["mean_f_ratio_qp_over_minimum_norm"] = out["qp"]["mean_f"] / out["minimum_norm"]["mean_f"]
+    return out
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--timestep", type=float, default=0.001)
     ap.add_argument("--model-contact", action="store_true", help="the model's own contact parameters")
+    ap.add_argument("--reach", action="store_true", help="humanoid_reach in physics, fault term vs minimum_norm")
     a = ap.parse_args(argv)
-    print(json.dumps(stand(a.duration, a.timestep, a.model_contact), indent=2))
+    if a.reach:
+        print(json.dumps(reach(timestep=a.timestep), indent=2))
+    else:
+        print(json.dumps(stand(a.duration, a.timestep, a.model_contact), indent=2))
 
 
 if __name__ == "__main__":
