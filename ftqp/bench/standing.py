@@ -75,7 +75,11 @@ def stand(duration: float = 10.0, timestep: float = 0.001, model_contact: bool =
         c = d.site_xpos[sites]
         rec["slip"] = max(rec["slip"], float(np.max(np.linalg.norm((c - c0)[:, :2], axis=1))))
         rec["lift"] = max(rec["lift"], float(np.max(c[:, 2] - c0[:, 2])))
-        rec["fmin"] = min(rec["fmin"], float(ctl.info.forces[:, 2].min()))
+        off = 0
+        for cp in ctl.points:  # n · f: the normal force of each corner (the sole may tilt by ~1e-4 rad)
+            fn = cp.normal_forces(ctl.info.forces[off : off + cp.k].ravel())
+            rec["fmin"] = min(rec["fmin"], float(fn.min()))
+            off += cp.k
         rec["ratio"] = max(rec["ratio"], float(np.max(np.abs(p.tau[act]) / upper[act])))
         if p.time >= 1.0:
             if rec["b1"] is None:
