@@ -73,12 +73,15 @@ def test_humanoid_stands_and_physics_matches_the_qp(humanoid):
         for name, sl in (("left_ankle_roll_link", slice(0, 4)), ("right_ankle_roll_link", slice(4, 8))):
             qp_sum = ctl.info.forces[sl].sum(axis=0)
             worst["force"] = max(worst["force"], float(np.max(np.abs(forces[name] - qp_sum))) / weight)
-        worst["fmin"] = min(worst["fmin"], float(ctl.info.forces[:, 2].min()))
+        normal = np.concatenate(
+            [cp.normal_forces(ctl.info.forces[4 * i : 4 * i + 4].ravel()) for i, cp in enumerate(ctl.points)]
+        )
+        worst["fmin"] = min(worst["fmin"], float(normal.min()))
 
     plant.advance(ctl, 1.0, check)
     assert worst["acc"] <= 2e-3, worst
     assert worst["force"] <= 1e-3, worst
-    assert worst["fmin"] >= 1.0 - 1e-9  # no corner unloaded: no lift-off
+    assert worst["fmin"] >= 1.0 - 1e-6  # every corner pressed with at least f_min (n·f): no lift-off
     drift = np.linalg.norm(plant.q[:3] - base0)
     slip = np.max(np.linalg.norm((_corners(plant) - corners0)[:, :2], axis=1))
     lift = np.max(_corners(plant)[:, 2] - corners0[:, 2])
