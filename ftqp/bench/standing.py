@@ -186,9 +186,9 @@ def main(argv=None) -> None:
     ap.add_argument("--reach", action="store_true", help="humanoid_reach in physics, fault term vs minimum_norm")
     a = ap.parse_args(argv)
     if a.reach:
-        print(json.dumps(reach(timestep=a.timestep), indent=2))
+        print(json.dumps(reach(timestep=a.timestep), indent=2, allow_nan=False))
     else:
-        print(json.dumps(stand(a.duration, a.timestep, a.model_contact), indent=2))
+        print(json.dumps(stand(a.duration, a.timestep, a.model_contact), indent=2, allow_nan=False))
 
 
 if __name__ == "__main__":

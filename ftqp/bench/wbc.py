@@ -152,7 +152,7 @@ def main(argv=None) -> None:
         "versions": {"python": platform.python_version(), "mujoco": mujoco.__version__, "numpy": np.__version__},
         "ftqp": [time_ftqp(r, a.n) for r in a.robots.split(",")],
     }
-    print(json.dumps(out, indent=2))
+    print(json.dumps(out, indent=2, allow_nan=False))
     if a.tsid_python and a.tsid_script:
         for r in a.robots.split(","):
             env = dict(os.environ, ROBOT="talos" if r == "talos" else "g1", N=str(a.n))

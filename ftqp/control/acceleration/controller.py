@@ -202,10 +202,8 @@ class AccelerationController:
         self._Jl = np.zeros((3 * self.P, nv))
         self._jcom = np.zeros((3, nv))
 
-    # -- copies and pickles: every part rebinds its views on its own copy of the model's data ---------
-
-    def __getstate__(self):
-        return self.__dict__.copy()
+    # copies and pickles need nothing here: every part (tasks, contact points, rigid-body terms,
+    # fault terms, solver backends) rebinds its views on the copy's own MjData itself
 
     # -- state -------------------------------------------------------------------------------------
 
@@ -244,7 +242,7 @@ class AccelerationController:
         if self.q0 is None:
             self.reset(q, v)
         wb, p, qp, terms = self.wb, self.params, self.qp, self.terms
-        nv, P = wb.nv, self.P
+        nv = wb.nv
         terms.compute(q, v)
         M, h = terms.M, terms.h
         for task in self.tasks:
@@ -341,7 +339,6 @@ class AccelerationController:
             qp.ub[:nv][self._passive] = np.inf
         if self.base_bound is not None:
             self.base_bound.apply(v, qp.lb, qp.ub)
-        del P
         return qp
 
     def _com_rows(self, lim, v, G, h) -> None:
