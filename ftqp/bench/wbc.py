@@ -16,8 +16,14 @@ solve, τ recovery) and of ``controller.build`` alone, over N steps with the fir
 libpinocchio 4.0.0, the libtsid 1.10.0 wheel renamed to py3-none, ``pip install --no-deps
 tsid==1.10.0``). Give its python with ``--tsid-python`` (or ``FTQP_TSID_PYTHON``) and the TSID
 script with ``--tsid-script`` (or ``FTQP_TSID_SCRIPT``); its output is printed after ftqp's, from
-the same run. Without them the bench says how to make the venv and times ftqp alone. Not done:
-the check that ftqp's ``minimum_norm`` solution equals TSID's where the weights are identical.
+the same run (``ROBOT=g1`` for the humanoid row: TSID's G1, the robot the humanoid is modelled on),
+with one BLAS/OpenMP thread (with several on this 2-core machine TSID's solve median was 15 ms).
+Without them the bench says how to make the venv and times ftqp alone. Not done: the check that
+ftqp's ``minimum_norm`` solution equals TSID's where the weights are identical.
+
+Measured 2026-12-24 (load average 8.3–8.5 on 2 cores, one thread each): Talos, the same QP size as
+TSID's (62 variables, 18 equalities, 104 inequalities): ftqp 1231 µs median (build 820 µs; Python,
+not compiled), TSID 236 µs (computeProblemData 56, solve 178): ftqp is 5.2× TSID, not ≤ 0.5×.
 """
 
 from __future__ import annotations
@@ -58,7 +64,8 @@ TALOS_Q = {
 TSID_HELP = (
     "TSID not given: make its venv as shared/reference/wbc/README.md says (python3 -m venv tsid-venv; "
     "tsid-venv/bin/pip install pin==4.0.0 libpinocchio==4.0.0 <libtsid-1.10.0 wheel renamed py3-none>; "
-    "tsid-venv/bin/pip install --no-deps tsid==1.10.0 example-robot-data) and pass --tsid-python "
+    "tsid-venv/bin/pip install eiquadprog; tsid-venv/bin/pip install --no-deps tsid==1.10.0; tsid-venv/bin/pip "
+    "install example-robot-data) and pass --tsid-python "
     "tsid-venv/bin/python --tsid-script tsid_talos_bench.py"
 )
 
@@ -156,6 +163,8 @@ def main(argv=None) -> None:
     if a.tsid_python and a.tsid_script:
         for r in a.robots.split(","):
             env = dict(os.environ, ROBOT="talos" if r == "talos" else "g1", N=str(a.n))
+            for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+                env.setdefault(k, "1")  # TSID's solve takes 15 ms, not 0.2, with threads fighting a loaded machine
             res = subprocess.run([a.tsid_python, a.tsid_script], env=env, capture_output=True, text=True, check=False)
             print(f"--- TSID ({r}) ---\n{res.stdout}{res.stderr}")
     else:
