@@ -323,7 +323,7 @@ class TorquePlant:
             raise InputError(f"unknown failure mode '{mode}'; allowed: {', '.join(MODES)}")
         if not (math.isfinite(damping) and damping >= 0):
             raise InputError(f"failure damping must be finite and >= 0 N m s/rad, got {damping!r}")
-        m, d = self.model, self.data
+        m = self.model
         j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, str(joint))
         if j < 0 or int(m.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
             raise InputError(f"'{joint}' is not a hinge or slide joint of the plant")
@@ -335,20 +335,35 @@ class TorquePlant:
             m.dof_damping[dof] = float(damping)
             self._apply(self.tau)
         else:
-            mujoco.mj_forward(m, d)
-            M = np.zeros((self.nv, self.nv))
-            mujoco.mj_fullM(m, d, M)
-            locked = self._locked.copy()
-            locked[dof] = True
-            d.qvel[:] = impulsive_lock(M, d.qvel, locked)
-            hold_joints(m, [dof])
-            m.dof_damping[dof] = 0.0
-            self._locked[dof] = True
-            self._lock_q[:] = d.qpos
-            mujoco.mj_forward(m, d)
+            self._lock(dof)
         f = Failure(str(joint), j, mode, float(damping), self.time)
         self.failures[f.joint] = f
         return f
+
+    def _lock(self, dof: int) -> None:
+        """The ideal brake (momentum-conserving impulse) and the infinite rotor on `dof`, now."""
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        M = np.zeros((self.nv, self.nv))
+        mujoco.mj_fullM(m, d, M)
+        locked = self._locked.copy()
+        locked[dof] = True
+        d.qvel[:] = impulsive_lock(M, d.qvel, locked)
+        hold_joints(m, [dof])
+        m.dof_damping[dof] = 0.0
+        self._locked[dof] = True
+        mask = self._qmask()
+        self._lock_q[mask] = d.qpos[mask]
+        mujoco.mj_forward(m, d)
+
+    def brake(self, joint: str) -> None:
+        """``brake_then_continue``: failed joint `joint` is braked to a stop now and stays locked
+        (the brake of a ``locked`` failure); the controller is told with ``fail_joint`` … ``locked``
+        semantics by the caller (its row becomes v̇_i = −v_i/t_lock)."""
+        f = self.failures.get(str(joint))
+        if f is None:
+            raise InputError(f"joint '{joint}' has not failed (failed joints: {', '.join(self.failures) or 'none'})")
+        self._lock(int(self.model.jnt_dofadr[f.index]))
 
     # -- contact forces --------------------------------------------------------------------------------
     def contact_forces(self) -> dict[str, np.ndarray]:

@@ -235,3 +235,13 @@ def test_snapshot_restore_and_locked_joint(humanoid):
     plant.advance(twin, 0.1)
     assert plant.qd[dof] == 0.0 and plant.q[qadr] == held
     assert abs(plant.q[2] - q[2]) <= 1e-3 and twin.stuck_steps == 0
+    # brake_then_continue: a free-swinging wrist braked later stays where the brake caught it
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "left_wrist_pitch_joint")
+    wdof, wq = int(m.jnt_dofadr[j]), int(m.jnt_qposadr[j])
+    plant.fail("left_wrist_pitch_joint", "free_swinging")
+    twin.fail_joint("left_wrist_pitch_joint", "free_swinging", damping=0.0)
+    plant.advance(twin, 0.05)
+    plant.brake("left_wrist_pitch_joint")
+    caught = plant.q[wq]
+    plant.advance(twin, 0.05)
+    assert plant.qd[wdof] == 0.0 and plant.q[wq] == caught and plant.q[qadr] == held
