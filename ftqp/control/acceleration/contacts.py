@@ -123,7 +123,10 @@ class ContactPoints:
         #: rows of the friction cone per point: faces + the least normal force
         self.rows_per_point = nf + 1
         self._F = np.zeros((nf + 1, 3))
-        self._eye = np.eye(self.k)
+        # (row, column) of every entry of the block diagonal: point i's rows × its 3 force columns
+        blk = np.arange(self.k)[:, None, None]
+        self._ri = (blk * (nf + 1) + np.arange(nf + 1)[None, :, None] + 0 * np.arange(3)).ravel()
+        self._ci = (blk * 3 + np.arange(3)[None, None, :] + 0 * np.arange(nf + 1)[None, :, None]).ravel()
         self._h = np.tile(np.r_[np.zeros(nf), -self.f_min], self.k)
         self.world = np.zeros((self.k, 3))
         self.jac = np.zeros((3 * self.k, wb.nv))
@@ -158,13 +161,14 @@ class ContactPoints:
             mujoco.mj_jac(self._m, self._d, self.jac[3 * i : 3 * i + 3], None, self.world[i], self.body)
 
     def cone_rows(self, G: np.ndarray, h: np.ndarray) -> None:
-        """The cone rows on the k stacked forces: G (k·(faces+1) × 3k), h (k·(faces+1))."""
+        """The cone rows on the k stacked forces: G (k·(faces+1) × 3k, zero on entry: only the
+        block diagonal is written), h (k·(faces+1))."""
         F = self._F
         np.multiply(self._cs[:, :1], self.t1, out=F[: self.faces])
         F[: self.faces] += self._cs[:, 1:] * self.t2
         F[: self.faces] -= self._mu_c * self.n
         F[self.faces] = -self.n
-        G[:] = np.kron(self._eye, F)
+        G[self._ri, self._ci] = np.broadcast_to(F, (self.k, nf1 := self.faces + 1, 3)).reshape(self.k * nf1 * 3)
         h[:] = self._h
 
     def normal_forces(self, f: np.ndarray) -> np.ndarray:
