@@ -21,9 +21,10 @@ with one BLAS/OpenMP thread (with several on this 2-core machine TSID's solve me
 Without them the bench says how to make the venv and times ftqp alone. Not done: the check that
 ftqp's ``minimum_norm`` solution equals TSID's where the weights are identical.
 
-Measured 2026-12-24 (load average 8.3–8.5 on 2 cores, one thread each): Talos, the same QP size as
-TSID's (62 variables, 18 equalities, 104 inequalities): ftqp 1231 µs median (build 820 µs; Python,
-not compiled), TSID 236 µs (computeProblemData 56, solve 178): ftqp is 5.2× TSID, not ≤ 0.5×.
+Measured 2026-12-24 (load average 8.4 on 2 cores, one thread each, n = 1000): Talos, the same QP
+size as TSID's (62 variables, 18 equalities, 104 inequalities): ftqp 1030 µs median (build 674 µs:
+Python, not compiled), TSID 251 µs (computeProblemData 57, solve 185): ftqp is 4.1× TSID, not the
+≤ 0.5× of issue 14 §5. Humanoid (58/18/96) 1552 µs beside TSID's G1 (59/18/98) 339 µs.
 """
 
 from __future__ import annotations
