@@ -1,4 +1,7 @@
-"""``STORE/report.md``: what a campaign found, with plots (``STORE/plots/*.png``).
+"""``STORE/report.md``: what a campaign found, with plots (``STORE/plots/*.png``); beside it
+``STORE/report.html``, the same rows in the browser (:func:`ftqp.viz.report.write_campaign_report`:
+interactive plots, the paired comparison, the distribution of every metric, a table to sort and
+filter, the error rows; one self-contained file).
 
 From the store's rows of the campaign's runs:
 
@@ -15,6 +18,7 @@ From the store's rows of the campaign's runs:
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 from typing import Any
@@ -22,6 +26,8 @@ from typing import Any
 import numpy as np
 
 from ftqp.experiment.campaign.store import read_runs
+
+log = logging.getLogger("ftqp.campaign")
 
 
 def _fmt(v: Any, digits: int = 3) -> str:
@@ -145,8 +151,28 @@ def paired_table(df, campaign) -> list[dict]:
     return out
 
 
+def write_html(folder: Path, df, campaign, facts: list[tuple[str, str]]) -> Path | None:
+    """``folder/report.html`` from the campaign's rows `df`; its path (None, with a warning in the
+    log, if it could not be written: report.md holds the same findings)."""
+    from ftqp.viz.report import write_campaign_report
+
+    try:
+        return write_campaign_report(
+            df,
+            folder / "report.html",
+            varied=list(campaign.varied),
+            title=f"Campaign {campaign.name}",
+            description=(campaign.spec.description or "").strip(),
+            facts=facts,
+        )
+    except (ImportError, OSError, ValueError) as exc:
+        log.warning("report.html not written: %s: %s", type(exc).__name__, exc)
+        return None
+
+
 def write_report(folder: str | Path, campaign, result=None) -> Path:
-    """Write ``folder/report.md`` and its plots from the stored rows of `campaign`; its path."""
+    """Write ``folder/report.md`` and its plots, and ``folder/report.html``, from the stored rows of
+    `campaign`; the path of report.md."""
     folder = Path(folder)
     df = read_runs(folder)
     keys = {s.key for s in campaign.runs()}
@@ -165,12 +191,16 @@ def write_report(folder: str | Path, campaign, result=None) -> Path:
     if len(df):
         counts = df["verdict"].fillna("none").value_counts()
         lines.append("- verdicts: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    facts = [("campaign file", str(campaign.file) if campaign.file else "in memory"), ("runs", str(len(keys)))]
     if result is not None:
-        lines.append(
-            f"- this invocation: {result.computed} runs on {result.where} in {result.wall_s:.1f} s "
+        invocation = (
+            f"{result.computed} runs on {result.where} in {result.wall_s:.1f} s "
             f"({result.runs_per_minute:.1f} runs/min), {result.skipped} skipped (already stored)"
         )
+        lines.append(f"- this invocation: {invocation}")
+        facts.append(("this invocation", invocation))
     lines.append("")
+    write_html(folder, df.copy(), campaign, facts)
     if not len(df):
         lines.append("No rows stored yet.")
         out = folder / "report.md"
@@ -222,4 +252,4 @@ def write_report(folder: str | Path, campaign, result=None) -> Path:
     return out
 
 
-__all__ = ["paired_table", "summary_table", "write_report"]
+__all__ = ["paired_table", "summary_table", "write_html", "write_report"]
