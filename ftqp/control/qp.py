@@ -1,11 +1,11 @@
 """The control-step QP as a typed value, built apart from solving it (``math.md`` §5).
 
 One class, :class:`WholeBodyQP` (H, c, A, b, G, h, lb, ub); the arm's step is the same value with
-no inequality rows, :class:`StepQP`:
+no inequality rows, :class:`StepQP`::
 
-minimise    ½ q̇ᵀ H q̇ + cᵀ q̇
-subject to  A q̇ = b              (A = J, b = ẋ_d + K (x_d − x): tracking, hard)
-            lb ≤ q̇ ≤ ub          (rate caps and joint limits, as bounds)
+    minimise    ½ q̇ᵀ H q̇ + cᵀ q̇
+    subject to  A q̇ = b              (A = J, b = ẋ_d + K (x_d − x): tracking, hard)
+                lb ≤ q̇ ≤ ub          (rate caps and joint limits, as bounds)
 
 with lb = max(−cap, (q_min − q)/dt), ub = min(cap, (q_max − q)/dt). The compiled kernel
 :func:`ftqp.measures.kernels.assemble` fills it in place each step.
@@ -30,12 +30,12 @@ class Residuals(NamedTuple):
 
 @dataclass(eq=False)
 class WholeBodyQP:
-    """The whole-body step QP as a value, built apart from solving it (issue 7 §3):
+    """The whole-body step QP as a value, built apart from solving it (issue 7 §3)::
 
-    minimise    ½ uᵀ H u + cᵀ u
-    subject to  A u = b         (hard task rows, contacts first)
-                G u ≤ h         (inequality limits, e.g. ``com_support``)
-                lb ≤ u ≤ ub     (joint position limits, rate caps, base velocity limit)
+        minimise    ½ uᵀ H u + cᵀ u
+        subject to  A u = b         (hard task rows, contacts first)
+                    G u ≤ h         (inequality limits, e.g. ``com_support``)
+                    lb ≤ u ≤ ub     (joint position limits, rate caps, base velocity limit)
 
     ``u`` is the velocity variable of :mod:`ftqp.control.wholebody` (MuJoCo's qvel with the free
     joint's linear part expressed in the base frame). Arrays are owned by the builder and
