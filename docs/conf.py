@@ -24,7 +24,7 @@ import ftqp  # noqa: E402
 
 project = "ftqp"
 author = "ftqp developers"
-copyright = "2026, ftqp developers"  # noqa: A001
+copyright = "2026, ftqp developers"
 release = version = ftqp.__version__
 
 extensions = [

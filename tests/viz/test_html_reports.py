@@ -193,10 +193,12 @@ def test_sweep_report_from_sweep_csv_in_chromium(tmp_path, chromium):
 def test_sweep_report_accepts_the_rows_and_a_frame_alike(tmp_path):
     from ftqp.viz.report import write_sweep_report
 
-    rows = sweep_rows()
+    rows = [{**r, "verdict_reasons": ["left the path", "by 0.2 m"] if r["verdict"] == "failed" else []}
+            for r in sweep_rows()]  # fmt: skip
     a = write_sweep_report(rows, tmp_path / "a.html").read_text()
     b = write_sweep_report(pd.DataFrame(rows), tmp_path / "b.html").read_text()
     assert a == b and a.count('class="plot"') == 5
+    assert a.count("<td>left the path; by 0.2 m</td>") == sum(r["verdict"] == "failed" for r in rows) > 0
 
 
 def test_failure_metrics_are_the_stores():
@@ -271,3 +273,11 @@ def test_run_report_groups_columns_by_prefix(tmp_path):
     assert "trajectory.csv is missing or has no rows" in page and "did not complete" in page
     pd.DataFrame({c: np.linspace(0, 1, 5) for c in cols}).to_csv(folder / "trajectory.csv", index=False)
     assert write_run_report(folder).read_text().count('class="plot"') == len(got)
+
+
+def test_try_write_logs_instead_of_raising(tmp_path, caplog):
+    from ftqp.viz.report import try_write, write_run_report
+
+    assert try_write(write_run_report, tmp_path) is None  # no summary.json
+    assert "report.html not written: FileNotFoundError" in caplog.text
+    assert not (tmp_path / "report.html").exists()

@@ -18,7 +18,6 @@ From the store's rows of the campaign's runs:
 
 from __future__ import annotations
 
-import logging
 import math
 from pathlib import Path
 from typing import Any
@@ -26,8 +25,6 @@ from typing import Any
 import numpy as np
 
 from ftqp.experiment.campaign.store import read_runs
-
-log = logging.getLogger("ftqp.campaign")
 
 
 def _fmt(v: Any, digits: int = 3) -> str:
@@ -153,21 +150,18 @@ def paired_table(df, campaign) -> list[dict]:
 
 def write_html(folder: Path, df, campaign, facts: list[tuple[str, str]]) -> Path | None:
     """``folder/report.html`` from the campaign's rows `df`; its path (None, with a warning in the
-    log, if it could not be written: report.md holds the same findings)."""
-    from ftqp.viz.report import write_campaign_report
+    log ``ftqp.report``, if it could not be written: report.md holds the same findings)."""
+    from ftqp.viz.report import try_write, write_campaign_report
 
-    try:
-        return write_campaign_report(
-            df,
-            folder / "report.html",
-            varied=list(campaign.varied),
-            title=f"Campaign {campaign.name}",
-            description=(campaign.spec.description or "").strip(),
-            facts=facts,
-        )
-    except (ImportError, OSError, ValueError) as exc:
-        log.warning("report.html not written: %s: %s", type(exc).__name__, exc)
-        return None
+    return try_write(
+        write_campaign_report,
+        df,
+        folder / "report.html",
+        varied=list(campaign.varied),
+        title=f"Campaign {campaign.name}",
+        description=(campaign.spec.description or "").strip(),
+        facts=facts,
+    )
 
 
 def write_report(folder: str | Path, campaign, result=None) -> Path:

@@ -89,6 +89,11 @@ def _frame(rows):
     df["time"] = pd.to_numeric(df["time"].replace("", np.nan), errors="coerce") if "time" in df else np.nan
     df["error"] = df["error"].fillna("").astype(str) if "error" in df else ""
     df["verdict"] = df["verdict"].fillna("none").replace("", "none").astype(str) if "verdict" in df else "none"
+    if "verdict_reasons" in df:  # a sweep row's list of sentences: one text cell
+        df["verdict_reasons"] = [
+            "; ".join(map(str, v)) if isinstance(v, list | tuple) else ("" if v is None else str(v))
+            for v in df["verdict_reasons"]
+        ]
     for c in ("config", "joint", "response", "mode"):
         if c not in df:
             df[c] = ""
@@ -333,7 +338,7 @@ def _page(df, *, title: str, description: str, label_cols: list[str], group_cols
     )  # fmt: skip
 
     page.heading("Every run")
-    cols = [c for c in df.columns if not c.startswith("_") and c not in ("key", "verdict_reasons")]
+    cols = [c for c in df.columns if not str(c).startswith("_") and c != "key"]
     cols = [*group_cols, *[c for c in cols if c not in group_cols]]
     page.table(
         ["controller", *cols],

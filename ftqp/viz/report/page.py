@@ -13,11 +13,14 @@ from __future__ import annotations
 
 import html
 import json
+import logging
 import math
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
+
+log = logging.getLogger("ftqp.report")
 
 #: at most this many rows go into one data table (a note says when rows were left out)
 MAX_TABLE_ROWS = 20000
@@ -269,4 +272,15 @@ class Page:
         return path
 
 
-__all__ = ["MAX_TABLE_ROWS", "Page", "fmt", "plotly_js"]
+def try_write(writer: Callable[..., Path], *args, **kwargs) -> Path | None:
+    """``writer(*args, **kwargs)`` (one of the report writers); its path, or None with a warning in
+    the log ``ftqp.report`` when it failed (missing or unreadable files, plotly not installed): a
+    report is an extra that must never lose a run's data."""
+    try:
+        return writer(*args, **kwargs)
+    except (OSError, ValueError, KeyError, TypeError, ImportError) as exc:
+        log.warning("report.html not written: %s: %s", type(exc).__name__, exc)
+        return None
+
+
+__all__ = ["MAX_TABLE_ROWS", "Page", "fmt", "plotly_js", "try_write"]
