@@ -59,6 +59,7 @@ def type_filter(b: Chromium, table: str, col: int, text: str) -> None:
 def open_and_check(b: Chromium, page: Path, shot: Path) -> list[dict]:
     """Open `page`; no console errors; every plot rendered; a screenshot. The plots' records."""
     b.open(page.resolve().as_uri())
+    assert b.eval("window.ftqpReady.then(() => true)") is True  # every Plotly.newPlot resolved
     plots = b.eval(RENDERED)
     errors = b.console_errors()
     assert errors == [], errors

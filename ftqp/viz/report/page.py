@@ -6,7 +6,8 @@ that opens offline: plotly.js is inlined from the installed ``plotly`` package (
 figures are JSON handed to ``Plotly.newPlot`` and the table code is a few lines of plain JS.
 
 Each figure's ``<div>`` carries ``data-traces`` (the number of traces it was given) and each data
-table ``data-rows``: what the browser test compares with what rendered.
+table ``data-rows``: what the browser test compares with what rendered; ``window.ftqpReady`` is
+a promise that resolves when every figure is drawn.
 """
 
 from __future__ import annotations
@@ -252,8 +253,8 @@ class Page:
         figs = ",\n".join(f"[{json.dumps(i)}, {_script_safe(j)}]" for i, j in self._figures)
         draw = (
             "var FIGURES = [" + figs + "];\n"
-            "FIGURES.forEach(function (f) { var fig = f[1];"
-            " Plotly.newPlot(f[0], fig.data, fig.layout || {}, {responsive: true, displaylogo: false}); });"
+            "window.ftqpReady = Promise.all(FIGURES.map(function (f) { var fig = f[1];"
+            " return Plotly.newPlot(f[0], fig.data, fig.layout || {}, {responsive: true, displaylogo: false}); }));"
         )
         return (
             "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
