@@ -282,3 +282,16 @@ def test_try_write_logs_instead_of_raising(tmp_path, caplog):
     assert try_write(write_run_report, tmp_path) is None  # no summary.json
     assert "report.html not written: FileNotFoundError" in caplog.text
     assert not (tmp_path / "report.html").exists()
+
+
+def test_reports_read_files_not_the_run_code():
+    """ftqp.viz.report imports nothing of ftqp.experiment: it reads the files' contract only."""
+    import ast
+
+    from tests.conftest import ROOT
+
+    for path in (ROOT / "ftqp" / "viz" / "report").glob("*.py"):
+        tree = ast.parse(path.read_text())
+        names = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+        names |= {n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+        assert not any(m.startswith("ftqp.experiment") for m in names), (path.name, names)
