@@ -295,3 +295,15 @@ def test_reports_read_files_not_the_run_code():
         names = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
         names |= {n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
         assert not any(m.startswith("ftqp.experiment") for m in names), (path.name, names)
+
+
+def test_campaign_report_of_an_empty_store_and_of_one_controller(tmp_path):
+    from ftqp.viz.report import write_campaign_report
+
+    empty = write_campaign_report(pd.DataFrame(), tmp_path / "empty.html").read_text()
+    assert "No rows yet." in empty and 'class="plot"' not in empty
+    rows = pd.DataFrame([{**r, "config": "/x/fig6.yaml", "key": str(i), "error": ""}
+                         for i, r in enumerate(sweep_rows()) if r["controller"] == "qp"]).drop(columns="controller")  # fmt: skip
+    page = write_campaign_report(rows, tmp_path / "one.html", varied=[]).read_text()
+    assert "Paired comparison" not in page and page.count('class="plot"') == 2 + 1 + 1  # 2 joints, boxes, verdicts
+    assert '<span class="v" title="fig6">fig6</span>' in page  # the config's stem
