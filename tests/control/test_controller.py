@@ -11,10 +11,12 @@ from ftqp.control.controllers import ControllerParams, MeasureTerm, make_control
 from ftqp.control.selfmotion import trace
 from ftqp.measures.weights import focus, normalized
 from ftqp.model.kinematics import FrameTask
-from ftqp.solvers import SolverNotFound, available_solvers
+from ftqp.solvers import SolverNotFound
 from tests.conftest import PANDA, PLANAR, ROOT
+from tests.helpers.solvers import solver_params
 
-SOLVERS = available_solvers()
+#: every backend ftqp knows; a missing one is skipped by name
+SOLVERS = solver_params()
 
 
 class Line:

@@ -22,9 +22,11 @@ from ftqp.control.controllers import make_controller
 from ftqp.experiment.config import build
 from ftqp.solvers import make_backend
 from tests.conftest import ROOT
+from tests.helpers.solvers import KNOWN, missing, solver_params
 
 CONFIGS = ROOT / "configs"
-SOLVERS = [s for s in ("daqp", "proxqp", "osqp", "quadprog", "piqp", "clarabel") if s in solvers.available_solvers()]
+#: every backend ftqp knows; a missing one is skipped by name (tests.helpers.solvers)
+SOLVERS = KNOWN
 #: (config, rate cap override): fig5 torque uncapped; fig6 swing uncapped, fig8 with its cap; fig5
 #: with a cap so tight that steps are scaled (infeasible) before and after the copy
 CASES = [("fig5", "config"), ("fig6", "config"), ("fig8", "config"), ("fig5", 0.25)]
@@ -50,7 +52,7 @@ def _controller(setup, ctype: str, solver: str | None, cap):
 def _combos():
     for cfg, cap in CASES:
         for s in SOLVERS:
-            yield pytest.param(cfg, cap, "qp", s, id=f"{cfg}-cap{cap}-qp-{s}")
+            yield pytest.param(cfg, cap, "qp", s, id=f"{cfg}-cap{cap}-qp-{s}", marks=missing(s))
         for ctype in ("gradient_projection", "minimum_norm"):
             yield pytest.param(cfg, cap, ctype, None, id=f"{cfg}-cap{cap}-{ctype}")
 
@@ -122,7 +124,7 @@ def test_copy_and_pickle_mid_run_step_alike_and_independently(setups, cfg, cap, 
 
 def test_shallow_copy_shares_the_robot_but_not_the_buffers(setups):
     """copy.copy (documented): a new controller on the same robot; it steps like the original."""
-    c = _controller(setups["fig5"], "qp", SOLVERS[0], "config")
+    c = _controller(setups["fig5"], "qp", solvers.available_solvers()[0], "config")
     q = c.q0.copy()
     for k in range(5):
         q = q + c.params.dt * c.step(q, k * c.params.dt)
@@ -132,7 +134,7 @@ def test_shallow_copy_shares_the_robot_but_not_the_buffers(setups):
     np.testing.assert_array_equal(c2.step(q, 0.05), c.step(q, 0.05))
 
 
-@pytest.mark.parametrize("name", SOLVERS)
+@pytest.mark.parametrize("name", solver_params())
 def test_backend_copies_are_fresh_and_match(name):
     """A backend copy is a fresh backend; the original is reset with it, so both solve alike."""
     n, m = 5, 2

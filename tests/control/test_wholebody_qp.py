@@ -1,6 +1,6 @@
 """The whole-body QP: its build (rows, bounds, inequality rows), priorities on infeasible steps
 (contacts exact, the other hard tasks scaled, stuck recorded), soft weights, the base velocity
-limit in the base frame, and every installed solver with inequality rows against daqp."""
+limit in the base frame, and every solver ftqp knows with inequality rows against a certified solution."""
 
 import mujoco
 import numpy as np
@@ -13,8 +13,8 @@ from ftqp.control.tasks import ContactTask, FrameTask, JointTask
 from ftqp.control.wholebody import WholeBodyController, WholeBodyMeasure, WholeBodyParams
 from ftqp.errors import ConfigError
 from ftqp.solvers.inequality import make_inequality_backend
-from ftqp.solvers.registry import available_solvers
 from tests.conftest import ROOT
+from tests.helpers.solvers import certified_infeasible, certified_solution, solver_params
 
 ROBOTS = ROOT / "configs" / "robots"
 
@@ -190,22 +190,29 @@ def _random_qp(seed, n=8, m=2, p=3):
     return qp
 
 
-@pytest.mark.parametrize("solver", [s for s in available_solvers() if s != "daqp"])
-def test_inequality_backends_agree_with_daqp(solver):
+@pytest.mark.parametrize("solver", solver_params())
+def test_inequality_backends_match_the_certified_solution(solver):
+    """Every backend (daqp too) against the certified KKT point of each QP (daqp's answer gives
+    only the active set to certify, tests.helpers.solvers), its own answer feasible; the rows of
+    G x ≤ h are active at most of these optima (they matter); an infeasible QP (certified by an
+    LP) is None from both."""
     ref = make_inequality_backend("daqp")
     other = make_inequality_backend(solver)
+    active = 0
     for seed in range(5):
         qp = _random_qp(seed)
-        x_ref = ref.solve(qp)
-        x = other.solve(qp)
-        assert x_ref is not None and x is not None, (solver, seed)
-        assert np.max(np.abs(x - x_ref)) < 1e-5, (solver, seed)
-        eq, ineq, viol = qp.residuals(x_ref)
-        assert max(eq, ineq, viol) < 1e-8
-        # the inequality rows are active somewhere (they matter)
+        guess, x = ref.solve(qp), other.solve(qp)
+        assert guess is not None and x is not None, (solver, seed)
+        x_ref = certified_solution(qp.H, qp.c, qp.A, qp.b, qp.lb, qp.ub, guess, qp.G, qp.h)
+        assert np.max(np.abs(x - x_ref)) < 1e-6, (solver, seed)
+        eq, ineq, viol = qp.residuals(x)
+        assert max(eq, ineq, viol) < 1e-8, (solver, seed)
+        active += bool(np.any(np.abs(qp.G @ x_ref - qp.h) <= 1e-9))
+    assert active >= 3, active
     qp = _random_qp(0)
     qp.h[:] = -10.0  # infeasible with the box
     qp.lb[0] = -1.0
+    assert certified_infeasible(qp.A, qp.b, qp.lb, qp.ub, qp.G, qp.h)
     assert ref.solve(qp) is None and other.solve(qp) is None
 
 

@@ -1,5 +1,7 @@
-"""Every installed QP backend against DAQP on seeded random step QPs (inactive and active bounds,
-infeasible), fresh and reused with changing data (the warm-start path), and the registry's errors."""
+"""Every QP backend ftqp knows (a missing one skipped, by name) on seeded random step QPs (inactive
+and active bounds, infeasible) against a certified solution (the KKT point, checked: see
+:func:`tests.helpers.solvers.certified_solution`; infeasibility certified by an LP), fresh and reused
+with changing data (the warm-start path), and the registry's errors."""
 
 from __future__ import annotations
 
@@ -8,12 +10,13 @@ import pytest
 
 from ftqp.control.qp import StepQP
 from ftqp.measures import kernels
-from ftqp.solvers import SolverFailed, SolverNotFound, available_solvers, backend_class, make_backend
+from ftqp.solvers import SolverFailed, SolverNotFound, available_solvers, backend_class, make_backend, registry
 from ftqp.solvers.clarabel import ClarabelBackend
 from ftqp.solvers.daqp import DaqpBackend
 from ftqp.solvers.piqp import PiqpBackend
 from ftqp.solvers.qpsolvers_fallback import QpsolversBackend
 from ftqp.solvers.quadprog import QuadprogBackend
+from tests.helpers.solvers import KNOWN, certified_infeasible, certified_solution, missing, solver_params
 
 SOLVERS = available_solvers()
 SHAPES = [(3, 2), (5, 3), (7, 6), (8, 4), (7, 3)]  # (n, m)
@@ -34,8 +37,21 @@ def random_qp(rng: np.random.Generator, n: int, m: int, kind: str) -> StepQP:
     return StepQP(H, c, A, b, lb, ub)
 
 
+_REFERENCES: dict[bytes, np.ndarray | None] = {}
+
+
 def _reference(qp: StepQP) -> np.ndarray | None:
-    return DaqpBackend(qp.n, qp.m).solve(qp)
+    """The QP's certified solution (DAQP's answer gives only the active set to certify), or None
+    for a QP certified infeasible."""
+    key = b"".join(np.ascontiguousarray(a).tobytes() for a in (qp.H, qp.c, qp.A, qp.b, qp.lb, qp.ub))
+    if key not in _REFERENCES:
+        guess = DaqpBackend(qp.n, qp.m).solve(qp)
+        if guess is None:
+            assert certified_infeasible(qp.A, qp.b, qp.lb, qp.ub), "daqp found no solution to a feasible QP"
+            _REFERENCES[key] = None
+        else:
+            _REFERENCES[key] = certified_solution(qp.H, qp.c, qp.A, qp.b, qp.lb, qp.ub, guess)
+    return _REFERENCES[key]
 
 
 def _n_active(qp: StepQP, x: np.ndarray) -> int:
@@ -73,7 +89,7 @@ def _check(name: str, qp: StepQP, x: np.ndarray | None, ref: np.ndarray | None, 
         return
     assert x is not None, f"{name}: {what}: no solution to a feasible QP"
     err = float(np.max(np.abs(x - ref)) / max(1.0, float(np.max(np.abs(ref)))))
-    assert err <= 1e-7, f"{name}: {what}: differs from daqp by {err:.3g}"
+    assert err <= 1e-7, f"{name}: {what}: differs from the certified solution by {err:.3g}"
     eq, ineq, viol = qp.residuals(x)
     assert ineq == 0.0  # the arm's step QP has no inequality rows
     assert eq <= 1e-8 * (1.0 + float(np.max(np.abs(qp.b)))), f"{name}: {what}: |Ax - b| = {eq:.3g}"
@@ -84,8 +100,8 @@ def _check(name: str, qp: StepQP, x: np.ndarray | None, ref: np.ndarray | None, 
     assert kernels.accept(qp.A, qp.b, qp.lb, qp.ub, y, 1e3 * backend_tol, 1e3 * backend_tol)
 
 
-@pytest.mark.parametrize("solver", SOLVERS)
-def test_fresh_backend_matches_daqp(solver):
+@pytest.mark.parametrize("solver", solver_params())
+def test_fresh_backend_matches_the_certified_solution(solver):
     for i, (kind, qp) in enumerate(CASES):
         x = make_backend(solver, qp.n, qp.m).solve(qp)
         _check(solver, qp, x, _reference(qp), f"case {i} ({kind}, n={qp.n}, m={qp.m})")
@@ -109,7 +125,7 @@ def _drifting_sequence(rng: np.random.Generator, n: int, m: int, steps: int) -> 
     return seq
 
 
-@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("solver", solver_params())
 def test_reused_backend_stays_correct(solver):
     """One backend object solving a changing problem (the warm-start / update path), recovering
     after infeasible steps and after steps whose bounds are not all finite."""
@@ -126,10 +142,16 @@ def test_reused_backend_stays_correct(solver):
         assert min(kinds.values()) >= 3, kinds  # the sequence exercised every kind
 
 
-@pytest.mark.parametrize("name", ["quadprog", "piqp", "clarabel"])
+def test_known_is_every_direct_backend():
+    """The parametrisations' list (the registry's preference order) names every backend the
+    registry drives directly, each once, and each has its backend class."""
+    assert sorted(KNOWN) == sorted(registry._DIRECT) and len(set(KNOWN)) == len(KNOWN)
+    for name in KNOWN:
+        assert backend_class(name).__name__.lower().startswith(name.lower())
+
+
+@pytest.mark.parametrize("name", solver_params(exclude=("daqp", "proxqp", "osqp")))
 def test_direct_backends_are_registered(name):
-    if name not in SOLVERS:
-        pytest.skip(f"{name} not installed")
     backend = make_backend(name, 5, 3)
     assert type(backend) is {"quadprog": QuadprogBackend, "piqp": PiqpBackend, "clarabel": ClarabelBackend}[name]
     assert backend.name == name and backend_class(name) is type(backend)
@@ -158,9 +180,8 @@ def test_unknown_solver_lists_installed():
         assert s in msg
 
 
+@missing("quadprog")
 def test_quadprog_failure_is_wrapped():
-    if "quadprog" not in SOLVERS:
-        pytest.skip("quadprog not installed")
     qp = random_qp(np.random.default_rng(0), 5, 3, "inactive")
     qp.H *= -1.0  # not positive definite: quadprog's ValueError
     with pytest.raises(SolverFailed, match="positive definite") as err:
@@ -179,10 +200,8 @@ class _Boom:
         return fail
 
 
-@pytest.mark.parametrize("name", ["piqp", "clarabel"])
+@pytest.mark.parametrize("name", solver_params(exclude=("daqp", "quadprog", "proxqp", "osqp")))
 def test_library_exceptions_are_wrapped(name):
-    if name not in SOLVERS:
-        pytest.skip(f"{name} not installed")
     rng = np.random.default_rng(1)
     qp = random_qp(rng, 5, 3, "inactive")
     backend = make_backend(name, 5, 3)
