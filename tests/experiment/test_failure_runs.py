@@ -128,6 +128,7 @@ def test_physics_tracks_as_kinematic(config):
     setup.controller = copy.deepcopy(ctrl)
     cfg.plant.type = "mujoco"
     phys = FailureRun(setup, make_plant(cfg, setup.robot), (), horizon=T, steps=steps).finish()
+    assert isinstance(kin.plant, KinematicPlant) and isinstance(phys.plant, MujocoPlant)
     ek = float(np.max(kin.records().view("position_error")))
     ep = float(np.max(phys.records().view("position_error")))
     assert ep <= max(2 * ek, 1e-3), (config.stem, ep, ek)

@@ -151,8 +151,12 @@ def test_verdict_tolerance_is_inclusive_and_failures_come_first():
 
 def test_line_partly_outside_the_workspace_fails(tmp_path):
     """(a) planar3 reaches 3 m; the line ends 3.55 m away: the arm cannot follow it."""
-    assert np.hypot(3.0, -1.9) == pytest.approx(3.55, abs=0.01)
     cfg = _config(tmp_path, task=_line([2.0, -1.9, 0.0], [3.0, -1.9, 0.0]), controller={"rate_cap": "none"})
+    # the premise, from the robot file and the path the run follows: the start within reach, the end not
+    reach = sum(j["a"] for j in yaml.safe_load(PLANAR.read_text())["joints"])  # links along x at q = 0
+    path = build(load_config(cfg)).path
+    start, end = path.sample(0.0)[0], path.sample(path.duration)[0]
+    assert np.linalg.norm(start) < reach < np.linalg.norm(end) - 0.5, (reach, start, end)
     out = tmp_path / "out"
     proc = _cli("run", str(cfg), "--out", str(out), "--no-progress")
     assert proc.returncode == 1, proc.stderr

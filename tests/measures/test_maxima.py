@@ -4,6 +4,8 @@ maximum of f_k = kᵀWk and the mixed criterion Σ s_t f_t."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
+from scipy.optimize import minimize
 
 import ftqp
 from ftqp.control.controllers import MeasureTerm
@@ -36,12 +38,30 @@ def test_mixed_max_is_the_criterion_at_its_point_and_beats_a_fresh_sample():
     assert best.value >= criterion_values(robot, terms, Q).max() - 1e-9
 
 
-def test_global_max_is_mixed_max_of_one_term():
+def test_global_max_is_the_maximum_found_by_brute_force():
+    """global_max against an independent search: f on a 41³ grid over planar3's joint ranges,
+    refined by L-BFGS-B from the best grid point on values alone (criterion_values, numerical
+    gradient), gives the same maximum; the returned q is inside the ranges and f there is the
+    returned value."""
     robot = ftqp.load_robot(PLANAR)
     W = normalized(robot, "torque")
-    a = global_max(robot, "torque", W, samples=256, starts=4)
-    b = mixed_max(robot, [MeasureTerm("torque", W)], samples=256, starts=4)
-    assert a.value == b.value and np.array_equal(a.q, b.q)
+    terms = [MeasureTerm("torque", W)]
+    best = global_max(robot, "torque", W, samples=256, starts=4)
+    lo, hi = robot.joint_ranges()
+    axes = [np.linspace(a, b, 41) for a, b in zip(lo, hi)]
+    Q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, robot.nq)
+    f = criterion_values(robot, terms, Q)
+    res = minimize(
+        lambda q: -criterion_values(robot, terms, q[None, :])[0],
+        Q[int(np.argmax(f))],
+        bounds=list(zip(lo, hi)),
+        method="L-BFGS-B",
+        options={"ftol": 1e-15, "gtol": 1e-12},
+    )
+    truth = max(float(f.max()), -float(res.fun))
+    assert best.value == pytest.approx(truth, rel=1e-9)
+    assert np.all(best.q >= lo) and np.all(best.q <= hi)
+    assert best.value == pytest.approx(criterion_values(robot, terms, best.q[None, :])[0], rel=1e-12)
 
 
 def test_jointwise_max_bounds_every_sampled_measure():

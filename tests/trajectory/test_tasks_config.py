@@ -137,11 +137,29 @@ def test_orientation_held_when_equal():
     assert path.length == pytest.approx(0.6)
 
 
+def _pos(end) -> np.ndarray:
+    return np.asarray(end["pos"] if isinstance(end, dict) else end, dtype=float)
+
+
 def test_shipped_tasks_load():
-    for f in sorted((ROOT / "tasks").glob("*.yaml")):
-        spec = load_task(f)
-        path = path_from_spec(spec.path)
-        assert path.duration > 0 and path.length > 0
+    """tasks/ holds exactly the task files the shipped configs name (none missing, none unused);
+    each loads into the line its YAML states: duration, length, start and end."""
+    shipped = {f.resolve() for f in (ROOT / "tasks").glob("*.yaml")}
+    named = set()
+    for c in (ROOT / "configs").glob("*.yaml"):
+        task = yaml.safe_load(c.read_text()).get("task")
+        if isinstance(task, str):
+            named.add((c.parent / task).resolve())
+    assert len(named) >= 4 and shipped == named, (sorted(shipped), sorted(named))
+    for f in sorted(shipped):
+        raw = yaml.safe_load(f.read_text())["path"]
+        assert raw["type"] == "line", f
+        path = path_from_spec(load_task(f).path)
+        a, b = _pos(raw["start"]), _pos(raw["end"])
+        assert path.duration == pytest.approx(float(raw["duration"]), rel=1e-12), f
+        assert path.length == pytest.approx(float(np.linalg.norm(b - a)), rel=1e-12), f
+        np.testing.assert_allclose(path.sample(0.0)[0], a, atol=1e-12)
+        np.testing.assert_allclose(path.sample(path.duration)[0], b, atol=1e-12)
 
 
 # -- task validation -----------------------------------------------------------------------------------
