@@ -100,6 +100,10 @@ def _read_only(folder: Path, argv: list[str]) -> list[str]:
     return ["unshare", "-m", "sh", "-c", script, "sh", str(folder), *argv]
 
 
+#: the skip reason where a folder cannot be made read-only (listed in tests/skips_allowed.py)
+READ_ONLY_UNENFORCEABLE = "root without a private mount namespace (unshare -m): a folder cannot be made read-only"
+
+
 def _read_only_enforced() -> bool:
     if os.geteuid() != 0:
         return True
@@ -170,6 +174,8 @@ def test_running_a_kernel_writes_no_numba_files_into_the_package(tmp_path):
 def test_ftqp_works_from_a_read_only_package(tmp_path):
     """A read-only package folder and a user-set NUMBA_CACHE_DIR: the kernels compile into that
     folder (not the platform cache folder), then load from it; the package is left as it was."""
+    if not _read_only_enforced():
+        pytest.skip(READ_ONLY_UNENFORCEABLE)
     site = _copy_package(tmp_path / "site")
     before = _files(site)
     cache = tmp_path / "cache"
@@ -178,8 +184,7 @@ def test_ftqp_works_from_a_read_only_package(tmp_path):
         out = _probe(site, tmp_path, env, read_only=True)
         assert Path(out["file"]).parent == site / "ftqp"
         assert out["cache"] == str(cache)
-        if _read_only_enforced():
-            assert out["writable"] is False
+        assert out["writable"] is False  # the package folder really is read-only
     assert _files(site) == before
     assert {p.suffix for p in _numba_files(cache)} == {".nbi", ".nbc"}
     assert not (tmp_path / "xdg" / "ftqp").exists()

@@ -507,48 +507,23 @@ def test_yaml_mink_task_says_it_is_a_python_api_feature():
 
 # -- the README snippet ---------------------------------------------------------------------------
 
-#: the README's mink-as-soft-task block (Python section); the test runs the README's own block
-#: once it is there, this text until then
-SNIPPET = """\
-import mink
-import mujoco
-from ftqp.control.tasks import ContactTask, PostureTask
-from ftqp.control.wholebody import WholeBodyController, WholeBodyParams
-from ftqp.experiment.shipped import resolve_robot
-from ftqp.integrations.mink import MinkTask
 
-model = mujoco.MjModel.from_xml_path(str(resolve_robot("humanoid")))  # free joint at the pelvis
-configuration = mink.Configuration(model)
-configuration.update_from_keyframe("stand")
-com = mink.ComTask(cost=[1.0, 1.0, 0.0], gain=0.1)  # mink's CoM task on x, y
-com.set_target(configuration.data.subtree_com[1] + [0.03, 0.02, 0.0])  # 3 cm forward, 2 cm left
-hand = mink.FrameTask("right_hand", "site", position_cost=1.0, orientation_cost=0.0, gain=0.1)
-hand.set_target_from_configuration(configuration)  # keep the right hand where it is
-tasks = [ContactTask("left_foot", "left_foot"), ContactTask("right_foot", "right_foot"),  # hard
-         MinkTask(com, weight=100.0), MinkTask(hand, weight=10.0),  # mink tasks, soft
-         PostureTask("posture", weight=0.01)]                       # an ftqp task, soft
-dt = 0.01  # s
-ctrl = WholeBodyController(model, tasks, params=WholeBodyParams(type="minimum_norm", dt=dt))
-q = configuration.q.copy()
-for k in range(200):
-    q = ctrl.wb.integrate(q, ctrl.step(q, k * dt), dt)  # qvel in MuJoCo's convention
-print(ctrl.info.errors["ComTask"], ctrl.info.errors["FrameTask[right_hand]"])
-"""
-
-
-def _readme_block() -> str | None:
+def _readme_block() -> str:
+    """The one MinkTask block of the README's Python section (a missing block fails the test)."""
     import re
 
-    section = (ROOT / "README.md").read_text().split("## Python", 1)[1].split("\n## ", 1)[0]
+    readme = (ROOT / "README.md").read_text()
+    assert "\n## Python\n" in readme, "the README has no '## Python' section"
+    section = readme.split("\n## Python\n", 1)[1].split("\n## ", 1)[0]
     blocks = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "MinkTask(" in b]
-    assert len(blocks) <= 1, "one MinkTask block in the README's Python section"
-    return blocks[0] if blocks else None
+    assert len(blocks) == 1, f"{len(blocks)} MinkTask blocks in the README's Python section, want 1"
+    return blocks[0]
 
 
 def test_readme_mink_soft_task_snippet(monkeypatch, capsys, tmp_path):
-    """The README's MinkTask block (or, before it is in the README, :data:`SNIPPET`), run as a
-    reader runs it: the CoM reaches its target to 1 mm, the hand stays within 1 cm, the feet hold."""
-    code = _readme_block() or SNIPPET
+    """The README's MinkTask block, run as a reader runs it: the CoM reaches its target to 1 mm,
+    the hand stays within 1 cm, the feet hold."""
+    code = _readme_block()
     monkeypatch.chdir(tmp_path)  # shipped names: the block runs from any folder
     ns: dict = {}
     exec(compile(code, "README.md (MinkTask block)", "exec"), ns)
