@@ -26,7 +26,9 @@ def panda():
 
 
 def test_objective_is_the_gauss_newton_model(panda):
-    """mink's (H, c) of the task equal (DkᵀWDk, DkᵀWk): ½ΔqᵀHΔq + cᵀΔq = f(q + Δq) − f(q) to 1st order."""
+    """mink's (H, c) of the task equal (DkᵀWDk, DkᵀWk), so mink's ½ΔqᵀHΔq + cᵀΔq is
+    ½‖W½(k + DkΔq)‖² − ½f(q) = ½(f(q + Δq) − f(q)) to first order: half of f's change
+    (test_objective_is_half_the_change_of_f checks it against finite differences)."""
     W = normalized(panda, "torque")
     task = FaultToleranceTask(panda, "torque", W, lm_damping=0.0)
     conf = mink.Configuration(panda.model)
@@ -37,6 +39,31 @@ def test_objective_is_the_gauss_newton_model(panda):
     np.testing.assert_allclose(H, jw.dg.T @ W @ jw.dg, rtol=1e-12, atol=1e-12 * np.abs(H).max())
     np.testing.assert_allclose(c, jw.dg.T @ W @ jw.g, rtol=1e-12, atol=1e-12 * np.abs(c).max())
     assert task.criterion(conf) == pytest.approx(float(jw.g @ W @ jw.g), rel=1e-12)
+
+
+def test_objective_is_half_the_change_of_f(panda):
+    """Against central differences of f itself (task.criterion at q ± εd, nothing from H or c):
+    the linear term of mink's objective is half of f's directional derivative, cᵀd = ½ ∇f·d, in
+    random directions; and the whole objective at Δq = hd is ½(f(q + hd) − f(q)) up to O(h²)."""
+    W = normalized(panda, "torque")
+    task = FaultToleranceTask(panda, "torque", W, lm_damping=0.0)
+    conf = mink.Configuration(panda.model)
+    q = np.array([0.3, -0.4, 0.2, -2.1, 0.1, 1.7, 0.5])
+    conf.update(q)
+    H, c = task.compute_qp_objective(conf)
+
+    def f(x):
+        conf.update(x)
+        return task.criterion(conf)
+
+    f0, eps = f(q), 1e-6
+    for d in np.random.default_rng(3).standard_normal((4, 7)):
+        d /= np.linalg.norm(d)
+        slope = (f(q + eps * d) - f(q - eps * d)) / (2 * eps)
+        assert abs(slope) > 1e-3 * f0  # a direction in which f changes
+        assert c @ d == pytest.approx(0.5 * slope, rel=1e-6)
+        errs = [abs(0.5 * h * h * d @ H @ d + h * c @ d - 0.5 * (f(q + h * d) - f0)) for h in (1e-2, 1e-3)]
+        assert errs[1] <= 0.02 * errs[0], errs  # shrinks as h²: with the factor wrong it would as h
 
 
 def test_default_damping_is_lambda_f_on_the_diagonal(panda):
