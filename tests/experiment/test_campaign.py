@@ -14,7 +14,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -211,29 +210,37 @@ KILL = textwrap.dedent(
     from tests.helpers import campaign_fakes
     from ftqp.experiment.campaign.schema import parse_campaign
     from ftqp.experiment.campaign.execute import run_campaign
-    run_campaign(parse_campaign({raw!r}), sys.argv[1], serial=True, runner=campaign_fakes.fake_runner,
-                 chunk=1, flush_rows=2, progress=False)
+    run_campaign(parse_campaign({raw!r}), sys.argv[1], serial=True, runner=campaign_fakes.blocking_runner,
+                 chunk=1, flush_rows=2, flush_seconds=1e9, progress=False)
     """
 )
 
 
 def test_killed_campaign_resumes_every_key_once(tmp_path, cluster):
+    """The kill lands mid-run by construction: the child's runner blocks on its 5th run after
+    saying so on stdout (tests/helpers/campaign_fakes.blocking_runner), when 4 rows are stored (two
+    parts of 2, nothing buffered); it is killed there, and the resume computes the other 16."""
     raw = {**SMALL, "failures": {"joints": ["q1", "q2"], "times": [0.1, 0.2, 0.4, 0.5, 0.6]}}
     c = parse_campaign(raw)
     store = tmp_path / "s"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(TESTS)]), "FTQP_FAKE_SLEEP": "0.15"}
-    proc = subprocess.Popen([sys.executable, "-c", KILL.format(raw=raw), str(store)], env=env, cwd=ROOT)
-    runs = store / "runs.parquet"
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and not (runs.is_dir() and len(list(runs.glob("part-*.parquet"))) >= 2):
-        time.sleep(0.05)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(TESTS)]), campaign_fakes.BLOCK_AFTER: "4"}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", KILL.format(raw=raw), str(store)], env=env, cwd=ROOT, stdout=subprocess.PIPE, text=True
+    )
+    out = []
+    for line in proc.stdout:  # until the runner blocks (or the child exits without blocking)
+        out.append(line)
+        if line.strip() == campaign_fakes.BLOCKED:
+            break
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+    proc.stdout.close()
+    assert out and out[-1].strip() == campaign_fakes.BLOCKED, out
     before = sorted_rows(store)
-    assert 0 < len(before) < len(c), "the kill should land mid-way"
+    assert len(before) == 4 and len(list((store / "runs.parquet").glob("part-*.parquet"))) == 2
     res = run_campaign(c, store, scheduler=cluster.scheduler_address, runner=campaign_fakes.fake_runner, progress=False)
     after = sorted_rows(store)
-    assert res.skipped == len(before) and res.computed == len(c) - len(before)
+    assert res.skipped == len(before) and res.computed == len(c) - len(before) == 16
     assert len(after) == len(c) and after["key"].is_unique
     assert set(after["key"]) == {s.key for s in c.runs()}
     kept = after[after["key"].isin(before["key"])].reset_index(drop=True)
@@ -298,12 +305,16 @@ def test_store_lock_and_foreign_folders(tmp_path):
 
 
 def test_store_writes_parts_atomically_as_results_arrive(tmp_path):
-    with Store(tmp_path / "s", {}, flush_rows=3, flush_seconds=0.2) as st:
+    now = [100.0]  # the store's clock, advanced by hand
+    with Store(tmp_path / "s", {}, flush_rows=3, flush_seconds=0.25, clock=lambda: now[0]) as st:
         st.add([{"key": f"k{i}"} for i in range(3)])  # 3 rows: a part at once
         assert len(list((tmp_path / "s" / "runs.parquet").glob("part-*.parquet"))) == 1
         st.add([{"key": "k3"}])
         assert st.keys() == {"k0", "k1", "k2"}
-        time.sleep(0.25)
+        now[0] += 0.125  # (steps exact in binary: 100.25 - 100 is 0.25)
+        st.tick()  # the oldest has waited less than flush_seconds: still buffered
+        assert st.keys() == {"k0", "k1", "k2"}
+        now[0] += 0.125
         st.tick()  # the oldest waited flush_seconds: written
         assert st.keys() == {"k0", "k1", "k2", "k3"}
         (tmp_path / "s" / "runs.parquet" / ".part-x.parquet.tmp").write_bytes(b"half a file")

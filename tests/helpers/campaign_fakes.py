@@ -8,7 +8,7 @@ run spec's key, so a run gives the same row wherever it runs.
 from __future__ import annotations
 
 import os
-import time
+import threading
 
 from ftqp.experiment.campaign.store import METRICS
 
@@ -25,15 +25,28 @@ def _metrics(spec) -> dict:
     return out
 
 
+#: environment variable: :func:`blocking_runner` blocks after this many calls
+BLOCK_AFTER = "FTQP_FAKE_BLOCK_AFTER"
+#: the line :func:`blocking_runner` prints on stdout when it blocks
+BLOCKED = "ftqp-fake-runner: blocked"
+
+
 def fake_runner(group) -> list[dict]:
-    """Metrics from the key; a group holding a run at :data:`RAISE_AT` raises; sleeps
-    FTQP_FAKE_SLEEP seconds per run (the kill test)."""
-    pause = float(os.environ.get("FTQP_FAKE_SLEEP", "0"))
-    if pause:
-        time.sleep(pause * len(group))
+    """Metrics from the key; a group holding a run at :data:`RAISE_AT` raises."""
     if any(abs(s.time - RAISE_AT) < 1e-12 for s in group.specs):
         raise ValueError(f"fake failure at t = {RAISE_AT}")
     return [_metrics(s) for s in group.specs]
+
+
+def blocking_runner(group) -> list[dict]:
+    """As fake_runner for the first $FTQP_FAKE_BLOCK_AFTER calls in this process; the next one
+    prints :data:`BLOCKED` on stdout and blocks until the process is killed (the kill test: the
+    kill lands mid-run by construction, not by timing)."""
+    blocking_runner.calls = getattr(blocking_runner, "calls", 0) + 1
+    if blocking_runner.calls > int(os.environ[BLOCK_AFTER]):
+        print(BLOCKED, flush=True)
+        threading.Event().wait()
+    return fake_runner(group)
 
 
 def calls_runner(group) -> list[dict]:

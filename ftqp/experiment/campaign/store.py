@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -108,8 +108,12 @@ class Store:
         *,
         flush_rows: int = FLUSH_ROWS,
         flush_seconds: float = FLUSH_SECONDS,
+        clock: Callable[[], float] = time.monotonic,
     ):
+        """`clock`: the seconds that :attr:`flush_seconds` is measured on (``time.monotonic``; a
+        hook for tests, which pass a clock they advance by hand)."""
         self.folder = Path(folder)
+        self._clock = clock
         self.schema = schema(vary)
         self.info = dict(info or {})
         self.flush_rows, self.flush_seconds = flush_rows, flush_seconds
@@ -207,7 +211,7 @@ class Store:
         if not rows:
             return
         if self._oldest is None:
-            self._oldest = time.monotonic()
+            self._oldest = self._clock()
         self._rows += rows
         if self.due():
             self.flush()
@@ -215,7 +219,7 @@ class Store:
     def due(self) -> bool:
         return bool(self._rows) and (
             len(self._rows) >= self.flush_rows
-            or (self._oldest is not None and time.monotonic() - self._oldest >= self.flush_seconds)
+            or (self._oldest is not None and self._clock() - self._oldest >= self.flush_seconds)
         )
 
     def tick(self) -> None:
