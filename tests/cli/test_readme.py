@@ -28,18 +28,21 @@ def test_quick_start_is_exactly_two_commands():
     assert "pip install . && ftqp run " in lines[0]
     config = lines[0].split("ftqp run ", 1)[1].split()[0]
     assert resolve_config(config).resolve() == (ROOT / "configs/fig5.yaml").resolve()
-    assert lines[1] == 'pip install -e ".[test,solvers]" && pytest -q'
+    assert lines[1] == 'pip install -e ".[test,solvers,robots]" && pytest -q'
 
 
 def test_ci_runs_the_readme_quick_start_verbatim():
     """.ci/run runs exactly the README quick-start lines, in order (it reads them from README.md
-    with the same extraction that `--print` shows), after deleting an old .venv."""
+    with the same extraction that `--print` shows), after deleting an old .venv; it captures their
+    output and checks the test command's skips (tests/skips_allowed.py) before the linters."""
     proc = subprocess.run(["bash", str(ROOT / ".ci/run"), "--print"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines() == _quick_start()
     ci = (ROOT / ".ci/run").read_text()
     assert ci.index("rm -rf .venv") < ci.index('eval "$line"')
-    assert ci.index('eval "$line"') < ci.index("ruff check ftqp tests") < ci.index("ruff format --check ftqp tests")
+    assert ci.index('eval "$line" > >(tee -a "$log") 2>&1') < ci.index('python -m tests.skips_allowed "$log"')
+    assert ci.index('python -m tests.skips_allowed "$log"') < ci.index("ruff check ftqp tests")
+    assert ci.index("ruff check ftqp tests") < ci.index("ruff format --check ftqp tests")
 
 
 def test_readme_ftqp_commands_parse():
