@@ -11,6 +11,7 @@ from pathlib import Path
 from ftqp.errors import InputError
 from ftqp.experiment.config import load_config
 from ftqp.experiment.sweep import failure_sweep, table, write_sweep
+from ftqp.viz.report import try_write, write_sweep_report
 
 
 def cli_sweep(args, console, err_console) -> int:
@@ -65,6 +66,9 @@ def cli_sweep(args, console, err_console) -> int:
             f"settle_timeout {cfg.settle_timeout:g} s"
         )
         files = write_sweep(rows, stage, title)
+        html = try_write(write_sweep_report, rows, stage / "report.html", title=title)
+        if html is not None:
+            files["html"] = html
     print(table(rows))
     console.print(f"wrote {out}/: " + ", ".join(p.name for p in files.values()))
     return 0

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -320,6 +321,8 @@ class Controller:
         """Kinematics, measure and the step QP's data at (q, t); returns v = ẋ_d + K e."""
         if type(q) is not np.ndarray or q.dtype != np.float64 or q.shape != (self.robot.nq,):
             q = self.robot.check_q(q)
+        if not math.isfinite(t):
+            raise InputError(f"t must be a finite time (s), got {t!r}")
         pos, vel, rot, omega = self.path.sample(t)
         ref = self._ref
         ref[0:3] = pos

@@ -42,6 +42,7 @@ and the build when a hard task or a limit has a type the kernel does not know, o
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -127,6 +128,8 @@ class WholeBodyController:
         self.wb = wb = robot if isinstance(robot, WholeBodyModel) else WholeBodyModel(robot)
         self.robot = robot
         self.tasks = list(tasks)
+        if not self.tasks:  # as the YAML form: a controller with nothing to do is a mistake
+            raise InputError("a whole-body controller needs at least one task (hard or soft)")
         names = [t.name for t in self.tasks]
         if len(set(names)) != len(names):
             raise InputError(f"task names must be unique: {names}")
@@ -252,6 +255,8 @@ class WholeBodyController:
         """The step QP at (q, t), in u coordinates (also for tests to inspect): the compiled
         assembly (:mod:`ftqp.control.assembly`) when available, else :meth:`build_reference`;
         `qd` (measured qvel) is needed once a joint swings free (:meth:`fail_joint`)."""
+        if not math.isfinite(t):
+            raise InputError(f"t must be a finite time (s), got {t!r}")
         plan = self._plan
         if plan is None or self.q0 is None:
             return self.build_reference(q, t, qd)

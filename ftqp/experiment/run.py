@@ -22,6 +22,7 @@ from ftqp.experiment.loop import Run, loop
 from ftqp.experiment.outputs import write_csv, write_plots, write_summary
 from ftqp.experiment.summary import summarize
 from ftqp.files.outdir import run_folder
+from ftqp.viz.report import try_write, write_run_report
 
 log = logging.getLogger("ftqp.experiment.run")
 
@@ -48,7 +49,9 @@ def run(
     fail=None,
     **fail_spec,
 ) -> dict:
-    """Run a config in closed loop; write ``trajectory.csv``, ``summary.json`` and plots to `out`
+    """Run a config in closed loop; write ``trajectory.csv``, ``summary.json``, plots and
+    ``report.html`` (:func:`ftqp.viz.report.write_run_report`, to open in a browser; drawn with the
+    plots) to `out`
     (default ``results/<config stem>/``) and return the summary.
 
     ``horizon`` (s) overrides the config's (default: the longest task path); ``plots`` overrides
@@ -83,13 +86,17 @@ def run(
         summary = result.data
         write_csv(stage / "trajectory.csv", setup, r.rec, result)
         clean = write_summary(stage / "summary.json", summary, result.nulls)  # before the pictures
-        if (cfg.plots.enabled if plots is None else plots) and r.rec.rows > 1:
+        drawing = (cfg.plots.enabled if plots is None else plots) and r.rec.rows > 1
+        if drawing:
             try:
                 drawn = write_plots(setup, r, result, stage)
                 summary["files"].update({k: str(out_dir / Path(v).name) for k, v in drawn.items()})
             except (ValueError, RuntimeError, OSError) as err:  # pictures are extras: keep the data
                 log.warning("plots not written: %s", err)
                 summary["plot_error"] = f"{type(err).__name__}: {err}"
+            clean = write_summary(stage / "summary.json", summary, result.nulls)
+        if drawing and try_write(write_run_report, stage) is not None:  # report.html: it reads the files written
+            summary["files"]["report"] = str(out_dir / "report.html")
             clean = write_summary(stage / "summary.json", summary, result.nulls)
         if exc is not None:
             if hasattr(exc, "add_note"):

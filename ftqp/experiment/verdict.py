@@ -7,7 +7,8 @@ A pure function of a run's summary (:func:`ftqp.experiment.summary.summarize` pu
   the CoM left a shrunk support polygon by more than the tolerance; the run stopped early (interrupted, or an error
   mid-run: ``completed: false``); the start check failed (the start configuration is singular
   for the task: smallest singular value of the task Jacobian below ``singular_threshold``); or a
-  joint left its limits (by more than 1e-9; on a ``mujoco`` plant, by more than ``tolerance``).
+  joint left its limits (by more than 1e-9; on a ``mujoco`` plant, by more than ``tolerance``); or
+  most steps were unsolved (the robot held still: ``solver_failures`` > half the steps).
 * **degraded** — tracking held, but some steps were scaled (the commanded task velocity was not
   feasible under the rate caps and joint limits), no rate cap was known for some or all joints,
   or a joint rate exceeded the model's velocity limit, or (a ``mujoco`` plant) the servo passed a
@@ -106,6 +107,11 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
             )
         else:
             failed.append(f"a joint left its limits (by up to {_g(viol)} rad or m)")
+
+    held = s.get("solver_failures") or 0
+    steps = s.get("steps") or 0
+    if steps and held > steps / 2:  # the controller did nothing useful: most steps held still
+        failed.append(f"{held} of {steps} steps were unsolved (the robot held still): the run did not do its task")
 
     n_scaled = s.get("infeasible_steps") or 0
     if n_scaled > 0:

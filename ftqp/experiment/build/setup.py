@@ -102,6 +102,30 @@ def _frames(cfg, wb, robot) -> list[tuple[bool, int]]:
     return out
 
 
+def _on_paths(cfg, ctrl, q0) -> dict:
+    """The start check of every hard frame task following a path (as the paper setting's): its
+    error at t = 0 within ``tolerance``, else a ConfigError naming the task and the distance,
+    before anything is simulated. Returns each such task's errors at the start."""
+    ctrl.observe(q0, 0.0)
+    out, tol = {}, cfg.tolerance
+    for i, (it, task) in enumerate(zip(cfg.tasks, ctrl.tasks, strict=True)):
+        if it.type != "frame" or not it.hard or it.path is None:
+            continue
+        pe, re = float(task.position_error), float(task.rotation_error)
+        out[it.name] = {"position_error": pe, "rotation_error": re if task.has_rot else None}
+        far = [f"{pe:.4g} m from its path's start position" if pe > tol else "",
+               f"{re:.4g} rad from its path's start rotation" if task.has_rot and re > tol else ""]  # fmt: skip
+        far = [f for f in far if f]
+        if far:
+            fld = "initial.q" if cfg.initial.q is not None else "initial"
+            raise cfg.error(
+                f"the start puts frame '{task.frame}' of the hard task '{it.name}' (tasks.{i}) {' and '.join(far)} "
+                f"(tolerance {tol:g}); start on the path, or move the path's start to where the frame is",
+                fld,
+            )
+    return out
+
+
 def _horizon(cfg, horizon, arm, tasks) -> float:
     if horizon is not None:
         return float(horizon)
@@ -153,7 +177,7 @@ def build(config: RunConfig | str | Path, horizon: float | None = None, events=N
         limits = build_limits(cfg, wb, q0)
         posture_keyframes(cfg, wb, tasks)
         params, ctrl = wholebody_controller(cfg, wb, tasks, terms, limits, cap, q0)
-        start = {}
+        start = _on_paths(cfg, ctrl, q0)
     T = _horizon(cfg, horizon, arm, tasks)
     steps = step_count(cfg, T)
     events = check_failures(cfg, wb.joint_names, events, horizon=T)

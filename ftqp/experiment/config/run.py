@@ -96,13 +96,18 @@ class RunConfig(Strict):
             raise ValueError(f"robot must be a file path or a mapping {{path, compiler, base}}, got {v!r}")
         return v
 
+    @field_validator("tasks")
+    @classmethod
+    def _some_tasks(cls, v):
+        if v is not None and not v:
+            raise ValueError("needs at least one task (hard or soft)")
+        return v
+
     @model_validator(mode="after")
     def _task_or_tasks(self) -> RunConfig:
         if (self.task is None) == (self.tasks is None):
             raise ValueError("give exactly one of `task:` (one hard frame task) or `tasks:` (a list)")
         if self.tasks is not None:
-            if not self.tasks:
-                raise ValueError("tasks: needs at least one task")
             names = [t.name for t in self.tasks]
             dup = sorted({n for n in names if names.count(n) > 1})
             if dup:
@@ -260,7 +265,9 @@ def apply_overrides(cfg: RunConfig, plant: str | None = None, fail=None, **spec)
             cfg.failures = [FailureSpec(**{**b, **given}) for b in base]
         except ValidationError as exc:  # a bad mode / response / number: ftqp's field-level message
             err = config_error(exc, None, FailureSpec)
-            raise InputError(f"--fail options: {err.message}") from None
+            opt = f"--{err.field.replace('_', '-')}" if err.field else "--fail options"
+            value = given.get(err.field) if err.field else None
+            raise InputError(f"{opt}{'' if value is None else f' {value!r}'}: {err.message}") from None
     check_plant(cfg)
 
 
