@@ -125,7 +125,8 @@ class Run:
         """One control period from the current time, split at the failures' instants."""
         if not self.live:  # nothing splits the period
             self.plant.advance(self.q_ref, qd, self.dt)
-            self.q_ref = self._ref(qd, self.dt)
+            if self.physics:  # the servo's reference (the kinematic plant executes q̇ itself)
+                self.q_ref = self._ref(qd, self.dt)
             return
         t0 = self.plant.time
         t_end = t0 + self.dt
@@ -174,12 +175,15 @@ class Run:
     def step(self) -> None:
         """One control period: a row of the records, then the plant advances."""
         t = self.k * self.dt
-        self._events_at(self.plant.time)
+        live = self.live
+        if live:
+            self._events_at(self.plant.time)
         q, qd_meas = self.plant.q, self.plant.qd
         ctrl = self.ctrl
         us = 0.0
         if self.held_at is None:
-            self._tell()
+            if live:
+                self._tell()
             t0 = time.perf_counter_ns()
             qd = np.asarray(ctrl.step(q, t, qd=qd_meas), dtype=float)
             us = (time.perf_counter_ns() - t0) * 1e-3
@@ -190,7 +194,7 @@ class Run:
             qd = np.zeros(self.plant.nv)
             ctrl.info.s, ctrl.info.infeasible = 1.0, False
         info = ctrl.info
-        watched = [f for f in self.live if f.state != "pending" and f.t_end is None]
+        watched = [f for f in live if f.state != "pending" and f.t_end is None] if live else ()
         x = self._ee(q) if watched else None  # the other rows' positions: after the loop (positions)
         self._record(t, q, qd_meas if self.physics else qd, x, info, us)
         for f in watched:
