@@ -53,6 +53,9 @@ autosummary_imported_members = False
 autodoc_default_options = {"show-inheritance": True}  # members: by the page (packages list modules only)
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
+# an attribute named like another class's (``type``, ``s``) makes Sphinx find several targets for a
+# plain word in a docstring: that ambiguity is not a broken reference
+suppress_warnings = ["ref.python"]
 typehints_use_signature = False
 typehints_use_signature_return = False
 always_document_param_types = False

@@ -3,15 +3,15 @@
 The first ``mc`` equality rows (floating-base dynamics, contacts, locked joints) are never
 scaled; the other hard tasks' rows J v̇ = ẍ_ref + K_d (ẋ_ref − J v) + K_p e − J̇v are split into
 b_o = b_s + b_f with b_f = −K_d J v − J̇v (the braking part) and b_s = ẍ_ref + K_d ẋ_ref + K_p e (the
-commanded part), and the commanded part is scaled by the largest common s ∈ [0, 1]:
+commanded part), and the commanded part is scaled by the largest common s ∈ [0, 1]::
 
     stage 1:  maximise s over (x, s):  A_c x = b_c,  A_o x = s b_s + b_f,  G x ≤ h,  lb ≤ x ≤ ub
-
-s = 0 is the acceleration-level "hold still" of the velocity level (J u = 0): the task frame brakes
-to rest with its K_d (it does not keep its velocity, as J v̇ = 0 would).
               (minimise ½ε‖y‖² + ½s² − s over y = x/σ: σ = 1, ε = 1e-9, then σ the largest
               finite bound and ε = 1e-7 when the solver declines the first)
     stage 2:  the step QP with b_o scaled by that s (stage 1's x when stage 2 fails).
+
+s = 0 is the acceleration-level "hold still" of the velocity level (J u = 0): the task frame brakes
+to rest with its K_d (it does not keep its velocity, as J v̇ = 0 would).
 
 Stage 1 infeasible even at s = 0: the controller's stage 3 (the hard rows as a weighted term,
 :meth:`AccelerationController._relaxed`) or, when even that fails, a **stuck** step (recorded by the
