@@ -122,6 +122,10 @@ def test_initial_q_by_name_equals_the_list_and_keeps_qpos0_elsewhere():
     assert np.array_equal(_build(as_list).q0, ref.q0)
     partial = _humanoid()
     partial["initial"] = {"q": {"floating_base_z": 0.8, "right_elbow_joint": 0.5}}
+    # the hand is then off its line's start (a hard task's start is checked): it holds its start pose
+    (hand,) = [t for t in partial["tasks"] if t["name"] == "right_hand"]
+    hand.pop("path")
+    partial["horizon"] = 1.0
     q = _build(partial).q0
     expect = ref.wb.neutral()
     expect[names.index("floating_base_z")] = 0.8

@@ -162,7 +162,7 @@ def test_line_partly_outside_the_workspace_fails(tmp_path):
     cfg = _config(tmp_path, task=_line([2.0, -1.9, 0.0], [3.0, -1.9, 0.0]), controller={"rate_cap": "none"})
     # the premise, from the robot file and the path the run follows: the start within reach, the end not
     reach = sum(j["a"] for j in yaml.safe_load(PLANAR.read_text())["joints"])  # links along x at q = 0
-    path = build(load_config(cfg)).path
+    path = build(load_config(cfg)).arm.path
     start, end = path.sample(0.0)[0], path.sample(path.duration)[0]
     assert np.linalg.norm(start) < reach < np.linalg.norm(end) - 0.5, (reach, start, end)
     out = tmp_path / "out"

@@ -233,7 +233,7 @@ def test_run_report_in_chromium(tmp_path, chromium, physics_run):
     plots = open_and_check(chromium, page, tmp_path / "report_run.png")
     by_name = {tuple(p["names"]): p for p in plots}
     assert ("f", "f_normalized") in by_name  # the criterion
-    assert ("task_error",) in by_name
+    assert any("task_error" in names for names in by_name)  # the task error (and the task's own columns)
     assert tuple(f"qd_{j}" for j in summary["joint_names"]) in by_name  # joint rates
     assert tuple(f"tau_{j}" for j in summary["joint_names"]) in by_name  # torques (physics run)
     assert sum(p["expected"] for p in plots) == len(cols) - 1 and n == 3  # every column but t, once

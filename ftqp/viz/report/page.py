@@ -250,7 +250,7 @@ class Page:
     def html(self) -> str:
         nav = " ".join(f'<a href="#{i}">{html.escape(t)}</a>' for i, t in self._nav)
         # figures are drawn after the page is parsed; "</" inside JSON is escaped for the script tag
-        figs = ",\n".join(f"[{json.dumps(i)}, {_script_safe(j)}]" for i, j in self._figures)
+        figs = ",\n".join(f"[{json.dumps(i, allow_nan=False)}, {_script_safe(j)}]" for i, j in self._figures)
         draw = (
             "var FIGURES = [" + figs + "];\n"
             "window.ftqpReady = Promise.all(FIGURES.map(function (f) { var fig = f[1];"
