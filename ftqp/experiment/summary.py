@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ftqp.experiment.build.arm import tracked_axes
 from ftqp.experiment.verdict import verdict
 from ftqp.provenance import host, run_versions
 
@@ -122,6 +123,12 @@ def _rates(setup, rec) -> dict:
     return out
 
 
+def _violation(wb, rec) -> float:
+    """The largest excursion of a joint beyond its limits over the run (0 when within)."""
+    qj = rec.view("q")[:, wb.joint_qpos]
+    return float(max(0.0, np.max(np.maximum(qj - wb.upper, wb.lower - qj)))) if qj.size else 0.0
+
+
 def _base(setup, rec) -> dict:
     """The floating base's tilt: the angle of its z axis from world z (rad), over the run."""
     wb, r = setup.wb, rec.rows
@@ -215,8 +222,7 @@ def summarize(setup, run, completed: bool, reason: str | None, config_path, fina
     tasks, first, hp, hr, drift = _tasks(setup, rec, tol)
     us_all = rec.view("step_us")
     us = us_all[1:] if r > 1 else us_all  # the first step pays one-off set-up (JIT, solver init)
-    qj = rec.view("q")[:, wb.joint_qpos]
-    viol = float(max(0.0, np.max(np.maximum(qj - wb.upper, wb.lower - qj)))) if r and qj.size else 0.0
+    viol = _violation(wb, rec)
     lims = [
         {"type": "com_support", "margin": lim.margin, "min_margin": float(rec.com_margin[:r, i].min()) if r else None}
         for i, lim in enumerate(setup.limits)
@@ -275,7 +281,7 @@ def summarize(setup, run, completed: bool, reason: str | None, config_path, fina
         it = arm.item
         s["task"] = {
             "frame": arm.task.frame,
-            "track": [a for a in ("x", "y", "z", "rx", "ry", "rz") if a in _axes(it)],
+            "track": tracked_axes(it),
             "path": it.path.type,
             "profile": it.path.profile,
             "duration": arm.path.duration,
@@ -313,7 +319,6 @@ def branch_verdict(setup, run) -> tuple[str, list[str]]:
     the CoM margins and the velocity limits (:func:`ftqp.experiment.verdict.verdict`)."""
     rec, wb, r = run.rec, setup.wb, run.rec.rows
     tasks, first, *_ = _tasks(setup, rec, setup.config.tolerance)
-    qj = rec.view("q")[:, wb.joint_qpos]
     lims = [{"margin": lim.margin, "min_margin": float(rec.com_margin[:r, i].min()) if r else None}
             for i, lim in enumerate(setup.limits)]  # fmt: skip
     s = {
@@ -324,19 +329,13 @@ def branch_verdict(setup, run) -> tuple[str, list[str]]:
         "tasks": tasks,
         "tolerance_exceeded_at": first,
         "limits": lims,
-        "max_limit_violation": float(max(0.0, np.max(np.maximum(qj - wb.upper, wb.lower - qj)))) if r else 0.0,
+        "max_limit_violation": _violation(wb, rec),
         "infeasible_steps": int(rec.view("infeasible").sum()),
         "stuck_steps": int(rec.view("stuck").sum()),
         "min_task_velocity_scale": float(rec.view("s").min()) if r else None,
         "velocity_limit_exceeded": _rates(setup, rec)["velocity_limit_exceeded"],
     }
     return verdict(s)
-
-
-def _axes(it) -> list[str]:
-    from ftqp.model.kinematics import AXES, parse_axes
-
-    return [AXES[i] for i in parse_axes(it.track)]
 
 
 __all__ = ["UNNORMALISED", "Summary", "arm_metrics", "branch_verdict", "summarize", "summary_head"]

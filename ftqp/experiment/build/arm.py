@@ -100,7 +100,7 @@ def arm_task(cfg, robot) -> ArmTask:
         raise cfg.error(str(exc), "tasks.0.frame") from None
     if task.m > robot.nq:
         raise cfg.error(
-            f"the task tracks {task.m} axes ({', '.join(_axes(it))}) but robot '{robot.name}' has "
+            f"the task tracks {task.m} axes ({', '.join(tracked_axes(it))}) but robot '{robot.name}' has "
             f"{robot.nq} joint{'s' if robot.nq != 1 else ''}: no motion can follow it; track at most "
             f"{robot.nq} ax{'es' if robot.nq != 1 else 'is'}",
             "tasks.0.track",
@@ -113,7 +113,7 @@ def arm_task(cfg, robot) -> ArmTask:
     return ArmTask(task, path_from_spec(it.path), it)
 
 
-def _axes(it) -> list[str]:
+def tracked_axes(it) -> list[str]:
     from ftqp.model.kinematics import AXES, parse_axes
 
     return [AXES[i] for i in parse_axes(it.track)]
@@ -155,7 +155,7 @@ def search_start(cfg, arm: ArmTask, terms) -> tuple[np.ndarray, dict]:
             f" with rotation {np.round(rot, 6).tolist()}" if task.has_rot else ""
         )
         raise cfg.error(
-            f"the start pose ({what}, axes {_axes(arm.item)}) is not reachable by robot "
+            f"the start pose ({what}, axes {tracked_axes(arm.item)}) is not reachable by robot "
             f"'{robot.name}' within its joint limits",
             f"tasks.0.{first}",
         ) from None
@@ -208,7 +208,7 @@ def start_check(cfg, arm: ArmTask, q0: np.ndarray) -> dict:
         how = "q" if cfg.initial.search is None else f"the searched start ({cfg.initial.search})"
         raise cfg.error(
             f"{how} = {np.round(q0, 6).tolist()} puts frame '{task.frame}' {' and '.join(far)} on the "
-            f"tracked axes {_axes(arm.item)} (tolerance {tol:g}); start on the path, or use "
+            f"tracked axes {tracked_axes(arm.item)} (tolerance {tol:g}); start on the path, or use "
             "initial: {search: best}",
             fld,
         )
@@ -221,4 +221,13 @@ def start_check(cfg, arm: ArmTask, q0: np.ndarray) -> dict:
     }
 
 
-__all__ = ["ARM_ONLY", "ArmTask", "arm_task", "refuse_arm_only", "search_start", "start_check", "why_not"]
+__all__ = [
+    "ARM_ONLY",
+    "ArmTask",
+    "arm_task",
+    "refuse_arm_only",
+    "search_start",
+    "start_check",
+    "tracked_axes",
+    "why_not",
+]
