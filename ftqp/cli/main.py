@@ -248,7 +248,7 @@ BENCH_OPTIONS = {
     "wholebody": {"repeat", "number", "solvers", "scaling"},
     "compare": {"solvers", "horizon"},
     "physics": {"repeat", "number"},
-    "campaign": set(),
+    "campaign": {"repeat", "number"},
 }
 
 
@@ -274,7 +274,7 @@ def cmd_bench(args) -> int:
 
     _bench_unused(args)
     if args.repeat is None:
-        args.repeat = 7
+        args.repeat = 1 if args.which == "campaign" else 7
     if args.which == "compare" and args.out is None:
         args.out = "results/bench-compare"
     if args.out is not None:
@@ -318,8 +318,14 @@ def cmd_bench(args) -> int:
 
         if len(args.targets) > 1:
             raise InputError("bench campaign takes at most one campaign file")
+        if args.targets and args.number is not None:
+            raise InputError(
+                "bench campaign --number sets the runs of the default campaign; a campaign file has its own"
+            )
         result = bcamp.bench_campaign(
             args.targets[0] if args.targets else None,
+            runs=args.number,
+            repeat=args.repeat,
             progress=lambda msg: err_console.print(msg, highlight=False, markup=False),
         )
         text = bcamp.format_markdown(result)
@@ -688,19 +694,56 @@ def cmd_failure_sweep(args) -> int:
     return cli_sweep(args, console, err_console)
 
 
+def _seconds(zero_ok: bool):
+    """argparse type: a finite number of seconds, > 0 (or >= 0 when `zero_ok`)."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number of seconds, got '{text}'") from None
+        if not (np.isfinite(v) and (v >= 0 if zero_ok else v > 0)):
+            raise argparse.ArgumentTypeError(
+                f"must be a finite number of seconds {'>=' if zero_ok else '>'} 0, got {text}"
+            )
+        return v
+
+    return parse
+
+
+def _campaign_unused(args) -> None:
+    """Options that cannot apply together are refused, not ignored."""
+    from ftqp.experiment.campaign.execute import SCHEDULER_ENV
+
+    if args.serial:
+        given = [f for f, v in (("--workers", args.workers), ("--scheduler", args.scheduler),
+                                ("--connect-timeout", args.connect_timeout), ("--worker-timeout", args.worker_timeout))
+                 if v is not None]  # fmt: skip
+        if given:
+            raise InputError(f"--serial runs in this process, without Dask: {', '.join(given)} cannot apply; drop them")
+    elif args.connect_timeout is not None and not (args.scheduler or os.environ.get(SCHEDULER_ENV)):
+        raise InputError(
+            f"--connect-timeout applies to --scheduler ADDRESS (or ${SCHEDULER_ENV}); a LocalCluster is started here"
+        )
+
+
 def cmd_campaign(args) -> int:
     """Exit status: 0 when every run of the campaign has its row (error rows included), 1 when the
     campaign itself could not finish, 2 for a bad campaign file or argument, 130/143 when
     interrupted (the rows stored so far are kept: run it again to resume)."""
-    from ftqp.experiment.campaign.execute import CampaignFailed, run_campaign
+    from ftqp.experiment.campaign.execute import CONNECT_TIMEOUT, WORKER_TIMEOUT, CampaignFailed, run_campaign
     from ftqp.experiment.campaign.schema import load_campaign
 
+    _campaign_unused(args)
     campaign = load_campaign(args.file)
     try:
         with _sigterm_as_interrupt():
             res = run_campaign(
                 campaign, args.store, workers=args.workers, scheduler=args.scheduler, serial=args.serial,
                 chunk=args.chunk, progress=not args.no_progress,
+                connect_timeout=CONNECT_TIMEOUT if args.connect_timeout is None else args.connect_timeout,
+                worker_timeout=WORKER_TIMEOUT if args.worker_timeout is None else args.worker_timeout,
+                lock_timeout=args.lock_timeout, skip_damaged=args.skip_damaged,
             )  # fmt: skip
     except CampaignFailed as exc:
         err_console.print(f"[bold red]campaign could not finish:[/] {escape(str(exc))}", highlight=False)
@@ -716,6 +759,8 @@ def cmd_campaign(args) -> int:
         f"{res.errors} error rows, {res.failed} failed verdicts",
         highlight=False,
     )
+    for part in res.damaged:
+        console.print(f"moved a damaged part file aside: {escape(part)} (its runs ran again)", highlight=False)
     console.print(f"wrote {escape(str(res.store))}/runs.parquet and {escape(str(res.report))}", highlight=False)
     return 0
 
@@ -815,7 +860,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="measures: one jointwise call vs Pinocchio; step: one control step vs mink.solve_ik; "
         "wholebody: one whole-body step of tasks: configs vs mink.solve_ik on the same tasks; "
         "compare: run configs under every controller and solver; physics: µs per 1 ms MuJoCo plant step; "
-        "campaign: failure runs per minute, serial vs Dask LocalCluster with 1, 2 and all workers",
+        "campaign: failure runs per minute, serial vs Dask LocalCluster with 1, 2 and all workers, and 2 workers "
+        "untuned and with 4 runs a task (--number: runs of the default campaign, 400; --repeat: interleaved "
+        "rounds, 1)",
     )
     b.add_argument(
         "targets",
@@ -829,7 +876,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--number",
         type=_positive_int,
         default=None,
-        help="calls per repeat (default: measures 2000, step 300, wholebody 200, wholebody --scaling 100)",
+        help="calls per repeat (default: measures 2000, step 300, wholebody 200, wholebody --scaling 100; "
+        "campaign: the runs of the default campaign, 400)",
     )
     b.add_argument("--solvers", default=None, help="comma-separated QP solvers (default: every installed one)")
     b.add_argument("--horizon", type=float, default=None, help="compare: seconds of each run (default: full)")
@@ -934,7 +982,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--store", default=None, help="store folder (default: results/campaigns/<name>); rerun into it to resume"
     )
     cp.add_argument(
-        "--workers", type=_positive_int, default=None, help="LocalCluster worker processes (default: the CPU count)"
+        "--workers",
+        type=_positive_int,
+        default=None,
+        help="LocalCluster worker processes (default: the CPU count); with --scheduler: the workers to wait for "
+        "before starting (default 1)",
     )
     cp.add_argument(
         "--scheduler",
@@ -946,6 +998,33 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--serial", action="store_true", help="run in this process, no Dask (the same results)")
     cp.add_argument(
         "--chunk", type=_positive_int, default=8, help="runs per task (they share one simulated run; default 8)"
+    )
+    cp.add_argument(
+        "--connect-timeout",
+        type=_seconds(False),
+        default=None,
+        metavar="SECONDS",
+        help="--scheduler: seconds to reach the scheduler and get its answer (default 30)",
+    )
+    cp.add_argument(
+        "--worker-timeout",
+        type=_seconds(False),
+        default=None,
+        metavar="SECONDS",
+        help="seconds to wait for the workers, and at most without any worker while runs are left (default 60)",
+    )
+    cp.add_argument(
+        "--lock-timeout",
+        type=_seconds(True),
+        default=0.0,
+        metavar="SECONDS",
+        help="seconds to wait for another campaign writing into the same store (default 0: refused at once)",
+    )
+    cp.add_argument(
+        "--skip-damaged",
+        action="store_true",
+        help="move a store part file that cannot be read aside into STORE/damaged/ and run its runs again "
+        "(default: refused, naming the file)",
     )
     cp.add_argument("--no-progress", action="store_true", help="no progress display")
     cp.set_defaults(func=cmd_campaign)

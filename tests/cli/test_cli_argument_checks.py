@@ -71,7 +71,7 @@ def test_bench_step_default_robots_missing_is_a_config_error(tmp_path, monkeypat
         (["bench", "step", "--scaling"], "--scaling"),
         (["bench", "measures", "--solvers", "daqp"], "--solvers"),
         (["bench", "compare", "configs/fig5.yaml", "--number", "3"], "--number"),
-        (["bench", "campaign", "--repeat", "3"], "--repeat"),
+        (["bench", "campaign", "--solvers", "daqp"], "--solvers"),
     ],
 )
 def test_cli_bench_refuses_options_the_benchmark_does_not_use(capsys, argv, flags):

@@ -83,16 +83,16 @@ def sorted_rows(store: Path) -> pd.DataFrame:
 
 
 def test_runs_are_the_product_in_order(tmp_path):
-    raw = {**SMALL, "failures": {"joints": ["q1", "q2", "q3"], "times": {"from": 0.5, "to": 9.5, "count": 40}}}
+    raw = {**SMALL, "failures": {"joints": ["q1", "q2", "q3"], "times": {"from": 0.5, "to": 9.5, "count": 37}}}
     c = load_campaign(write(tmp_path, raw))
     runs = c.runs()
-    assert len(runs) == len(c) == 2 * 3 * 40
-    assert c.times[0] == 0.5 and c.times[-1] == 9.5 and len(c.times) == 40  # linspace, both ends
+    assert len(runs) == len(c) == 2 * 3 * 37
+    assert c.times[0] == 0.5 and c.times[-1] == 9.5 and len(c.times) == 37  # linspace, both ends, 0.25 s apart
     assert [r.override_dict["controller.type"] for r in runs[:1]] == ["qp"]
     assert (
         runs[0].joint == "q1"
-        and runs[40].joint == "q2"
-        and runs[120].override_dict == {"controller.type": "minimum_norm"}
+        and runs[37].joint == "q2"
+        and runs[111].override_dict == {"controller.type": "minimum_norm"}
     )
     assert len({r.key for r in runs}) == len(runs)
     assert all(r.failure()["response"] == "hold" and r.failure()["mode"] == "free_swinging" for r in runs)
@@ -332,7 +332,7 @@ def test_bench_campaign_on_a_local_cluster_of_two_workers():
     assert all(x["runs"] == 8 and x["errors"] == 0 and x["runs_per_minute"] > 0 for x in r["results"])
     assert r["results"][1]["same_as_serial"] is True and r["machine"]["cpu"] and r["machine"]["host"]["cores"]
     assert strictjson.loads(strictjson.dumps(r))["benchmark"] == "campaign"
-    assert "| LocalCluster(2) | 8 | 0 |" in format_markdown(r)
+    assert "| LocalCluster(2) | 2 | 8 | 0 |" in format_markdown(r)
 
 
 # -- the real failure sweep (short horizons) ------------------------------------------------------

@@ -20,6 +20,38 @@ their shipped names). Otherwise a ``distributed.LocalCluster`` of ``workers`` pr
 the CPU count), one thread each. Serial and Dask run the same groups through the same
 :func:`execute_group`, so their rows are the same, bit for bit (a test).
 
+**On a cluster.** The process running the campaign is the only one that touches the store: the
+workers send their rows back to it, and it writes them (so the store can live on any folder this
+process can write; put it on a shared or backed-up one to resume from another machine). The
+workers need ftqp (the same version) and the configs, at the same paths or by their shipped names;
+on each machine of the cluster::
+
+    dask scheduler --port 8786                          # one machine
+    dask worker tcp://SCHEDULER:8786 --nthreads 1       # every machine, once per core
+    ftqp campaign fig56 --scheduler tcp://SCHEDULER:8786 --store /shared/fig56
+
+(``--nthreads 1``: one run per process; Dask's nanny already sets ``OMP/MKL/OPENBLAS_NUM_THREADS=1``
+in the workers it starts.) A worker lost mid-campaign loses no run: the scheduler runs its tasks
+again on the others, and each run's row is stored once (a test kills one of two ``dask worker``
+processes on localhost mid-task).
+
+**Waits, each with a limit.** Reaching the scheduler and reading its answer: ``connect_timeout``
+(default :data:`CONNECT_TIMEOUT`, 30 s; Dask's own connect would wait for ever on a port that
+accepts and never answers); the workers asked for (``--workers N`` with a scheduler, default 1)
+to be there: ``worker_timeout`` (:data:`WORKER_TIMEOUT`, 60 s), also the longest the campaign
+goes on with no worker at all (it then stops, the rows kept, to be resumed); another campaign's
+lock on the store: ``lock_timeout`` (0 s: refused at once). Each message names the address or the
+file and the option that changes the limit.
+
+**Tuning (issue 16).** A run costs about 0.4-0.7 s of one core and the fixed cost of a task is a
+few milliseconds (its config read and checked, the setup copied from the cache, a MuJoCo plant
+made, the rows written), so Dask's own overhead is small; what matters is that the workers get
+whole cores: the LocalCluster's workers run with one thread per numeric library
+(:data:`WORKER_ENV`) and without Dask's statistical profiler (:data:`WORKER_CONFIG`), and a task
+of ``chunk`` runs (default 8) shares one nominal run among its failures (each task simulates the
+path up to its last failure time). ``ftqp bench campaign`` measures serial, 1 and 2 workers and
+these settings side by side.
+
 **Worker-local cache.** Each process (a Dask worker, or this one in serial) builds the robot and
 controller of each base config (config + overrides + plant) once (:func:`cached_build`, which the
 sweep's ``build`` is while :func:`sweep_runner` runs) and keeps it; every group gets a deep copy
@@ -43,6 +75,7 @@ to drive the store, resume and Dask mechanics with fast, controllable runs; ever
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import copy
 import logging
@@ -67,6 +100,10 @@ log = logging.getLogger("ftqp.experiment.campaign")
 #: base setups a process keeps (least recently used dropped beyond this)
 CACHE_SIZE = 16
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
+#: s to reach a Dask scheduler and get its answer (``--connect-timeout``)
+CONNECT_TIMEOUT = 30.0
+#: s to wait for the workers asked for, and at most without any worker while runs are left (``--worker-timeout``)
+WORKER_TIMEOUT = 60.0
 
 
 class CampaignFailed(RunFailed):
@@ -317,7 +354,7 @@ class Progress:
         self.done = self.errors = self.failed = 0
         self.t0 = time.perf_counter()
         self._bar = None
-        self._last_tenth, self._last_line = -1, 0.0
+        self._last_tenth, self._last_line = 0, self.t0  # the first line at 10 % (or after 30 s)
 
     def say(self, text: str) -> None:
         if self.enabled:
@@ -327,7 +364,7 @@ class Progress:
                 print(text, file=self.stream, flush=True)
 
     def start(self) -> None:
-        self.t0 = time.perf_counter()
+        self.t0 = self._last_line = time.perf_counter()
         if not self.enabled or self.total == 0:
             return
         isatty = getattr(self.stream, "isatty", None)
@@ -370,7 +407,7 @@ class Progress:
         if self._bar is not None:
             rate = self.rate()
             left = self.total - self.done
-            info = f"{self.errors} err, {self.failed} failed, {rate:.1f}/min, ETA " + (
+            info = f"{self.errors} error rows, {self.failed} failed, {rate:.1f} runs/min, ETA " + (
                 f"{left / rate:.1f} min" if rate > 0 else "?"
             )
             self._bar.update(self._job, completed=self.done, info=info)
@@ -409,32 +446,97 @@ class CampaignResult:
     workers: int = 1
     missing: int = 0  #: runs of the campaign still without a row (0 when it finished)
     extra: dict = field(default_factory=dict)
+    damaged: list[str] = field(default_factory=list)  #: damaged part files moved aside (skip_damaged)
 
     @property
     def runs_per_minute(self) -> float:
         return 60.0 * self.computed / self.wall_s if self.wall_s > 0 and self.computed else 0.0
 
 
-def _local_cluster(workers: int):
+#: the environment of every LocalCluster worker process: one thread for each numeric library, so
+#: N single-threaded workers use N cores and no library spawns threads of its own on top of them
+#: (Dask sets the first three already; NUMBA is ours)
+WORKER_ENV = {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1, "NUMBA_NUM_THREADS": 1}
+#: Dask settings of the LocalCluster's workers: no statistical profiler (it samples the running
+#: task's stack every 10 ms, for the dashboard's profile page)
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+
+
+def _local_cluster(workers: int, tuned: bool = True):
+    """A LocalCluster of `workers` processes, one thread each (`tuned`: :data:`WORKER_ENV` and
+    :data:`WORKER_CONFIG`; ``False`` is Dask's defaults, for the bench's comparison)."""
+    import dask
     from distributed import LocalCluster
 
-    try:
-        import bokeh  # noqa: F401  (the dashboard needs it)
+    # the environment goes to each worker process only (``env``: Dask's pre-spawn environment
+    # would be set in this process too); the settings are copied by each nanny as it is made
+    with dask.config.set(WORKER_CONFIG if tuned else {}):
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",  # a free port (the dashboard needs bokeh: the dashboard extra)
+            silence_logs=logging.ERROR,
+            env={k: str(v) for k, v in WORKER_ENV.items()} if tuned else None,
+        )
 
-        dash = ":0"
-    except ImportError:  # no dashboard, but the HTTP server still runs: on a free port
-        dash = ":0"
-    return LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=dash,
-        silence_logs=logging.ERROR,
+
+def _within(seconds: float, fn: Callable[[], Any], late: str) -> Any:
+    """``fn()``, or :class:`CampaignFailed` saying `late` when it has not returned after
+    `seconds` (it goes on in a daemon thread, which the process leaves behind). The calls into
+    Dask that can wait for an answer go through this, so no wait is without a limit."""
+    out: dict[str, Any] = {}
+
+    def call() -> None:
+        try:
+            out["value"] = fn()
+        except BaseException as exc:  # handed to the caller
+            out["error"] = exc
+
+    t = threading.Thread(target=call, name="ftqp-campaign-wait", daemon=True)
+    t.start()
+    t.join(seconds)
+    if t.is_alive():
+        raise CampaignFailed(late)
+    if "error" in out:
+        raise out["error"]
+    return out.get("value")
+
+
+def _probe(scheduler: str, timeout: float) -> None:
+    """Connect to `scheduler` and read its handshake within `timeout` s (Dask's own connect
+    retries the TCP connection until its timeout, but then waits for the handshake without
+    one: a port that accepts and never answers would hang the campaign for ever)."""
+    from distributed.comm import connect
+    from distributed.security import Security
+
+    async def handshake() -> None:  # with the TLS settings of Dask's config, as the Client's
+        comm = await connect(scheduler, timeout=timeout, **Security().get_connection_args("client"))
+        await comm.close()
+
+    late = (
+        f"{scheduler} accepted the connection but did not answer as a Dask scheduler within {timeout:g} s "
+        "(--connect-timeout SECONDS)"
     )
+    try:  # the TCP connection within `timeout` (connect's own limit), then a second for the answer
+        _within(timeout + 2.0, lambda: asyncio.run(asyncio.wait_for(handshake(), timeout + 1.0)), late)
+    except CampaignFailed:
+        raise
+    except (asyncio.TimeoutError, TimeoutError):
+        raise CampaignFailed(late) from None
+    except Exception as exc:  # OSError, ValueError (a bad address), ...
+        raise CampaignFailed(f"cannot connect to the Dask scheduler at {scheduler}: {_error_text(exc)}") from None
 
 
-def _connect(workers: int | None, scheduler: str | None, timeout: float = 20.0):
-    """(client, cluster or None, description, dashboard, workers)."""
+def _connect(
+    workers: int | None,
+    scheduler: str | None,
+    timeout: float = CONNECT_TIMEOUT,
+    worker_timeout: float = WORKER_TIMEOUT,
+    tuned: bool = True,
+):
+    """(client, cluster or None, description, dashboard, workers). With `scheduler`: reach it
+    within `timeout` s, then wait at most `worker_timeout` s for `workers` workers (default 1)."""
     from distributed import Client
 
     quiet = logging.getLogger("distributed")
@@ -442,30 +544,61 @@ def _connect(workers: int | None, scheduler: str | None, timeout: float = 20.0):
         quiet.setLevel(logging.WARNING)
 
     if scheduler:
+        _probe(scheduler, timeout)
+        late = f"the Dask scheduler at {scheduler} did not answer within {timeout:g} s (--connect-timeout SECONDS)"
         try:
-            client = Client(scheduler, timeout=f"{timeout}s")
+            client = _within(timeout + 1.0, lambda: Client(scheduler, timeout=f"{timeout}s"), late)
+        except CampaignFailed:
+            raise
         except Exception as exc:  # OSError, TimeoutError, ...
             raise CampaignFailed(f"cannot connect to the Dask scheduler at {scheduler}: {_error_text(exc)}") from None
-        versions = client.run(_ftqp_version)
-        mine = _ftqp_version()
-        other = {w: v for w, v in versions.items() if v != mine}
-        if not versions:
-            client.close()
-            raise CampaignFailed(f"the Dask cluster at {scheduler} has no workers")
-        if other:
-            client.close()
-            raise CampaignFailed(
-                f"workers run another ftqp version than this one ({mine}): "
-                + ", ".join(f"{w}: {v}" for w, v in sorted(other.items()))
+        try:
+            want = workers or 1
+            try:
+                _within(
+                    worker_timeout + timeout,
+                    lambda: client.wait_for_workers(want, timeout=worker_timeout),
+                    f"the Dask scheduler at {scheduler} stopped answering while waiting for workers",
+                )
+            except (TimeoutError, asyncio.TimeoutError):
+                have = _n_workers(client, timeout)
+                raise CampaignFailed(
+                    f"the Dask cluster at {scheduler} has {have} of the {want} worker{'s' if want != 1 else ''} "
+                    f"asked for after {worker_timeout:g} s (--worker-timeout SECONDS); start them with "
+                    f"dask worker {scheduler}"
+                ) from None
+            versions = _within(
+                timeout,
+                lambda: client.run(_ftqp_version),
+                f"the workers at {scheduler} did not answer within {timeout:g} s",
             )
+            mine = _ftqp_version()
+            other = {w: v for w, v in versions.items() if v != mine}
+            if other:
+                raise CampaignFailed(
+                    f"workers run another ftqp version than this one ({mine}): "
+                    + ", ".join(f"{w}: {v}" for w, v in sorted(other.items()))
+                )
+        except BaseException:
+            client.close()
+            raise
         return client, None, scheduler, _dashboard(client), len(versions)
     n = workers or os.cpu_count() or 1
     try:
-        cluster = _local_cluster(n)
+        cluster = _local_cluster(n, tuned)
         client = Client(cluster)
     except Exception as exc:
         raise CampaignFailed(f"cannot start a Dask LocalCluster of {n} workers: {_error_text(exc)}") from None
     return client, cluster, f"LocalCluster({n} worker{'s' if n != 1 else ''})", _dashboard(client), n
+
+
+def _n_workers(client, timeout: float) -> int | str:
+    """The workers the scheduler knows now (``?`` when it does not answer in `timeout` s)."""
+    try:
+        info = _within(timeout, lambda: client.scheduler_info(n_workers=0), "")
+        return int(info.get("n_workers", len(info.get("workers", {}))))
+    except Exception:
+        return "?"
 
 
 def _dashboard(client) -> str | None:
@@ -479,7 +612,37 @@ def _dashboard(client) -> str | None:
         return None
 
 
-def _run_dask(client, todo: list[RunGroup], runner, on_rows: Callable[[list[dict]], None], tick) -> None:
+class _Watch:
+    """Gives up when the cluster has had no worker, or the scheduler has not answered, for
+    `worker_timeout` s while runs are left (checked every 2 s; each check waits at most
+    `timeout` s)."""
+
+    def __init__(self, client, where: str, worker_timeout: float, timeout: float):
+        self.client, self.where = client, where
+        self.worker_timeout, self.timeout = worker_timeout, timeout
+        self.last_ok = self.last_check = time.monotonic()
+
+    def __call__(self, left: int) -> None:
+        now = time.monotonic()
+        if now - self.last_check < 2.0:
+            return
+        self.last_check = now
+        n = _n_workers(self.client, self.timeout)
+        if isinstance(n, int) and n > 0:
+            self.last_ok = now
+            return
+        if now - self.last_ok >= self.worker_timeout:
+            what = "had no worker" if isinstance(n, int) else "not answered (the scheduler)"
+            raise CampaignFailed(
+                f"the Dask cluster at {self.where} has {what} for {self.worker_timeout:g} s (--worker-timeout "
+                f"SECONDS) with {left} task{'s' if left != 1 else ''} left; the rows stored so far are kept: start "
+                "workers and run the campaign again to resume"
+            )
+
+
+def _run_dask(
+    client, todo: list[RunGroup], runner, on_rows: Callable[[list[dict]], None], tick, watch: _Watch | None = None
+) -> None:
     from distributed import as_completed
 
     futures = [
@@ -493,6 +656,8 @@ def _run_dask(client, todo: list[RunGroup], runner, on_rows: Callable[[list[dict
         if not batch:
             time.sleep(0.1)
             tick()
+            if watch is not None:
+                watch(len(group_of))
             continue
         for fut in batch:
             g = group_of.pop(fut.key)
@@ -518,17 +683,32 @@ def run_campaign(
     report: bool = True,
     flush_rows: int = 10,
     flush_seconds: float = 10.0,
-    connect_timeout: float = 20.0,
+    connect_timeout: float = CONNECT_TIMEOUT,
+    worker_timeout: float = WORKER_TIMEOUT,
+    lock_timeout: float = 0.0,
+    skip_damaged: bool = False,
+    tuned: bool = True,
     stream=None,
 ) -> CampaignResult:
     """Run every run of `campaign` that `store` (default ``results/campaigns/<name>``) does not
     hold yet; see the module docstring. Raises :class:`CampaignFailed` when the campaign itself
-    cannot finish; a run that raises is an error row, not an exception."""
+    cannot finish; a run that raises is an error row, not an exception.
+
+    Waits, each with a limit: `connect_timeout` s to reach the scheduler (default
+    :data:`CONNECT_TIMEOUT`), `worker_timeout` s for its workers to be there and at most that
+    long without any worker while runs are left (:data:`WORKER_TIMEOUT`), `lock_timeout` s for
+    another campaign's lock on the store (0: refused at once). `skip_damaged`: a part file of
+    the store that cannot be read is moved aside (:class:`~ftqp.experiment.campaign.store.Store`)
+    instead of refused. `tuned`: the LocalCluster's workers get :data:`WORKER_ENV` and
+    :data:`WORKER_CONFIG` (``False``: Dask's defaults; ``ftqp bench campaign`` compares both)."""
     from ftqp.experiment.campaign.report import write_report
     from ftqp.provenance import host
 
     if workers is not None and workers < 1:
         raise CampaignFailed(f"workers must be >= 1, got {workers}")
+    for name, v in (("connect_timeout", connect_timeout), ("worker_timeout", worker_timeout)):
+        if not (math.isfinite(v) and v > 0):
+            raise CampaignFailed(f"{name} must be a finite number of seconds > 0, got {v}")
     if runner is None:
         import importlib.util
 
@@ -551,7 +731,13 @@ def run_campaign(
         "machine": host(),
     }
     prog = Progress(campaign.name, 0, enabled=progress, stream=stream)
-    with Store(folder, campaign.spec.vary, info, flush_rows=flush_rows, flush_seconds=flush_seconds) as st:
+    with Store(
+        folder, campaign.spec.vary, info, flush_rows=flush_rows, flush_seconds=flush_seconds,
+        lock_timeout=lock_timeout, skip_damaged=skip_damaged,
+    ) as st:  # fmt: skip
+        for part, why in st.damaged:
+            prog.say(f"{campaign.name}: moved the damaged part file aside to {part} ({why}); its runs run again")
+            log.warning("moved the damaged part file aside to %s (%s)", part, why)
         have = st.keys()
         todo_specs = [s for s in specs if s.key not in have]
         skipped = len(specs) - len(todo_specs)
@@ -564,8 +750,14 @@ def run_campaign(
         try:
             if todo and not serial:
                 t = time.perf_counter()
-                client, cluster, where, dash, nworkers = _connect(workers, scheduler, connect_timeout)
-                client.run(_warm)  # imports on every worker, before the clock of the runs starts
+                client, cluster, where, dash, nworkers = _connect(
+                    workers, scheduler, connect_timeout, worker_timeout, tuned
+                )
+                _within(  # imports on every worker, before the clock of the runs starts
+                    worker_timeout,
+                    lambda: client.run(_warm),
+                    f"the workers of {where} did not import ftqp within {worker_timeout:g} s (--worker-timeout SECONDS)",
+                )
                 startup = time.perf_counter() - t
             if todo:
                 prog.say(
@@ -584,7 +776,9 @@ def run_campaign(
                     on_rows(execute_group(g, runner))
                     st.tick()
             else:
-                _run_dask(client, todo, runner, on_rows, st.tick)
+                _run_dask(
+                    client, todo, runner, on_rows, st.tick, _Watch(client, where, worker_timeout, connect_timeout)
+                )
             wall = time.perf_counter() - t0
         finally:
             prog.stop()
@@ -597,7 +791,7 @@ def run_campaign(
     missing = sum(1 for k in keys if k not in stored)
     result = CampaignResult(
         campaign.name, folder, where, len(specs), skipped, prog.done, prog.errors, prog.failed, wall,
-        startup, dash, None, nworkers, missing,
+        startup, dash, None, nworkers, missing, damaged=[str(p) for p, _ in st.damaged],
     )  # fmt: skip
     if report:
         result.report = write_report(folder, campaign, result)

@@ -27,8 +27,13 @@ response × every time: one :class:`~ftqp.experiment.campaign.spec.RunSpec` each
 key given twice is refused by :func:`ftqp.schema.read_yaml`), each config with each combination
 of the varied values validated as a run config (an error names the campaign field, e.g.
 ``vary.controller.type``, the config and the run-config message), and the failed joints against
-each config's robot. A config that is valid but cannot be *built* (its start is unreachable, say)
-is not found here: each of its runs becomes an error row of the store.
+each config's robot. Each failure time must lie inside the run (``0 <= t <=`` the config's
+horizon, by default its path's duration; a varied ``horizon`` counts) and on the physics
+timestep grid (a multiple of ``plant.timestep``, 1 ms by default, where the failure happens):
+a time off either is refused naming the campaign file and the field, in seconds as the file
+gives them. A ``tasks:`` (whole-body) config is refused (:func:`refuse_tasks_configs`, the one
+place to lift when failure sweeps run them). A config that is valid but cannot be *built* (its
+start is unreachable, say) is not found here: each of its runs becomes an error row of the store.
 """
 
 from __future__ import annotations
@@ -63,12 +68,17 @@ class TimesRange(Strict):
 
     start: float = Field(alias="from")
     to: float
-    count: int = Field(ge=1)
+    count: int = Field(ge=1, le=100_000)
+
+    @field_validator("start", "to", mode="before")
+    @classmethod
+    def _finite(cls, v: Any) -> Any:
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ValueError(f"got {v}; allowed: a finite number of seconds >= 0")
+        return v
 
     @model_validator(mode="after")
     def _order(self) -> TimesRange:
-        if not (math.isfinite(self.start) and math.isfinite(self.to)):
-            raise ValueError("from and to must be finite numbers of seconds")
         if self.start < 0:
             raise ValueError(f"from must be >= 0 s, got {self.start}")
         if self.to < self.start:
@@ -115,11 +125,11 @@ class FailuresSpec(Strict):
                 raise ValueError(f"times given twice: {dup}; give each once")
         return v
 
-    @field_validator("damping", "detect_delay")
+    @field_validator("damping", "detect_delay", mode="before")
     @classmethod
-    def _finite(cls, v: float | None) -> float | None:
-        if v is not None and not math.isfinite(v):
-            raise ValueError("must be a finite number")
+    def _finite(cls, v: Any) -> Any:
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ValueError(f"got {v}; allowed: a finite number >= 0")
         return v
 
     def time_values(self) -> list[float]:
@@ -321,8 +331,9 @@ def _check_config(file: Path | None, i: int, entry: ConfigEntry, variant: dict, 
     except ValueError as exc:
         key = next(iter(variant), "")
         raise ConfigError(str(exc), file=file, field=f"vary.{key}") from None
+    refuse_tasks_configs(raw, file, i, entry)
     try:
-        return parse_config(raw, entry.path, entry.path.parent)
+        cfg = parse_config(raw, entry.path, entry.path.parent)
     except ConfigError as exc:
         msg = _bare(exc)
         fld = exc.field or ""
@@ -340,6 +351,107 @@ def _check_config(file: Path | None, i: int, entry: ConfigEntry, variant: dict, 
         raise ConfigError(
             f"config {entry.given} is not a valid run config{where}: {msg}", file=file, field=f"configs.{i}"
         ) from None
+    check_times(file, spec, entry, variant, cfg)
+    return cfg
+
+
+def refuse_tasks_configs(raw: dict, file: Path | None, i: int, entry: ConfigEntry) -> None:
+    """The one check that keeps ``tasks:`` (whole-body) configs out of campaigns: each run of a
+    campaign is a branch of :func:`ftqp.experiment.sweep.failure_sweep`, which runs ``task:``
+    (arm) configs only. Lift it here (and only here) when failure sweeps run ``tasks:`` configs."""
+    if raw.get("tasks") is not None:
+        raise ConfigError(
+            f"config {entry.given} is a tasks: (whole-body) config; a campaign runs each failure as a branch of a "
+            "failure sweep, which takes configs with one task: (a hard frame task) only; "
+            "allowed: configs with task:, e.g. the shipped fig5 and fig6",
+            file=file,
+            field=f"configs.{i}",
+        )
+
+
+def seconds(x: float) -> str:
+    """A time as the file gives it: no float artefacts (``99.00000000010866`` reads ``99``)."""
+    return f"{round(float(x), 9):.12g}"
+
+
+#: a failure time is on the timestep grid when it is this close to a multiple of it (in steps)
+GRID_TOLERANCE = 1e-6
+
+
+def _on_grid(t: float, h: float) -> bool:
+    return abs(t / h - round(t / h)) <= GRID_TOLERANCE
+
+
+def _nearest_count(steps: int, count: int) -> int:
+    """The count nearest to `count` whose spacing divides `steps` timesteps (for the hint)."""
+    small = [d for d in range(1, math.isqrt(steps) + 1) if steps % d == 0]
+    divisors = small + [steps // d for d in small]
+    return min(divisors, key=lambda d: (abs(d + 1 - count), d)) + 1
+
+
+def check_times(file: Path | None, spec: CampaignSpec, entry: ConfigEntry, variant: dict, cfg) -> None:
+    """Every failure time inside the run of `cfg` (``0 <= t <= horizon``: the config's horizon, a
+    varied one, else its path's duration) and on the physics timestep grid (a multiple of
+    ``plant.timestep``); else a ConfigError naming the campaign field, in the file's seconds."""
+    if cfg.task is None:
+        return  # tasks: configs are refused before (refuse_tasks_configs)
+    if cfg.horizon is not None:
+        T = float(cfg.horizon)
+        what = (
+            f"horizon = {seconds(T)} s, from vary.horizon" if "horizon" in variant else f"its horizon, {seconds(T)} s"
+        )
+    else:
+        T = float(cfg.task_spec.path.duration)
+        what = f"its path's duration, {seconds(T)} s"
+    h = float(cfg.plant.timestep)
+    grid = f"the physics timestep grid of config {entry.given} (plant.timestep = {seconds(h)} s)"
+    times = spec.failures.times
+    if isinstance(times, TimesRange):
+        r = f"{{from: {seconds(times.start)}, to: {seconds(times.to)}, count: {times.count}}}"
+        if times.to > T + 1e-9:
+            raise ConfigError(
+                f"to = {seconds(times.to)} s is past the end of the run of config {entry.given} ({what}); "
+                f"allowed: to <= {seconds(T)}",
+                file=file,
+                field="failures.times.to",
+            )
+        for name, t in (("from", times.start), ("to", times.to)):
+            if not _on_grid(t, h):
+                lo = math.floor(t / h + GRID_TOLERANCE) * h
+                raise ConfigError(
+                    f"{name} = {seconds(t)} s is not on {grid}; allowed: a multiple of {seconds(h)} s, "
+                    f"e.g. {seconds(lo)} or {seconds(lo + h)}",
+                    file=file,
+                    field=f"failures.times.{name}",
+                )
+        bad = next((t for t in times.values() if not _on_grid(t, h)), None)
+        if bad is not None:
+            steps = round((times.to - times.start) / h)
+            n = _nearest_count(steps, times.count)
+            raise ConfigError(
+                f"{r} spaces the times {seconds((times.to - times.start) / (times.count - 1))} s apart, so "
+                f"{seconds(bad)} s is not on {grid}; allowed: a count with (to - from) / (count - 1) a multiple "
+                f"of {seconds(h)} s, e.g. count: {n}",
+                file=file,
+                field="failures.times.count",
+            )
+        return
+    for k, t in enumerate(times):
+        if t > T + 1e-9:
+            raise ConfigError(
+                f"{seconds(t)} s is past the end of the run of config {entry.given} ({what}); "
+                f"allowed: times from 0 to {seconds(T)} s",
+                file=file,
+                field=f"failures.times.{k}",
+            )
+        if not _on_grid(t, h):
+            lo = math.floor(t / h + GRID_TOLERANCE) * h
+            raise ConfigError(
+                f"{seconds(t)} s is not on {grid}; allowed: multiples of {seconds(h)} s, "
+                f"e.g. {seconds(lo)} or {seconds(lo + h)}",
+                file=file,
+                field=f"failures.times.{k}",
+            )
 
 
 def parse_campaign(raw: Any, file: Path | str | None = None) -> Campaign:
@@ -409,8 +521,10 @@ __all__ = [
     "FailuresSpec",
     "TimesRange",
     "campaign_files",
+    "check_times",
     "load_campaign",
     "parse_campaign",
+    "refuse_tasks_configs",
     "resolve_campaign",
     "run_config_raw",
     "set_dotted",

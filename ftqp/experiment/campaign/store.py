@@ -14,15 +14,25 @@
 * **Resumable.** :meth:`Store.keys` are the keys already stored; a campaign run again skips them.
   A process killed at any moment (SIGKILL included) loses at most the rows it had not yet
   written; leftover dot files are removed by the next writer.
+* **Damaged parts.** Opening reads every part file whole. One that cannot be read (truncated,
+  overwritten, another schema: nothing ftqp writes, but a disk or a copy can do it) is
+  :class:`DamagedStore` (an input error, exit status 2) naming the file; with
+  ``skip_damaged=True`` (``ftqp campaign --skip-damaged``) it is moved aside into
+  ``STORE/damaged/`` instead (:attr:`Store.damaged` lists them; the campaign reports them) and
+  its runs, having no row, are run again.
 * **One writer.** ``STORE/.lock`` is held with the lock of :mod:`ftqp.experiment.outdir`
-  (``flock``; a lock left by a dead process is taken over): a second campaign into the same
-  store gets :class:`~ftqp.errors.OutputBusy` at once.
+  (``flock``; a lock left by a dead process is taken over). A second campaign into the same
+  store waits for it at most ``lock_timeout`` seconds (default :data:`LOCK_TIMEOUT`, 0: refused
+  at once; ``ftqp campaign --lock-timeout``), then gets :class:`~ftqp.errors.OutputBusy` naming
+  the store, the lock file and the process holding it.
 * ``STORE/campaign.json`` records the campaign (name, file, varied keys, columns, ftqp version);
   a store holding rows of a campaign with other columns is refused.
 """
 
 from __future__ import annotations
 
+import logging
+import math
 import os
 import time
 from collections.abc import Iterable
@@ -33,10 +43,12 @@ import pyarrow as pa
 import pyarrow.dataset as pads
 import pyarrow.parquet as pq
 
-from ftqp.errors import InputError
+from ftqp.errors import InputError, OutputBusy
 from ftqp.experiment import strictjson
 from ftqp.experiment.failures import FAILURE_METRICS
 from ftqp.experiment.outdir import _Lock
+
+log = logging.getLogger("ftqp.experiment.campaign.store")
 
 #: the failure metrics of issue 8, section 3 (columns of the store, in this order)
 METRICS = FAILURE_METRICS
@@ -45,6 +57,14 @@ RUNS = "runs.parquet"
 INFO = "campaign.json"
 FLUSH_ROWS = 10
 FLUSH_SECONDS = 10.0
+#: seconds a campaign waits for another one's lock on the store (0: refused at once)
+LOCK_TIMEOUT = 0.0
+#: where damaged part files are moved (``skip_damaged``)
+DAMAGED = "damaged"
+
+
+class DamagedStore(InputError):
+    """A part file of the store cannot be read; the message names it and how to go on."""
 
 
 def _type_of(values: list[Any]) -> pa.DataType:
@@ -108,8 +128,16 @@ class Store:
         *,
         flush_rows: int = FLUSH_ROWS,
         flush_seconds: float = FLUSH_SECONDS,
+        lock_timeout: float = LOCK_TIMEOUT,
+        skip_damaged: bool = False,
     ):
+        if not (math.isfinite(lock_timeout) and lock_timeout >= 0):
+            raise InputError(f"the store's lock timeout must be a finite number of seconds >= 0, got {lock_timeout}")
         self.folder = Path(folder)
+        self.lock_timeout, self.skip_damaged = float(lock_timeout), skip_damaged
+        #: (part file moved aside, why it could not be read), by :meth:`open` with ``skip_damaged``
+        self.damaged: list[tuple[Path, str]] = []
+        self._stored: set[str] = set()
         self.schema = schema(vary)
         self.info = dict(info or {})
         self.flush_rows, self.flush_seconds = flush_rows, flush_seconds
@@ -145,20 +173,65 @@ class Store:
                 f"store {shown} is not empty and is not a campaign store (it has no {INFO}); "
                 "give a new or empty folder, or the store of an earlier run of this campaign"
             )
-        self._lock = _Lock(self.folder / ".lock", shown)
-        self._lock.acquire()
+        self._lock = self._acquire(shown)
         try:
             self._check_info()
             self.runs_dir.mkdir(exist_ok=True)
             for p in self.runs_dir.iterdir():  # parts half-written by a killed process
                 if p.name.startswith(".") and p.name.endswith(".tmp"):
                     p.unlink(missing_ok=True)
+            self._scan()
             strictjson.write(self._tmp(self.folder / INFO), {**self.info, "columns": self.schema.names})
             os.replace(self._tmp(self.folder / INFO), self.folder / INFO)
         except BaseException:
             self._lock.release()
             self._lock = None
             raise
+
+    def _acquire(self, shown: str) -> _Lock:
+        """The store's lock, waiting at most :attr:`lock_timeout` s for another campaign's."""
+        deadline = time.monotonic() + self.lock_timeout
+        said = False
+        while True:
+            lock = _Lock(self.folder / ".lock", shown)
+            try:
+                lock.acquire()
+                return lock
+            except OutputBusy as exc:
+                who = str(exc).split(" is in use by ", 1)[-1].split("; wait for", 1)[0]
+                if time.monotonic() >= deadline:
+                    waited = f"waited {self.lock_timeout:g} s for it" if self.lock_timeout else "not waited for"
+                    raise OutputBusy(
+                        f"store {shown} is in use by {who}, {waited}; allowed: --lock-timeout SECONDS "
+                        "(lock_timeout=) to wait for it, or another --store"
+                    ) from None
+                if not said:
+                    log.warning("store %s is in use by %s; waiting up to %g s for it", shown, who, self.lock_timeout)
+                    said = True
+            time.sleep(min(0.2, max(0.0, deadline - time.monotonic())))
+
+    def _scan(self) -> None:
+        """Read every part file whole: their keys, or :class:`DamagedStore` (or, with
+        :attr:`skip_damaged`, the part moved aside into ``STORE/damaged/``)."""
+        for p in self._parts():
+            try:
+                table = pq.read_table(p)
+                if table.schema.names != self.schema.names:
+                    raise ValueError(f"its columns {table.schema.names} are not the store's")
+                keys = table.column("key").to_pylist()
+            except (pa.ArrowException, OSError, ValueError) as exc:
+                why = f"{type(exc).__name__}: {exc}"
+                if not self.skip_damaged:
+                    raise DamagedStore(
+                        f"store {self.folder}: part file {p} cannot be read ({why}); allowed: --skip-damaged "
+                        f"(skip_damaged=True) moves it aside into {self.folder / DAMAGED}/ and runs its runs again"
+                    ) from None
+                aside = self.folder / DAMAGED
+                aside.mkdir(exist_ok=True)
+                os.replace(p, aside / p.name)
+                self.damaged.append((aside / p.name, why))
+                continue
+            self._stored.update(keys)
 
     @staticmethod
     def _tmp(path: Path) -> Path:
@@ -189,7 +262,10 @@ class Store:
 
     # -- reading ----------------------------------------------------------------------------------
     def keys(self) -> set[str]:
-        """The keys of the rows stored (every part file's ``key`` column)."""
+        """The keys of the rows stored: those of the part files read by :meth:`open` and of the
+        parts written since (an open store), else every part file's ``key`` column."""
+        if self._lock is not None:
+            return set(self._stored)
         parts = self._parts()
         if not parts:
             return set()
@@ -237,6 +313,7 @@ class Store:
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, final)
+        self._stored.update(r.get("key") for r in self._rows)
         self.written += len(self._rows)
         self._rows, self._oldest = [], None
 
@@ -259,4 +336,4 @@ def read_runs(folder: str | Path):
     return pd.read_parquet(d)
 
 
-__all__ = ["METRICS", "RUNS", "Store", "read_runs", "schema"]
+__all__ = ["DAMAGED", "LOCK_TIMEOUT", "METRICS", "RUNS", "DamagedStore", "Store", "read_runs", "schema"]
