@@ -735,9 +735,8 @@ def run_campaign(
         folder, campaign.spec.vary, info, flush_rows=flush_rows, flush_seconds=flush_seconds,
         lock_timeout=lock_timeout, skip_damaged=skip_damaged,
     ) as st:  # fmt: skip
-        for part, why in st.damaged:
-            prog.say(f"{campaign.name}: moved the damaged part file aside to {part} ({why}); its runs run again")
-            log.warning("moved the damaged part file aside to %s (%s)", part, why)
+        for part, why in st.damaged:  # and in the result (CampaignResult.damaged: the CLI's summary)
+            log.warning("moved the damaged part file aside to %s (%s); its runs run again", part, why)
         have = st.keys()
         todo_specs = [s for s in specs if s.key not in have]
         skipped = len(specs) - len(todo_specs)
@@ -785,6 +784,9 @@ def run_campaign(
             if client is not None:
                 client.close()
             if cluster is not None:
+                nanny = logging.getLogger("distributed.nanny")
+                if nanny.getEffectiveLevel() > logging.DEBUG:  # "still alive after 4 s, killing": ours to stop
+                    nanny.setLevel(logging.ERROR)
                 cluster.close()
         st.flush()
         stored = st.keys()
