@@ -8,8 +8,11 @@
 maximum); ``s`` (the task-velocity scale), ``stuck``, ``step_us`` (the controller's step, µs);
 per task ``<name>_position_error`` and ``<name>_rotation_error`` (m, rad) or
 ``<name>_joint_error``; ``com_margin_<i>`` per ``com_support`` limit (m, ≥ 0 inside the shrunk
-polygon); and in the paper's setting ``tau_<joint>`` (inverse-dynamics torques,
-:mod:`ftqp.experiment.torques`; nan at a velocity jump).
+polygon); in the paper's setting ``tau_<joint>`` (inverse-dynamics torques,
+:mod:`ftqp.experiment.torques`; nan at a velocity jump); in a torque run (the acceleration level)
+``tau_<dof>`` (the controller's τ, nv, N m), ``fn_<contact>_<i>`` (the QP's normal force of each
+contact point, N) and ``contact_force_<contact>_<x|y|z>`` (MuJoCo's floor force on the contact's
+body at the end of the period, world frame, N).
 """
 
 from __future__ import annotations
@@ -39,6 +42,19 @@ def columns(setup) -> list[str]:
         )
     cols += [f"com_margin_{i}" for i in range(len(setup.limits))]
     cols += [f"tau_{j}" for j in wb.joint_names] if arm else []
+    cols += _torque_columns(setup)
+    return cols
+
+
+def _torque_columns(setup) -> list[str]:
+    """A torque run's columns: the controller's τ per dof, the QP's normal force per contact
+    point, MuJoCo's floor force per contact body."""
+    if not setup.torque:
+        return []
+    points = setup.controller.points
+    cols = [f"tau_{n}" for n in setup.wb.dof_names]
+    cols += [f"fn_{cp.name}_{i}" for cp in points for i in range(cp.k)]
+    cols += [f"contact_force_{cp.name}_{a}" for cp in points for a in "xyz"]
     return cols
 
 
@@ -59,6 +75,8 @@ def write_csv(path: Path, setup, rec, result) -> None:
     parts += [rec.com_margin[:r]]
     if arm:
         parts += [result.tau[:r]]
+    if setup.torque:
+        parts += [rec.tau[:r], rec.normal_force[:r], rec.contact_force[:r]]
     cols = columns(setup)
     data = np.column_stack(parts) if r else np.zeros((0, len(cols)))
     with open(path, "w", newline="") as fh:

@@ -9,7 +9,8 @@ velocity limits, joint-limit violations, scaled and stuck steps, the step's wall
 warm-up step reported apart as ``step_us_first``), the controller and solver, versions and machine.
 ``limits`` and ``min_com_margin`` (com_support), ``max_contact_drift`` (contacts), the base tilt
 (floating base), ``plant`` / ``failures`` / ``settle_timeout`` (a physics plant or failures:
-:mod:`ftqp.experiment.loop.failures`) where they apply. Runs in the paper's setting
+:mod:`ftqp.experiment.loop.failures`) where they apply; a torque run (the acceleration level)
+its contacts, torques, base and fall (:mod:`ftqp.experiment.contacts`). Runs in the paper's setting
 (:mod:`ftqp.experiment.build.arm`) also give ``task``, ``start_check``, the criterion normalised by
 its global maximum (``*_normalized_criterion``) and the inverse-dynamics torques
 (:mod:`ftqp.experiment.torques`).
@@ -155,6 +156,12 @@ def _criterion(setup, rec, fmax: float) -> dict:
 
 def _controller(setup) -> dict:
     p, c = setup.params, setup.config.controller
+    if c.level == "acceleration":
+        from dataclasses import asdict
+
+        out = {"level": "acceleration", **asdict(p)}
+        out["base_velocity_limit"] = None if p.base_velocity_limit is None else list(p.base_velocity_limit)
+        return out
     rc = getattr(p, "rate_cap", None)
     return {
         "type": p.type,
@@ -175,7 +182,11 @@ def _plant(run) -> dict:
     """What a plant run adds: ``plant``, ``failures`` and ``settle_timeout``."""
     p = run.plant
     plant = {"type": "mujoco" if run.physics else "kinematic"}
-    if run.physics:
+    if run.torque:
+        info = p.describe()
+        # "actuation": torque; how τ reaches the model: "motors" (ctrl = τ/gear) or qfrc_applied
+        plant.update(actuation="torque", torque_path=info.pop("actuation"), **info)
+    elif run.physics:
         plant.update(
             timestep=p.timestep, kp=p.kp.tolist(), kd=p.kd.tolist(), joint_limits=bool(p._args["joint_limits"])
         )
@@ -302,6 +313,10 @@ def summarize(setup, run, completed: bool, reason: str | None, config_path, fina
     )
     if run.physics or run.live:
         s.update(_plant(run))
+    if run.torque:
+        from ftqp.experiment.contacts import torque_summary
+
+        s.update(torque_summary(setup, run))
     s["verdict"], s["verdict_reasons"] = verdict(s)
     res.data = s
     return res

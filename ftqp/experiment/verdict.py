@@ -7,11 +7,13 @@ A pure function of a run's summary (:func:`ftqp.experiment.summary.summarize` pu
   the CoM left a shrunk support polygon by more than the tolerance; the run stopped early (interrupted, or an error
   mid-run: ``completed: false``); the start check failed (the start configuration is singular
   for the task: smallest singular value of the task Jacobian below ``singular_threshold``); or a
-  joint left its limits (by more than 1e-9; on a ``mujoco`` plant, by more than ``tolerance``).
+  joint left its limits (by more than 1e-9; on a ``mujoco`` plant, by more than ``tolerance``); a
+  torque run's robot fell, or a torque exceeded its limit.
 * **degraded** — tracking held, but some steps were scaled (the commanded task velocity was not
   feasible under the rate caps and joint limits), no rate cap was known for some or all joints,
   or a joint rate exceeded the model's velocity limit, or (a ``mujoco`` plant) the servo passed a
-  joint limit by no more than ``tolerance``: the commands stayed inside, the servo lagged them.
+  joint limit by no more than ``tolerance``: the commands stayed inside, the servo lagged them;
+  or a torque run's model gave no torque limit for some actuated joint.
 * **ok** — none of these.
 
 The reasons are one-line strings, failures first.
@@ -86,6 +88,16 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
                 f"{_g(lim.get('margin', 0.0))} m, by up to {_g(-low)} m (more than the tolerance)"
             )
 
+    if s.get("fell"):  # a torque run (ftqp.experiment.contacts)
+        at = s.get("fell_at")
+        failed.append(
+            "the robot fell"
+            + (f" at t = {_g(at)} s" if at is not None else "")
+            + (f": {s['fell_reason']}" if s.get("fell_reason") else "")
+        )
+    if s.get("torque_limit_exceeded"):
+        failed.append(f"a torque exceeded its limit (up to {_g(s.get('max_torque_fraction', 0.0))} × the limit)")
+
     sc = s.get("start_check") or {}
     smin, thr = sc.get("sigma_min"), sc.get("singular_threshold")
     if smin is not None and thr is not None and smin < thr:
@@ -100,8 +112,12 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
         if physics and tol is not None and viol <= tol:
             # the controller's commands stay inside the limits; a servo that lags them passes a
             # limit it is driven against by a little: judged against the tolerance, not 1e-9
+            if s["plant"].get("actuation") == "torque":  # the QP bounds v̇ over its period; MuJoCo integrates
+                who = "the torque plant's robot (the QP bounds the limits over its control period)"
+            else:
+                who = "the servo"
             degraded.append(
-                f"the servo passed a joint limit by up to {_g(viol)} rad or m (physics plant; within the "
+                f"{who} passed a joint limit by up to {_g(viol)} rad or m (physics plant; within the "
                 f"tolerance {_g(tol)})"
             )
         else:
@@ -127,6 +143,12 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
     elif src == "model" and s.get("uncapped_joints"):
         joints = ", ".join(s["uncapped_joints"])
         degraded.append(f"no velocity limit known for joints {joints}: they ran uncapped")
+
+    if s.get("torque_limited") is False:
+        degraded.append(
+            "no torque limit known for some actuated joints: the acceleration-level QP bounded no torque there "
+            "(give the model <motor ctrlrange>, forcerange or URDF <limit effort>)"
+        )
 
     over = s.get("velocity_limit_exceeded")
     if over:

@@ -20,7 +20,7 @@ FLOORS = [
     ("config",),  # parse
     ("build",),  # build
     ("loop",),  # loop
-    ("torques", "summary"),  # records -> summary and verdict
+    ("torques", "contacts", "summary"),  # records -> summary and verdict
     ("outputs",),  # files
     ("run",),  # one run, down the floors
     ("sweep",),  # many runs of the same loop

@@ -50,10 +50,10 @@ def test_no_com_support_no_com_plot_and_plots_can_be_turned_off(tmp_path, capsys
 @pytest.mark.parametrize(
     ("change", "field", "says"),
     [
-        ({"plant": {"type": "mujoco"}}, "plant.type", "needs an acceleration-level controller"),
+        ({"plant": {"type": "mujoco"}}, "controller.level", "set controller.level: acceleration"),
         (
             {"failures": [{"joint": "right_elbow_joint", "at": 0.5, "mode": "locked"}]},
-            "failures",
+            "controller.level",
             "no contact forces to keep",
         ),
     ],
@@ -85,7 +85,8 @@ def test_cli_physics_overrides_on_a_tasks_run_exit_2(tmp_path, option):
         timeout=120,
     )
     assert p.returncode == 2, p.stderr
-    assert "needs an acceleration-level controller" in p.stderr and "Traceback" not in p.stderr
+    said = " ".join(p.stderr.split())  # the CLI wraps its message at the terminal's width
+    assert "set controller.level: acceleration" in said and "Traceback" not in p.stderr
     assert not (tmp_path / "o").exists()
 
 

@@ -91,4 +91,43 @@ def wholebody_controller(cfg, wb, tasks, terms, limits, cap, q0):
     return params, ctrl
 
 
-__all__ = ["arm_controller", "rate_cap", "warn_uncapped", "wholebody_controller"]
+def acceleration_controller(cfg, wb, tasks, terms, limits, q0):
+    """(params, controller) of a ``controller.level: acceleration`` run
+    (:class:`ftqp.control.acceleration.AccelerationController`), reset at q0 at rest. A contact's
+    bad points, sites or friction are a ConfigError at ``tasks.<i>.<field>``."""
+    from ftqp.control.acceleration import AccelerationController, AccelerationParams
+    from ftqp.experiment.config.controller import ACCELERATION_ONLY
+
+    c = cfg.controller
+    if c.base_velocity_limit is not None and wb.free_dof < 0:
+        raise cfg.error(
+            f"the robot '{wb.name}' has no floating base (free joint) to limit; allowed: base_velocity_limit on a "
+            "floating-base robot, or leave it out",
+            "controller.base_velocity_limit",
+        )
+    bvl = None if c.base_velocity_limit is None else (c.base_velocity_limit.linear, c.base_velocity_limit.angular)
+    given = {f: getattr(c, f) for f in ACCELERATION_ONLY if getattr(c, f) is not None}
+    try:
+        params = AccelerationParams(
+            type=c.type, dt=cfg.dt, timestep=cfg.plant.timestep, gain=c.gain, solver=c.solver,
+            base_velocity_limit=bvl, objective=c.objective, **given,
+        )  # fmt: skip
+    except ConfigError as exc:
+        raise cfg.error(exc.message, exc.field or "controller") from None
+    index = {t.name: i for i, t in enumerate(cfg.tasks)}
+    try:
+        ctrl = AccelerationController(wb, tasks, terms, params, limits)
+        ctrl.reset(q0)
+    except ConfigError as exc:  # a contact's field: "<task name>.<field>"
+        name, _, sub = (exc.field or "").rpartition(".")
+        if name in index:
+            raise cfg.error(exc.message, f"tasks.{index[name]}.{sub}") from None
+        raise cfg.error(exc.message, exc.field or "tasks") from None
+    except InputError as exc:
+        raise cfg.error(str(exc), getattr(exc, "field", None) or "tasks") from None
+    except FtqpError as exc:
+        raise cfg.error(str(exc), "controller") from None
+    return params, ctrl
+
+
+__all__ = ["acceleration_controller", "arm_controller", "rate_cap", "warn_uncapped", "wholebody_controller"]

@@ -10,11 +10,11 @@ from ftqp.errors import ConfigError, InputError
 from ftqp.experiment.config.failures import MODES, RESPONSES
 from ftqp.sim.plants import KinematicPlant, MujocoPlant, Plant
 
-#: why a floating-base robot has no physics yet (the message after "plant.type: ...")
+#: why a floating-base robot has no physics at the velocity level (the message after "plant.type: ...")
 FLOATING_REFUSED = (
-    "physics for a floating-base robot needs an acceleration-level controller (contact forces and torques: "
-    "controller: {level: acceleration}, not available yet): a velocity QP has no contact forces to keep the "
-    "unactuated base up"
+    "physics for a floating-base robot needs the acceleration-level controller (contact forces and torques): "
+    "set controller.level: acceleration (its plant is {type: mujoco, actuation: torque}); a velocity QP has no "
+    "contact forces to keep the unactuated base up"
 )
 
 
@@ -87,24 +87,43 @@ def check_failures(cfg, joint_names, events=None, *, once: bool = True, horizon:
 
 
 def check_physics(cfg, wb) -> None:
-    """A mujoco plant or failures need a fixed-base robot with hinge and slide joints only
-    (nq = nv) at the velocity level: a ConfigError naming ``plant.type`` (or ``failures``)."""
+    """A mujoco plant or failures at the velocity level need a fixed-base robot with hinge and
+    slide joints only (nq = nv): a ConfigError naming ``controller.level`` (the way to physics on
+    a floating base). The acceleration level on the torque plant takes any robot."""
+    if cfg.controller.level == "acceleration" and cfg.plant.torque:
+        return
     if wb.free_dof >= 0 or wb.nq != wb.nv or len(wb.joint_names) != wb.nv:
-        fld = "plant.type" if cfg.plant.type != "kinematic" else "failures"
+        from ftqp.experiment.config.controller import VELOCITY_ONLY
+
         what = f"plant: {cfg.plant.type}" if cfg.plant.type != "kinematic" else "failures"
+        drop = [f"controller.{f}" for f in VELOCITY_ONLY if f in cfg.controller.model_fields_set]
+        drop += [f"tasks.{i}.feedback_gain" for i, it in enumerate(cfg.tasks) if it.feedback_gain is not None]
+        also = f" and leave out the velocity level's {', '.join(drop)}" if drop else ""
         raise ConfigError(
             f"{FLOATING_REFUSED} ({what} asked for on {wb.name}, nq = {wb.nq}, nv = {wb.nv}); allowed on this "
-            "robot: plant: kinematic with no failures",
+            f"robot: controller.level: acceleration{also}, or plant: kinematic with no failures",
             file=cfg.source,
-            field=fld,
+            field="controller.level",
         )
 
 
-def make_plant(cfg, robot) -> Plant:
-    """The plant of a run config (``plant:``)."""
+def make_plant(cfg, robot, controller=None) -> Plant:
+    """The plant of a run config (``plant:``): kinematic, the servo plant, or the torque plant
+    (:class:`ftqp.sim.torque_plant.TorquePlant`: the controller's contact points give collision
+    geometry to bodies without any; the controller runs every ``dt``, τ held in between)."""
     p = cfg.plant
     if p.type == "kinematic":
         return KinematicPlant(robot)
+    if p.torque:
+        from ftqp.sim.torque_plant import TorquePlant
+
+        try:
+            return TorquePlant(
+                robot, contacts=controller.points, timestep=p.timestep, control_dt=cfg.dt,
+                contact=p.contact.settings(),
+            )  # fmt: skip
+        except InputError as exc:
+            raise ConfigError(str(exc), file=cfg.source, field="plant") from None
     try:
         return MujocoPlant(robot, timestep=p.timestep, kp=p.servo.kp, kd=p.servo.kd, joint_limits=p.joint_limits)
     except InputError as exc:

@@ -12,7 +12,13 @@ import mujoco
 import numpy as np
 
 from ftqp.experiment.build import arm as arm_setting
-from ftqp.experiment.build.controller import arm_controller, rate_cap, warn_uncapped, wholebody_controller
+from ftqp.experiment.build.controller import (
+    acceleration_controller,
+    arm_controller,
+    rate_cap,
+    warn_uncapped,
+    wholebody_controller,
+)
 from ftqp.experiment.build.measure import arm_terms, wholebody_terms
 from ftqp.experiment.build.plant import FailureEvent, check_failures, check_physics, make_plant
 from ftqp.experiment.build.robot import load_config_robot, start_q
@@ -44,7 +50,9 @@ class Setup:
     config: RunConfig
     robot: Any  #: ftqp.Robot (or a bare mujoco.MjModel)
     wb: Any  #: ftqp.control.state.WholeBodyModel: names, addresses, limits, integrate
-    controller: Any  #: .step(q, t, qd=None), .observe(q, t, qd), .info, .fail_joint(name, mode)
+    #: velocity level: .step(q, t, qd=None) -> q̇, .observe(q, t, qd), .info, .fail_joint(name, mode);
+    #: acceleration level (ftqp.control.acceleration): .step(q, v, t) -> τ, .info, .fail_joint(name, mode, damping)
+    controller: Any
     params: Any
     terms: list
     q0: np.ndarray
@@ -68,6 +76,11 @@ class Setup:
     @property
     def limits(self) -> list:
         return list(getattr(self.controller, "limits", []))
+
+    @property
+    def torque(self) -> bool:
+        """The run is at the acceleration level on the torque plant (the plant calls the controller)."""
+        return self.config.controller.level == "acceleration"
 
     @property
     def physics(self) -> bool:
@@ -124,7 +137,8 @@ def build(config: RunConfig | str | Path, horizon: float | None = None, events=N
     robot = load_config_robot(cfg)
     wb = WholeBodyModel(robot, name=cfg.name)
     check_task_names(cfg, wb, robot)
-    reason = arm_setting.why_not(cfg, robot)
+    acc = cfg.controller.level == "acceleration"
+    reason = "the controller is at the acceleration level" if acc else arm_setting.why_not(cfg, robot)
     arm = None
     if reason is None:
         arm = arm_setting.arm_task(cfg, robot)
@@ -152,19 +166,26 @@ def build(config: RunConfig | str | Path, horizon: float | None = None, events=N
         wb.kinematics(q0)
         limits = build_limits(cfg, wb, q0)
         posture_keyframes(cfg, wb, tasks)
-        params, ctrl = wholebody_controller(cfg, wb, tasks, terms, limits, cap, q0)
+        if acc:
+            params, ctrl = acceleration_controller(cfg, wb, tasks, terms, limits, q0)
+        else:
+            params, ctrl = wholebody_controller(cfg, wb, tasks, terms, limits, cap, q0)
         start = {}
     T = _horizon(cfg, horizon, arm, tasks)
     steps = step_count(cfg, T)
     events = check_failures(cfg, wb.joint_names, events, horizon=T)
     if cfg.plant.type != "kinematic" or events:
         check_physics(cfg, wb)
-    caps = None if cap is None else np.array(ctrl.caps)
+    if acc:  # the model's velocity limits are the QP's bounds (rate_cap is a velocity-level field)
+        caps = None if cap is None else np.array(cap, dtype=float)
+        warn_uncapped(wb.name, wb.joint_names, wb.velocity_limit, src)
+    else:
+        caps = None if cap is None else np.array(ctrl.caps)
     return Setup(
         config=cfg, robot=robot, wb=wb, controller=ctrl, params=params, terms=terms, q0=q0, initial=how,
         horizon=T, steps=steps, tasks=_task_infos(cfg, ctrl, arm), frames=_frames(cfg, wb, robot),
         events=events, rate_caps=caps, rate_cap_source=src, arm=arm, start_check=start,
-        plant=make_plant(cfg, robot),
+        plant=make_plant(cfg, robot, ctrl),
     )  # fmt: skip
 
 

@@ -11,7 +11,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ftqp.errors import FtqpError, InputError
+from ftqp.errors import ConfigError, FtqpError, InputError
 
 
 def _names(m, obj, start: int, count: int) -> list[str]:
@@ -109,6 +109,8 @@ def build_tasks(cfg, robot) -> list:
         if it.type != "contact":
             kw["hard"] = bool(it.hard)
             kw["weight"] = it.weight
+            if it.kp is not None or it.kd is not None:  # the acceleration level's gains
+                kw.update(kp=it.kp, kd=it.kd)
         if it.type in ("frame", "relative_frame"):
             kw.update(frame=frame_name(it, robot) if it.type == "frame" else it.frame, track=it.track)
             if it.target is not None:
@@ -120,6 +122,11 @@ def build_tasks(cfg, robot) -> list:
                 kw["relative_to"] = it.relative_to
         elif it.type == "contact":
             kw.update(frame=it.frame, track=it.track)
+            # the acceleration level's force points, friction and drift gain (None: the task's defaults)
+            extra = {"points": it.points, "sites": it.sites, "mu": it.mu, "f_min": it.f_min, "faces": it.faces}
+            kw.update({k: v for k, v in extra.items() if v is not None})
+            if it.kd is not None:
+                kw["kd"] = it.kd
         elif it.type == "com":
             kw.update(axes=list(it.axes), target=it.target, body=it.body)
         elif it.type == "posture":
@@ -128,6 +135,9 @@ def build_tasks(cfg, robot) -> list:
             kw.update(joints=it.joints, targets=it.targets)
         try:
             out.append(make_task(it.type, **kw))
+        except ConfigError as exc:  # a contact's field (its message names the contact)
+            sub = (exc.field or "").rpartition(".")[2]
+            raise cfg.error(exc.message, f"tasks.{i}.{sub}" if sub else f"tasks.{i}") from None
         except InputError as exc:
             raise cfg.error(str(exc), f"tasks.{i}") from None
     return out

@@ -7,12 +7,13 @@ from ftqp.experiment.config.failures import RESPONSES, FailureSpec, parse_fail
 from ftqp.experiment.config.limits import ComSupportItem, LimitItem
 from ftqp.experiment.config.measure import MeasureSpec
 from ftqp.experiment.config.outputs import PlotsSpec
-from ftqp.experiment.config.plant import PlantSpec, ServoSpec
+from ftqp.experiment.config.plant import ContactSpec, PlantSpec, ServoSpec
 from ftqp.experiment.config.robot import InitialSpec, RobotSpec
 from ftqp.experiment.config.run import (
     MAX_STEPS,
     RunConfig,
     apply_overrides,
+    check_level,
     check_plant,
     load_config,
     parse_config,
@@ -27,6 +28,7 @@ __all__ = [
     "TASK_TYPE_NAMES",
     "BaseVelocitySpec",
     "ComSupportItem",
+    "ContactSpec",
     "ControllerSpec",
     "FailureSpec",
     "InitialSpec",
@@ -39,6 +41,7 @@ __all__ = [
     "ServoSpec",
     "TaskItem",
     "apply_overrides",
+    "check_level",
     "check_plant",
     "installed_solvers",
     "load_config",

@@ -31,11 +31,28 @@ class BaseVelocitySpec(Strict):
         return v
 
 
+#: fields of the acceleration level only (:class:`ftqp.control.acceleration.AccelerationParams`)
+ACCELERATION_ONLY = (
+    "kp", "kd", "contact_gain", "reg_acceleration", "reg_force", "fault_kp", "fault_kd", "lock_time",
+    "relax_weight", "limit_omega", "com_limit_omega",
+)  # fmt: skip
+#: fields of the velocity level only (given at the acceleration level they are refused)
+VELOCITY_ONLY = ("cost", "feedback_gain", "rate_cap")
+
+
 class ControllerSpec(Strict):
     """The control step: ``qp`` (the fault measure as the cost, ``math.md`` §5), ``minimum_norm``
     (the same QP without it) or ``gradient_projection`` (the paper's baseline: one hard frame task,
-    no inequality limits)."""
+    no inequality limits).
 
+    ``level``: ``velocity`` (the default: a QP in joint rates) or ``acceleration`` (a QP in
+    accelerations and contact forces, torques recovered: :mod:`ftqp.control.acceleration`, on the
+    torque plant). The fields in :data:`ACCELERATION_ONLY` belong to the acceleration level (None:
+    :class:`~ftqp.control.acceleration.AccelerationParams`' default), those in
+    :data:`VELOCITY_ONLY` to the velocity level; either given at the other level is refused
+    (:func:`ftqp.experiment.config.run.check_level`)."""
+
+    level: Literal["velocity", "acceleration"] = "velocity"
     type: Literal["qp", "gradient_projection", "minimum_norm"] = "qp"
     cost: Literal["gradient", "gauss_newton", "none"] = "gradient"
     gain: float = Field(default=1.0, ge=0.0)
@@ -48,8 +65,24 @@ class ControllerSpec(Strict):
     objective: Literal["minimize", "maximize"] = "minimize"
     #: floating-base robots: {linear: m/s, angular: rad/s}, base frame
     base_velocity_limit: BaseVelocitySpec | None = None
+    #: acceleration level: default task gains K_p (1/s²) and K_d (1/s; None: 2√K_p)
+    kp: float | None = Field(default=None, ge=0.0)
+    kd: float | None = Field(default=None, ge=0.0)
+    #: acceleration level: contact drift gain K_c (1/s)
+    contact_gain: float | None = Field(default=None, ge=0.0)
+    #: acceleration level: regularisation weights of ‖v̇‖² and ‖λ‖² (> 0)
+    reg_acceleration: float | None = Field(default=None, gt=0.0)
+    reg_force: float | None = Field(default=None, gt=0.0)
+    #: acceleration level: gains of the fault term's PD reference (1/s², 1/s)
+    fault_kp: float | None = Field(default=None, ge=0.0)
+    fault_kd: float | None = Field(default=None, ge=0.0)
+    #: acceleration level: time constant of a locked joint's hold (s; None: dt)
+    lock_time: float | None = Field(default=None, gt=0.0)
+    relax_weight: float | None = Field(default=None, ge=0.0)
+    limit_omega: float | None = Field(default=None, ge=0.0, description="1/s")
+    com_limit_omega: float | None = Field(default=None, ge=0.0, description="1/s")
 
-    _finite = finite_validator("gain", "feedback_gain", message="must be a finite number >= 0")
+    _finite = finite_validator("gain", "feedback_gain", *ACCELERATION_ONLY, message="must be a finite number >= 0")
 
     @field_validator("rate_cap")
     @classmethod
@@ -71,4 +104,4 @@ class ControllerSpec(Strict):
         return v
 
 
-__all__ = ["BaseVelocitySpec", "ControllerSpec", "installed_solvers"]
+__all__ = ["ACCELERATION_ONLY", "VELOCITY_ONLY", "BaseVelocitySpec", "ControllerSpec", "installed_solvers"]

@@ -32,14 +32,14 @@ from typing import Annotated, Any
 from pydantic import Discriminator, Field, PrivateAttr, Tag, ValidationError, field_validator, model_validator
 
 from ftqp.errors import ConfigError, InputError
-from ftqp.experiment.config.controller import ControllerSpec
+from ftqp.experiment.config.controller import ACCELERATION_ONLY, VELOCITY_ONLY, ControllerSpec
 from ftqp.experiment.config.failures import FailureSpec, parse_fail
 from ftqp.experiment.config.limits import LimitItem
 from ftqp.experiment.config.measure import MeasureSpec
 from ftqp.experiment.config.outputs import PlotsSpec
-from ftqp.experiment.config.plant import PlantSpec
+from ftqp.experiment.config.plant import SERVO_ONLY, TORQUE_ONLY, PlantSpec
 from ftqp.experiment.config.robot import InitialSpec, RobotSpec
-from ftqp.experiment.config.tasks import TaskItem, task_item
+from ftqp.experiment.config.tasks import CONTACT_ACCELERATION_ONLY, TaskItem, task_item
 from ftqp.files.shipped import resolve_config
 from ftqp.model.robot import ERD_PREFIX, example_robot_data_urdf
 from ftqp.schema import Strict, config_error, finite_validator, read_yaml
@@ -202,13 +202,114 @@ def parse_config(raw: Any, file: Path | str | None = None, base: Path | None = N
         cfg.task = None
         cfg._task_form = True
     cfg._source = file.resolve() if file is not None else None
+    level_defaults(cfg)
     check_plant(cfg)
     return cfg
 
 
+def level_defaults(cfg: RunConfig) -> None:
+    """The defaults that depend on ``controller.level``: at ``acceleration`` the plant is
+    ``mujoco`` with ``actuation: torque`` and ``dt`` is the plant's timestep (the controller at
+    the physics rate) unless given; at ``velocity`` the mujoco plant's actuation is ``servo``."""
+    p = cfg.plant
+    if cfg.controller.level == "acceleration":
+        if "type" not in p.model_fields_set:
+            p.type = "mujoco"
+        if p.actuation is None:
+            p.actuation = "torque"
+        if "dt" not in cfg.model_fields_set:
+            cfg.dt = p.timestep
+        for f in cfg.failures:  # a hold stops the controller: a torque-driven robot would fall
+            if "response" not in f.model_fields_set:
+                f.response = "continue"
+    elif p.actuation is None:
+        p.actuation = "servo"
+
+
+def check_level(cfg: RunConfig) -> None:
+    """Every field belongs to the run's ``controller.level`` and ``plant.actuation``: a field of
+    the other one is a ConfigError at that field (never silently ignored)."""
+    c, p = cfg.controller, cfg.plant
+    acc = c.level == "acceleration"
+
+    def refuse(fld: str, why: str) -> None:
+        raise cfg.error(why, fld)
+
+    if acc:
+        for f in VELOCITY_ONLY:
+            if f in c.model_fields_set:
+                refuse(
+                    f"controller.{f}",
+                    f"{f} belongs to controller.level: velocity (the joint-rate QP); the acceleration level "
+                    "bounds rates by the model's velocity limits and follows tasks with kp/kd: leave it out",
+                )
+        if c.type == "gradient_projection":
+            refuse(
+                "controller.type",
+                "gradient_projection (the paper's velocity-level baseline) has no acceleration level; allowed at "
+                "controller.level acceleration: qp, minimum_norm",
+            )
+        for i, it in enumerate(cfg.tasks or []):
+            if it.feedback_gain is not None:
+                refuse(
+                    f"tasks.{i}.feedback_gain",
+                    "feedback_gain belongs to controller.level: velocity; at the acceleration level give kp "
+                    "(1/s²) and kd (1/s) (contacts: kd, the drift gain)",
+                )
+        if p.type != "mujoco":
+            refuse(
+                "plant.type",
+                f"controller.level: acceleration commands torques: it needs plant: {{type: mujoco}} (its default), "
+                f"got {p.type}",
+            )
+        if p.actuation != "torque":
+            refuse(
+                "plant.actuation",
+                f"controller.level: acceleration commands torques; allowed: actuation: torque, got {p.actuation}",
+            )
+        for f in SERVO_ONLY:
+            if f in p.model_fields_set:
+                refuse(f"plant.{f}", f"{f} belongs to plant.actuation: servo; the torque plant has none: leave it out")
+        for i, f in enumerate(cfg.failures):
+            if f.response == "hold":
+                refuse(
+                    f"failures.{i}.response",
+                    "hold stops the controller, and a torque-driven robot then falls; allowed at controller.level "
+                    "acceleration: continue, brake_then_continue",
+                )
+        return
+    for f in ACCELERATION_ONLY:
+        if getattr(c, f) is not None:
+            refuse(
+                f"controller.{f}",
+                f"{f} belongs to controller.level: acceleration; at the velocity level leave it out "
+                "(or set controller.level: acceleration)",
+            )
+    for i, it in enumerate(cfg.tasks or []):
+        names = CONTACT_ACCELERATION_ONLY if it.type == "contact" else ("kp", "kd")
+        for f in names:
+            if getattr(it, f, None) is not None:
+                refuse(
+                    f"tasks.{i}.{f}",
+                    f"{f} belongs to controller.level: acceleration; at the velocity level leave it out "
+                    "(or set controller.level: acceleration)",
+                )
+    if p.actuation == "torque":
+        refuse(
+            "plant.actuation",
+            "actuation: torque needs torques: controller.level: acceleration; allowed at the velocity level: servo",
+        )
+    for f in TORQUE_ONLY:
+        if f in p.model_fields_set:
+            refuse(
+                f"plant.{f}", f"{f} belongs to plant.actuation: torque (controller.level: acceleration): leave it out"
+            )
+
+
 def check_plant(cfg: RunConfig) -> None:
-    """Cross-section checks of ``plant`` and ``failures`` (joint names are checked against the
-    robot when the run is built)."""
+    """Cross-section checks of ``controller.level``, ``plant`` and ``failures`` (joint names are
+    checked against the robot when the run is built)."""
+    check_level(cfg)
     if cfg.plant.type == "mujoco":
         k = round(cfg.dt / cfg.plant.timestep)
         if k < 1 or abs(k * cfg.plant.timestep - cfg.dt) > 1e-9:
@@ -261,6 +362,7 @@ def apply_overrides(cfg: RunConfig, plant: str | None = None, fail=None, **spec)
         except ValidationError as exc:  # a bad mode / response / number: ftqp's field-level message
             err = config_error(exc, None, FailureSpec)
             raise InputError(f"--fail options: {err.message}") from None
+    level_defaults(cfg)
     check_plant(cfg)
 
 
@@ -290,7 +392,9 @@ __all__ = [
     "MAX_STEPS",
     "RunConfig",
     "apply_overrides",
+    "check_level",
     "check_plant",
+    "level_defaults",
     "load_config",
     "parse_config",
     "step_count",

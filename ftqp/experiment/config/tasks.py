@@ -25,7 +25,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
 
-from ftqp.schema import Strict
+from ftqp.schema import Strict, finite_validator
 from ftqp.trajectory.paths import PathSpec, Pose, TaskSpec
 
 TASK_TYPE_NAMES = ("frame", "relative_frame", "com", "posture", "joint", "contact")
@@ -44,6 +44,11 @@ class _TaskItem(Strict):
     hard: bool | None = None
     weight: float | None = Field(default=None, gt=0.0)
     feedback_gain: float | None = Field(default=None, ge=0.0, description="1/s")
+    #: acceleration level: K_p (1/s²) and K_d (1/s; default 2√K_p) of the task's PD reference
+    kp: float | None = Field(default=None, ge=0.0, description="1/s², acceleration level")
+    kd: float | None = Field(default=None, ge=0.0, description="1/s, acceleration level")
+
+    _gains_finite = finite_validator("kp", "kd", message="must be a finite number >= 0")
 
     @model_validator(mode="after")
     def _hard_or_weight(self):
@@ -117,11 +122,54 @@ class JointItem(_TaskItem):
         return self
 
 
+#: fields of a contact item that only the acceleration level reads
+CONTACT_ACCELERATION_ONLY = ("points", "sites", "mu", "f_min", "faces", "kd")
+
+
 class ContactItem(_TaskItem):
+    """A contact; at the acceleration level also its force points (``points`` [[x, y, z], …] in
+    the frame, or ``sites``; neither: the lowest face of the body's collision box), friction ``mu``
+    (default: the geom's), least normal force ``f_min`` (N, default 1), pyramid ``faces`` (≥ 4,
+    default 4) and ``kd``, the drift gain K_c (1/s; default ``controller.contact_gain``)."""
+
     type: Literal["contact"]
     frame: str
     track: Literal["pose", "position"] = "pose"
     hard: bool | None = True
+    points: list[list[float]] | None = None
+    sites: list[str] | None = None
+    mu: float | None = Field(default=None, gt=0.0)
+    f_min: float | None = Field(default=None, ge=0.0, description="N")
+    faces: int | None = Field(default=None, ge=4)
+
+    _contact_finite = finite_validator("mu", "f_min", message="must be a finite number")
+
+    @field_validator("points")
+    @classmethod
+    def _points(cls, v):
+        if v is None:
+            return v
+        if not v:
+            raise ValueError("a contact needs at least one point [x, y, z] (m, in its frame); got none")
+        for p in v:
+            if len(p) != 3 or not all(math.isfinite(x) for x in p):
+                raise ValueError(f"each point is 3 finite numbers [x, y, z] (m, in the contact's frame), got {p}")
+        return v
+
+    @field_validator("sites")
+    @classmethod
+    def _sites(cls, v):
+        if v is not None and not v:
+            raise ValueError("sites names no site (an empty list); give site names, or leave sites out")
+        return v
+
+    @model_validator(mode="after")
+    def _points_or_sites(self):
+        if self.points is not None and self.sites is not None:
+            raise ValueError("give points or sites, not both")
+        if self.kp is not None:
+            raise ValueError("a contact has no kp (its points do not move): leave kp out; kd is its drift gain")
+        return self
 
     @model_validator(mode="before")
     @classmethod
@@ -184,6 +232,7 @@ def task_item(spec: TaskSpec) -> FrameItem:
 
 
 __all__ = [
+    "CONTACT_ACCELERATION_ONLY",
     "TASK_NAME",
     "TASK_TYPE_NAMES",
     "ComItem",

@@ -9,6 +9,16 @@ The loop (a control period dt; a physics plant steps at its own timestep inside 
         q̇_k = controller.step(plant.q, t_k, qd=plant.qd)
         plant.advance(q_ref, q̇_k, dt);  q_ref ← q_ref + dt·q̇_k
 
+At the acceleration level (``setup.torque``) the torque plant (:class:`ftqp.sim.torque_plant.TorquePlant`)
+calls the controller itself, inside its physics step (``mj_step1`` → ``controller.step(q, v, t)``
+→ ``mj_step2``: the controller sees the state of the step it drives); the loop is the same, only
+the push into the plant differs (:meth:`Run._push`)::
+
+    for t_k = k·dt:
+        plant.advance(timed(controller), dt)         # τ_k = controller.step(q_k, v_k, t_k) at its first step,
+                                                     # held for the period (zero-order hold)
+        row k: t_k, q_k, v_k, τ_k, the QP's contact forces at t_k
+
 The kinematic plant (:class:`ftqp.sim.plants.KinematicPlant`) executes the command exactly
 (q ← q + dt·q̇, ``mj_integratePos`` when nq ≠ nv); the mujoco plant servos the robot's model to
 it. Row k of the records (:class:`ftqp.experiment.records.Records`) holds t_k, the measured q_k,
@@ -31,6 +41,25 @@ from ftqp.errors import InputError, RunFailed
 from ftqp.experiment.loop.failures import Live, displacement
 from ftqp.experiment.records import Records
 from ftqp.sim.plants import MujocoPlant
+from ftqp.sim.torque_plant import TorquePlant
+
+
+class _Timed:
+    """The controller as the torque plant calls it: its step timed, its τ checked."""
+
+    __slots__ = ("run",)
+
+    def __init__(self, run):
+        self.run = run
+
+    def step(self, q, v, t):
+        r = self.run
+        t0 = time.perf_counter_ns()
+        tau = np.asarray(r.ctrl.step(q, v, t), dtype=float)
+        r._us = (time.perf_counter_ns() - t0) * 1e-3
+        if tau.shape != (r.plant.nv,) or not np.all(np.isfinite(tau)):
+            raise RunFailed(f"the controller returned invalid torques at t = {t:.6g} s: {tau.tolist()}")
+        return tau
 
 
 class Run:
@@ -47,7 +76,11 @@ class Run:
         self.T, self.steps = float(setup.horizon), int(setup.steps)
         self.settle_timeout = float(cfg.settle_timeout if settle_timeout is None else settle_timeout)
         self.tol = float(cfg.tolerance)
-        self.physics = isinstance(self.plant, MujocoPlant)
+        self.physics = isinstance(self.plant, (MujocoPlant, TorquePlant))
+        #: the acceleration level on the torque plant: the plant calls the controller (_Timed)
+        self.torque = isinstance(self.plant, TorquePlant)
+        self._timed = _Timed(self)
+        self._us: float | None = None
         wb = setup.wb
         self.names = list(wb.joint_names)
         self._joint_dof = np.asarray(wb.joint_dof, dtype=int)
@@ -59,9 +92,18 @@ class Run:
         self.plant.reset(setup.q0)
         self.q_ref = np.array(setup.q0, dtype=float)
         self.k = 0
+        points = getattr(self.ctrl, "points", []) if self.torque else []
         self.rec = Records(
-            self.steps, wb.nq, wb.nv, 3 * len(self._frames), [t.name for t in setup.tasks], len(setup.limits)
-        )
+            self.steps, wb.nq, wb.nv, 3 * len(self._frames), [t.name for t in setup.tasks], len(setup.limits),
+            ntau=wb.nv if self.torque else 0, npoints=sum(cp.k for cp in points), ncontacts=len(points),
+        )  # fmt: skip
+        #: torque runs: the plant time the robot fell at (None: it did not), and why
+        self.fell_at: float | None = None
+        self.fell_why: str | None = None
+        self._base0 = float(self.plant.q[wb.free_qpos + 2]) if self.torque and wb.free_qpos >= 0 else None
+        self._fall_height = float(cfg.plant.fall_height)
+        self._contact_bodies = {int(cp.body) for cp in points}
+        self._contact_body_names = [mujoco.mj_id2name(self._model, mujoco.mjtObj.mjOBJ_BODY, cp.body) for cp in points]
         self.held_at: float | None = None  # plant time of a hold: the controller stops
         self.live: list[Live] = []
         self.failure: BaseException | None = None  # what stopped the run early, if anything
@@ -101,7 +143,8 @@ class Run:
         f.state = "failed"
         f.q_on = self.plant.q
         f.x_on = self._ee(f.q_on)
-        f.predict(self.setup.robot, f.q_on)
+        if self._flat:  # the paper's a_i and θ̂_i: fixed-base robots (None on a floating base)
+            f.predict(self.setup.robot, f.q_on)
 
     def _detect(self, f: Live) -> None:
         e = f.event
@@ -121,11 +164,21 @@ class Run:
             if f.state == "failed" and f.t_detect <= t + 1e-12:
                 self._detect(f)
 
-    def _advance(self, qd: np.ndarray) -> None:
+    def _push(self, qd, done: float, seg: float) -> None:
+        """The plant advances `seg` s from `done` s into the period: the servo/kinematic plant
+        with the command q̇ (its reference q_ref ⊕ done·q̇), the torque plant calling the
+        controller itself (``qd`` None)."""
+        if self.torque:
+            self.plant.advance(self._timed, seg)
+        else:
+            self.plant.advance(self._ref(qd, done), qd, seg)
+
+    def _advance(self, qd: np.ndarray | None) -> None:
         """One control period from the current time, split at the failures' instants."""
         if not self.live:  # nothing splits the period
-            self.plant.advance(self.q_ref, qd, self.dt)
-            self.q_ref = self._ref(qd, self.dt)
+            self._push(qd, 0.0, self.dt)
+            if not self.torque:
+                self.q_ref = self._ref(qd, self.dt)
             return
         t0 = self.plant.time
         t_end = t0 + self.dt
@@ -147,7 +200,7 @@ class Run:
                 seg = min(max(self.h, round(seg / self.h) * self.h), self.dt - done)
             if seg <= 1e-12:
                 break
-            self.plant.advance(self._ref(qd, done), qd, seg)
+            self._push(qd, done, seg)
             if self.physics:
                 for f in self.live:
                     if f.first_acc is None and f.state != "pending":
@@ -155,7 +208,8 @@ class Run:
             done += seg
             if done >= self.dt - 1e-12:
                 break
-        self.q_ref = self._ref(qd, self.dt)
+        if not self.torque:
+            self.q_ref = self._ref(qd, self.dt)
 
     def _ref(self, qd: np.ndarray, s: float) -> np.ndarray:
         """The servo reference s seconds into the period: q_ref ⊕ s·q̇ (``mj_integratePos`` when nq ≠ nv)."""
@@ -167,12 +221,18 @@ class Run:
         for f in self.live:
             if f.state == "detected" and not f.known and f.event.response != "hold":
                 mode = "locked" if f.event.response == "brake_then_continue" else f.event.mode
-                self.ctrl.fail_joint(f.event.joint, mode)
+                if self.torque:  # the acceleration level knows the failed joint's damping
+                    self.ctrl.fail_joint(f.event.joint, mode, f.event.damping if mode == "free_swinging" else None)
+                else:
+                    self.ctrl.fail_joint(f.event.joint, mode)
                 f.known = True
 
     # -- stepping ---------------------------------------------------------------------------------
     def step(self) -> None:
-        """One control period: a row of the records, then the plant advances."""
+        """One control period: a row of the records, then the plant advances (the torque plant:
+        the plant advances calling the controller, then the row)."""
+        if self.torque:
+            return self._step_torque()
         t = self.k * self.dt
         self._events_at(self.plant.time)
         q, qd_meas = self.plant.q, self.plant.qd
@@ -197,6 +257,60 @@ class Run:
             f.measure(t, q, qd_meas, x, info, self.settle_timeout)
         self._advance(qd)
         self.k += 1
+
+    def _step_torque(self) -> None:
+        """One control period of the torque plant: it advances, calling the controller at the
+        period's first physics step (the state q_k, v_k at t_k); row k holds that state, the
+        controller's τ and the QP's contact forces."""
+        t = self.k * self.dt
+        self._events_at(self.plant.time)
+        q, v = self.plant.q, self.plant.qd
+        self._tell()
+        self._us = None
+        watched = [f for f in self.live if f.state != "pending" and f.t_end is None]
+        x = self._ee(q) if watched else None
+        self._advance(None)
+        if self._us is None:
+            raise RunFailed(f"the torque plant did not call the controller in the period at t = {t:.6g} s")
+        info = self.ctrl.info
+        self._record(t, q, v, x, info, self._us)
+        rec, k = self.rec, self.rec.rows - 1
+        rec.tau[k] = info.tau
+        off = 0
+        for cp in self.ctrl.points:  # n·f and ‖f_t‖/f_n per point, with the normal of this step
+            f = info.forces[off : off + cp.k].ravel()
+            rec.normal_force[k, off : off + cp.k] = cp.normal_forces(f)
+            rec.friction_ratio[k, off : off + cp.k] = cp.tangential_ratio(f)
+            off += cp.k
+        measured = self.plant.contact_forces()
+        for i, name in enumerate(self._contact_body_names):
+            rec.contact_force[k, 3 * i : 3 * i + 3] = measured.get(name, 0.0)
+        for f in watched:
+            f.measure(t, q, v, x, info, self.settle_timeout)
+        if self.fell_at is None:
+            self._check_fall()
+        self.k += 1
+
+    def _check_fall(self) -> None:
+        """Fallen: the base more than ``plant.fall_height`` below its start, or a body other
+        than a contact's touching the floor (at the end of the period)."""
+        p = self.plant
+        d = p.data
+        if self._base0 is not None and self._base0 - float(d.qpos[self.setup.wb.free_qpos + 2]) > self._fall_height:
+            self.fell_at, self.fell_why = p.time, f"the base dropped more than fall_height = {self._fall_height:g} m"
+            return
+        if p.floor < 0:
+            return
+        m = p.model
+        for i in range(d.ncon):
+            g1, g2 = int(d.contact[i].geom[0]), int(d.contact[i].geom[1])
+            if p.floor not in (g1, g2):
+                continue
+            body = int(m.geom_bodyid[g2 if g1 == p.floor else g1])
+            if body not in self._contact_bodies:
+                name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, body) or f"body {body}"
+                self.fell_at, self.fell_why = p.time, f"body '{name}' (not a contact's) touched the floor"
+                return
 
     def _record(self, t: float, q, qd, x, info, us: float) -> None:
         rec = self.rec
@@ -266,6 +380,7 @@ class Run:
             "ctrl": self.ctrl,
             "held_at": self.held_at,
             "live": copy.deepcopy(self.live),
+            "fell": (self.fell_at, self.fell_why),
         }
 
     def restore(self, snap: dict) -> None:
@@ -276,6 +391,7 @@ class Run:
         self.ctrl = snap["ctrl"]
         self.held_at = snap["held_at"]
         self.live = copy.deepcopy(snap["live"])
+        self.fell_at, self.fell_why = snap["fell"]
 
     def fork(self) -> None:
         """Give this run its own copy of the controller (so a failure told to it stays in this
