@@ -622,7 +622,8 @@ def cmd_run(args) -> int:
         ("step time p50 / p99 (µs)", f"{summary['step_us_p50']:.1f} / {summary['step_us_p99']:.1f}"),
         (
             "controller",
-            f"{summary['controller']['type']} ({summary['controller']['cost']}), solver {summary['solver']}",
+            f"{summary['controller']['type']} ({summary['controller'].get('cost', 'acceleration level')}), "
+            f"solver {summary['solver']}",
         ),
     ]
     for name, v in summary["peak_abs_torque"].items():

@@ -34,8 +34,39 @@ def table_rows(s: dict) -> list[tuple[str, str]]:
     rows += [
         ("scaled steps (s < 1) / stuck", f"{s['infeasible_steps']} / {s['stuck_steps']}"),
         ("step time p50 / p99 (µs)", f"{g(s['step_us_p50'], '.1f')} / {g(s['step_us_p99'], '.1f')}"),
-        ("controller", f"{s['controller']['type']} ({s['controller']['cost']}), solver {s['solver']}"),
     ]
+    c = s["controller"]
+    if c.get("level") == "acceleration":
+        rows.append(("controller", f"{c['type']} (acceleration level), solver {s['solver']}"))
+        rows += _torque_rows(s, g)
+    else:
+        rows.append(("controller", f"{c['type']} ({c['cost']}), solver {s['solver']}"))
+    return rows
+
+
+def _torque_rows(s: dict, g) -> list[tuple[str, str]]:
+    """A torque run's rows (ftqp.experiment.contacts): contacts, torques, base, fall."""
+    rows = []
+    for name, c in s.get("contacts", {}).items():
+        rows.append(
+            (
+                f"contact {name}: least normal force QP / MuJoCo (N)",
+                f"{g(c['min_normal_force'])} / {g(c['min_measured_normal_force'])}",
+            )
+        )
+        rows.append(
+            (
+                f"contact {name}: max |f_t|/f_n (μ {g(c['mu'])}), slip / lift (m)",
+                f"{g(c['max_tangential_ratio'])}, {g(c['max_slip'])} / {g(c['max_lift'])}"
+                + (" (lifted off)" if c["lifted_off"] else ""),
+            )
+        )
+    rows.append(("max |τ| / limit", g(s.get("max_torque_fraction"))))
+    if s.get("base"):
+        b = s["base"]
+        rows.append(("base drift max / drop (m)", f"{g(b['max_drift'])} / {g(b['max_drop'])}"))
+    fell = "no" if not s.get("fell") else f"yes, at t = {g(s['fell_at'])} s: {s['fell_reason']}"
+    rows.append(("fell", fell))
     return rows
 
 

@@ -28,7 +28,8 @@ def write_failure_plots(run, out_dir) -> dict:
         fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
         ang = q[after, f.qpos] - f.q_on[f.qpos]
         ax1.plot(ta, ang, label=f"{f.event.joint}: q − q(onset)")
-        ax1.axhline(f.swing_pred, color="C3", ls="--", label=f"predicted swing θ̂ = {f.swing_pred:.3g} rad")
+        if f.swing_pred is not None:  # None on a floating base (the paper's θ̂ is for fixed-base arms)
+            ax1.axhline(f.swing_pred, color="C3", ls="--", label=f"predicted swing θ̂ = {f.swing_pred:.3g} rad")
         ax1.set_ylabel("angle change (rad)")
         ax1.legend(loc="best", fontsize=8)
         ax1.set_title(f"{f.event.joint} fails ({f.event.mode}, {f.event.response}) at t = {f.t_on:.3g} s")

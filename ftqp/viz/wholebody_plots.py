@@ -6,7 +6,10 @@
 * ``joint_rates.png`` — |q̇| of every hinge/slide joint as a fraction of its rate cap (the raw
   rates when no joint is capped), and the steps that were scaled (s < 1) or stuck;
 * ``com_margin.png`` — per ``com_support`` limit, the CoM's distance inside the shrunk support
-  polygon (≥ 0 inside), when the run has such a limit.
+  polygon (≥ 0 inside), when the run has such a limit;
+* torque runs (the acceleration level): ``normal_forces.png`` — the QP's normal force of every
+  contact point and MuJoCo's floor force on each contact's body, with ``f_min``;
+  ``torque_fractions.png`` — |τ| of every actuated joint as a fraction of its limit on that side.
 
 Each function takes a setup and its records (:class:`ftqp.experiment.records.Records`) and returns the file it wrote.
 """
@@ -32,7 +35,59 @@ def write_wholebody_plots(setup, rec, out_dir: Path) -> dict:
     }
     if setup.limits:
         files["com_margin_plot"] = _com_margin(setup, rec, r, title, out_dir)
+    if getattr(setup, "torque", False):
+        files["normal_forces_plot"] = _normal_forces(setup, rec, r, title, out_dir)
+        files["torque_fractions_plot"] = _torque_fractions(setup, rec, r, title, out_dir)
     return files
+
+
+def _normal_forces(setup, rec, r: int, title: str, out_dir: Path) -> str:
+    import matplotlib.pyplot as plt
+
+    from ftqp.viz.plots import save
+
+    t = rec.t[:r]
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True)
+    off = 0
+    for c, cp in enumerate(setup.controller.points):
+        for i in range(cp.k):
+            ax.plot(t, rec.normal_force[:r, off + i], lw=0.7, label=f"{cp.name} {i}")
+        off += cp.k
+        bx.plot(t, rec.contact_force[:r, 3 * c + 2], lw=1.0, label=cp.name)
+    fmin = min((cp.f_min for cp in setup.controller.points), default=0.0)
+    ax.axhline(fmin, color="r", ls="--", lw=0.8, label=f"f_min {fmin:g} N")
+    ax.set_ylabel("QP normal force (N)")
+    ax.legend(loc="best", fontsize=6, ncol=4)
+    bx.set_ylabel("MuJoCo floor force z (N)")
+    bx.set_xlabel("t (s)")
+    bx.legend(loc="best", fontsize=7)
+    ax.set_title(f"{title}: contact normal forces per point (QP) and per contact (MuJoCo)", fontsize=10)
+    return save(fig, out_dir / "normal_forces.png")
+
+
+def _torque_fractions(setup, rec, r: int, title: str, out_dir: Path) -> str:
+    import matplotlib.pyplot as plt
+
+    from ftqp.viz.plots import save
+
+    act, wb = setup.controller.actuation, setup.wb
+    t = rec.t[:r]
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    worst = 0.0
+    for name, dof in zip(wb.joint_names, wb.joint_dof, strict=True):
+        if not act.actuated[dof] or not (np.isfinite(act.upper[dof]) and np.isfinite(act.lower[dof])):
+            continue
+        tau = rec.tau[:r, dof]
+        frac = np.where(tau >= 0, tau / act.upper[dof], tau / act.lower[dof])
+        worst = max(worst, float(frac.max()) if r else 0.0)
+        ax.plot(t, frac, lw=0.6, alpha=0.7, label=name if frac.max() > 0.5 else None)
+    ax.axhline(1.0, color="r", ls="--", lw=0.8, label="torque limit")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("|τ| / limit")
+    ax.set_ylim(0.0, 1.05)
+    ax.set_title(f"{title}: joint torques against their limits, largest {worst:.3g}", fontsize=10)
+    ax.legend(loc="best", fontsize=7, ncol=2)
+    return save(fig, out_dir / "torque_fractions.png")
 
 
 def _criterion(rec, r: int, title: str, out_dir: Path) -> str:

@@ -269,3 +269,39 @@ def test_locked_failure_at_the_acceleration_level(tmp_path):
     assert r.ctrl.failed_joints == {"right_elbow_joint": "locked"}
     assert np.all(np.abs(r.rec.qd[k_on + 1 : r.rec.rows, dof]) < 1e-9)  # held by the plant's brake
     assert r.metrics()[0]["mode"] == "locked"
+
+
+def test_cli_runs_a_torque_config_with_its_table_and_plots(tmp_path):
+    """``ftqp run humanoid_stand`` prints the torque run's rows and draws its normal-force and
+    torque-fraction plots."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "o"
+    p = subprocess.run(
+        [sys.executable, "-m", "ftqp.cli", "run", "humanoid_stand", "--out", str(out), "--horizon", "0.05",
+         "--no-progress"],
+        capture_output=True, text=True, cwd=tmp_path, timeout=300,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "COLUMNS": "200"},
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    rows = {
+        cells[0].strip(): cells[1].strip()
+        for line in p.stdout.splitlines()
+        if len(cells := line.strip("│ ").split("│")) == 2
+    }
+    assert rows["controller"] == "minimum_norm (acceleration level), solver daqp" and rows["fell"] == "no"
+    assert 0 < float(rows["max |τ| / limit"]) <= 1 and "verdict: ok" in p.stdout
+    for name in ("normal_forces.png", "torque_fractions.png"):
+        assert (out / name).is_file() and (out / name).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_fail_option_defaults_to_continue_at_the_acceleration_level():
+    """``--fail`` without ``--response`` at this level: ``continue`` (a hold would stop the
+    controller and drop the robot); ``--response hold`` is refused at the failure's field."""
+    cfg = load_config("humanoid_stand")
+    apply_overrides(cfg, fail=["right_elbow_joint@0.5"])
+    assert cfg.failures[0].response == "continue"
+    with pytest.raises(ConfigError) as ei:
+        apply_overrides(load_config("humanoid_stand"), fail=["right_elbow_joint@0.5"], response="hold")
+    assert ei.value.field == "failures.0.response"
