@@ -35,6 +35,10 @@ CASES: dict[str, dict] = {
         )
     },
     "talos_reach": {"config": "talos_reach", "needs": "example-robot-data"},
+    # the acceleration level on the torque plant (deterministic: the same numbers run after run);
+    # shortened to keep the suite quick
+    "humanoid_stand": {"config": "humanoid_stand", "horizon": 1.0},
+    "humanoid_reach_physics": {"config": "humanoid_reach_physics", "horizon": 0.5},
     # physics, and a failure of each kind and response (short settle windows keep them quick)
     "fig6_mujoco": {"config": "fig6", "plant": "mujoco", "horizon": 3.0},
     "fig6_q2_hold": {
