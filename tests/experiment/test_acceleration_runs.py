@@ -305,3 +305,12 @@ def test_fail_option_defaults_to_continue_at_the_acceleration_level():
     with pytest.raises(ConfigError) as ei:
         apply_overrides(load_config("humanoid_stand"), fail=["right_elbow_joint@0.5"], response="hold")
     assert ei.value.field == "failures.0.response"
+
+
+def test_failure_events_with_a_hold_are_refused_at_the_acceleration_level():
+    """Events given to build (a sweep's) are checked as the config's failures are: no hold here."""
+    from ftqp.experiment.build.plant import FailureEvent
+
+    with pytest.raises(ConfigError) as ei:
+        build("humanoid_stand", horizon=0.1, events=[FailureEvent("right_elbow_joint", 0.05, response="hold")])
+    assert ei.value.field == "failures.0.response" and "continue, brake_then_continue" in str(ei.value)

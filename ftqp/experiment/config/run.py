@@ -11,6 +11,9 @@ checks across sections.
     measure: {kind: torque, weights: normalized}   # or a list of terms (measure.py)
     controller: {type: qp, cost: gradient, gain: 1.0, solver: daqp}   (controller.py)
     plant: {type: kinematic}                # or mujoco (plant.py); failures: [...] (failures.py)
+    # or the acceleration level on the torque plant (configs/humanoid_stand.yaml): dt defaults to
+    # plant.timestep, the plant to {type: mujoco, actuation: torque}, a failure's response to continue
+    # controller: {level: acceleration, type: qp}   plant: {timestep: 0.001, contact: {solref: [...]}}
     plots: {enabled: true}                  # (outputs.py)
     tolerance: 0.01                         # m (position axes) and rad (rotation axes)
     # optional: name, description, paper, horizon (s, default: the longest task path),
