@@ -52,9 +52,9 @@ class ControllerSpec(Strict):
     :data:`VELOCITY_ONLY` to the velocity level; either given at the other level is refused
     (:func:`ftqp.experiment.config.run.check_level`)."""
 
-    level: Literal["velocity", "acceleration"] = "velocity"
     type: Literal["qp", "gradient_projection", "minimum_norm"] = "qp"
     cost: Literal["gradient", "gauss_newton", "none"] = "gradient"
+    level: Literal["velocity", "acceleration"] = "velocity"
     gain: float = Field(default=1.0, ge=0.0)
     solver: str | None = Field(default=None, description="QP solver (type qp); default: ftqp's choice")
     rate_cap: float | Literal["none"] | None = Field(
