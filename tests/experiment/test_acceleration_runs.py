@@ -314,3 +314,37 @@ def test_failure_events_with_a_hold_are_refused_at_the_acceleration_level():
     with pytest.raises(ConfigError) as ei:
         build("humanoid_stand", horizon=0.1, events=[FailureEvent("right_elbow_joint", 0.05, response="hold")])
     assert ei.value.field == "failures.0.response" and "continue, brake_then_continue" in str(ei.value)
+
+
+def test_robot_without_torque_limits_warns_and_degrades(tmp_path, caplog):
+    """issue 14 §4: an acceleration-level run on a model without torque limits (panda.xml has no
+    actuators: τ through qfrc_applied, unbounded) says so in a warning and a degraded verdict."""
+    raw = {
+        "robot": str(CONFIGS / "robots" / "panda.xml"),
+        "horizon": 0.05,
+        "initial": {"q": [0, 0, 0, -1.5, 0, 1.5, 0.7]},
+        "tasks": [
+            {"type": "frame", "name": "hand", "frame": None, "hard": True, "track": "position"},
+            {"type": "posture", "name": "posture", "weight": 0.1},
+        ],
+        "measure": {"kind": "torque", "weights": "identity"},
+        "controller": {"level": "acceleration"},
+    }
+    with caplog.at_level("WARNING"):
+        s = run(_write(tmp_path, raw), tmp_path / "o", progress=False, plots=False)
+    assert any("no torque limits on 7 actuated joint(s)" in r.message for r in caplog.records)
+    assert s["torque_limited"] is False and s["plant"]["torque_path"] == "applied"
+    assert s["verdict"] == "degraded" and any("no torque limit known" in r for r in s["verdict_reasons"])
+    assert all(t["fraction"] is None for t in s["torques"].values())
+
+
+def test_fixed_base_arms_at_the_acceleration_level(tmp_path):
+    """A fixed-base tasks: run (dual_arm_carry) at this level: no base, no contacts, a floor added;
+    the controller at dt = 10 ms held over 10 physics steps; the hands within the tolerance."""
+    raw = yaml.safe_load((CONFIGS / "dual_arm_carry.yaml").read_text())
+    raw["robot"] = str(CONFIGS / "robots" / "dual_arm.xml")
+    raw["controller"] = {"level": "acceleration", "type": "qp", "gain": 5.0, "solver": "daqp"}
+    s = run(_write(tmp_path, raw), tmp_path / "o", horizon=0.3, progress=False, plots=False)
+    assert s["completed"] and s["verdict"] != "failed", s["verdict_reasons"]
+    assert s["base"] is None and s["contacts"] == {} and s["plant"]["control_dt"] == 0.01
+    assert s["max_hard_position_error"] < s["tolerance"] and 0 < s["max_torque_fraction"] <= 1.0
