@@ -358,16 +358,16 @@ def _check_config(file: Path | None, i: int, entry: ConfigEntry, variant: dict, 
 def refuse_floating_base(cfg, file: Path | None, i: int, entry: ConfigEntry) -> None:
     """The one check that keeps floating-base robots out of campaigns: each run of a campaign is a
     branch of :func:`ftqp.experiment.sweep.failure_sweep` in MuJoCo, and physics on a floating
-    base needs a controller with contact forces (``controller.level``, not available yet). Lift it
-    here (and only here) when it is."""
+    base runs at ``controller.level: acceleration``, whose failure sweeps (branching the torque
+    plant's runs) are not built yet. Lift it here (and only here) when they are."""
     from ftqp.experiment.build.robot import load_config_robot
 
     robot = load_config_robot(cfg)
     if robot.nq != robot.nv or any(n.startswith("floating_base") for n in robot.qpos_names):
         raise ConfigError(
             f"config {entry.given} drives a floating-base robot ({robot.name}); a campaign's failure runs are "
-            "physics runs, and physics on a floating base needs an acceleration-level controller (contact "
-            "forces: controller.level, not available yet); allowed: configs of fixed-base robots, e.g. the "
+            "physics runs, and physics on a floating base runs at controller.level: acceleration, whose failure "
+            "campaigns are not available yet; allowed: configs of fixed-base robots, e.g. the "
             "shipped fig5, fig6 and dual_arm_carry",
             file=file,
             field=f"configs.{i}",
