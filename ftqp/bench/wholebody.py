@@ -44,11 +44,17 @@ DEFAULT_STATES = 20
 
 # -- configs ----------------------------------------------------------------------------------------
 def wholebody_configs() -> list[Path]:
-    """The shipped run configs with a ``tasks:`` list (the whole-body ones), by name."""
+    """The shipped velocity-level run configs with a ``tasks:`` list (the whole-body ones mink can
+    be set beside), by name."""
     from ftqp.files.shipped import config_files
     from ftqp.schema import read_yaml
 
-    return [p for _, p in sorted(config_files().items()) if "tasks" in (read_yaml(p, "run config") or {})]
+    out = []
+    for _, p in sorted(config_files().items()):
+        raw = read_yaml(p, "run config") or {}
+        if "tasks" in raw and (raw.get("controller") or {}).get("level", "velocity") == "velocity":
+            out.append(p)
+    return out
 
 
 def load_wholebody(config):
@@ -59,6 +65,11 @@ def load_wholebody(config):
     from ftqp.experiment.config import RunConfig, load_config
 
     cfg = config if isinstance(config, RunConfig) else load_config(config)
+    if cfg.controller.level != "velocity":
+        raise InputError(
+            f"{cfg.source or config}: controller.level {cfg.controller.level}; bench wholebody sets velocity-level "
+            "steps beside mink (a velocity IK); the acceleration level's bench is python -m ftqp.bench.wbc"
+        )
     if why_not(cfg, load_config_robot(cfg)) is None:
         raise InputError(
             f"{cfg.source or config}: an arm config (one hard frame task on a fixed base); bench wholebody times whole-body configs "

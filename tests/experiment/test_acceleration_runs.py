@@ -159,7 +159,7 @@ BAD = [
     ({"controller.level": "velocity", "tasks.0.mu": 0.5}, "tasks.0.mu", "belongs to controller.level: acceleration"),
     ({"controller.level": "velocity", "tasks.0.f_min": 2.0}, "tasks.0.f_min", "belongs to controller.level: acceleration"),
     ({"controller.level": "velocity", "plant.actuation": "torque"}, "plant.actuation", "needs torques"),
-    ({"controller.level": "velocity", "plant.contact": {"condim": 3}}, "plant.contact",
+    ({"controller.level": "velocity", "plant.contact": {"condim": 4}}, "plant.contact",
      "belongs to plant.actuation: torque"),
     ({"controller.level": "velocity", "plant.fall_height": 0.3}, "plant.fall_height",
      "belongs to plant.actuation: torque"),

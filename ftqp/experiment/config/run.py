@@ -234,6 +234,14 @@ def level_defaults(cfg: RunConfig) -> None:
         p.actuation = "servo"
 
 
+def _given(model, f: str) -> bool:
+    """Field `f` of `model` was given with a value other than its default (a config written back
+    in full, as ``ftqp bench compare`` does, still loads)."""
+    if f not in model.model_fields_set:
+        return False
+    return getattr(model, f) != type(model).model_fields[f].get_default(call_default_factory=True)
+
+
 def check_level(cfg: RunConfig) -> None:
     """Every field belongs to the run's ``controller.level`` and ``plant.actuation``: a field of
     the other one is a ConfigError at that field (never silently ignored)."""
@@ -245,7 +253,7 @@ def check_level(cfg: RunConfig) -> None:
 
     if acc:
         for f in VELOCITY_ONLY:
-            if f in c.model_fields_set:
+            if _given(c, f):
                 refuse(
                     f"controller.{f}",
                     f"{f} belongs to controller.level: velocity (the joint-rate QP); the acceleration level "
@@ -276,7 +284,7 @@ def check_level(cfg: RunConfig) -> None:
                 f"controller.level: acceleration commands torques; allowed: actuation: torque, got {p.actuation}",
             )
         for f in SERVO_ONLY:
-            if f in p.model_fields_set:
+            if _given(p, f):
                 refuse(f"plant.{f}", f"{f} belongs to plant.actuation: servo; the torque plant has none: leave it out")
         for i, f in enumerate(cfg.failures):
             if f.response == "hold":
@@ -308,7 +316,7 @@ def check_level(cfg: RunConfig) -> None:
             "actuation: torque needs torques: controller.level: acceleration; allowed at the velocity level: servo",
         )
     for f in TORQUE_ONLY:
-        if f in p.model_fields_set:
+        if _given(p, f):
             refuse(
                 f"plant.{f}", f"{f} belongs to plant.actuation: torque (controller.level: acceleration): leave it out"
             )
