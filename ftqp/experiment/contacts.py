@@ -123,6 +123,71 @@ def _base(setup, run) -> dict:
     }
 
 
+#: what a failure of a torque run adds to its metrics (:func:`failure_aftermath`)
+TORQUE_FAILURE_METRICS = (
+    "fell",
+    "fell_at",
+    "min_com_margin_after",
+    "max_slip_after",
+    "max_lift_after",
+    "peak_torque_fraction_after",
+    "min_scale_after",
+    "scaled_time",
+    "scaled_fraction",
+    "demoted_tasks",
+    "final_task_errors",
+)
+
+
+def failure_aftermath(setup, run, metrics: list[dict]) -> list[dict]:
+    """Per failure of a torque run, from its records after the onset (issue 15 §2): ``fell`` and
+    ``fell_at`` (the run's), the least CoM margin over its ``com_support`` limits (m; None without
+    one), the largest slip and lift of any contact point from where it was at the onset (m), the
+    peak |τ|/limit of the joints that had not failed (the controller's torques), and how much of
+    the hard tasks the robot gave up after the detection: the lowest s, the time with s < 1 (s) and
+    that time as a fraction of the window; ``demoted_tasks``, the hard frame tasks the controller
+    followed as weighted terms because the joint left their chain
+    (:meth:`~ftqp.control.acceleration.AccelerationController.fail_joint`); ``final_task_errors``,
+    each hard frame task's position error at the end of the window (m)."""
+    rec, ctrl, r = run.rec, run.ctrl, run.rec.rows
+    act, wb = ctrl.actuation, setup.wb
+    failed = {int(wb.joint_dof[wb.joint_index(f.event.joint)]) for f in run.live if f.state != "pending"}
+    keep = np.array([act.actuated[d] and d not in failed for d in range(wb.nv)])
+    up = np.where(np.isfinite(act.upper) & (act.upper > 0), act.upper, np.inf)
+    low = np.where(np.isfinite(act.lower) & (act.lower < 0), act.lower, -np.inf)
+    out = []
+    for f, m in zip(run.live, metrics, strict=True):
+        extra = dict.fromkeys(TORQUE_FAILURE_METRICS)
+        extra["fell"], extra["fell_at"] = run.fell_at is not None, run.fell_at
+        if f.row_on is None or f.row_on >= r:
+            out.append({**m, **extra})
+            continue
+        a, b = f.row_on, r
+        if rec.com_margin.shape[1]:
+            extra["min_com_margin_after"] = float(rec.com_margin[a:b].min())
+        tracks = point_tracks(setup, ctrl, rec.q[a:b])
+        slip = [float(np.linalg.norm(t[:, :, :2] - t[:1, :, :2], axis=2).max()) for t in tracks]
+        lift = [float(np.maximum(t[:, :, 2] - t[:1, :, 2], 0.0).max()) for t in tracks]
+        extra["max_slip_after"] = max(slip, default=0.0)
+        extra["max_lift_after"] = max(lift, default=0.0)
+        tau = rec.tau[a:b][:, keep]
+        frac = np.maximum(tau / up[keep], tau / low[keep])
+        extra["peak_torque_fraction_after"] = float(frac.max()) if frac.size else 0.0
+        d = f.row_detect if f.row_detect is not None else b
+        s = rec.s[d:b]
+        extra["min_scale_after"] = float(s.min()) if s.size else None
+        extra["scaled_time"] = float(np.count_nonzero(s < 1.0) * run.dt)
+        extra["scaled_fraction"] = float(np.count_nonzero(s < 1.0) / s.size) if s.size else None
+        extra["demoted_tasks"] = sorted(t for t, j in getattr(ctrl, "demoted", {}).items() if j == f.event.joint)
+        extra["final_task_errors"] = {  # the hard frame tasks' position error at the window's end (m)
+            t.name: float(rec.err[b - 1, j, 0])
+            for j, t in enumerate(setup.tasks)
+            if t.hard and not t.is_contact and t.error_kind == "frame"
+        }
+        out.append({**m, **extra})
+    return out
+
+
 def torque_summary(setup, run) -> dict:
     """The keys a torque run adds to ``summary.json`` (see the module text)."""
     cfg = setup.config
@@ -137,4 +202,4 @@ def torque_summary(setup, run) -> dict:
     }
 
 
-__all__ = ["LIFT_OFF", "point_tracks", "torque_summary"]
+__all__ = ["LIFT_OFF", "TORQUE_FAILURE_METRICS", "failure_aftermath", "point_tracks", "torque_summary"]

@@ -197,7 +197,12 @@ def _plant(run) -> dict:
         plant.update(
             timestep=p.timestep, kp=p.kp.tolist(), kd=p.kd.tolist(), joint_limits=bool(p._args["joint_limits"])
         )
-    return {"plant": plant, "failures": run.metrics(), "settle_timeout": run.settle_timeout}
+    failures = run.metrics()
+    if run.torque:  # what a failure cost a robot on its feet (issue 15 §2)
+        from ftqp.experiment.contacts import failure_aftermath
+
+        failures = failure_aftermath(run.setup, run, failures)
+    return {"plant": plant, "failures": failures, "settle_timeout": run.settle_timeout}
 
 
 def arm_metrics(setup, rec) -> tuple[float, np.ndarray | None, np.ndarray | None, np.ndarray | None]:

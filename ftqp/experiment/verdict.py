@@ -89,6 +89,7 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
                 f"{_g(lim.get('margin', 0.0))} m, by up to {_g(-low)} m (more than the tolerance)"
             )
 
+    story = [failure_story(f) for f in s.get("failures") or () if isinstance(f, Mapping) and "fell" in f]
     if s.get("fell"):  # a torque run (ftqp.experiment.contacts)
         at = s.get("fell_at")
         failed.append(
@@ -164,10 +165,36 @@ def verdict(s: Mapping[str, Any]) -> tuple[str, list[str]]:
         )
 
     if failed:
-        return FAILED, failed + degraded
+        return FAILED, story + failed + degraded
     if degraded:
-        return DEGRADED, degraded
-    return OK, []
+        return DEGRADED, story + degraded
+    return OK, story
 
 
-__all__ = ["DEGRADED", "FAILED", "OK", "verdict"]
+def failure_story(f: Mapping[str, Any]) -> str:
+    """What one failure of a torque run did, in one line (issue 15 §2): the joint, its mode and
+    time, whether the robot stayed up, what the hard tasks gave up and where they ended, e.g.
+    "right_elbow_joint failed free-swinging at 2 s; the robot stayed up; right_hand followed as a
+    weighted term from then on (its chain lost the joint); the hard tasks were scaled to s = 0.4
+    for 1.3 s; right_hand ended 0.03 m from its path"."""
+    mode = str(f.get("mode", "")).replace("_", "-")
+    parts = [f"{f.get('joint')} failed {mode} at {_g(f.get('at') or 0.0)} s"]
+    if f.get("detect_delay"):
+        parts[0] += f" (known {_g(1e3 * f['detect_delay'])} ms later)"
+    if f.get("response") == "hold":
+        parts[0] += ", response hold"
+    parts.append(f"the robot fell at {_g(f['fell_at'])} s" if f.get("fell") else "the robot stayed up")
+    demoted = f.get("demoted_tasks") or []
+    if demoted:
+        parts.append(f"{', '.join(demoted)} followed as a weighted term from then on (its chain lost the joint)")
+    if f.get("scaled_time"):
+        parts.append(
+            f"the hard tasks were scaled to s = {_g(f.get('min_scale_after') or 0.0)} for {_g(f['scaled_time'])} s"
+        )
+    ends = f.get("final_task_errors") or {}
+    if ends:
+        parts.append(", ".join(f"{name} ended {_g(err)} m from its path" for name, err in ends.items()))
+    return "; ".join(parts)
+
+
+__all__ = ["DEGRADED", "FAILED", "OK", "failure_story", "verdict"]

@@ -247,3 +247,85 @@ def test_torque_limits_come_from_the_model(robot):
         dof = int(m.jnt_dofadr[m.actuator_trnid[a, 0]])
         assert act.upper[dof] == m.actuator_ctrlrange[a, 1] * m.actuator_gear[a, 0]
     assert not act.actuated[:6].any() and act.actuated[6:].all()
+
+
+# -- issue 15: the controller that knows a joint has failed -----------------------------------------
+
+
+@pytest.mark.parametrize("joint", ["right_elbow_joint", "right_shoulder_pitch_joint", "left_shoulder_roll_joint"])
+def test_hold_from_rest_gives_the_failed_joint_the_measure_s_acceleration(robot, joint):
+    """hold(): the base and every joint off the soles' chains braked, the legs fixed by the
+    contacts: at rest every dof but the failed one has v̇ = 0, and the failed joint's v̇ is the
+    paper's a_i (22) of the whole-body model (ftqp.jointwise, independent of the QP) to 1e-9 —
+    with the motor rotor's inertia (``dof_armature``, which MuJoCo's M and so the QP include):
+    ``Robot(armature=True)``."""
+    ctl = _controller(robot, hand=[0.36, -0.18, 0.92])
+    q = robot.keyframe("stand")
+    v = np.zeros(robot.nv)
+    ctl.reset(q)
+    ctl.step(q, v, 0.0)
+    ctl.fail_joint(joint, "free_swinging", damping=0.0)
+    ctl.hold()
+    tau = ctl.step(q, v, 0.002)
+    i = robot.joint_names.index(joint)
+    dof = int(robot.model.jnt_dofadr[mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_JOINT, joint)])
+    a = ftqp.jointwise(ftqp.Robot(model=robot.model, name="humanoid with rotors", armature=True), q).a[i]
+    assert ctl.info.vdot[dof] == pytest.approx(a, rel=1e-9, abs=1e-9)
+    others = np.delete(ctl.info.vdot, dof)
+    assert np.max(np.abs(others)) <= 1e-8 and abs(tau[dof]) <= 1e-12
+    assert not ctl.info.infeasible and ctl.info.dynamics_residual <= 1e-9
+    assert not ctl._active  # no hard task but the contacts in the QP during the hold
+
+
+def test_a_free_swinging_joint_demotes_the_hard_tasks_outboard_of_it(robot):
+    """A hard frame task whose frame is outboard of a free-swinging joint is followed as a
+    weighted term from the detection on (kept hard, the QP whips the free link into place with
+    the whole body); a hard task elsewhere stays hard, and a locked joint demotes nothing."""
+    tasks = [
+        ContactTask("left_foot", "left_foot"),
+        ContactTask("right_foot", "right_foot"),
+        FrameTask("hand", "right_hand", track="position", target=(np.array([0.36, -0.18, 0.92]), None), hard=True),
+        FrameTask("other", "left_hand", track="position", hard=True),
+        PostureTask("posture", weight=1.0),
+    ]
+    ctl = AccelerationController(robot, tasks, params=AccelerationParams(dt=0.002, relax_weight=3.0))
+    q = robot.keyframe("stand")
+    ctl.reset(q)
+    ctl.fail_joint("left_wrist_roll_joint", "locked")
+    assert ctl.demoted == {}
+    ctl.fail_joint("right_elbow_joint", "free_swinging")
+    assert ctl.demoted == {"hand": "right_elbow_joint"}
+    assert [t.name for t in ctl.others] == ["other"] and ctl._soft_weight["hand"] == 3.0
+    tau = ctl.step(q, np.zeros(robot.nv), 0.0)
+    assert np.all(np.isfinite(tau)) and ctl.info.dynamics_residual <= 1e-9
+
+
+def test_an_unreachable_task_is_scaled_and_comes_back_to_s_1(robot):
+    """Priorities: a hard hand target beyond what the torques allow is scaled (s < 1, never an
+    exception); the same task with a reachable target is back at s = 1."""
+    ctl = _controller(robot, hand=[1.2, -0.2, 0.9], kp=400.0)
+    q = robot.keyframe("stand")
+    v = np.zeros(robot.nv)
+    ctl.reset(q)
+    ctl.step(q, v, 0.0)
+    assert ctl.info.infeasible and ctl.info.s < 1.0
+    ctl.task("hand").target = (np.array([0.36, -0.18, 0.92]), None)
+    ctl.step(q, v, 0.002)
+    assert not ctl.info.infeasible and ctl.info.s == 1.0
+
+
+def test_when_contacts_and_limits_admit_no_step_the_feet_become_weighted_not_stuck(robot):
+    """The last stage: a hold whose braking the torques cannot give (a joint moving fast against
+    a small torque limit) is not stuck: the dynamics rows and the torque limits hold exactly, the
+    contacts and braked joints are followed as weighted terms."""
+    ctl = _controller(robot, contact_relax_weight=1e4)
+    q = robot.keyframe("stand")
+    ctl.reset(q)
+    ctl.hold()
+    v = np.zeros(robot.nv)
+    v[robot.model.jnt_dofadr[mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_JOINT, "waist_pitch_joint")]] = 40.0
+    tau = ctl.step(q, v, 0.0)
+    act = ctl.actuation
+    assert ctl.info.contacts_relaxed and not ctl.info.stuck
+    assert np.all(tau >= act.lower) and np.all(tau <= act.upper)
+    assert ctl.info.dynamics_residual <= 1e-7

@@ -150,8 +150,8 @@ BAD = [
     ({"plant.contact": {"solref": [0.004]}}, "plant.contact.solref", "2 finite numbers"),
     ({"plant.contact": {"cone": "round"}}, "plant.contact.cone", "pyramidal"),
     ({"plant.fall_height": 0.0}, "plant.fall_height", "greater than 0"),
-    ({"failures": [{"joint": "right_elbow_joint", "at": 0.5, "response": "hold"}]}, "failures.0.response",
-     "allowed at controller.level acceleration: continue, brake_then_continue"),
+    ({"failures": [{"joint": "right_elbow_joint", "at": 0.5, "response": "brake"}]}, "failures.0.response",
+     "hold"),
     # the velocity level refuses the acceleration level's fields
     ({"controller.level": "velocity", "controller.type": "qp", "controller.kp": 5.0}, "controller.kp",
      "belongs to controller.level: acceleration"),
@@ -243,8 +243,9 @@ def test_free_swinging_failure_at_the_acceleration_level(tmp_path):
     leaves its actuated set, τ exactly 0 from then on) and the failure's metrics are reported."""
     raw = _raw("humanoid_reach_physics")
     raw["failures"] = [{"joint": "right_elbow_joint", "at": 0.05, "damping": 2.0, "detect_delay": 0.01}]
+    raw["settle_timeout"] = 0.2
     cfg = parse_config(raw, tmp_path / "f.yaml", CONFIGS)
-    assert cfg.failures[0].response == "continue"  # the default at this level: a hold would drop the robot
+    assert cfg.failures[0].response == "continue"  # the default at this level: the tasks go on
     setup = build(cfg, horizon=0.1)
     r = Run(setup)
     r.finish()
@@ -256,7 +257,12 @@ def test_free_swinging_failure_at_the_acceleration_level(tmp_path):
     assert r.plant.model.dof_damping[dof] == 2.0
     (m,) = r.metrics()
     assert m["joint"] == "right_elbow_joint" and m["mode"] == "free_swinging" and math.isclose(m["at"], 0.05)
-    assert m["first_acceleration"] is not None and m["predicted_acceleration"] is None  # floating base
+    assert m["first_acceleration"] is not None and m["predicted_acceleration"] is not None  # a_i, base held
+    from ftqp.experiment.contacts import failure_aftermath
+
+    (a,) = failure_aftermath(setup, r, r.metrics())  # what summary.json's failures[] holds at this level
+    assert a["fell"] is (r.fell_at is not None) and a["demoted_tasks"] == ["right_hand"]
+    assert a["scaled_fraction"] is not None and a["peak_torque_fraction_after"] <= 1.0 + 1e-9
 
 
 def test_locked_failure_at_the_acceleration_level(tmp_path):
@@ -297,23 +303,23 @@ def test_cli_runs_a_torque_config_with_its_table_and_plots(tmp_path):
 
 
 def test_fail_option_defaults_to_continue_at_the_acceleration_level():
-    """``--fail`` without ``--response`` at this level: ``continue`` (a hold would stop the
-    controller and drop the robot); ``--response hold`` is refused at the failure's field."""
+    """``--fail`` without ``--response`` at this level: ``continue`` (the tasks go on);
+    ``--response hold`` is taken (the controller brakes every other joint: issue 15)."""
     cfg = load_config("humanoid_stand")
     apply_overrides(cfg, fail=["right_elbow_joint@0.5"])
     assert cfg.failures[0].response == "continue"
-    with pytest.raises(ConfigError) as ei:
-        apply_overrides(load_config("humanoid_stand"), fail=["right_elbow_joint@0.5"], response="hold")
-    assert ei.value.field == "failures.0.response"
+    cfg = load_config("humanoid_stand")
+    apply_overrides(cfg, fail=["right_elbow_joint@0.5"], response="hold")
+    assert cfg.failures[0].response == "hold"
 
 
-def test_failure_events_with_a_hold_are_refused_at_the_acceleration_level():
-    """Events given to build (a sweep's) are checked as the config's failures are: no hold here."""
+def test_failure_events_with_a_hold_build_at_the_acceleration_level():
+    """Events given to build (a sweep's) are checked as the config's failures are; a hold is a
+    response of this level too."""
     from ftqp.experiment.build.plant import FailureEvent
 
-    with pytest.raises(ConfigError) as ei:
-        build("humanoid_stand", horizon=0.1, events=[FailureEvent("right_elbow_joint", 0.05, response="hold")])
-    assert ei.value.field == "failures.0.response" and "continue, brake_then_continue" in str(ei.value)
+    setup = build("humanoid_stand", horizon=0.1, events=[FailureEvent("right_elbow_joint", 0.05, response="hold")])
+    assert setup.events[0].response == "hold"
 
 
 def test_robot_without_torque_limits_warns_and_degrades(tmp_path, caplog):

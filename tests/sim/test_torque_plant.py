@@ -111,7 +111,8 @@ def test_free_swinging_elbow_zero_torque_and_dynamics_rows_hold(humanoid, with_h
     """Detected at once (delay 0): τ_elbow = 0 in the QP and in the plant at every step after, the
     dynamics rows hold (to 1e-9 relative to 1 + max|h|: DAQP's equality accuracy is relative; a
     scaled step whose stage 2 fails returns stage 1's solution, ~1e-7 N m absolute). Standing only (the README's case that stays up): the pelvis within 5 mm.
-    With a hard hand task: the task is scaled or relaxed, never stuck, never an exception."""
+    With a hard hand task: the task (outboard of the elbow) is demoted to a weighted term, never
+    stuck, never an exception."""
     extra = [FrameTask("hand", "right_hand", track="position", hard=True, kp=50.0)] if with_hand else []
     ctl, q = _standing(humanoid, extra=extra)
     plant = TorquePlant(humanoid, contacts=ctl.points, timestep=DT)
@@ -137,7 +138,8 @@ def test_free_swinging_elbow_zero_torque_and_dynamics_rows_hold(humanoid, with_h
     assert seen["res"] <= 1e-9
     assert ctl.stuck_steps == 0
     if with_hand:
-        assert ctl.relaxed_steps + ctl.infeasible_steps > 0  # the hand could not be held as commanded
+        # the hand is outboard of the free elbow: followed as a weighted term from the failure on
+        assert ctl.demoted == {"hand": "right_elbow_joint"} and ctl.stuck_steps == 0
         assert abs(plant.q[qadr] - q[qadr]) > 0.5  # the forearm swung
     else:
         assert seen["z"] <= 5e-3, seen

@@ -32,9 +32,24 @@ velocity level, s = 0 (J v̇ = 0: the task frame does not accelerate) need not b
 free-swinging elbow holding the hand still can need more torque than the shoulder has. Then the
 s = 0 rows (the hard frames braking) enter as one weighted term ½ w_relax ‖J v̇ − b_f‖²
 (``relax_weight``) under the never-scaled rows (and, if that is infeasible too, without the joint
-position/velocity bounds) (:attr:`AccelerationStepInfo.relaxed`, s = 0 reported); only when the
-dynamics, contacts and limits alone are infeasible is the step **stuck**: the bias torque h_A
-clipped to the limits is returned, v̇ = 0, λ = 0 recorded.
+position/velocity bounds) (:attr:`AccelerationStepInfo.relaxed`, s = 0 reported). When even that
+is infeasible (a swinging failed link can ask more of the stance than the torques and the CoM
+support allow), the last stage keeps as constraints only what physics guarantees a solution
+for: the floating-base dynamics rows, the friction pyramids and the torque limits (any τ within
+its limits and any λ in the pyramids give a v̇: the forward dynamics); the contacts' and locked
+joints' rows become a weighted term ½ w_c ‖·‖² (``contact_relax_weight``, large: the robot keeps
+its feet as well as it can), the hard tasks' braking rows stay weighted, the CoM support, joint
+and base-velocity bounds leave, every variable gets the regularisation :data:`LAST_STAGE_REG`
+(:attr:`AccelerationStepInfo.contacts_relaxed`). Only when a
+solver fails even there is the step **stuck**: the bias torque h_A clipped to the limits is
+returned, v̇ = 0, λ = 0 recorded.
+
+``hold()`` is the torque level's ``hold`` response (issue 15): the floating base (on its
+contacts) and every actuated joint off the contacts' chains that has not failed are braked to
+rest, v̇_j = −v_j / t_lock (rows beside the locked joints', never scaled, torque limits kept),
+the stance legs' joints then fixed by the contact rows, the non-contact hard tasks out of the
+QP: the robot stays up and still, and a free-swinging joint swings with the others held — from
+rest, its first acceleration is the paper's a_i (22) of the whole-body model.
 
 ``step(q, v, t)`` returns τ as an **nv-vector of generalised forces** (joint torques on the
 actuated dofs, exactly 0 elsewhere); the plant maps it to the model's motors
@@ -64,6 +79,11 @@ from ftqp.solvers.registry import default_solver
 
 log = logging.getLogger("ftqp.acceleration")
 
+#: regularisation added to every variable at the last stage (:meth:`AccelerationController._contacts_relaxed`):
+#: the contact weight 1e4 over ``reg_acceleration`` 1e-6 leaves a condition number of ~1e10, where
+#: the active-set solvers decline (a humanoid's waist at 40 rad/s: daqp and ProxQP fail, with it daqp solves)
+LAST_STAGE_REG = 1e-4
+
 
 @dataclass
 class AccelerationStepInfo:
@@ -72,7 +92,10 @@ class AccelerationStepInfo:
     infeasible: bool = False  #: the step was scaled (s < 1)
     #: even s = 0 was infeasible: the hard non-contact tasks entered as weighted terms (s = 0 reported)
     relaxed: bool = False
-    stuck: bool = False  #: even the dynamics, contacts and limits alone were infeasible (see the module text)
+    #: even that was infeasible: the contacts and locked joints were followed as weighted terms
+    #: under the dynamics, friction pyramids and torque limits (the module text's last stage)
+    contacts_relaxed: bool = False
+    stuck: bool = False  #: a solver failed even at the last stage (see the module text)
     solver: str = ""
     position_error: float = 0.0  #: largest over the hard frame-like non-contact tasks (m)
     rotation_error: float = 0.0  #: (rad)
@@ -163,11 +186,18 @@ class AccelerationController:
         self.infeasible_steps = 0
         self.stuck_steps = 0
         self.relaxed_steps = 0
+        self.contacts_relaxed_steps = 0
         self.solver_failures = 0
         #: joints that have failed (:meth:`fail_joint`): name -> mode
         self.failed_joints: dict[str, str] = {}
         self._passive = np.zeros(wb.nv, dtype=bool)  # free-swinging failed dofs
         self._locked: list[int] = []
+        #: :meth:`hold`: every actuated joint that has not failed is braked by its motor
+        self.holding = False
+        self._held: list[int] = []
+        #: hard tasks followed as weighted terms after a free-swinging failure outboard (:meth:`_demote`)
+        self.demoted: dict[str, str] = {}
+        self._soft_weight = {t.name: t.weight for t in self.soft}
         #: active rows per task (a failed joint's posture/joint rows leave)
         self._rows = {t.name: np.arange(t.rows) for t in self.tasks}
         self.q0: np.ndarray | None = None
@@ -186,9 +216,13 @@ class AccelerationController:
         lim = actuated & ~locked
         self.hi_dofs = np.flatnonzero(lim & np.isfinite(act.upper))
         self.lo_dofs = np.flatnonzero(lim & np.isfinite(act.lower))
+        self._held = self._hold_dofs(lim) if self.holding else []
+        #: the braked dofs' rows v̇_j = −v_j / t_lock: the failed locked joints', then a hold's
+        self._brake_dofs = np.asarray(self._locked + self._held, dtype=np.int64)
         self.n = nv + 3 * self.P
-        self.mc = len(self.U_dofs) + sum(t.rows for t in self.contacts) + len(self._locked)
-        self.m = self.mc + sum(len(self._rows[t.name]) for t in self.others)
+        self.mc = len(self.U_dofs) + sum(t.rows for t in self.contacts) + len(self._brake_dofs)
+        self._active = [] if self.holding else self.others
+        self.m = self.mc + sum(len(self._rows[t.name]) for t in self._active)
         self.p_cone = sum(cp.k * cp.rows_per_point for cp in self.points)
         self.p = (
             self.p_cone
@@ -267,8 +301,9 @@ class AccelerationController:
                 continue
             J = task.J[r]
             a = self._reference(task, v, r)
-            Hv += task.weight * (J.T @ J)
-            cv -= task.weight * (J.T @ a)
+            w = self._soft_weight[task.name]
+            Hv += w * (J.T @ J)
+            cv -= w * (J.T @ a)
         f = 0.0
         for ft in self._report:
             f += ft.compute(q, v)
@@ -294,12 +329,12 @@ class AccelerationController:
             b[r0 : r0 + k] = -task.jdv - kc * (task.J @ v)
             r0 += k
         tl = p.lock_time or p.dt
-        for dof in self._locked:
+        for dof in self._brake_dofs:
             A[r0, dof] = 1.0
             b[r0] = -v[dof] / tl
             r0 += 1
         bfix = self._bfix
-        for task in self.others:
+        for task in self._active:
             r = self._rows[task.name]
             k = len(r)
             J = task.J[r]
@@ -370,7 +405,7 @@ class AccelerationController:
         qp = self.build(q, v, t)
         q, v = self._check(q, v)
         info = self.info
-        info.s, info.infeasible, info.stuck, info.relaxed = 1.0, False, False, False
+        info.s, info.infeasible, info.stuck, info.relaxed, info.contacts_relaxed = 1.0, False, False, False, False
         x = self.backend.solve(qp)
         if not acceptable(qp, x, self._tol):
             x, s, failed = self._scaler.solve(qp, self.mc, self._bfix, self.backend, self._stage1, self._tol)
@@ -382,11 +417,19 @@ class AccelerationController:
                 info.relaxed = x is not None
                 self.relaxed_steps += int(x is not None)
                 if x is None:
+                    x = self._contacts_relaxed(qp)
+                    info.contacts_relaxed = x is not None
+                    self.contacts_relaxed_steps += int(x is not None)
+                    if x is not None and self.contacts_relaxed_steps == 1:
+                        log.warning(
+                            "t=%.4f: the contacts and limits admit no step: contacts followed as weighted terms", t
+                        )
+                if x is None:
                     info.stuck = True
                     self.stuck_steps += 1
                     if self.stuck_steps == 1:
                         log.warning("t=%.4f: stuck: the dynamics, contacts and limits admit no step", t)
-                else:
+                elif info.relaxed:
                     log.info("t=%.4f: hard tasks infeasible even at s = 0; followed as weighted terms", t)
             else:
                 log.info("t=%.4f: hard task accelerations infeasible; scaled by s=%.6f", t, s)
@@ -409,6 +452,24 @@ class AccelerationController:
         lb, ub = qp.lb.copy(), qp.ub.copy()
         lb[self.wb.joint_dof], ub[self.wb.joint_dof] = -np.inf, np.inf
         sub = WholeBodyQP(H, c, qp.A[:mc], qp.b[:mc], qp.G, qp.h, lb, ub)
+        x = self._fallback.solve(sub)
+        return x if acceptable(sub, x, self._tol) else None
+
+    def _contacts_relaxed(self, qp: WholeBodyQP):
+        """The last stage (module text): the dynamics rows as constraints with the friction
+        pyramids and the torque limits; the contacts' and braked joints' rows weighted by
+        ``contact_relax_weight``, the hard tasks' braking rows by ``relax_weight``; no CoM support,
+        joint or base-velocity bounds. None only when the solver fails."""
+        nU, mc = len(self.U_dofs), self.mc
+        p = self.params
+        Ac, bc = qp.A[nU:mc], qp.b[nU:mc]
+        Ao, bo = qp.A[mc:], self._bfix
+        H = qp.H + p.contact_relax_weight * (Ac.T @ Ac) + p.relax_weight * (Ao.T @ Ao)
+        H.flat[:: qp.n + 1] += LAST_STAGE_REG
+        c = qp.c - p.contact_relax_weight * (Ac.T @ bc) - p.relax_weight * (Ao.T @ bo)
+        pt = self.p_cone + len(self.hi_dofs) + len(self.lo_dofs)
+        free = np.full(qp.n, np.inf)
+        sub = WholeBodyQP(H, c, qp.A[:nU], qp.b[:nU], qp.G[:pt], qp.h[:pt], -free, free)
         x = self._fallback.solve(sub)
         return x if acceptable(sub, x, self._tol) else None
 
@@ -471,6 +532,7 @@ class AccelerationController:
         self.failed_joints[name] = mode
         if mode == "free_swinging":
             self._passive[dof] = True
+            self._demote(int(wb.model.jnt_bodyid[wb.model.dof_jntid[dof]]), name)
             if damping is not None:
                 if not (math.isfinite(damping) and damping >= 0):
                     raise InputError(f"failure damping must be finite and >= 0, got {damping}")
@@ -484,6 +546,57 @@ class AccelerationController:
                 self._rows[t.name] = keep[np.asarray(dofs)[keep] != dof]
         for ft in self._report:
             ft.drop_joint(name)
+        if self.q0 is not None:
+            self._layout()
+
+    def _demote(self, body: int, joint: str) -> None:
+        """The hard frame-like tasks whose frame moves with `body` (the failed joint's child
+        body: the frame is outboard of the passive joint) leave the hard set and are followed as
+        weighted terms (weight ``relax_weight``) under the contacts and the balance. Kept hard, the
+        QP reaches for such a frame through the passive joint's dynamics — it swings the rest of
+        the arm and the whole body to whip the free link into place — and throws the robot over
+        (measured on the meshless humanoid: issue 15's closing note). A task demoted stays in the
+        cost to the end of the run (:attr:`demoted`: task name -> the joint that demoted it)."""
+        m = self.wb.model
+
+        def outboard(b: int) -> bool:
+            while b > 0:
+                if b == body:
+                    return True
+                b = int(m.body_parentid[b])
+            return False
+
+        for t in list(self.others):
+            points = [getattr(t, k) for k in ("point", "a", "b") if getattr(t, k, None) is not None]
+            if t.type in ("frame", "relative_frame") and any(outboard(fp.body) for fp in points):
+                self.others.remove(t)
+                self.soft.append(t)
+                self.demoted[t.name] = joint
+                self._soft_weight[t.name] = self.params.relax_weight
+
+    def _hold_dofs(self, lim: np.ndarray) -> list[int]:
+        """The dofs a hold brakes: the floating base's (when the robot stands on contacts) and
+        every actuated joint `lim` off the contacts' chains; the legs' joints are then fixed by
+        the contact rows (a stance leg's joints are what keeps its foot and the held base
+        together), so every dof but the failed ones has its acceleration set."""
+        m = self.wb.model
+        chain = set()
+        for cp in self.points:
+            b = int(cp.body)
+            while b > 0:
+                for j in range(int(m.body_jntadr[b]), int(m.body_jntadr[b]) + int(m.body_jntnum[b])):
+                    adr = int(m.jnt_dofadr[j])
+                    chain.update(range(adr, adr + (6 if m.jnt_type[j] == 0 else 3 if m.jnt_type[j] == 1 else 1)))
+                b = int(m.body_parentid[b])
+        free = self.wb.free_dof
+        base = list(range(free, free + 6)) if (free >= 0 and self.points) else []
+        return base + [int(d) for d in np.flatnonzero(lim) if int(d) not in chain]
+
+    def hold(self) -> None:
+        """The ``hold`` response at the torque level (module text): from the next step on every
+        actuated joint that has not failed is braked to rest by its motor, the contacts kept, the
+        non-contact hard tasks out of the QP. Idempotent; a joint failing later leaves the hold."""
+        self.holding = True
         if self.q0 is not None:
             self._layout()
 

@@ -33,6 +33,9 @@ class AccelerationParams:
     reg_force: float = 1e-5
     #: weight of the hard non-contact tasks when even s = 0 is infeasible (controller module text)
     relax_weight: float = 1.0
+    #: weight of the contacts' and braked joints' rows at the last stage, when even the contacts
+    #: and limits admit no step (controller module text): large, the feet kept as well as they can
+    contact_relax_weight: float = 1e4
     solver: str | None = None
     #: (linear m/s, angular rad/s) in the base frame, or None
     base_velocity_limit: tuple[float, float] | None = None
@@ -58,6 +61,7 @@ class AccelerationParams:
             "reg_force",
             "gain",
             "relax_weight",
+            "contact_relax_weight",
             "limit_omega",
             "com_limit_omega",
         ):

@@ -66,13 +66,6 @@ def check_failures(cfg, joint_names, events=None, *, once: bool = True, horizon:
             raise ConfigError(
                 f"got {e.response!r}; allowed: {', '.join(RESPONSES)}", file=cfg.source, field=f"{fld}.response"
             )
-        if cfg.controller.level == "acceleration" and e.response == "hold":
-            raise ConfigError(
-                "hold stops the controller, and a torque-driven robot then falls; allowed at controller.level "
-                "acceleration: continue, brake_then_continue",
-                file=cfg.source,
-                field=f"{fld}.response",
-            )
         if cfg.plant.type == "kinematic" and e.mode == "free_swinging":
             raise ConfigError(
                 f"a free_swinging failure of joint '{e.joint}' needs physics: the kinematic plant has no mass; "

@@ -34,7 +34,7 @@ class BaseVelocitySpec(Strict):
 #: fields of the acceleration level only (:class:`ftqp.control.acceleration.AccelerationParams`)
 ACCELERATION_ONLY = (
     "kp", "kd", "contact_gain", "reg_acceleration", "reg_force", "fault_kp", "fault_kd", "lock_time",
-    "relax_weight", "limit_omega", "com_limit_omega",
+    "relax_weight", "contact_relax_weight", "limit_omega", "com_limit_omega",
 )  # fmt: skip
 #: fields of the velocity level only (given at the acceleration level they are refused)
 VELOCITY_ONLY = ("cost", "feedback_gain", "rate_cap")
@@ -78,7 +78,10 @@ class ControllerSpec(Strict):
     fault_kd: float | None = Field(default=None, ge=0.0)
     #: acceleration level: time constant of a locked joint's hold (s; None: dt)
     lock_time: float | None = Field(default=None, gt=0.0)
+    #: acceleration level: weight of the hard non-contact tasks when even s = 0 is infeasible, and
+    #: of the contacts when even the contacts and limits admit no step (the controller's last stages)
     relax_weight: float | None = Field(default=None, ge=0.0)
+    contact_relax_weight: float | None = Field(default=None, ge=0.0)
     limit_omega: float | None = Field(default=None, ge=0.0, description="1/s")
     com_limit_omega: float | None = Field(default=None, ge=0.0, description="1/s")
 

@@ -227,7 +227,7 @@ def level_defaults(cfg: RunConfig) -> None:
             p.actuation = "torque"
         if "dt" not in cfg.model_fields_set:
             cfg.dt = p.timestep
-        for f in cfg.failures:  # a hold stops the controller: a torque-driven robot would fall
+        for f in cfg.failures:  # the tasks go on (hold: the controller brakes every other joint)
             if "response" not in f.model_fields_set:
                 f.response = "continue"
     elif p.actuation is None:
@@ -286,13 +286,6 @@ def check_level(cfg: RunConfig) -> None:
         for f in SERVO_ONLY:
             if _given(p, f):
                 refuse(f"plant.{f}", f"{f} belongs to plant.actuation: servo; the torque plant has none: leave it out")
-        for i, f in enumerate(cfg.failures):
-            if f.response == "hold":
-                refuse(
-                    f"failures.{i}.response",
-                    "hold stops the controller, and a torque-driven robot then falls; allowed at controller.level "
-                    "acceleration: continue, brake_then_continue",
-                )
         return
     for f in ACCELERATION_ONLY:
         if getattr(c, f) is not None:

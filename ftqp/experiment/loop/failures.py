@@ -101,6 +101,8 @@ class Live:
     max_err: float = 0.0
     max_pos: float = 0.0
     max_rot: float = 0.0
+    row_on: int | None = None  #: the first records row after the onset (torque runs' metrics)
+    row_detect: int | None = None  #: ... after the detection
 
     def predict(self, robot, q) -> None:
         """a_i (22) and θ̂_i (38–39) at the onset configuration `q`."""
@@ -131,6 +133,12 @@ class Live:
             self.t_end = t
             self.end_disp = d
             self.end_angle = wrap_angle(q[self.qpos] - self.q_on[self.qpos])
+
+    def end(self, t: float, q, x) -> None:
+        """The window ends now, unsettled (the robot fell: nothing after it is a result)."""
+        self.t_end = t
+        self.end_disp = float(displacement(x, self.x_on))
+        self.end_angle = wrap_angle(q[self.qpos] - self.q_on[self.qpos])
 
     def metrics(self, tol: float, horizon: float, finished: bool) -> dict:
         """The dict of :data:`METRICS` (and the failure's own fields)."""

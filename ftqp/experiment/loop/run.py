@@ -143,11 +143,20 @@ class Run:
         f.state = "failed"
         f.q_on = self.plant.q
         f.x_on = self._ee(f.q_on)
-        if self._flat:  # the paper's a_i and θ̂_i: fixed-base robots (None on a floating base)
+        f.row_on = self.rec.rows
+        if self._flat or self.torque:  # the paper's a_i and θ̂_i (a floating base: with the base held too)
             f.predict(self.setup.robot, f.q_on)
 
     def _detect(self, f: Live) -> None:
         e = f.event
+        f.row_detect = self.rec.rows
+        if self.torque:  # the controller responds itself (_tell); the plant brakes a brake_then_continue
+            if e.response == "brake_then_continue" and e.mode == "free_swinging":
+                self.plant.brake(e.joint)
+            if e.response == "hold" and self.held_at is None:
+                self.held_at = self.plant.time
+            f.state = "detected"
+            return
         if e.response == "hold":
             if self.held_at is None:
                 self.plant.hold_others(e.joint)
@@ -222,12 +231,17 @@ class Run:
 
     def _tell(self) -> None:
         for f in self.live:
-            if f.state == "detected" and not f.known and f.event.response != "hold":
-                mode = "locked" if f.event.response == "brake_then_continue" else f.event.mode
-                if self.torque:  # the acceleration level knows the failed joint's damping
-                    self.ctrl.fail_joint(f.event.joint, mode, f.event.damping if mode == "free_swinging" else None)
-                else:
-                    self.ctrl.fail_joint(f.event.joint, mode)
+            if f.state != "detected" or f.known:
+                continue
+            e = f.event
+            if self.torque:  # the acceleration level: told of every failure, and holds itself
+                mode = "locked" if e.response == "brake_then_continue" else e.mode
+                self.ctrl.fail_joint(e.joint, mode, e.damping if mode == "free_swinging" else None)
+                if e.response == "hold":
+                    self.ctrl.hold()
+                f.known = True
+            elif e.response != "hold":
+                self.ctrl.fail_joint(e.joint, "locked" if e.response == "brake_then_continue" else e.mode)
                 f.known = True
 
     # -- stepping ---------------------------------------------------------------------------------
@@ -346,6 +360,11 @@ class Run:
         rec.rows = k + 1
 
     def done(self) -> bool:
+        if self.fell_at is not None:  # a fall is final: the failures' windows end with it
+            for f in self.live:
+                if f.state != "pending" and f.t_end is None:
+                    f.end(self.k * self.dt, self.plant.q, self._ee(self.plant.q))
+            return True
         if self.k < self.steps:
             return False
         return all(f.t_end is not None for f in self.live)
