@@ -31,11 +31,14 @@ import numpy as np
 from ftqp.errors import InputError
 from ftqp.experiment.build import FailureEvent, build, check_failures
 from ftqp.experiment.config import RunConfig, load_config
+from ftqp.experiment.contacts import TORQUE_FAILURE_METRICS, failure_aftermath
 from ftqp.experiment.loop import METRICS, Run
 from ftqp.experiment.summary import branch_verdict
 
 #: sweep.csv columns
 COLUMNS = ("controller", "joint", "time", *[m for m in METRICS if m not in ("joint", "at")], "verdict")
+#: what the rows of an acceleration-level sweep add (the torque plant: :func:`failure_aftermath`)
+TORQUE_COLUMNS = tuple(m for m in TORQUE_FAILURE_METRICS if m not in ("demoted_tasks", "final_task_errors"))
 CONTROLLERS = ("qp", "gradient_projection", "minimum_norm")
 
 
@@ -144,6 +147,8 @@ def _branch(main: Run, e: FailureEvent, controller: str) -> dict:
         main.add(e)
         main.finish()
         m = main.metrics()[0]
+        if main.torque:  # a robot on its feet: whether it fell, its margins, slip, torques (issue 15 §2)
+            m = failure_aftermath(main.setup, main, [m])[0]
         v, reasons = branch_verdict(main.setup, main)
     finally:
         main.restore(snap)
@@ -192,6 +197,10 @@ def table(rows: list[dict]) -> str:
         "| worst (m) | settled | task completed | verdict failed |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
+    torque = any("fell" in r for r in rows)  # an acceleration-level sweep: the falls too
+    if torque:
+        lines[0] += " fell |"
+        lines[1] += " --- |"
     keys = list(dict.fromkeys((r["controller"], r["joint"]) for r in rows))
     for c, j in keys:
         rs = [r for r in rows if r["controller"] == c and r["joint"] == j]
@@ -202,6 +211,7 @@ def table(rows: list[dict]) -> str:
         failed = sum(r["verdict"] == "failed" for r in rs)
         lines.append(
             f"| {c} | {j} | {len(rs)} | {g(pm)} | {g(pw)} | {g(sm)} | {g(sw)} | {settled} | {done} | {failed} |"
+            + (f" {sum(bool(r.get('fell')) for r in rs)} |" if torque else "")
         )
     return "\n".join(lines)
 
@@ -210,11 +220,12 @@ def write_sweep(rows: list[dict], folder: str | Path, title: str = "") -> dict:
     """``sweep.csv``, ``sweep.md`` and ``sweep.png`` into `folder` (which exists); their paths."""
     folder = Path(folder)
     csv_path, md_path, png_path = folder / "sweep.csv", folder / "sweep.md", folder / "sweep.png"
+    cols = COLUMNS + (TORQUE_COLUMNS if any("fell" in r for r in rows) else ())
     with csv_path.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(COLUMNS)
+        w.writerow(cols)
         for r in rows:
-            w.writerow([_cell(r.get(k)) for k in COLUMNS])
+            w.writerow([_cell(r.get(k)) for k in cols])
     md_path.write_text((f"{title}\n\n" if title else "") + table(rows) + "\n")
     import matplotlib
 

@@ -92,6 +92,12 @@ class GeneralJointwise:
     def copy(self) -> GeneralJointwise:
         return type(self)(self.block.copy(), self.g.shape[0], self.nv)
 
+    def __reduce__(self):
+        # copies and pickles rebuild the views on the copied block: copied slot by slot, each
+        # view would become an array of its own, and the kernel, which writes the block, would
+        # leave the copy's g, a, ... at the values they had when it was made
+        return (type(self), (self.block, self.g.shape[0], self.nv))
+
     def measure(self, kind: str) -> tuple[np.ndarray, np.ndarray]:
         """(k, Dk) for ``torque``, ``acceleration`` or ``swing``."""
         spec = measure_kind(kind, InputError)

@@ -329,3 +329,42 @@ def test_when_contacts_and_limits_admit_no_step_the_feet_become_weighted_not_stu
     assert ctl.info.contacts_relaxed and not ctl.info.stuck
     assert np.all(tau >= act.lower) and np.all(tau <= act.upper)
     assert ctl.info.dynamics_residual <= 1e-7
+
+
+def test_copies_made_before_the_first_step_follow_q(robot):
+    """A copy (deepcopy or pickle) of a controller that has never stepped — as a campaign's
+    cached setup is — steps equally at configurations that change: its fault term's measures are
+    views of the block the kernel writes (a copy that detached them kept f = 0 and turned the QP
+    into minimum norm in every campaign run)."""
+    ctl = _controller(robot, hand=[0.40, -0.20, 0.95], measures=[WholeBodyMeasure("torque", np.eye(7), tuple(ARM))])
+    q0 = robot.keyframe("stand")
+    twins = [copy.deepcopy(ctl), pickle.loads(pickle.dumps(ctl))]
+    rng = np.random.default_rng(5)
+    arm = [robot.model.jnt_qposadr[mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in ARM]
+    for k in range(3):
+        q = q0.copy()
+        q[arm] += 0.2 * rng.standard_normal(len(arm))
+        v = 0.05 * rng.standard_normal(robot.nv)
+        tau = ctl.step(q, v, 0.002 * k)
+        assert ctl.info.f > 0
+        for tw in twins:
+            assert np.allclose(tw.step(q, v, 0.002 * k), tau, rtol=0, atol=1e-9)
+            assert tw.info.f == pytest.approx(ctl.info.f, rel=1e-12)
+
+
+@pytest.mark.parametrize("keep", [False, True])
+def test_the_fault_term_leaves_the_qp_when_a_failure_is_known_unless_kept(robot, keep):
+    """``fault_after_failure`` (default False): from the detection on the QP is minimum norm — its
+    step equals a minimum_norm controller's with the same failure — while f is still reported."""
+    meas = [WholeBodyMeasure("torque", np.eye(7), tuple(ARM))]
+    ctl = _controller(robot, hand=[0.40, -0.20, 0.95], measures=meas, fault_after_failure=keep)
+    mn = _controller(robot, hand=[0.40, -0.20, 0.95], measures=meas, type="minimum_norm")
+    q = robot.keyframe("stand")
+    v = np.zeros(robot.nv)
+    for c in (ctl, mn):
+        c.reset(q)
+        c.fail_joint("left_elbow_joint", "locked")
+    tau, ref = ctl.step(q, v, 0.0), mn.step(q, v, 0.0)
+    assert ctl.info.f == pytest.approx(mn.info.f, rel=1e-12) and ctl.info.f > 0
+    assert bool(np.max(np.abs(tau - ref)) <= 1e-9) is (not keep)
+    assert bool(ctl.faults) is keep

@@ -206,12 +206,21 @@ def test_a_floating_base_config_is_refused_before_anything_runs(tmp_path):
     e = refused(tmp_path, raw)
     assert e.field == "configs.1"
     assert "config humanoid_reach drives a floating-base robot" in str(e) and "controller.level" in str(e)
-    assert str(e).endswith("allowed: configs of fixed-base robots, e.g. the shipped fig5, fig6 and dual_arm_carry")
-    # the hint
+    assert str(e).endswith(
+        "allowed: configs of fixed-base robots (e.g. the shipped fig5, fig6 and dual_arm_carry) or "
+        "acceleration-level configs (e.g. humanoid_reach_physics)"
+    )
+    # the hints
     ok = load_campaign(write(tmp_path, {**raw, "configs": ["fig5", "fig6"]}))
     assert [c.given for c in ok.configs] == ["fig5", "fig6"]
     arms = {"configs": ["dual_arm_carry"], "failures": {"joints": ["left_elbow_joint"], "times": [1.0]}}
     assert [c.given for c in load_campaign(write(tmp_path, arms, "da.yaml")).configs] == ["dual_arm_carry"]
+    legs = {
+        "configs": ["humanoid_reach_physics"],
+        "failures": {"joints": ["right_elbow_joint"], "times": [1.0], "responses": ["continue"]},
+        "plant": {"type": "mujoco", "actuation": "torque"},
+    }
+    assert [c.given for c in load_campaign(write(tmp_path, legs, "h.yaml")).configs] == ["humanoid_reach_physics"]
 
 
 def test_cli_campaign_over_a_tasks_config_runs_and_a_time_past_the_path_exits_2(tmp_path):

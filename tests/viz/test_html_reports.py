@@ -111,8 +111,11 @@ def test_campaign_report_in_chromium(tmp_path, chromium):
     assert (n_ctrl, n_joint, len(df)) == (2, 2, 16)
 
     plots = open_and_check(chromium, page, tmp_path / "report_campaign.png")
+    # the fakes fill every store column ("fell" is a yes/no: no box)
     numeric = [m for m in ("peak_ee_displacement", "settled_ee_displacement", "settle_time", "first_acceleration",
-                           "predicted_acceleration", "settled_angle", "predicted_swing", "max_task_error_after")
+                           "predicted_acceleration", "settled_angle", "predicted_swing", "max_task_error_after",
+                           "fell_at", "min_com_margin_after", "max_slip_after", "max_lift_after",
+                           "peak_torque_fraction_after", "min_scale_after", "scaled_time", "scaled_fraction")
                if ok[m].notna().any()]  # fmt: skip
     expected = (
         [2 * n_ctrl] * n_joint  # displacement against time: peak and settled per controller, per joint

@@ -520,7 +520,9 @@ class AccelerationController:
         row v̇_i = −v_i / t_lock (``lock_time``, default dt) is added; the joint keeps its actuator
         as the brake (no torque-limit rows). Either way the joint leaves every posture and joint
         task row that targets it (a task chasing a failed joint's target throws the robot over:
-        ``shared/reference/wbc/README.md``) and the fault measure (its row and column of W zeroed).
+        ``shared/reference/wbc/README.md``) and the fault measure (its row and column of W zeroed);
+        unless ``fault_after_failure``, the fault term leaves the QP (f is still reported). A
+        free-swinging joint demotes the hard frame tasks outboard of it (:meth:`_demote`).
         """
         wb = self.wb
         i = wb.joint_index(name)
@@ -546,6 +548,8 @@ class AccelerationController:
                 self._rows[t.name] = keep[np.asarray(dofs)[keep] != dof]
         for ft in self._report:
             ft.drop_joint(name)
+        if not self.params.fault_after_failure:
+            self.faults = []  # the QP is minimum norm from here on (AccelerationParams.fault_after_failure)
         if self.q0 is not None:
             self._layout()
 

@@ -36,6 +36,12 @@ class AccelerationParams:
     #: weight of the contacts' and braked joints' rows at the last stage, when even the contacts
     #: and limits admit no step (controller module text): large, the feet kept as well as they can
     contact_relax_weight: float = 1e4
+    #: keep the fault term after a failure is known (``fail_joint``)? The term prepares the robot
+    #: for a failure; once one has happened the controller's job is to survive it, and the term,
+    #: driving f down through a passive or braked link, threw the humanoid over in 2 of 4 reach
+    #: failures that minimum norm survived (issue 15's closing note). Default False: from the
+    #: detection on the QP is minimum norm (f is still reported).
+    fault_after_failure: bool = False
     solver: str | None = None
     #: (linear m/s, angular rad/s) in the base frame, or None
     base_velocity_limit: tuple[float, float] | None = None
@@ -50,6 +56,10 @@ class AccelerationParams:
     def __post_init__(self):
         if self.type not in ("qp", "minimum_norm"):
             raise ConfigError(f"got {self.type!r}; allowed: qp, minimum_norm", field="controller.type")
+        if not isinstance(self.fault_after_failure, bool):
+            raise ConfigError(
+                f"got {self.fault_after_failure!r}; allowed: true, false", field="controller.fault_after_failure"
+            )
         if self.objective != "minimize":
             raise ConfigError("the acceleration level minimises the fault measure only", field="controller.objective")
         for name in (

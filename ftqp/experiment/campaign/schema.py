@@ -31,8 +31,8 @@ each config's robot. Each failure time must lie inside the run (``0 <= t <=`` th
 horizon, by default its path's duration; a varied ``horizon`` counts) and on the physics
 timestep grid (a multiple of ``plant.timestep``, 1 ms by default, where the failure happens):
 a time off either is refused naming the campaign file and the field, in seconds as the file
-gives them. A floating-base robot's config is refused (:func:`refuse_floating_base`, the one
-place to lift when failure sweeps run them). A config that is valid but cannot be *built* (its
+gives them. A floating-base robot's config is refused at the velocity level
+(:func:`refuse_floating_base`); at ``controller.level: acceleration`` it runs on the torque plant. A config that is valid but cannot be *built* (its
 start is unreachable, say) is not found here: each of its runs becomes an error row of the store.
 """
 
@@ -356,19 +356,21 @@ def _check_config(file: Path | None, i: int, entry: ConfigEntry, variant: dict, 
 
 
 def refuse_floating_base(cfg, file: Path | None, i: int, entry: ConfigEntry) -> None:
-    """The one check that keeps floating-base robots out of campaigns: each run of a campaign is a
-    branch of :func:`ftqp.experiment.sweep.failure_sweep` in MuJoCo, and physics on a floating
-    base runs at ``controller.level: acceleration``, whose failure sweeps (branching the torque
-    plant's runs) are not built yet. Lift it here (and only here) when they are."""
+    """The one check that keeps floating-base robots at the velocity level out of campaigns: each
+    run of a campaign is a branch of :func:`ftqp.experiment.sweep.failure_sweep` in MuJoCo, and
+    physics on a floating base runs at ``controller.level: acceleration`` (on the torque plant,
+    whose runs branch as the servo plant's do: issue 15), which is taken."""
     from ftqp.experiment.build.robot import load_config_robot
 
+    if cfg.controller.level == "acceleration":
+        return
     robot = load_config_robot(cfg)
     if robot.nq != robot.nv or any(n.startswith("floating_base") for n in robot.qpos_names):
         raise ConfigError(
-            f"config {entry.given} drives a floating-base robot ({robot.name}); a campaign's failure runs are "
-            "physics runs, and physics on a floating base runs at controller.level: acceleration, whose failure "
-            "campaigns are not available yet; allowed: configs of fixed-base robots, e.g. the "
-            "shipped fig5, fig6 and dual_arm_carry",
+            f"config {entry.given} drives a floating-base robot ({robot.name}) at the velocity level; a "
+            "campaign's failure runs are physics runs, and physics on a floating base runs at controller.level: "
+            "acceleration; allowed: configs of fixed-base robots (e.g. the shipped fig5, fig6 and dual_arm_carry) "
+            "or acceleration-level configs (e.g. humanoid_reach_physics)",
             file=file,
             field=f"configs.{i}",
         )

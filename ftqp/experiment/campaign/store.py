@@ -44,15 +44,17 @@ import pyarrow.dataset as pads
 import pyarrow.parquet as pq
 
 from ftqp.errors import InputError, OutputBusy
+from ftqp.experiment.contacts import TORQUE_FAILURE_METRICS
 from ftqp.experiment.loop.failures import FAILURE_METRICS
 from ftqp.files import strictjson
 from ftqp.files.outdir import _Lock
 
 log = logging.getLogger("ftqp.experiment.campaign.store")
 
-#: the failure metrics of issue 8, section 3 (columns of the store, in this order)
-METRICS = FAILURE_METRICS
-BOOL_METRICS = ("task_completed",)
+#: the failure metrics of issue 8, section 3, then what a torque run adds (issue 15 §2; empty in
+#: the rows of fixed-base runs) — the columns of the store, in this order
+METRICS = FAILURE_METRICS + tuple(m for m in TORQUE_FAILURE_METRICS if m not in ("demoted_tasks", "final_task_errors"))
+BOOL_METRICS = ("task_completed", "fell")
 RUNS = "runs.parquet"
 INFO = "campaign.json"
 FLUSH_ROWS = 10

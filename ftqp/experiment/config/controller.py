@@ -34,7 +34,7 @@ class BaseVelocitySpec(Strict):
 #: fields of the acceleration level only (:class:`ftqp.control.acceleration.AccelerationParams`)
 ACCELERATION_ONLY = (
     "kp", "kd", "contact_gain", "reg_acceleration", "reg_force", "fault_kp", "fault_kd", "lock_time",
-    "relax_weight", "contact_relax_weight", "limit_omega", "com_limit_omega",
+    "relax_weight", "contact_relax_weight", "limit_omega", "com_limit_omega", "fault_after_failure",
 )  # fmt: skip
 #: fields of the velocity level only (given at the acceleration level they are refused)
 VELOCITY_ONLY = ("cost", "feedback_gain", "rate_cap")
@@ -82,6 +82,9 @@ class ControllerSpec(Strict):
     #: of the contacts when even the contacts and limits admit no step (the controller's last stages)
     relax_weight: float | None = Field(default=None, ge=0.0)
     contact_relax_weight: float | None = Field(default=None, ge=0.0)
+    #: acceleration level: keep the fault term after a failure is known (default false: from the
+    #: detection on, the QP is minimum norm; see AccelerationParams.fault_after_failure)
+    fault_after_failure: bool | None = None
     limit_omega: float | None = Field(default=None, ge=0.0, description="1/s")
     com_limit_omega: float | None = Field(default=None, ge=0.0, description="1/s")
 

@@ -32,7 +32,7 @@ import numpy as np
 
 from ftqp.viz.report.page import Page
 
-#: the failure metrics (issue 8 §3), in the order of the store's and sweep.csv's columns
+#: the failure metrics (issue 8 §3, issue 15 §2), in the order of the store's and sweep.csv's columns
 METRICS = (
     "peak_ee_displacement",
     "settled_ee_displacement",
@@ -43,8 +43,18 @@ METRICS = (
     "predicted_swing",
     "task_completed",
     "max_task_error_after",
+    # what a torque run adds (issue 15 §2): empty for fixed-base runs
+    "fell",
+    "fell_at",
+    "min_com_margin_after",
+    "max_slip_after",
+    "max_lift_after",
+    "peak_torque_fraction_after",
+    "min_scale_after",
+    "scaled_time",
+    "scaled_fraction",
 )
-BOOL_METRICS = ("task_completed",)
+BOOL_METRICS = ("task_completed", "fell")
 #: the units of the metrics, for axis titles
 UNITS = {
     "peak_ee_displacement": "m",
@@ -55,6 +65,14 @@ UNITS = {
     "settled_angle": "rad",
     "predicted_swing": "rad",
     "max_task_error_after": "m",
+    "fell_at": "s",
+    "min_com_margin_after": "m",
+    "max_slip_after": "m",
+    "max_lift_after": "m",
+    "peak_torque_fraction_after": "× limit",
+    "min_scale_after": "",
+    "scaled_time": "s",
+    "scaled_fraction": "",
 }
 #: columns of a campaign store that are not varied keys
 FIXED = (
