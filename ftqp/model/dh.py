@@ -49,7 +49,9 @@ class Inertial(_Strict):
     mass (kg m^2, ``[ixx, iyy, izz, ixy, ixz, iyz]``), both in the body's DH frame."""
 
     mass: float = Field(gt=0.0, description="kg, > 0")
+    #: m, centre of mass in the body's DH frame
     com: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    #: kg m², about the centre of mass: [ixx, iyy, izz, ixy, ixz, iyz] (a physical rigid body)
     inertia: list[float] = Field(min_length=6, max_length=6)
 
     _mass_finite = finite_validator("mass", message="mass must be finite")
@@ -70,15 +72,26 @@ def inertia_matrix(v: list[float] | np.ndarray) -> np.ndarray:
 
 
 class DHJoint(_Strict):
+    """One joint of a DH file and the link it moves (standard DH: frame i at joint i+1)."""
+
+    #: the joint's name (unique)
     name: str = Field(min_length=1)
+    #: ``revolute`` (θ is the variable) or ``prismatic`` (d is the variable)
     type: Literal["revolute", "prismatic"]
+    #: m, link length
     a: float = 0.0
+    #: rad, link twist
     alpha: float = 0.0
+    #: m, link offset (the variable's offset for a prismatic joint)
     d: float = 0.0
+    #: rad, joint angle offset (the variable's offset for a revolute joint)
     theta: float = 0.0
+    #: [lower, upper] in rad (m), lower < upper; None: unlimited
     limits: tuple[float, float] | None = None
+    #: link i's mass properties, in frame i
     link: Inertial
     armature: float = Field(default=0.0, ge=0.0, description="rotor inertia, kg m^2 (off by default)")
+    #: N m s/rad (N s/m), viscous joint damping in the MuJoCo model
     damping: float = Field(default=0.0, ge=0.0)
     #: rad/s (m/s for prismatic): the joint's velocity limit, a run's default rate cap
     velocity_limit: float | None = Field(default=None, gt=0.0, description="rad/s (m/s), > 0")
@@ -95,6 +108,9 @@ class DHJoint(_Strict):
 
 
 class EndEffector(_Strict):
+    """The end-effector point, the site ``ee`` of the model."""
+
+    #: m, the end-effector point in frame n
     pos: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
 
     _pos = finite_validator("pos")
@@ -103,13 +119,20 @@ class EndEffector(_Strict):
 class DHRobot(_Strict):
     """Schema of a DH robot file; every key is checked, unknown keys are errors."""
 
+    #: the robot's name
     name: str = Field(min_length=1)
+    #: m/s², in the base frame
     gravity: list[float] = Field(default_factory=lambda: [0.0, 0.0, -9.81], min_length=3, max_length=3)
+    #: the joints from the base outwards, names unique
     joints: list[DHJoint] = Field(min_length=1)
     payload: Inertial | None = None
+    #: the point of frame n that is the end-effector site ``ee``
     end_effector: EndEffector = Field(default_factory=EndEffector)
+    #: free text: what the robot is
     description: str | None = None
+    #: free text: what the file assumes where data is missing (one item each)
     assumptions: list[str] | None = None
+    #: free text: where the numbers come from
     sources: list[str] | None = None
 
     _gravity = finite_validator("gravity")

@@ -58,7 +58,9 @@ def check_rotation(R, what: str = "rot", tol: float = 1e-6) -> np.ndarray:
 class Pose(Strict):
     """A path point: position (m) and, optionally, orientation (rotation matrix, world frame)."""
 
+    #: m, world position [x, y, z]
     pos: list[float] = Field(min_length=3, max_length=3)
+    #: a 3x3 rotation matrix (rows), or None: position only
     rot: list[list[float]] | None = None
 
     @model_validator(mode="before")
@@ -82,11 +84,13 @@ class Pose(Strict):
 class PathSpec(Strict):
     """``line`` from ``start`` to ``end``, or ``waypoints`` through ``points``, in ``duration`` s."""
 
+    #: ``line`` (from ``start`` to ``end``) or ``waypoints`` (through ``points``, at least two)
     type: Literal["line", "waypoints"]
     start: Pose | None = None
     end: Pose | None = None
     points: list[Pose] | None = None
     duration: float = Field(gt=0.0, description="s, > 0")
+    #: time law along the path: ``constant`` speed or ``trapezoid`` (accelerate, cruise, decelerate)
     profile: Literal["constant", "trapezoid"] = "constant"
     accel: float | None = Field(default=None, gt=0.0, lt=1.0, description="fraction of the duration")
     decel: float | None = Field(default=None, gt=0.0, lt=1.0, description="fraction of the duration")
@@ -125,9 +129,12 @@ class PathSpec(Strict):
 class TaskSpec(Strict):
     """Schema of a task file; unknown keys are errors."""
 
+    #: a short name of the task (free text)
     name: str | None = None
+    #: free text: what the task is
     description: str | None = None
     frame: str | None = Field(default=None, description="site or body; default: the robot's end effector")
+    #: tracked axes: ``position`` (x, y, z), ``pose`` (and rx, ry, rz), or a list of ``x, y, z, rx, ry, rz``
     track: str | list[str] = "position"
     path: PathSpec
 

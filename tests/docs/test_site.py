@@ -13,7 +13,16 @@ from tests.conftest import ROOT
 
 DOCS = ROOT / "docs"
 #: the site's pages (the other Markdown under docs/ is data: bench/, failures/, reports/)
-PAGES = ["index.md", "getting-started.md", "math.md", "architecture.md", "cli.md", "api/index.md", "api/ftqp.md"]
+PAGES = [
+    "index.md",
+    "getting-started.md",
+    "math.md",
+    "architecture.md",
+    "config.md",
+    "cli.md",
+    "api/index.md",
+    "api/ftqp.md",
+]
 
 
 def toctree_entries(text: str) -> list[str]:

@@ -66,8 +66,11 @@ class TimesRange(Strict):
 
     model_config = ConfigDict(extra="forbid", populate_by_name=True)
 
+    #: s, the first failure time (key ``from``)
     start: float = Field(alias="from")
+    #: s, the last failure time (≥ from)
     to: float
+    #: number of times, both ends included
     count: int = Field(ge=1, le=100_000)
 
     @field_validator("start", "to", mode="before")
@@ -96,9 +99,13 @@ class TimesRange(Strict):
 class FailuresSpec(Strict):
     """Which failures every run of a campaign gets (one failure per run)."""
 
+    #: joints that fail (one per run), each given once
     joints: list[str] = Field(min_length=1)
+    #: s: a list of failure times, or ``{from, to, count}``
     times: TimesRange | list[float]
+    #: responses tried (one per run): ``hold``, ``brake_then_continue``, ``continue``
     responses: list[Literal["hold", "brake_then_continue", "continue"]] = Field(default=["hold"], min_length=1)
+    #: ``free_swinging`` or ``locked``, for every run
     mode: Literal["free_swinging", "locked"] = "free_swinging"
     damping: float = Field(default=0.0, ge=0.0, description="N m s/rad on the failed joint after the failure")
     detect_delay: float = Field(default=0.0, ge=0.0, description="s before the controller knows")
@@ -139,11 +146,17 @@ class FailuresSpec(Strict):
 class CampaignSpec(Strict):
     """Schema of a campaign file; unknown keys are errors."""
 
+    #: a short name of the campaign (the report's title)
     name: str | None = None
+    #: free text: what the campaign asks (printed at the top of the report)
     description: str | None = None
+    #: run configs (shipped names or paths relative to the campaign file), each given once
     configs: list[str] = Field(min_length=1)
+    #: dotted run-config keys (``controller.type``) and the values each takes: the runs are the product of the
+    #: lists
     vary: dict[str, list[Any]] = Field(default_factory=dict)
     failures: FailuresSpec
+    #: the ``plant:`` section of every run (a run config's plant, checked as there)
     plant: dict[str, Any] = Field(default_factory=lambda: {"type": "mujoco"})
 
     @field_validator("configs")

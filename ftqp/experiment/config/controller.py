@@ -20,7 +20,9 @@ def installed_solvers() -> list[str]:
 class BaseVelocitySpec(Strict):
     """``base_velocity_limit: {linear: m/s, angular: rad/s}`` in the base frame (a box on u)."""
 
+    #: m/s, bound on each linear component of the base velocity (base frame)
     linear: float = Field(gt=0.0)
+    #: rad/s, bound on each angular component
     angular: float = Field(gt=0.0)
 
     @field_validator("linear", "angular")
@@ -52,9 +54,16 @@ class ControllerSpec(Strict):
     :data:`VELOCITY_ONLY` to the velocity level; either given at the other level is refused
     (:func:`ftqp.experiment.config.run.check_level`)."""
 
+    #: ``qp`` (fault measure as the cost), ``minimum_norm`` (the same QP without it) or
+    #: ``gradient_projection`` (the paper's baseline)
     type: Literal["qp", "gradient_projection", "minimum_norm"] = "qp"
+    #: velocity level: the fault term, ``gradient`` (H = 1, c = k∇f), ``gauss_newton`` (H = k dt²DkᵀWDk + λ1)
+    #: or ``none``
     cost: Literal["gradient", "gauss_newton", "none"] = "gradient"
+    #: ``velocity`` (a QP in joint rates) or ``acceleration`` (accelerations, contact forces and torques, on
+    #: the torque plant)
     level: Literal["velocity", "acceleration"] = "velocity"
+    #: k, the weight of the fault term
     gain: float = Field(default=1.0, ge=0.0)
     solver: str | None = Field(default=None, description="QP solver (type qp); default: ftqp's choice")
     rate_cap: float | Literal["none"] | None = Field(
@@ -62,27 +71,34 @@ class ControllerSpec(Strict):
         description="rad/s (m/s), every joint; null: the model's velocity limits; none: no caps",
     )
     feedback_gain: float = Field(default=10.0, ge=0.0, description="1/s")
+    #: ``maximize`` flips the fault term's sign (the paper's Figs 11–12)
     objective: Literal["minimize", "maximize"] = "minimize"
     #: floating-base robots: {linear: m/s, angular: rad/s}, base frame
     base_velocity_limit: BaseVelocitySpec | None = None
     #: acceleration level: default task gains K_p (1/s²) and K_d (1/s; None: 2√K_p)
     kp: float | None = Field(default=None, ge=0.0)
+    #: acceleration level: default task gain K_d (1/s; None: 2√K_p)
     kd: float | None = Field(default=None, ge=0.0)
     #: acceleration level: contact drift gain K_c (1/s)
     contact_gain: float | None = Field(default=None, ge=0.0)
     #: acceleration level: regularisation weights of ‖v̇‖² and ‖λ‖² (> 0)
     reg_acceleration: float | None = Field(default=None, gt=0.0)
+    #: acceleration level: regularisation weight of ‖λ‖² (1/N², > 0)
     reg_force: float | None = Field(default=None, gt=0.0)
     #: acceleration level: gains of the fault term's PD reference (1/s², 1/s)
     fault_kp: float | None = Field(default=None, ge=0.0)
+    #: acceleration level: K_d of the fault term's PD reference (1/s; None: 2√fault_kp)
     fault_kd: float | None = Field(default=None, ge=0.0)
     #: acceleration level: time constant of a locked joint's hold (s; None: dt)
     lock_time: float | None = Field(default=None, gt=0.0)
-    #: acceleration level: weight of the hard non-contact tasks when even s = 0 is infeasible, and
-    #: of the contacts when even the contacts and limits admit no step (the controller's last stages)
+    #: acceleration level: weight of the hard non-contact tasks when even s = 0 is infeasible
     relax_weight: float | None = Field(default=None, ge=0.0)
+    #: acceleration level: weight of the contacts' and braked joints' rows at the last stage, when even
+    #: the contacts and limits admit no step
     contact_relax_weight: float | None = Field(default=None, ge=0.0)
+    #: acceleration level: ω (1/s) of the critically damped approach to a joint limit
     limit_omega: float | None = Field(default=None, ge=0.0, description="1/s")
+    #: acceleration level: ω (1/s) of the approach to the CoM support's edge
     com_limit_omega: float | None = Field(default=None, ge=0.0, description="1/s")
 
     _finite = finite_validator("gain", "feedback_gain", *ACCELERATION_ONLY, message="must be a finite number >= 0")

@@ -19,11 +19,16 @@ RESPONSES = ("hold", "brake_then_continue", "continue")
 class FailureSpec(Strict):
     """One joint failure of a run."""
 
+    #: the joint that fails (a hinge or slide joint name)
     joint: str
+    #: s: time of the failure
     at: float = Field(ge=0.0, description="s")
+    #: ``free_swinging`` (the joint's torque is gone) or ``locked`` (its brake holds it)
     mode: Literal["free_swinging", "locked"] = "free_swinging"
     damping: float = Field(default=0.0, ge=0.0, description="N m s/rad on the failed joint after the failure")
     detect_delay: float = Field(default=0.0, ge=0.0, description="s before the controller knows")
+    #: what the controller does once it knows: ``hold`` every other joint, ``brake_then_continue`` or
+    #: ``continue`` the task with the others
     response: Literal["hold", "brake_then_continue", "continue"] = "hold"
 
     _finite = finite_validator("at", "damping", "detect_delay", message="must be a finite number")

@@ -21,11 +21,17 @@ class ComSupportItem(Strict):
     points in the coordinates of a site or body, e.g. the corners of a sole on a URDF model, which
     has no sites); sites and frame points are placed at the start (the contacts then hold them)."""
 
+    #: ``com_support``: the CoM's ground projection inside the support polygon
     type: Literal["com_support"]
+    #: site names: their world positions at the start make the polygon
     sites: list[str] | None = None
+    #: world [x, y] pairs, m
     points: list[list[float]] | None = None
+    #: ``{FRAME: [[x, y, z], ...]}``: points in a site's or body's coordinates, m
     frames: dict[str, list[FramePoint]] | None = None
+    #: m: the polygon shrunk by this much
     margin: float = Field(default=0.0, ge=0.0, description="m")
+    #: the body whose subtree's CoM is kept inside (None: the whole robot)
     body: str | None = None
 
     @model_validator(mode="after")

@@ -13,8 +13,13 @@ class MeasureSpec(Strict):
     """One term scale·kᵀWk of the criterion; ``weights`` as :func:`ftqp.measures.weights.weights_matrix`
     (``normalized`` (46), ``identity``, a diagonal or a matrix)."""
 
+    #: the fault measure k: ``torque`` (g, eqs 8, 12), ``acceleration`` (a, eq 22) or ``swing`` (θ̂, eqs 38,
+    #: 39)
     kind: Literal["torque", "acceleration", "swing"]
+    #: W: ``normalized`` (eq 46), ``identity``, a diagonal (list) or a matrix (lists); ``{focus: [joints]}``
+    #: (eq 47)
     weights: Any = "normalized"
+    #: factor of this term in the criterion
     scale: float = Field(default=1.0, ge=0.0)
     #: hinge/slide joints measured (default: all of them)
     joints: list[str] | None = None

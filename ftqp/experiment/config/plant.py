@@ -22,9 +22,13 @@ class ContactSpec(Strict):
     every field left out keeps ftqp's default (stiff: ``solref`` [0.004, 1], ``solimp``
     [0.95, 0.99, 0.001], pyramidal cone, ``condim`` 3); ``model`` for a field keeps the model's own."""
 
+    #: friction cone of the plant's contacts: ``pyramidal``, ``elliptic`` or the model's
     cone: Literal["pyramidal", "elliptic", "model"] = "pyramidal"
+    #: contact dimensionality (1, 3, 4, 6) or the model's
     condim: Literal[1, 3, 4, 6, "model"] = 3
+    #: MuJoCo solref [timeconst, dampratio], or the model's
     solref: list[float] | Literal["model"] = Field(default_factory=lambda: [0.004, 1.0])
+    #: MuJoCo solimp [dmin, dmax, width, (midpoint, power)], or the model's
     solimp: list[float] | Literal["model"] = Field(default_factory=lambda: [0.95, 0.99, 0.001])
 
     @field_validator("solref")
@@ -70,7 +74,10 @@ class PlantSpec(Strict):
     ``torque`` at ``acceleration`` (whose plant type defaults to ``mujoco``). ``servo`` and
     ``joint_limits`` belong to the servo, ``contact`` and ``fall_height`` to the torque actuation."""
 
+    #: ``kinematic`` (q ← q + dt·q̇) or ``mujoco`` (the model stepped in physics)
     type: Literal["kinematic", "mujoco"] = "kinematic"
+    #: mujoco: ``servo`` (PD servo plus bias compensation) or ``torque`` (the acceleration level's τ); None:
+    #: by controller.level
     actuation: Literal["servo", "torque"] | None = None
     timestep: float = Field(default=0.001, gt=0.0, description="s, physics step of the mujoco plant")
     servo: ServoSpec = Field(default_factory=ServoSpec)

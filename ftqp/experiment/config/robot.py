@@ -14,6 +14,7 @@ class RobotSpec(Strict):
     """``robot: {path: ..., compiler: {...}, base: fixed}``: a robot file with load options (see
     :func:`ftqp.model.robot.load_robot`); the plain string form ``robot: path`` means ``{path: path}``."""
 
+    #: the robot file (DH YAML, MJCF .xml or URDF .urdf; relative to the config) or a shipped name
     path: str
     #: URDF only: MuJoCo <compiler> options, e.g. {balanceinertia: true, boundmass: 1e-4}
     compiler: dict[str, Any] | None = None
@@ -38,6 +39,7 @@ class InitialSpec(Strict):
     #: configuration (qpos0: hinges at 0, the floating base where the root stands in the file);
     #: the named form suits a URDF, which has no keyframe (configs/talos_reach.yaml)
     q: list[float] | dict[str, float] | None = None
+    #: ``best`` or ``worst``: the configuration of least (most) criterion on the self-motion at the start pose
     search: Literal["best", "worst"] | None = None
     #: a keyframe of the MJCF model: ``initial: {keyframe: stand}``
     keyframe: str | None = None

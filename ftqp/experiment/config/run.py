@@ -56,7 +56,9 @@ class RunConfig(Strict):
     """Schema of a run configuration; unknown keys are errors. After :func:`parse_config` the
     robot path is absolute and ``tasks`` holds the run's tasks (a ``task:`` converted)."""
 
+    #: a short name of the run (the summary's name; the output folder is named after the file)
     name: str | None = None
+    #: free text: what the run shows (``ftqp configs`` prints its first line)
     description: str | None = None
     paper: str | None = Field(default=None, description="free text: what the paper reports")
     robot: Annotated[
@@ -65,6 +67,7 @@ class RunConfig(Strict):
     ]
     #: one hard frame task: a task file or the task inline (converted into ``tasks`` when parsed)
     task: str | dict[str, Any] | None = None
+    #: the run's tasks, hard or soft (at least one; names unique): the items below, by ``type``
     tasks: list[TaskItem] | None = None
     limits: list[LimitItem] = Field(default_factory=list)
     dt: float = Field(default=0.01, gt=0.0, description="s")

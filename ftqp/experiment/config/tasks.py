@@ -40,8 +40,13 @@ def _finite(values, what: str) -> None:
 
 
 class _TaskItem(Strict):
+    """The fields every task item has (each ``tasks:`` item below adds its type's own)."""
+
+    #: the task's name, unique in the config (the summary's and the CSV's task columns)
     name: str
+    #: true: an equality row of the QP (scaled, never violated, when infeasible)
     hard: bool | None = None
+    #: > 0: a soft task, the least-squares term weight · ‖J v − v_cmd‖²
     weight: float | None = Field(default=None, gt=0.0)
     feedback_gain: float | None = Field(default=None, ge=0.0, description="1/s")
     #: acceleration level: K_p (1/s²) and K_d (1/s; default 2√K_p) of the task's PD reference
@@ -64,9 +69,11 @@ class _TaskItem(Strict):
 
 
 class FrameItem(_TaskItem):
+    #: ``frame``: a site or body follows a path or holds a target
     type: Literal["frame"]
     #: a site or body; None: the robot's end effector (its default frame)
     frame: str | None
+    #: tracked axes: ``position``, ``pose`` or a list of ``x, y, z, rx, ry, rz``
     track: str | list[str] = "position"
     path: PathSpec | None = None
     target: Pose | None = None
@@ -79,17 +86,26 @@ class FrameItem(_TaskItem):
 
 
 class RelativeFrameItem(_TaskItem):
+    #: ``relative_frame``: the pose of one frame relative to another (bimanual)
     type: Literal["relative_frame"]
+    #: the site or body whose relative pose is tracked
     frame: str
+    #: the site or body it is measured in
     relative_to: str
+    #: tracked axes of the relative pose: ``position``, ``pose`` or a list of ``x, y, z, rx, ry, rz``
     track: str | list[str] = "position"
+    #: the relative pose to reach (None: the one at the start)
     target: Pose | None = None
 
 
 class ComItem(_TaskItem):
+    #: ``com``: the centre of mass on chosen world axes
     type: Literal["com"]
+    #: world axes of the CoM that are tracked (distinct entries of x, y, z)
     axes: list[Literal["x", "y", "z"]] = Field(default_factory=lambda: ["x", "y"])
+    #: m, one number per axis (None: the CoM at the start)
     target: list[float] | None = None
+    #: the body whose subtree's CoM is tracked (None: the whole robot)
     body: str | None = None
 
     @model_validator(mode="after")
@@ -99,8 +115,11 @@ class ComItem(_TaskItem):
 
 
 class PostureItem(_TaskItem):
+    #: ``posture``: every joint towards a configuration (joint-space error along mj_differentiatePos)
     type: Literal["posture"]
+    #: nq numbers, MuJoCo's qpos layout (None, and no keyframe: the initial configuration)
     target: list[float] | None = None
+    #: a keyframe of the MJCF model as the target
     keyframe: str | None = None
 
     @model_validator(mode="after")
@@ -112,8 +131,11 @@ class PostureItem(_TaskItem):
 
 
 class JointItem(_TaskItem):
+    #: ``joint``: some hinge/slide joints towards targets
     type: Literal["joint"]
+    #: hinge or slide joint names
     joints: list[str] = Field(min_length=1)
+    #: rad (m), one per joint (None: their initial values)
     targets: list[float] | None = None
 
     @model_validator(mode="after")
@@ -132,14 +154,23 @@ class ContactItem(_TaskItem):
     (default: the geom's), least normal force ``f_min`` (N, default 1), pyramid ``faces`` (≥ 4,
     default 4) and ``kd``, the drift gain K_c (1/s; default ``controller.contact_gain``)."""
 
+    #: ``contact``: a frame held where it starts
     type: Literal["contact"]
+    #: the site or body held fixed
     frame: str
+    #: ``pose`` (6D) or ``position`` (3D)
     track: Literal["pose", "position"] = "pose"
+    #: a contact is always hard (``hard: false`` and ``weight`` are refused)
     hard: bool | None = True
+    #: acceleration level: force points [x, y, z] in the frame, m (None, and no sites: the lowest face of the
+    #: body's collision box)
     points: list[list[float]] | None = None
+    #: acceleration level: sites as force points (instead of points)
     sites: list[str] | None = None
+    #: acceleration level: friction coefficient (None: the geom's)
     mu: float | None = Field(default=None, gt=0.0)
     f_min: float | None = Field(default=None, ge=0.0, description="N")
+    #: acceleration level: faces of the friction pyramid (None: 4)
     faces: int | None = Field(default=None, ge=4)
 
     _contact_finite = finite_validator("mu", "f_min", message="must be a finite number")
