@@ -52,7 +52,7 @@ myst_heading_anchors = 3
 
 autosummary_generate = True
 autosummary_imported_members = False
-autodoc_default_options = {"show-inheritance": True}  # members: by the page (packages list modules only)
+autodoc_default_options = {"show-inheritance": True, "undoc-members": True}  # members: by the page (packages list modules only)
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
 # an attribute named like another class's (``type``, ``s``) makes Sphinx find several targets for a
@@ -101,5 +101,63 @@ def _plain_math(app, what, name, obj, options, lines: list[str]) -> None:
             lines[i] = _escape_bars(line)
 
 
+# -- every public name has a docstring -------------------------------------------------------------
+# autodoc shows undocumented members too (undoc-members above), and every public module, class,
+# function, method or property it renders without a docstring is a warning (an error under -W).
+# Inherited docstrings count (autodoc_inherit_docstrings, the default). Data and class attributes
+# are documented by their ``#:`` comments where they have one and are not required.
+from sphinx.util import logging as _sphinx_logging  # noqa: E402
+
+_log = _sphinx_logging.getLogger("ftqp.docstrings")
+#: kinds of objects that must have a docstring
+_REQUIRED = {"module", "class", "exception", "function", "method", "property", "classmethod", "staticmethod"}
+#: names without a docstring yet in rooms other work is rewriting now (docstring edits there would
+#: conflict); reported as a note, not a warning, until they are filled. Only these two rooms may
+#: appear here (tests/docs/test_docstrings.py checks it).
+DOCSTRING_PENDING_ROOMS = ("ftqp.sim.", "ftqp.control.acceleration.")
+DOCSTRING_PENDING = {
+    "ftqp.control.acceleration.controller.AccelerationController.task",
+    "ftqp.control.acceleration.controller.AccelerationStepInfo",
+    "ftqp.control.acceleration.params.AccelerationParams",
+    "ftqp.control.acceleration.params.AccelerationParams.task_kd",
+    "ftqp.control.acceleration.bounds.BaseVelocityBound.apply",
+    "ftqp.control.acceleration.bounds.JointBounds.apply",
+    "ftqp.control.acceleration.dynamics.RigidBodyTerms.ang_acc",
+    "ftqp.control.acceleration.dynamics.RigidBodyTerms.compute",
+    "ftqp.control.acceleration.dynamics.RigidBodyTerms.omega",
+    "ftqp.control.acceleration.dynamics.RigidBodyTerms.point_vel",
+    "ftqp.control.acceleration.fault.FaultTerm.set_weights",
+    "ftqp.sim.torque_plant.TorquePlant.reset",
+    "ftqp.sim.torque_plant.TorquePlant.restore",
+    "ftqp.sim.failure.FailureResult",
+    "ftqp.sim.plants.KinematicState",
+    "ftqp.sim.torque_plant.TorquePlant.q",
+    "ftqp.sim.torque_plant.TorquePlant.qd",
+    "ftqp.sim.torque_plant.TorquePlant.snapshot",
+    "ftqp.sim.torque_plant.TorquePlant.time",
+}
+_missing: list[str] = []
+
+
+def _require_docstring(app, what, name, obj, options, lines: list[str]) -> None:
+    if what not in _REQUIRED or any(line.strip() for line in lines):
+        return
+    if any(part.startswith("_") for part in name.split(".")):
+        return
+    if what in ("class", "function", "exception") and not getattr(obj, "__module__", "ftqp").startswith("ftqp"):
+        return  # a name imported from another package (typing's Callable): documented there
+    if name in DOCSTRING_PENDING:
+        _missing.append(name)
+        return
+    _log.warning("public name %s has no docstring", name, type="ftqp", subtype="docstring")
+
+
+def _report_pending(app, exception) -> None:
+    if exception is None and _missing:
+        _log.info("docstrings still pending (DOCSTRING_PENDING): %s", ", ".join(sorted(set(_missing))))
+
+
 def setup(app):
     app.connect("autodoc-process-docstring", _plain_math)
+    app.connect("autodoc-process-docstring", _require_docstring, priority=100)  # before typehints adds lines
+    app.connect("build-finished", _report_pending)

@@ -438,6 +438,7 @@ class CompiledStep:
 
     @property
     def f(self) -> float:
+        """The fault measure f at the q of the last build."""
         return float(self.ctx[0]["f"])
 
     def solve(self) -> np.ndarray | None:

@@ -68,6 +68,11 @@ class MeasureTerm:
 
 @dataclass(frozen=True)
 class ControllerParams:
+    """Settings of the arm controllers (:class:`QPController`, :class:`GradientProjection`,
+    :class:`MinimumNorm`): the run config's ``controller:`` section plus ``dt`` and ``damping``
+    (:class:`ftqp.experiment.config.ControllerSpec` documents each field); checked on creation,
+    a bad value is a :class:`~ftqp.errors.ConfigError` naming ``controller.<field>``."""
+
     type: Literal["qp", "gradient_projection", "minimum_norm"] = "qp"
     cost: Literal["gradient", "gauss_newton", "none"] = "gradient"
     gain: float = 1.0
@@ -119,6 +124,9 @@ def _valid_cap(cap) -> bool:
 
 @dataclass
 class StepInfo:
+    """What the last :meth:`Controller.step` did: the task velocity scale ``s``, the measure and
+    the task errors at q, whether the step was scaled, and the solver."""
+
     s: float = 1.0  #: fraction of the commanded task velocity achieved (1 = feasible step)
     f: float = 0.0  #: the measure at q
     task_error: float = 0.0  #: ‖x_d − x‖ on the tracked axes at q (m and rad mixed)
@@ -366,6 +374,11 @@ class Controller:
 
 
 class QPController(Controller):
+    """The paper's step as a QP (``math.md`` §5): the tracked axes a hard equality
+    J q̇ = ẋ_d + K e, rate caps and joint limits as bounds, the linearised measure as the cost
+    (``gradient`` or ``gauss_newton``, or ``none``: the ``minimum_norm`` baseline). A step whose
+    equality and bounds conflict takes the largest feasible fraction s of the task velocity."""
+
     _CARRIED = (*Controller._CARRIED, "solver_failures")
 
     def __init__(self, robot, task, path, terms, params):

@@ -53,6 +53,7 @@ class WholeBodyQP:
 
     @classmethod
     def empty(cls, n: int, m: int, p: int = 0) -> WholeBodyQP:
+        """A problem of n variables, m equality and p inequality rows: H = 1, the rest zero, bounds open."""
         return cls(
             np.eye(n), np.zeros(n), np.zeros((m, n)), np.zeros(m), np.zeros((p, n)), np.zeros(p),
             np.full(n, -np.inf), np.full(n, np.inf),
@@ -60,14 +61,17 @@ class WholeBodyQP:
 
     @property
     def n(self) -> int:
+        """Number of variables."""
         return self.c.shape[0]
 
     @property
     def m(self) -> int:
+        """Number of equality rows."""
         return self.b.shape[0]
 
     @property
     def p(self) -> int:
+        """Number of inequality rows."""
         return self.h.shape[0]
 
     def copy(self):
@@ -97,4 +101,5 @@ class StepQP(WholeBodyQP):
 
     @classmethod
     def empty(cls, n: int, m: int) -> StepQP:
+        """A problem of n variables and m equality rows: H = 1, the rest zero, bounds open."""
         return cls(np.eye(n), np.zeros(n), np.zeros((m, n)), np.zeros(m), np.full(n, -np.inf), np.full(n, np.inf))

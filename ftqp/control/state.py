@@ -102,6 +102,7 @@ class WholeBodyModel:
         return v
 
     def keyframe(self, name: str) -> np.ndarray:
+        """The qpos of the model's keyframe `name` (an InputError listing the keyframes otherwise)."""
         kid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, name)
         if kid < 0:
             keys = [_name(self.model, mujoco.mjtObj.mjOBJ_KEY, k) for k in range(self.model.nkey)]
@@ -109,6 +110,7 @@ class WholeBodyModel:
         return np.array(self.model.key_qpos[kid], dtype=float)
 
     def neutral(self) -> np.ndarray:
+        """The model's reference configuration qpos0."""
         return np.array(self.model.qpos0, dtype=float)
 
     def frame(self, name: str) -> tuple[mujoco.mjtObj, int]:

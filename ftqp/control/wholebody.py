@@ -77,6 +77,10 @@ class WholeBodyMeasure:
 
 @dataclass(frozen=True)
 class WholeBodyParams:
+    """Settings of the :class:`WholeBodyController`: as
+    :class:`ftqp.control.controllers.ControllerParams` (type ``qp`` or ``minimum_norm`` only)
+    plus the floating base's ``base_velocity_limit``."""
+
     type: str = "qp"  #: qp | minimum_norm
     cost: str = "gradient"  #: gradient | gauss_newton | none
     gain: float = 1.0
@@ -105,6 +109,10 @@ class WholeBodyParams:
 
 @dataclass
 class StepInfo:
+    """What the last :meth:`WholeBodyController.step` did: the scale s of the hard tasks' commanded
+    velocity, the fault measure, whether the step was scaled or stuck, the solver, and every task's
+    errors at q (``errors``, by task name)."""
+
     s: float = 1.0  #: fraction of the non-contact hard tasks' commanded velocity achieved
     f: float = 0.0  #: the fault measure at q
     infeasible: bool = False  #: the step was scaled (s < 1)
@@ -521,6 +529,7 @@ class WholeBodyController:
         return x, s
 
     def task(self, name: str) -> Task:
+        """The task named `name` (an InputError listing the task names otherwise)."""
         for t in self.tasks:
             if t.name == name:
                 return t

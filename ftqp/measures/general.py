@@ -87,9 +87,11 @@ class GeneralJointwise:
 
     @classmethod
     def empty(cls, m: int, nv: int) -> GeneralJointwise:
+        """A zeroed result for m joints and nv velocity dofs, to pass as ``out=``."""
         return cls(np.zeros(4 * m + 4 * m * nv), m, nv)
 
     def copy(self) -> GeneralJointwise:
+        """An independent copy (its own buffer)."""
         return type(self)(self.block.copy(), self.g.shape[0], self.nv)
 
     def measure(self, kind: str) -> tuple[np.ndarray, np.ndarray]:
@@ -98,6 +100,7 @@ class GeneralJointwise:
         return getattr(self, spec.value), getattr(self, spec.jacobian)
 
     def as_dict(self) -> dict[str, list]:
+        """Every measure and Jacobian as nested lists (JSON)."""
         return {k: getattr(self, k).tolist() for k in _FIELDS}
 
     def __repr__(self) -> str:
@@ -358,6 +361,7 @@ class GeneralModel:
         return out
 
     def check_q(self, q) -> np.ndarray:
+        """q as a C-contiguous float array of length nq, or an InputError (wrong shape, non-finite)."""
         arr = np.asarray(q, dtype=float)
         if arr.shape != (self.nq,):
             raise InputError(f"q must have nq = {self.nq} entries (MuJoCo's qpos layout), got shape {arr.shape}")

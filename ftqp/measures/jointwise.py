@@ -44,6 +44,7 @@ class Jointwise(GeneralJointwise):
 
     @classmethod
     def empty(cls, m: int, nv: int | None = None) -> Jointwise:
+        """A zeroed result for m joints and nv velocity dofs (default nv = m), to pass as ``out=``."""
         nv = m if nv is None else nv
         return cls(np.zeros(4 * m + 4 * m * nv), m, nv)
 

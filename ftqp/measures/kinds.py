@@ -24,6 +24,9 @@ WANT_ALL = 7
 
 
 class MeasureKind(NamedTuple):
+    """One of the three fault measures: where its values and Jacobian live in a result, its slot
+    and want bit in the kernels, its units and the paper's equation (:data:`MEASURE_KINDS`)."""
+
     name: str
     value: str  #: attribute of the measure (Jointwise.g ...)
     jacobian: str  #: attribute of its Jacobian (Jointwise.dg ...)

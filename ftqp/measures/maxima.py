@@ -18,6 +18,8 @@ from scipy.optimize import minimize
 
 @dataclass(frozen=True)
 class Maximum:
+    """A global maximum found by :func:`multistart_max`: the value and the configuration q."""
+
     value: float
     q: np.ndarray
 

@@ -73,6 +73,7 @@ class Table:
         return self._keep[name]
 
     def addresses(self) -> dict[str, int]:
+        """Every buffer's address, by name."""
         return {name: self.address(name) for name in self.spec.buffers}
 
 

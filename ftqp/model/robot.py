@@ -230,6 +230,7 @@ class Robot:
 
     # -- frames -----------------------------------------------------------------------------------
     def frame_names(self) -> list[str]:
+        """Names of every site and body (sites first), the frames a task may name."""
         m = self.model
         sites = [_name(m, mujoco.mjtObj.mjOBJ_SITE, i) for i in range(m.nsite)]
         bodies = [_name(m, mujoco.mjtObj.mjOBJ_BODY, i) for i in range(1, m.nbody)]

@@ -41,6 +41,7 @@ class Backend:
     m: int
 
     def solve(self, qp: StepQP) -> np.ndarray | None:  # pragma: no cover - interface
+        """The minimiser of `qp`, or None when the solver reports it infeasible or not solved."""
         raise NotImplementedError
 
     def reset(self) -> None:

@@ -12,6 +12,8 @@ from ftqp.solvers.base import Backend
 
 
 class DaqpBackend(Backend):
+    """The arm step's QP with DAQP (the default solver), driven directly (the module text)."""
+
     name = "daqp"
 
     def __init__(self, n: int, m: int):

@@ -32,10 +32,14 @@ _DAQP_INF = 1e30
 
 
 class InequalityBackend:
+    """Base class of the whole-body QP's backends: :meth:`solve` returns x or None (the module
+    text)."""
+
     name = "?"
     tol = 1e-9
 
     def solve(self, qp: WholeBodyQP) -> np.ndarray | None:  # pragma: no cover - interface
+        """The minimiser of `qp`, or None (infeasible, or not converged)."""
         raise NotImplementedError
 
 
@@ -134,6 +138,8 @@ class DaqpInequality(InequalityBackend):
 
 
 class QuadprogInequality(InequalityBackend):
+    """quadprog's ``solve_qp`` on the stacked rows ``C = [Aᵀ, −Gᵀ, I, −I]`` (the module text)."""
+
     name = "quadprog"
 
     def __init__(self):
@@ -156,6 +162,8 @@ class QuadprogInequality(InequalityBackend):
 
 
 class QpsolversInequality(InequalityBackend):
+    """Any other solver qpsolvers knows, by `name`, through ``qpsolvers.solve_problem``."""
+
     tol = 1e-7
 
     def __init__(self, name: str):

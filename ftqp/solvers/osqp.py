@@ -11,6 +11,8 @@ from ftqp.solvers.base import Backend, SolverFailed
 
 
 class OsqpBackend(Backend):
+    """The arm step's QP with OSQP, one solver object kept and warm-started (the module text)."""
+
     name = "osqp"
     tol = 1e-6
     stateful = True  # warm start, scaling and rho of the setup

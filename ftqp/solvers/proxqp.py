@@ -11,6 +11,8 @@ from ftqp.solvers.base import Backend
 
 
 class ProxqpBackend(Backend):
+    """The arm step's QP with ProxQP, one solver object kept and warm-started (the module text)."""
+
     name = "proxqp"
     stateful = True  # warm start, preconditioner of the last cold init
 

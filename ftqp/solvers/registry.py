@@ -69,6 +69,8 @@ def chosen_solvers(names=None) -> list[str]:
 
 
 def default_solver() -> str:
+    """The solver a config without ``solver:`` uses: the first installed of the preferred order
+    (daqp first); :class:`SolverNotFound` when none is."""
     solvers = available_solvers()
     if not solvers:
         raise SolverNotFound(

@@ -16,11 +16,15 @@ from ftqp.errors import InputError
 
 
 class JointPositionLimit:
+    """Joint position limits of the hinge/slide dofs as bounds on u over one period dt (the
+    module text)."""
+
     def __init__(self, wb, dt: float):
         self.dofs, self.qadr = wb.joint_dof, wb.joint_qpos
         self.lower, self.upper, self.dt = wb.lower, wb.upper, float(dt)
 
     def apply(self, q: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
+        """Tighten `lb`, `ub` (nv) to the joint limits reachable from q in one period."""
         qj = q[self.qadr]
         lo = np.minimum((self.lower - qj) / self.dt, 0.0)
         hi = np.maximum((self.upper - qj) / self.dt, 0.0)
@@ -31,6 +35,8 @@ class JointPositionLimit:
 
 
 class RateCap:
+    """Rate caps |u_i| ≤ cap_i of the hinge/slide dofs (the module text)."""
+
     def __init__(self, wb, caps):
         n = len(wb.joint_dof)
         c = np.full(n, np.inf)
@@ -48,11 +54,14 @@ class RateCap:
         self.caps, self.dofs = c, wb.joint_dof
 
     def apply(self, q, lb, ub) -> None:
+        """Tighten `lb`, `ub` (nv) to ±cap on the capped dofs."""
         lb[self.dofs] = np.maximum(lb[self.dofs], -self.caps)
         ub[self.dofs] = np.minimum(ub[self.dofs], self.caps)
 
 
 class BaseVelocityLimit:
+    """A box on the free joint's six velocity dofs in the base frame (the module text)."""
+
     def __init__(self, wb, linear: float, angular: float):
         if wb.free_dof < 0:
             raise InputError("base_velocity_limit: the robot has no floating base (free joint)")
@@ -64,6 +73,7 @@ class BaseVelocityLimit:
         self.lim = np.array([linear] * 3 + [angular] * 3, dtype=float)
 
     def apply(self, q, lb, ub) -> None:
+        """Tighten `lb`, `ub` (nv) to ±limit on the free joint's dofs."""
         lb[self.sl] = np.maximum(lb[self.sl], -self.lim)
         ub[self.sl] = np.minimum(ub[self.sl], self.lim)
 

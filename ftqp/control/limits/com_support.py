@@ -45,6 +45,11 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
 
 
 class ComSupport:
+    """``com_support``: the centre of mass's ground projection inside the support polygon of
+    `sites` (their positions at the start), world `points` or `frames` points, shrunk by `margin`
+    (m), as inequality rows G u ≤ h of the QP (the module text); `body`: that body's subtree CoM
+    (default: the whole model)."""
+
     def __init__(self, sites=None, points=None, margin: float = 0.0, body: str | None = None, frames=None):
         if sum(x is not None for x in (sites, points, frames)) != 1:
             raise InputError(
@@ -68,6 +73,8 @@ class ComSupport:
         self.rows = 0
 
     def bind(self, wb, dt: float) -> None:
+        """Resolve the sites, frames and body on `wb` (a :class:`~ftqp.control.state.WholeBodyModel`)
+        and allocate the rows; `dt`: the control period."""
         self.wb, self.dt = wb, float(dt)
         m = wb.model
         if self.sites is not None:
@@ -97,6 +104,8 @@ class ComSupport:
         self.jac = np.zeros((3, wb.nv))
 
     def polygon(self, hull: np.ndarray) -> None:
+        """Set the support polygon to a counter-clockwise convex `hull` (k × 2, m): its edges' outward
+        normals and offsets."""
         self.hull = hull
         nxt = np.roll(hull, -1, axis=0)
         edge = nxt - hull
@@ -107,6 +116,7 @@ class ComSupport:
         self.rows = len(hull)
 
     def reset(self, q0) -> None:
+        """Place the polygon of sites or frame points where they are at the start (``wb.data`` at q0)."""
         if self.sites is not None:
             self.polygon(convex_hull(self.wb.data.site_xpos[self.site_ids][:, :2]))
         elif self.frames is not None:
@@ -122,6 +132,7 @@ class ComSupport:
         return np.vstack(out)
 
     def com_xy(self) -> np.ndarray:
+        """The ground projection (x, y) of the CoM at the current ``wb.data``, m."""
         return self.wb.data.subtree_com[self.body][:2]
 
     def inside_margin(self, c_xy: np.ndarray | None = None) -> float:

@@ -65,6 +65,7 @@ class Task:
         self.joint_error = 0.0
 
     def allocate(self, nv: int) -> None:
+        """Allocate the buffers (``J``: rows × nv, ``v``, ``e``, ``ff``, ``ffa``, ``jdv``) once."""
         self.J = np.zeros((self.rows, nv))
         self.v = np.zeros(self.rows)
         #: acceleration level: error x_ref − x, ẋ_ref, ẍ_ref and J̇v (rows each; see the module text)
@@ -83,6 +84,8 @@ class Task:
         """Targets that default to the initial state (kinematics at q0 are current)."""
 
     def update(self, q: np.ndarray, t: float) -> None:  # pragma: no cover - interface
+        """Write ``J``, ``v`` and the errors (and at the acceleration level ``e``, ``ff``, ``ffa``) at
+        (q, t); ``wb.kinematics(q)`` has been called."""
         raise NotImplementedError
 
     def drift(self, terms) -> None:
@@ -92,6 +95,8 @@ class Task:
         self.jdv[:] = 0.0
 
     def errors(self) -> dict:
+        """The task's errors at the last update: ``joint_error`` for joint-space tasks, else
+        ``position_error`` (m) and ``rotation_error`` (rad)."""
         if self.error_kind == "joint":
             return {"joint_error": self.joint_error}
         return {"position_error": self.position_error, "rotation_error": self.rotation_error}

@@ -16,6 +16,7 @@ _AX = {"x": 0, "y": 1, "z": 2}
 
 
 def com_axes(axes) -> np.ndarray:
+    """Indices (sorted) of CoM axes given as names (``x``, ``y``, ``z``; distinct, at least one)."""
     axes = [axes] if isinstance(axes, str) else list(axes)
     bad = [a for a in axes if a not in _AX]
     if bad or not axes or len(set(axes)) != len(axes):
@@ -24,6 +25,8 @@ def com_axes(axes) -> np.ndarray:
 
 
 class ComTask(Task):
+    """The ``com`` task (the module text): `axes` of the subtree CoM of `body` towards `target`."""
+
     type = "com"
 
     def __init__(self, name, axes=("x", "y"), target=None, body: str | None = None, **kw):

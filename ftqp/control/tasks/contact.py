@@ -24,6 +24,8 @@ from ftqp.errors import ConfigError, InputError
 
 
 class ContactTask(FrameTask):
+    """The ``contact`` task (the module text): `frame` held where it starts, always hard."""
+
     type = "contact"
     is_contact = True
 

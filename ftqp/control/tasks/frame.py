@@ -49,6 +49,7 @@ class FramePoint:
         self._views()
 
     def R(self) -> np.ndarray:
+        """The frame's world rotation matrix (3 × 3, a view of MuJoCo's data)."""
         return self.mat.reshape(3, 3)
 
     @property
@@ -65,11 +66,15 @@ class FramePoint:
         return out
 
     def jacobian(self) -> np.ndarray:
+        """The frame's world Jacobian (6 × nv: linear rows, then angular) at the current ``wb.data``."""
         self._jacfn(self._m, self._d, self.jac[:3], self.jac[3:], self.id)
         return self.jac
 
 
 class FrameTask(Task):
+    """The ``frame`` task (the module text): `frame` on the `track` axes follows `path` or holds
+    `target` (neither: the pose at the start)."""
+
     type = "frame"
 
     def __init__(self, name, frame: str, track="position", path=None, target=None, **kw):
@@ -96,6 +101,8 @@ class FrameTask(Task):
             raise InputError(f"task '{self.name}' tracks rotation axes but its target gives no rotation")
 
     def reference(self, t):
+        """(position, rotation or None) the frame should have at time t: the path's sample (its
+        velocity kept as the feed-forward), else the target."""
         if self.path is not None:
             pos, vel, rot, omega = self.path.sample(t)
             if rot is None and self.has_rot:

@@ -10,6 +10,9 @@ from ftqp.errors import InputError
 
 
 class JointTask(Task):
+    """The ``joint`` task (the module text): `joints` towards `targets` (default: their initial
+    values)."""
+
     type = "joint"
     error_kind = "joint"
 

@@ -12,6 +12,9 @@ from ftqp.errors import InputError
 
 
 class PostureTask(Task):
+    """The ``posture`` task (the module text): every non-free dof towards `target` (nq numbers;
+    default the initial configuration)."""
+
     type = "posture"
     error_kind = "joint"
 

@@ -32,6 +32,9 @@ def _skew(d: np.ndarray, out: np.ndarray) -> np.ndarray:
 
 
 class RelativeFrameTask(Task):
+    """The ``relative_frame`` task (the module text): the pose of `frame` in `relative_to` on the
+    `track` axes towards `target` (default: the relative pose at the start)."""
+
     type = "relative_frame"
 
     def __init__(self, name, frame: str, relative_to: str, track="position", target=None, **kw):
@@ -53,6 +56,7 @@ class RelativeFrameTask(Task):
         self._j6 = np.zeros((6, wb.nv))
 
     def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """(position, rotation) of `frame` in the coordinates of `relative_to`."""
         RB = self.b.R()
         return RB.T @ (self.a.pos - self.b.pos), RB.T @ self.a.R()
 

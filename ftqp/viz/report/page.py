@@ -173,6 +173,7 @@ class Page:
         self._parts.append(f'<h{level} id="{hid}">{html.escape(text)}</h{level}>')
 
     def note(self, text: str) -> None:
+        """A paragraph of plain text (escaped)."""
         self._parts.append(f'<p class="note">{html.escape(text)}</p>')
 
     def banner(self, verdict: str | None, headline: str, reasons: Iterable[str] = ()) -> None:
@@ -248,6 +249,7 @@ class Page:
         self._parts.append(f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
 
     def html(self) -> str:
+        """The whole page: one self-contained HTML document (plotly.js inside)."""
         nav = " ".join(f'<a href="#{i}">{html.escape(t)}</a>' for i, t in self._nav)
         # figures are drawn after the page is parsed; "</" inside JSON is escaped for the script tag
         figs = ",\n".join(f"[{json.dumps(i, allow_nan=False)}, {_script_safe(j)}]" for i, j in self._figures)
