@@ -16,6 +16,9 @@ DOCS = ROOT / "docs"
 PAGES = [
     "index.md",
     "getting-started.md",
+    *(f"guide/{g}.md" for g in ("measures", "controllers", "tasks", "robots", "physics", "campaigns", "mink")),
+    "guide/benchmarks.md",
+    "guide/reproduction.md",
     "math.md",
     "architecture.md",
     "config.md",

@@ -224,21 +224,21 @@ def test_inputs_refused():
     assert every.compute_jacobian(conf).shape == (model.njnt - 1, model.nv)
 
 
-def test_readme_floating_snippet(monkeypatch, tmp_path):
-    """The README's second mink block (after the first, as a reader runs them): the feet and hand
+def test_mink_page_floating_snippet(monkeypatch, tmp_path):
+    """The mink guide page's second FaultToleranceTask block (after the first, as a reader runs them): the feet and hand
     hold, the true f of the arm falls to a fraction, the pelvis stays within 1° of upright."""
-    section = (ROOT / "README.md").read_text().split("## Python", 1)[1].split("\n## ", 1)[0]
+    section = (ROOT / "docs" / "guide" / "mink.md").read_text()  # the mink guide page (was the README's Python section)
     blocks = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "FaultToleranceTask" in b]
     assert len(blocks) == 2 and 'resolve_robot("humanoid")' in blocks[1]
     monkeypatch.chdir(tmp_path)  # shipped names: the blocks run from any folder
     ns: dict = {}
-    exec(compile(blocks[0], "README.md (mink block 1)", "exec"), ns)
+    exec(compile(blocks[0], "docs/guide/mink.md (mink block 1)", "exec"), ns)
     model = mujoco.MjModel.from_xml_path(str(HUMANOID))
     q0 = model.key("stand").qpos.copy()
     probe = mink.Configuration(model)
     probe.update(q0)
     sites = [probe.get_transform_frame_to_world(s, "site").translation().copy() for s in ("left_foot", "right_foot")]
-    exec(compile(blocks[1], "README.md (mink block 2)", "exec"), ns)
+    exec(compile(blocks[1], "docs/guide/mink.md (mink block 2)", "exec"), ns)
     conf, arm = ns["configuration"], ns["arm"]
     g0, g1 = _true_g(model, q0, arm), _true_g(model, conf.q, arm)
     assert g1 @ g1 < 0.2 * (g0 @ g0)

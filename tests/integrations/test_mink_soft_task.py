@@ -505,28 +505,28 @@ def test_yaml_mink_task_says_it_is_a_python_api_feature():
     assert ei.value.field == f"tasks.{len(raw['tasks']) - 1}.type"
 
 
-# -- the README snippet ---------------------------------------------------------------------------
+# -- the guide page's snippet ------------------------------------------------------------------------
 
 
 def _readme_block() -> str:
-    """The one MinkTask block of the README's Python section (a missing block fails the test)."""
+    """The one MinkTask block of the mink guide page, docs/guide/mink.md (a missing block fails the test)."""
     import re
 
-    readme = (ROOT / "README.md").read_text()
-    assert "\n## Python\n" in readme, "the README has no '## Python' section"
-    section = readme.split("\n## Python\n", 1)[1].split("\n## ", 1)[0]
+    page = ROOT / "docs" / "guide" / "mink.md"
+    assert page.exists(), "no docs/guide/mink.md"
+    section = page.read_text()
     blocks = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "MinkTask(" in b]
-    assert len(blocks) == 1, f"{len(blocks)} MinkTask blocks in the README's Python section, want 1"
+    assert len(blocks) == 1, f"{len(blocks)} MinkTask blocks on docs/guide/mink.md, want 1"
     return blocks[0]
 
 
-def test_readme_mink_soft_task_snippet(monkeypatch, capsys, tmp_path):
-    """The README's MinkTask block, run as a reader runs it: the CoM reaches its target to 1 mm,
+def test_mink_page_soft_task_snippet(monkeypatch, capsys, tmp_path):
+    """The mink guide page's MinkTask block, run as a reader runs it: the CoM reaches its target to 1 mm,
     the hand stays within 1 cm, the feet hold."""
     code = _readme_block()
     monkeypatch.chdir(tmp_path)  # shipped names: the block runs from any folder
     ns: dict = {}
-    exec(compile(code, "README.md (MinkTask block)", "exec"), ns)
+    exec(compile(code, "docs/guide/mink.md (MinkTask block)", "exec"), ns)
     ctrl, com, hand, q = ns["ctrl"], ns["com"], ns["hand"], ns["q"]
     conf = mink.Configuration(ns["model"])
     conf.update(q)

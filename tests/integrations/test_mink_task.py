@@ -230,12 +230,12 @@ def test_real_arm_settles_with_the_hand_held(name):
     assert fault.criterion(conf) < 0.95 * f0
 
 
-def test_readme_mink_snippet_runs_and_settles(monkeypatch, tmp_path):
-    """The README's mink block, run verbatim: no NoSolutionFound, rates within the limits, the hand
+def test_mink_page_snippet_runs_and_settles(monkeypatch, tmp_path):
+    """The mink guide page's first FaultToleranceTask block, run verbatim: no NoSolutionFound, rates within the limits, the hand
     held, f lower, the arm at rest at the end."""
-    section = (ROOT / "README.md").read_text().split("## Python", 1)[1].split("\n## ", 1)[0]
+    section = (ROOT / "docs" / "guide" / "mink.md").read_text()  # the mink guide page (was the README's Python section)
     blocks = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "FaultToleranceTask" in b]
-    assert len(blocks) == 2, "two mink blocks in the README's Python section: an arm, a floating model"
+    assert len(blocks) == 2, "two FaultToleranceTask blocks on docs/guide/mink.md: an arm, a floating model"
     code = blocks[0]
     monkeypatch.chdir(tmp_path)  # a shipped name: the block runs from any folder
     ns: dict = {}
@@ -248,7 +248,7 @@ def test_readme_mink_snippet_runs_and_settles(monkeypatch, tmp_path):
         return v
 
     monkeypatch.setattr(mink, "solve_ik", recording_solve)
-    exec(compile(code, "README.md (mink block)", "exec"), ns)
+    exec(compile(code, "docs/guide/mink.md (mink block)", "exec"), ns)
     conf, fault, hand, robot = ns["configuration"], ns["fault"], ns["hand"], ns["robot"]
     assert len(steps) >= 100
     limit = np.array([ns["velocity"][j] for j in robot.joint_names])
