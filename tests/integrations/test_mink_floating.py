@@ -227,7 +227,7 @@ def test_inputs_refused():
 def test_mink_page_floating_snippet(monkeypatch, tmp_path):
     """The mink guide page's second FaultToleranceTask block (after the first, as a reader runs them): the feet and hand
     hold, the true f of the arm falls to a fraction, the pelvis stays within 1° of upright."""
-    section = (ROOT / "docs" / "guide" / "mink.md").read_text()  # the mink guide page (was the README's Python section)
+    section = (ROOT / "docs/guide/mink.md").read_text()  # the mink guide page (was the README's Python section)
     blocks = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "FaultToleranceTask" in b]
     assert len(blocks) == 2 and 'resolve_robot("humanoid")' in blocks[1]
     monkeypatch.chdir(tmp_path)  # shipped names: the blocks run from any folder

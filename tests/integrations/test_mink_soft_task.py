@@ -512,7 +512,7 @@ def _readme_block() -> str:
     """The one MinkTask block of the mink guide page, docs/guide/mink.md (a missing block fails the test)."""
     import re
 
-    page = ROOT / "docs" / "guide" / "mink.md"
+    page = ROOT / "docs/guide/mink.md"
     assert page.exists(), "no docs/guide/mink.md"
     section = page.read_text()
     blocks = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "MinkTask(" in b]

@@ -233,7 +233,7 @@ def test_real_arm_settles_with_the_hand_held(name):
 def test_mink_page_snippet_runs_and_settles(monkeypatch, tmp_path):
     """The mink guide page's first FaultToleranceTask block, run verbatim: no NoSolutionFound, rates within the limits, the hand
     held, f lower, the arm at rest at the end."""
-    section = (ROOT / "docs" / "guide" / "mink.md").read_text()  # the mink guide page (was the README's Python section)
+    section = (ROOT / "docs/guide/mink.md").read_text()  # the mink guide page (was the README's Python section)
     blocks = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "FaultToleranceTask" in b]
     assert len(blocks) == 2, "two FaultToleranceTask blocks on docs/guide/mink.md: an arm, a floating model"
     code = blocks[0]
