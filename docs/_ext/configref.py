@@ -205,82 +205,106 @@ def _own_fields(model: type[BaseModel]) -> tuple[type[BaseModel] | None, list[st
     return base, own
 
 
+def reachable(root: type[BaseModel], done: set | frozenset = frozenset()) -> list[type[BaseModel]]:
+    """`root` and every model it holds (its fields' types, their bases), breadth first."""
+    order: list[type[BaseModel]] = []
+    todo = [root]
+    while todo:
+        m = todo.pop(0)
+        if m in order or m in done or not _shown(m):
+            continue
+        order.append(m)
+        base, _ = _own_fields(m)
+        if base is not None:
+            todo.append(base)
+        for f in m.model_fields.values():
+            todo += _models_in(f.annotation)
+    return order
+
+
+def rows(model: type[BaseModel]) -> list[dict[str, str | None]]:
+    """One row per field the model's table lists: key, type, default, allowed, description (None
+    when the field has none)."""
+    comments = _attr_docs(model)
+    _, own = _own_fields(model)
+    out = []
+    for name in own:
+        field = model.model_fields[name]
+        allowed = [f"``{_yaml(v)}``" for v in _literals(field.annotation)] + _bounds(field.metadata)
+        out.append(
+            {
+                "field": name,
+                "key": field.alias or name,
+                "type": _fmt_type(field.annotation),
+                "default": _default(field),
+                "allowed": ", ".join(allowed),
+                "description": _description(model, name, field, comments),
+            }
+        )
+    return out
+
+
+def model_lines(model: type[BaseModel], warn) -> list[str]:
+    """The reST of one model's table; `warn(message)` for a field without a description."""
+    base, own = _own_fields(model)
+    title = model.__name__.lstrip("_")
+    doc = inspect.cleandoc(model.__doc__) if model.__doc__ and model.__doc__ != BaseModel.__doc__ else ""
+    lines = [f".. _{_anchor(model)}:", "", f".. rubric:: {title}", "   :heading-level: 3", ""]
+    if doc:
+        lines += [*doc.splitlines(), ""]
+    lines += [f"Python: :class:`{model.__module__}.{model.__qualname__}`.", ""]
+    if base is not None:
+        lines += [f"Also every field of :ref:`{base.__name__.lstrip('_')} <{_anchor(base)}>`.", ""]
+    if not own:
+        return lines
+    lines += [
+        ".. list-table::",
+        "   :header-rows: 1",
+        "   :widths: 14 18 12 16 40",
+        "",
+        "   * - key",
+        "     - type",
+        "     - default",
+        "     - allowed",
+        "     - description",
+    ]
+    for row in rows(model):
+        desc = row["description"]
+        if desc is None:
+            warn(
+                f"config field {model.__qualname__}.{row['field']} has no description: give it "
+                "Field(description=...) or a #: comment"
+            )
+            desc = ""
+        lines += [
+            f"   * - ``{row['key']}``",
+            f"     - {row['type']}",
+            f"     - {row['default']}",
+            f"     - {row['allowed']}",
+        ]
+        desc_lines = _cell(desc)
+        lines += [f"     - {desc_lines[0]}"] + [f"       {ln}" for ln in desc_lines[1:]]
+    lines.append("")
+    return lines
+
+
 class ConfigRefDirective(SphinxDirective):
-    """``.. ftqp-config:: dotted.path.Model``: the tables of the model and every model it holds."""
+    """``.. ftqp-config:: dotted.path.Model``: the tables of the model and every model it holds
+    (a model already shown on the page by an earlier directive is linked, not repeated)."""
 
     required_arguments = 1
     has_content = False
 
     def run(self) -> list[nodes.Node]:
-        root = _import(self.arguments[0])
         done = self.env.temp_data.setdefault("ftqp_config_done", set())
-        order: list[type[BaseModel]] = []
-        todo = [root]
-        while todo:
-            m = todo.pop(0)
-            if m in order or m in done or not _shown(m):
-                continue
-            order.append(m)
-            base, _ = _own_fields(m)
-            if base is not None:
-                todo.append(base)
-            for f in m.model_fields.values():
-                todo += _models_in(f.annotation)
+        order = reachable(_import(self.arguments[0]), done)
         done.update(order)
         lines: list[str] = []
         for m in order:
-            lines += self._table(m)
+            lines += model_lines(m, lambda msg: logger.warning(msg, location=(self.env.docname, self.lineno)))
         out = nodes.container()
         self.state.nested_parse(StringList(lines, source=f"<ftqp-config {self.arguments[0]}>"), 0, out)
         return out.children
-
-    def _table(self, model: type[BaseModel]) -> list[str]:
-        comments = _attr_docs(model)
-        base, own = _own_fields(model)
-        title = model.__name__.lstrip("_")
-        doc = inspect.cleandoc(model.__doc__) if model.__doc__ and model.__doc__ != BaseModel.__doc__ else ""
-        lines = [f".. _{_anchor(model)}:", "", f".. rubric:: {title}", "   :heading-level: 3", ""]
-        if doc:
-            lines += [*doc.splitlines(), ""]
-        lines += [f"Python: :class:`{model.__module__}.{model.__qualname__}`.", ""]
-        if base is not None:
-            lines += [f"Also every field of :ref:`{base.__name__.lstrip('_')} <{_anchor(base)}>`.", ""]
-        if not own:
-            return lines
-        lines += [
-            ".. list-table::",
-            "   :header-rows: 1",
-            "   :widths: 14 18 12 16 40",
-            "",
-            "   * - key",
-            "     - type",
-            "     - default",
-            "     - allowed",
-            "     - description",
-        ]
-        for name in own:
-            field = model.model_fields[name]
-            key = field.alias or name
-            desc = _description(model, name, field, comments)
-            if desc is None:
-                logger.warning(
-                    "config field %s.%s has no description: give it Field(description=...) or a #: comment",
-                    model.__qualname__,
-                    name,
-                    location=(self.env.docname, self.lineno),
-                )
-                desc = ""
-            allowed = [f"``{_yaml(v)}``" for v in _literals(field.annotation)] + _bounds(field.metadata)
-            lines += [
-                f"   * - ``{key}``",
-                f"     - {_fmt_type(field.annotation)}",
-                f"     - {_default(field)}",
-                f"     - {', '.join(allowed)}",
-            ]
-            desc_lines = _cell(desc)
-            lines += [f"     - {desc_lines[0]}"] + [f"       {ln}" for ln in desc_lines[1:]]
-        lines.append("")
-        return lines
 
 
 def _always_reread(app, env, added, changed, removed):

@@ -58,3 +58,16 @@ def test_readme_ftqp_commands_parse():
 def test_readme_has_no_unfilled_placeholders():
     for marker in ("RESULTS_TABLE", "SPEED_TABLES", "FIG4_NUMBERS", "TBD"):
         assert marker not in README, marker
+
+
+def test_readme_is_a_short_front_door_whose_links_exist():
+    """At most ~200 lines (issue 17: the detail lives on the site's pages), and every relative link
+    and picture points at a file of the repository (the site's sources under docs/)."""
+    assert len(README.splitlines()) <= 200, len(README.splitlines())
+    targets = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", README)
+    local = [t for t in targets if not re.match(r"^[a-z]+://", t)]
+    assert len(local) >= 10, local
+    missing = [t for t in local if not (ROOT / t).exists()]
+    assert not missing, missing
+    for page in ("docs/guide/reproduction.md", "docs/guide/physics.md", "docs/guide/campaigns.md"):
+        assert page in local, page
