@@ -376,8 +376,9 @@ class Controller:
 class QPController(Controller):
     """The paper's step as a QP (``math.md`` §5): the tracked axes a hard equality
     J q̇ = ẋ_d + K e, rate caps and joint limits as bounds, the linearised measure as the cost
-    (``gradient`` or ``gauss_newton``, or ``none``: the ``minimum_norm`` baseline). A step whose
-    equality and bounds conflict takes the largest feasible fraction s of the task velocity."""
+    (``gradient``, ``gauss_newton`` or ``none``; the ``minimum_norm`` baseline is
+    :class:`MinimumNorm`). A step whose equality and bounds conflict takes the largest feasible
+    fraction s of the task velocity."""
 
     _CARRIED = (*Controller._CARRIED, "solver_failures")
 
