@@ -105,7 +105,7 @@ class FailuresSpec(Strict):
     times: TimesRange | list[float]
     #: responses tried (one per run): ``hold``, ``brake_then_continue``, ``continue``
     responses: list[Literal["hold", "brake_then_continue", "continue"]] = Field(default=["hold"], min_length=1)
-    #: ``free_swinging`` or ``locked``, for every run
+    #: ``free_swinging`` or ``locked`` (as a run config's ``failures[].mode``), for every run
     mode: Literal["free_swinging", "locked"] = "free_swinging"
     damping: float = Field(default=0.0, ge=0.0, description="N m s/rad on the failed joint after the failure")
     detect_delay: float = Field(default=0.0, ge=0.0, description="s before the controller knows")
@@ -146,7 +146,7 @@ class FailuresSpec(Strict):
 class CampaignSpec(Strict):
     """Schema of a campaign file; unknown keys are errors."""
 
-    #: a short name of the campaign (the report's title)
+    #: a short name of the campaign: the report's title and the default store folder (default: the file's stem)
     name: str | None = None
     #: free text: what the campaign asks (printed at the top of the report)
     description: str | None = None

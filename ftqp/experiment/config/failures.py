@@ -21,14 +21,15 @@ class FailureSpec(Strict):
 
     #: the joint that fails (a hinge or slide joint name)
     joint: str
-    #: s: time of the failure
+    #: time of the failure (the onset, rounded to the plant's timestep)
     at: float = Field(ge=0.0, description="s")
-    #: ``free_swinging`` (the joint's torque is gone) or ``locked`` (its brake holds it)
+    #: ``free_swinging`` (the joint loses its servo and swings, with ``damping``) or ``locked`` (it stops)
     mode: Literal["free_swinging", "locked"] = "free_swinging"
     damping: float = Field(default=0.0, ge=0.0, description="N m s/rad on the failed joint after the failure")
     detect_delay: float = Field(default=0.0, ge=0.0, description="s before the controller knows")
-    #: what the controller does once it knows: ``hold`` every other joint, ``brake_then_continue`` or
-    #: ``continue`` the task with the others
+    #: from the detection (``at + detect_delay``) on: ``hold`` (every other joint held where it is),
+    #: ``brake_then_continue`` (the failed joint braked, the controller goes on without it) or
+    #: ``continue`` (the controller goes on while it swings); :mod:`ftqp.experiment.loop.failures`
     response: Literal["hold", "brake_then_continue", "continue"] = "hold"
 
     _finite = finite_validator("at", "damping", "detect_delay", message="must be a finite number")

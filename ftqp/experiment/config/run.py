@@ -58,7 +58,7 @@ class RunConfig(Strict):
 
     #: a short name of the run (the summary's name; the output folder is named after the file)
     name: str | None = None
-    #: free text: what the run shows (``ftqp configs`` prints its first line)
+    #: free text: what the run shows (``ftqp configs`` prints its first sentence)
     description: str | None = None
     paper: str | None = Field(default=None, description="free text: what the paper reports")
     robot: Annotated[
