@@ -13,7 +13,19 @@ from tests.conftest import ROOT
 
 DOCS = ROOT / "docs"
 #: the site's pages (the other Markdown under docs/ is data: bench/, failures/, reports/)
-PAGES = ["index.md", "getting-started.md", "math.md", "architecture.md", "cli.md", "api/index.md", "api/ftqp.md"]
+PAGES = [
+    "index.md",
+    "getting-started.md",
+    *(f"guide/{g}.md" for g in ("measures", "controllers", "tasks", "robots", "physics", "campaigns", "mink")),
+    "guide/benchmarks.md",
+    "guide/reproduction.md",
+    "math.md",
+    "architecture.md",
+    "config.md",
+    "cli.md",
+    "api/index.md",
+    "api/ftqp.md",
+]
 
 
 def toctree_entries(text: str) -> list[str]:
