@@ -161,7 +161,8 @@ def _allowed_keys(root: type[BaseModel], loc: tuple) -> list[str]:
     return keys
 
 
-def _model_names(root: type[BaseModel]) -> set[str]:
+def _models(root: type[BaseModel]) -> dict[str, type[BaseModel]]:
+    """Every model reachable from `root` through its fields, by class name."""
     seen: dict[str, type[BaseModel]] = {}
     todo = [root]
     while todo:
@@ -171,18 +172,38 @@ def _model_names(root: type[BaseModel]) -> set[str]:
         seen[m.__name__] = m
         for f in m.model_fields.values():
             todo += _models_in(f.annotation)
-    return set(seen)
+    return seen
 
 
 def _clean_loc(loc: tuple, root: type[BaseModel]) -> tuple:
     """Drop pydantic's union-member tags (``str``, ``list[str]``, model names) from a location."""
-    tags = _model_names(root) | {"str", "int", "float", "bool", "none"}
+    tags = set(_models(root)) | {"str", "int", "float", "bool", "none"}
     out = [
         p
         for p in loc
         if isinstance(p, int) or not (str(p) in tags or str(p).startswith(("list[", "dict[", "literal[", "function-")))
     ]
     return tuple(out)
+
+
+#: pydantic's number-bound error types: (the relation, the key of its bound in ``ctx``)
+_BOUNDS = {
+    "greater_than": (">", "gt"),
+    "greater_than_equal": (">=", "ge"),
+    "less_than": ("<", "lt"),
+    "less_than_equal": ("<=", "le"),
+}
+
+
+def _model_keys(root: type[BaseModel], name: str | None) -> str:
+    """The keys of the model called `name` reachable from `root` (for "must be a mapping")."""
+    model = _models(root).get(name or "")
+    return ", ".join(model.model_fields) if model is not None else ""
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def config_error(exc: ValidationError, file: Path | str | None, root: type[BaseModel], prefix: str = "") -> ConfigError:
@@ -194,7 +215,16 @@ def config_error(exc: ValidationError, file: Path | str | None, root: type[BaseM
     loc = _clean_loc(tuple(err["loc"]), root)
     field = ".".join(str(p) for p in (tuple(prefix.split(".")) if prefix else ()) + loc) or None
     msg = err["msg"]
-    if err["type"] == "extra_forbidden":
+    bound = _BOUNDS.get(err["type"])
+    value = err.get("input")
+    if bound is not None and isinstance(value, float) and not math.isfinite(value):
+        # NaN fails `gt`/`ge` with "should be greater than 0", inf passes `ge`: say finite in both
+        limit = (err.get("ctx") or {}).get(bound[1])
+        msg = f"got {value}; allowed: a finite number {bound[0]} {limit}"
+    elif err["type"] == "model_type":
+        keys = _model_keys(root, (err.get("ctx") or {}).get("class_name"))
+        msg = f"must be a mapping{f' with keys {keys}' if keys else ''}, got {_short(value)}"
+    elif err["type"] == "extra_forbidden":
         msg = f"unknown key; allowed keys here: {', '.join(_allowed_keys(root, loc))}"
     elif err["type"] == "missing":
         msg = "required field is missing"

@@ -122,6 +122,17 @@ class PathSpec(Strict):
         return [self.start, self.end] if self.type == "line" else list(self.points or [])
 
 
+def check_track(v: str | list[str]) -> str | list[str]:
+    """`v` if it names tracked axes (:func:`~ftqp.model.kinematics.parse_axes`), else a ValueError
+    with parse_axes' message (for a ``track`` field validator)."""
+    try:
+        parse_axes(v)
+    except ConfigError as exc:
+        # parse_axes names the field itself: keep only its message
+        raise ValueError(str(exc).split(": ", 1)[-1]) from None
+    return v
+
+
 class TaskSpec(Strict):
     """Schema of a task file; unknown keys are errors."""
 
@@ -134,12 +145,7 @@ class TaskSpec(Strict):
     @field_validator("track")
     @classmethod
     def _track(cls, v: str | list[str]) -> str | list[str]:
-        try:
-            parse_axes(v)
-        except ConfigError as exc:
-            # parse_axes names the field itself: keep only its message
-            raise ValueError(str(exc).split(": ", 1)[-1]) from None
-        return v
+        return check_track(v)
 
     def axes(self) -> list[str]:
         return [AXES[i] for i in parse_axes(self.track)]

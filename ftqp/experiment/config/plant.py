@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 from pydantic import Field, field_validator
@@ -15,6 +16,17 @@ class ServoSpec(Strict):
 
     kp: float | list[float] | None = Field(default=None, description="N m/rad (N/m for slides)")
     kd: float | list[float] | None = Field(default=None, description="N m s/rad (N s/m)")
+
+    @field_validator("kp", "kd")
+    @classmethod
+    def _gains(cls, v, info):
+        values = [v] if isinstance(v, float | int) else v
+        if v is not None and not all(math.isfinite(x) and x >= 0 for x in values):
+            raise ValueError(
+                f"{info.field_name} must be a finite number >= 0 or a list of them (one per joint), got {v}; "
+                "leave it out for ftqp's gains (50 Hz, damping ratio 1)"
+            )
+        return v
 
 
 class ContactSpec(Strict):

@@ -99,6 +99,20 @@ class RunConfig(Strict):
             raise ValueError(f"robot must be a file path or a mapping {{path, compiler, base}}, got {v!r}")
         return v
 
+    @field_validator("task", mode="before")
+    @classmethod
+    def _task_value(cls, v: Any) -> Any:
+        if v is not None and not isinstance(v, str | dict):
+            raise ValueError(f"task must be a task file (path) or a mapping {{frame, track, path}}, got {v!r}")
+        return v
+
+    @field_validator("measure", mode="before")
+    @classmethod
+    def _measure_form(cls, v: Any) -> Any:
+        if not isinstance(v, dict | list | MeasureSpec):
+            raise ValueError(f"measure must be a mapping {{kind, weights, scale, joints}} or a list of them, got {v!r}")
+        return v
+
     @field_validator("tasks")
     @classmethod
     def _some_tasks(cls, v):

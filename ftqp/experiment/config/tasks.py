@@ -26,7 +26,7 @@ from typing import Annotated, Any, Literal
 from pydantic import ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
 
 from ftqp.schema import Strict, finite_validator
-from ftqp.trajectory.paths import PathSpec, Pose, TaskSpec
+from ftqp.trajectory.paths import PathSpec, Pose, TaskSpec, check_track
 
 TASK_TYPE_NAMES = ("frame", "relative_frame", "com", "posture", "joint", "contact")
 
@@ -71,6 +71,11 @@ class FrameItem(_TaskItem):
     path: PathSpec | None = None
     target: Pose | None = None
 
+    @field_validator("track")
+    @classmethod
+    def _track(cls, v: str | list[str]) -> str | list[str]:
+        return check_track(v)
+
     @model_validator(mode="after")
     def _one(self):
         if self.path is not None and self.target is not None:
@@ -84,6 +89,11 @@ class RelativeFrameItem(_TaskItem):
     relative_to: str
     track: str | list[str] = "position"
     target: Pose | None = None
+
+    @field_validator("track")
+    @classmethod
+    def _track(cls, v: str | list[str]) -> str | list[str]:
+        return check_track(v)
 
 
 class ComItem(_TaskItem):
