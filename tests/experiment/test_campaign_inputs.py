@@ -117,7 +117,10 @@ FIELD_CASES = {
 
 
 def test_every_field_of_the_campaign_schema_has_a_bad_value_case():
-    fields = {(m, f) for m in (CampaignSpec, FailuresSpec, TimesRange) for f in m.model_fields}
+    from ftqp.schema import _models
+
+    models = _models(CampaignSpec).values()  # walked: a new nested model's fields count too
+    fields = {(m, f) for m in models for f in m.model_fields}
     assert fields == set(FIELD_CASES), "a field of the campaign schema has no bad-value case in FIELD_CASES"
 
 
