@@ -273,6 +273,11 @@ def cmd_bench(args) -> int:
     from ftqp.files.outdir import check_out_folder
 
     _bench_unused(args)
+    for flag, v in (("--rate-cap", args.rate_cap), ("--horizon", args.horizon)):
+        if v is not None and not (np.isfinite(v) and v > 0):
+            raise InputError(
+                f"{flag} must be a finite number > 0 ({'rad/s' if flag == '--rate-cap' else 's'}), got {v}"
+            )
     if args.repeat is None:
         args.repeat = 1 if args.which == "campaign" else 7
     if args.which == "compare" and args.out is None:

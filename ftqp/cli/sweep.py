@@ -8,10 +8,26 @@ import sys
 import time
 from pathlib import Path
 
-from ftqp.errors import InputError
+from ftqp.errors import ConfigError, InputError
 from ftqp.experiment.config import load_config
 from ftqp.experiment.sweep import failure_sweep, table, write_sweep
 from ftqp.viz.report import try_write, write_sweep_report
+
+#: a sweep failure's fields and the options that set them
+_OPTIONS = {"joint": "joint", "at": "times", "mode": "mode", "damping": "damping",
+            "detect_delay": "detect_delay", "response": "response"}  # fmt: skip
+
+
+def _option_error(exc: ConfigError, args):
+    """A ConfigError about a sweep failure's field (``failures.<i>.damping``: the failures are the
+    command line's, not the file's) as an InputError naming the option that set it."""
+    parts = (exc.field or "").split(".")
+    if parts[0] != "failures" or len(parts) < 3 or parts[2] not in _OPTIONS:
+        return exc
+    name = _OPTIONS[parts[2]]
+    value = getattr(args, name)
+    return InputError(f"--{name.replace('_', '-')} {value:g}: {exc.message}" if isinstance(value, float)
+                      else f"--{name.replace('_', '-')} {value}: {exc.message}")  # fmt: skip
 
 
 def cli_sweep(args, console, err_console) -> int:
@@ -49,18 +65,21 @@ def cli_sweep(args, console, err_console) -> int:
         sys.stderr.flush()
 
     with run_folder(out, kind="sweep") as stage:
-        rows = failure_sweep(
-            cfg,
-            joints,
-            args.times,
-            controllers=ctrls,
-            response=args.response,
-            mode=args.mode,
-            damping=args.damping,
-            detect_delay=args.detect_delay,
-            horizon=args.horizon,
-            progress=progress,
-        )
+        try:
+            rows = failure_sweep(
+                cfg,
+                joints,
+                args.times,
+                controllers=ctrls,
+                response=args.response,
+                mode=args.mode,
+                damping=args.damping,
+                detect_delay=args.detect_delay,
+                horizon=args.horizon,
+                progress=progress,
+            )
+        except ConfigError as exc:
+            raise _option_error(exc, args) from None
         title = (
             f"{stem}: {args.mode}, {args.response}, damping {args.damping:g}, {args.times} times, "
             f"settle_timeout {cfg.settle_timeout:g} s"

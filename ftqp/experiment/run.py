@@ -15,7 +15,7 @@ import logging
 import math
 from pathlib import Path
 
-from ftqp.errors import InputError
+from ftqp.errors import ConfigError, InputError
 from ftqp.experiment.build import build
 from ftqp.experiment.config import apply_overrides, load_config
 from ftqp.experiment.loop import Run, loop
@@ -75,11 +75,16 @@ def run(
     cfg = load_config(config_path)
     if plant is not None or fail or any(v is not None for v in fail_spec.values()):
         apply_overrides(cfg, plant, fail, **fail_spec)
+    if horizon is not None:  # said with the errors of the build (a failure past it, ...)
+        cfg._options["horizon"] = f"--horizon {horizon:g}"
     config_path = cfg.source or config_path  # a shipped config's name ("fig5") -> its file
     out_dir = Path(out) if out is not None else default_out(config_path)
     # locked, checked and staged before anything is computed; moved into place at the end
     with run_folder(out_dir) as stage:
-        setup = build(cfg, horizon)
+        try:
+            setup = build(cfg, horizon)
+        except ConfigError as exc:  # a field an option set: the option's error
+            raise cfg.option_error(exc) from None
         r = loop(Run(setup), progress)
         exc = r.failure
         result = summarize(setup, r, exc is None, None if exc is None else _reason(exc), config_path, out_dir)

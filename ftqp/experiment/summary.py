@@ -9,7 +9,8 @@ velocity limits, joint-limit violations, scaled and stuck steps, the step's wall
 warm-up step reported apart as ``step_us_first``), the controller and solver, versions and machine.
 ``limits`` and ``min_com_margin`` (com_support), ``max_contact_drift`` (contacts), the base tilt
 (floating base), ``plant`` / ``failures`` / ``settle_timeout`` (a physics plant or failures:
-:mod:`ftqp.experiment.loop.failures`) where they apply; a torque run (the acceleration level)
+:mod:`ftqp.experiment.loop.failures`; ``warnings`` when a failure's detection came after the run
+ended, so that its response never happened) where they apply; a torque run (the acceleration level)
 its contacts, torques, base and fall (:mod:`ftqp.experiment.contacts`). Runs in the paper's setting
 (:mod:`ftqp.experiment.build.arm`) also give ``task``, ``start_check``, the criterion normalised by
 its global maximum (``*_normalized_criterion``) and the inverse-dynamics torques
@@ -18,6 +19,7 @@ its global maximum (``*_normalized_criterion``) and the inverse-dynamics torques
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,6 +29,8 @@ import numpy as np
 from ftqp.experiment.build.arm import tracked_axes
 from ftqp.experiment.verdict import verdict
 from ftqp.provenance import host, run_versions
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -197,7 +201,30 @@ def _plant(run) -> dict:
         plant.update(
             timestep=p.timestep, kp=p.kp.tolist(), kd=p.kd.tolist(), joint_limits=bool(p._args["joint_limits"])
         )
-    return {"plant": plant, "failures": run.metrics(), "settle_timeout": run.settle_timeout}
+    out = {"plant": plant, "failures": run.metrics(), "settle_timeout": run.settle_timeout}
+    undetected = _undetected(run)
+    if undetected:
+        out["warnings"] = undetected
+    return out
+
+
+def _undetected(run) -> list[str]:
+    """A warning for each failure whose detection (``at + detect_delay``) came after the run
+    ended: its ``detect_delay`` and ``response`` had no effect (the controller never knew)."""
+    out = []
+    end = run.k * run.dt
+    for f in run.live:
+        e = f.event
+        if f.state == "failed" and e.detect_delay > 0:
+            msg = (
+                f"failures: joint '{e.joint}' failed at {e.at:g} s and would be detected at {f.t_detect:g} s "
+                f"(detect_delay {e.detect_delay:g} s), after the run ended at {end:g} s: its response "
+                f"({e.response}) never happened; allowed: a detect_delay that ends inside the run (the run ends "
+                "when the failed joint has settled, or settle_timeout s after the failure)"
+            )
+            log.warning(msg)
+            out.append(msg)
+    return out
 
 
 def arm_metrics(setup, rec) -> tuple[float, np.ndarray | None, np.ndarray | None, np.ndarray | None]:

@@ -24,6 +24,7 @@ import json
 import math
 import os
 import sys
+import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -570,6 +571,13 @@ def render_run(
             panels.append(_Panel(r, width, height, camera))
         writer = _writer(out, fps)
         if isinstance(writer, _GifWriter):
+            if fps > 50.0 + 1e-9:
+                warnings.warn(
+                    f"--fps {fps:g}: a GIF shows at most 50 frames per second (its frame delays count hundredths "
+                    "of a second, at least 2): rendering at 50 fps; allowed for a GIF: --fps up to 50, or an .mp4 "
+                    "(up to 120)",
+                    stacklevel=2,
+                )
             fps = 1000.0 / writer.duration
         t0 = min(float(r.t[0]) for r in runs)
         t1 = max(float(r.t[-1]) for r in runs)

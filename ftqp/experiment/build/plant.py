@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass
 
 from ftqp.errors import ConfigError, InputError
-from ftqp.experiment.config.failures import MODES, RESPONSES
+from ftqp.experiment.config.failures import LOCKED_DAMPING, MODES, RESPONSES
 from ftqp.sim.plants import KinematicPlant, MujocoPlant, Plant
 
 #: why a floating-base robot has no physics at the velocity level (the message after "plant.type: ...")
@@ -83,6 +83,10 @@ def check_failures(cfg, joint_names, events=None, *, once: bool = True, horizon:
         for name, v in (("at", e.at), ("damping", e.damping), ("detect_delay", e.detect_delay)):
             if not (math.isfinite(v) and v >= 0.0):
                 raise ConfigError(f"got {v!r}; allowed: a finite number >= 0", file=cfg.source, field=f"{fld}.{name}")
+        if e.mode == "locked" and e.damping > 0:
+            raise ConfigError(
+                f"got {e.damping:g} with mode locked; {LOCKED_DAMPING}", file=cfg.source, field=f"{fld}.damping"
+            )
         if horizon is not None and e.at > horizon + 1e-9:
             raise ConfigError(
                 f"a failure at {_fmt(e.at)} s is past the run's horizon of {_fmt(horizon)} s; "
@@ -90,6 +94,20 @@ def check_failures(cfg, joint_names, events=None, *, once: bool = True, horizon:
                 file=cfg.source,
                 field=f"{fld}.at",
             )
+        if horizon is not None:
+            # the run ends at most settle_timeout s after the failure, or at the horizon if later
+            st = float(cfg.settle_timeout)
+            last = max(horizon, e.at + st)
+            if e.at + e.detect_delay > last + 1e-9:
+                raise ConfigError(
+                    f"detect_delay {_fmt(e.detect_delay)} s puts the detection of the failure at {_fmt(e.at)} s at "
+                    f"{_fmt(e.at + e.detect_delay)} s, after the run has ended (at {_fmt(last)} s at the latest: the "
+                    f"horizon {_fmt(horizon)} s, or settle_timeout {_fmt(st)} s after the failure), so its response "
+                    f"({e.response}) would never happen; allowed: detect_delay <= {_fmt(last - e.at)} s, or a "
+                    "settle_timeout longer than the detect_delay",
+                    file=cfg.source,
+                    field=f"{fld}.detect_delay",
+                )
     return events
 
 

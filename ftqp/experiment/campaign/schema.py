@@ -132,6 +132,13 @@ class FailuresSpec(Strict):
             raise ValueError(f"got {v}; allowed: a finite number >= 0")
         return v
 
+    @field_validator("damping")
+    @classmethod
+    def _locked_damping(cls, v: float, info) -> float:
+        from ftqp.experiment.config.failures import check_damping
+
+        return check_damping(info.data.get("mode"), v)
+
     def time_values(self) -> list[float]:
         return self.times.values() if isinstance(self.times, TimesRange) else [float(t) for t in self.times]
 

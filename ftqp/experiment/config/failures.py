@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from ftqp.errors import InputError
 from ftqp.schema import Strict, finite_validator
@@ -28,6 +28,25 @@ class FailureSpec(Strict):
 
     _finite = finite_validator("at", "damping", "detect_delay", message="must be a finite number")
 
+    @field_validator("damping")
+    @classmethod
+    def _damping(cls, v: float, info) -> float:
+        return check_damping(info.data.get("mode"), v)
+
+
+#: why a locked failure takes no damping (shared with the campaign schema and sweeps)
+LOCKED_DAMPING = (
+    "damping is the viscous friction left on a free_swinging joint; a locked joint does not move, so damping "
+    "would be ignored: allowed with mode locked: damping 0 (or leave it out), or mode free_swinging"
+)
+
+
+def check_damping(mode: str | None, damping: float) -> float:
+    """`damping`, or a ValueError when it is given (> 0) to a ``locked`` failure, where it means nothing."""
+    if mode == "locked" and damping > 0:
+        raise ValueError(f"got {damping:g} with mode locked; {LOCKED_DAMPING}")
+    return damping
+
 
 def parse_fail(text: str) -> tuple[str, float]:
     """``JOINT@TIME`` (the CLI's ``--fail q2@4.25``) -> (joint, time); an InputError otherwise."""
@@ -41,4 +60,4 @@ def parse_fail(text: str) -> tuple[str, float]:
     return joint, t
 
 
-__all__ = ["MODES", "RESPONSES", "FailureSpec", "parse_fail"]
+__all__ = ["LOCKED_DAMPING", "MODES", "RESPONSES", "FailureSpec", "check_damping", "parse_fail"]

@@ -34,7 +34,7 @@ from typing import Annotated, Any
 
 from pydantic import Discriminator, Field, PrivateAttr, Tag, ValidationError, field_validator, model_validator
 
-from ftqp.errors import ConfigError, InputError
+from ftqp.errors import ConfigError, FtqpError, InputError
 from ftqp.experiment.config.controller import ACCELERATION_ONLY, VELOCITY_ONLY, ControllerSpec
 from ftqp.experiment.config.failures import FailureSpec, parse_fail
 from ftqp.experiment.config.limits import LimitItem
@@ -86,6 +86,8 @@ class RunConfig(Strict):
     #: where the converted task: came from: (task file or None when inline)
     _task_form: bool = PrivateAttr(default=False)
     _task_file: Path | None = PrivateAttr(default=None)
+    #: command-line overrides (:func:`apply_overrides`): dotted field -> the option that set it
+    _options: dict[str, str] = PrivateAttr(default_factory=dict)
 
     _finite = finite_validator(
         "dt", "horizon", "damping", "tolerance", "singular_threshold", "settle_timeout",
@@ -174,6 +176,20 @@ class RunConfig(Strict):
                 return self._task_file, rest or None
             return self._source, f"task.{rest}" if rest else "task"
         return self._source, fld
+
+    def option_error(self, exc: ConfigError) -> FtqpError:
+        """`exc` as the command line's error when an override set what it is about: a field set
+        by an option (``failures.0.at`` by ``--fail q2@5``, ``plant.type`` by ``--plant``) is
+        an :class:`InputError` naming the option; any other field keeps its ConfigError, with
+        the options given said after the message. Without overrides, `exc` itself."""
+        if not self._options or not isinstance(exc, ConfigError):
+            return exc
+        fld = exc.field or ""
+        for prefix, opt in self._options.items():  # the most specific first
+            if fld == prefix or fld.startswith(prefix + "."):
+                return InputError(f"{opt}: {exc.message}")
+        given = " ".join(dict.fromkeys(self._options.values()))
+        return ConfigError(f"{exc.message} (with {given})", file=exc.file, field=exc.field)
 
     def error(self, message: str, fld: str | None = None) -> ConfigError:
         """A :class:`ConfigError` at field `fld` (mapped by :meth:`where`)."""
@@ -371,10 +387,12 @@ def apply_overrides(cfg: RunConfig, plant: str | None = None, fail=None, **spec)
     mujoco), ``fail`` (a list of ``JOINT@TIME``) with ``spec`` (mode, damping, detect_delay,
     response: the same for each; None keeps the default). Without ``fail``, ``spec`` changes the
     config's own failures; with neither, it is refused (an option is never silently ignored)."""
+    options: dict[str, str] = {}
     if plant is not None:
         if plant not in ("kinematic", "mujoco"):
             raise InputError(f"--plant {plant!r}: allowed: kinematic, mujoco")
         cfg.plant.type = plant
+        options["plant.type"] = f"--plant {plant}"
     given = {k: v for k, v in spec.items() if v is not None}
     if fail or given:
         if fail:
@@ -394,8 +412,17 @@ def apply_overrides(cfg: RunConfig, plant: str | None = None, fail=None, **spec)
             opt = f"--{err.field.replace('_', '-')}" if err.field else "--fail options"
             value = given.get(err.field) if err.field else None
             raise InputError(f"{opt}{'' if value is None else f' {value!r}'}: {err.message}") from None
+        for i in range(len(base)):
+            options.update({f"failures.{i}.{k}": f"--{k.replace('_', '-')} {v:g}" if isinstance(v, float)
+                            else f"--{k.replace('_', '-')} {v}" for k, v in given.items()})  # fmt: skip
+        for i, text in enumerate(fail or []):
+            options[f"failures.{i}"] = f"--fail {text}"
+    cfg._options = options
     level_defaults(cfg)
-    check_plant(cfg)
+    try:
+        check_plant(cfg)
+    except ConfigError as exc:
+        raise cfg.option_error(exc) from None
 
 
 def step_count(cfg: RunConfig, T: float) -> int:
