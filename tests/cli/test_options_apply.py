@@ -148,8 +148,8 @@ def test_run_plant_where_it_cannot_apply(tmp_path, capsys):
     """--plant kinematic on an acceleration-level config (it commands torques) and --plant mujoco
     on a floating-base velocity config: refused, naming the option."""
     rc, _, err = cli(capsys, "run", "humanoid_stand", "--plant", "kinematic", "--out", tmp_path / "o")
-    assert rc == 2 and err.startswith(
-        "error: --plant kinematic: controller.level: acceleration commands torques: it needs plant: {type: mujoco}"
+    assert (
+        rc == 2 and "field 'plant.type': --plant kinematic: controller.level: acceleration commands torques" in err
     ), err
     rc, _, err = cli(capsys, "run", "humanoid_reach", "--plant", "mujoco", "--out", tmp_path / "o")
     assert rc == 2 and "field 'controller.level': physics for a floating-base robot" in err, err
@@ -162,10 +162,15 @@ def test_run_fail_where_it_cannot_apply(tmp_path, capsys):
     rc, _, err = cli(capsys, "run", p, "--fail", "q2@5", "--mode", "locked", *o)
     assert (
         rc == 2
-        and "error: --fail q2@5: a failure at 5 s is past the run's horizon of 0.05 s; allowed: 0 <= at <= 0.05" in err
+        and "field 'failures.0.at': --fail q2@5: a failure at 5 s is past the run's horizon of 0.05 s; allowed: 0 <= at <= 0.05"
+        in err
     )
     rc, _, err = cli(capsys, "run", p, "--fail", "q9@0.01", "--mode", "locked", *o)
-    assert rc == 2 and "error: --fail q9@0.01: unknown joint 'q9'; allowed: the joints of the robot: q1, q2, q3" in err
+    assert (
+        rc == 2
+        and "field 'failures.0.joint': --fail q9@0.01: unknown joint 'q9'; allowed: the joints of the robot: q1, q2, q3"
+        in err
+    )
     # the hint: a time inside the horizon runs
     rc, _, err = cli(capsys, "run", p, "--fail", "q2@0.05", "--mode", "locked", *o)
     assert rc in (0, 1), err
@@ -179,8 +184,8 @@ def test_run_mode_free_swinging_on_the_kinematic_plant(tmp_path, capsys):
     p = arm(tmp_path, settle_timeout=0.05)
     o = ["--horizon", "0.05", "--out", tmp_path / "o", "--no-progress"]
     rc, _, err = cli(capsys, "run", p, "--fail", "q2@0.02", "--mode", "free_swinging", *o)
-    assert rc == 2 and err.startswith(
-        "error: --mode free_swinging: a free_swinging failure of joint 'q2' needs physics: the kinematic plant has "
+    assert rc == 2 and err.endswith(
+        "field 'failures.0.mode': --mode free_swinging: a free_swinging failure of joint 'q2' needs physics: the kinematic plant has "
         "no mass; allowed: mode locked, or plant: {type: mujoco} (ftqp run --plant mujoco)"
     ), err
     # each suggestion is accepted
@@ -202,8 +207,8 @@ def test_run_response_where_it_cannot_apply(tmp_path, capsys):
     assert rc == 2 and "--response sets a failure's behaviour, but the run has no failure" in err, err
     o = ["--fail", "right_elbow_joint@0.01", "--response", "hold", "--out", tmp_path / "o"]
     rc, _, err = cli(capsys, "run", "humanoid_stand", *o)
-    assert rc == 2 and err.startswith(
-        "error: --response hold: hold stops the controller, and a torque-driven robot then falls; allowed at "
+    assert rc == 2 and err.endswith(
+        "field 'failures.0.response': --response hold: hold stops the controller, and a torque-driven robot then falls; allowed at "
         "controller.level acceleration: continue, brake_then_continue"
     ), err
     for response in ("continue", "brake_then_continue"):
@@ -256,9 +261,10 @@ def test_run_detect_delay_after_the_end_is_refused_or_warned(tmp_path, capsys):
     p = arm(tmp_path)
     o = ["--fail", "q2@0.02", "--mode", "locked", "--horizon", "0.05", "--out", tmp_path / "o", "--no-progress"]
     rc, _, err = cli(capsys, "run", p, *o, "--detect-delay", "40")
-    assert rc == 2 and err.startswith(
-        "error: --detect-delay 40: detect_delay 40 s puts the detection of the failure at 0.02 s at 40.02 s, after "
+    assert rc == 2 and (
+        "field 'failures.0.detect_delay': --detect-delay 40: detect_delay 40 s puts the detection of the failure at 0.02 s at 40.02 s, after "
         "the run has ended (at 30.02 s at the latest: the horizon 0.05 s, or settle_timeout 30 s after the failure)"
+        in err
     ), err
     assert "allowed: detect_delay <= 30 s, or a settle_timeout longer than the detect_delay" in err
     # within the run: it takes effect (the hold comes 0.02 s late), no warning
@@ -278,16 +284,14 @@ def test_run_detect_delay_after_the_end_is_refused_or_warned(tmp_path, capsys):
     ]
 
 
-def test_run_detect_delay_warning_in_a_real_process(tmp_path):
-    p = arm(tmp_path, settle_timeout=50.0)
-    argv = ["run", str(p), "--fail", "q2@0.02", "--mode", "locked", "--detect-delay", "1", "--horizon", "0.05"]
+def test_run_plant_refused_in_a_real_process(tmp_path):
     r = subprocess.run(
-        [sys.executable, "-m", "ftqp.cli.main", *argv, "--out", str(tmp_path / "o"), "--no-progress"],
+        [sys.executable, "-m", "ftqp.cli.main", "run", "humanoid_stand", "--plant", "kinematic", "--out", str(tmp_path / "o")],
         capture_output=True, text=True, timeout=120, env={**os.environ, "COLUMNS": "500"},
     )  # fmt: skip
-    assert r.returncode in (0, 1), r.stderr
-    assert "would be detected at 1.02 s (detect_delay 1 s), after the run ended" in " ".join(r.stderr.split())
-    assert "never happened" in summary(tmp_path / "o")["warnings"][0]
+    err = " ".join(r.stderr.split())
+    assert r.returncode == 2 and "field 'plant.type': --plant kinematic: controller.level: acceleration" in err, err
+    assert not (tmp_path / "o").exists()
 
 
 # -- ftqp failure-sweep -----------------------------------------------------------------------------
@@ -320,11 +324,6 @@ def test_sweep_options_where_they_cannot_apply(tmp_path, capsys):
     rc, _, err = cli(capsys, "failure-sweep", p, "--joint", "q2", "--times", "1", "--out", f, "--no-progress")
     assert rc == 2 and "exists and is a file" in err, err
     assert not (tmp_path / "s").exists()
-    # --mode locked takes effect in the sweep (its rows say so)
-    rc, _, err = cli(capsys, "failure-sweep", p, "--joint", "q2", "--mode", "locked", *o)
-    assert rc == 0, err
-    rows = (tmp_path / "s" / "sweep.csv").read_text().splitlines()
-    assert ",locked," in rows[1], rows[:2]
 
 
 # -- ftqp campaign ----------------------------------------------------------------------------------

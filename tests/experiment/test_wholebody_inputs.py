@@ -214,7 +214,7 @@ def test_the_fields_a_wholebody_run_uses_stay_allowed():
 @pytest.mark.parametrize(
     ("limit", "field", "says"),
     [
-        ({"margin": 0.2}, "limits.0.margin", ["0.111 m outside", "shrunk by the margin 0.2 m", "a margin ≤ 0.0895 m"]),
+        ({"margin": 0.2}, "limits.0.margin", ["0.111 m outside", "shrunk by the margin 0.2 m", "a margin ≤ 0.0894 m"]),
         (  # a polygon away from the robot: the CoM is outside the polygon itself
             {"sites": None, "points": [[1.0, 1.0], [1.2, 1.0], [1.2, 1.2]], "margin": 0.0},
             "initial",

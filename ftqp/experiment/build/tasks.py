@@ -6,6 +6,7 @@ what is allowed."""
 from __future__ import annotations
 
 import difflib
+import math
 from typing import Any
 
 import mujoco
@@ -98,6 +99,15 @@ def check_task_names(cfg, wb, robot) -> None:
                 )
 
 
+def _down(x: float, digits: int = 3) -> str:
+    """`x` >= 0 to `digits` significant digits, rounded down (a bound the user can write and is
+    inside: 0.089459 -> 0.0894, where ``:.3g`` gives 0.0895, past it)."""
+    if x <= 0:
+        return "0"
+    step = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+    return f"{math.floor(x / step) * step:.{digits}g}"
+
+
 def build_tasks(cfg, robot) -> list:
     """Task objects of a config's ``tasks:`` list (unbound)."""
     from ftqp.control.tasks import make_task
@@ -185,7 +195,7 @@ def build_limits(cfg, wb, q0) -> list:
             raise cfg.error(
                 f"the start's CoM ground projection is {-inside:.3g} m outside the support polygon shrunk by the "
                 f"margin {lim.margin:g} m ({where}): no step could keep it inside; allowed: "
-                + (f"a margin ≤ {room:.3g} m, or " if room >= 0 else "")
+                + (f"a margin ≤ {_down(room)} m, or " if room >= 0 else "")
                 + "a start with the CoM over the support",
                 f"limits.{i}.margin" if room >= 0 else "initial",
             )

@@ -34,7 +34,7 @@ from typing import Annotated, Any
 
 from pydantic import Discriminator, Field, PrivateAttr, Tag, ValidationError, field_validator, model_validator
 
-from ftqp.errors import ConfigError, FtqpError, InputError
+from ftqp.errors import ConfigError, InputError
 from ftqp.experiment.config.controller import ACCELERATION_ONLY, VELOCITY_ONLY, ControllerSpec
 from ftqp.experiment.config.failures import FailureSpec, parse_fail
 from ftqp.experiment.config.limits import LimitItem
@@ -177,17 +177,17 @@ class RunConfig(Strict):
             return self._source, f"task.{rest}" if rest else "task"
         return self._source, fld
 
-    def option_error(self, exc: ConfigError) -> FtqpError:
-        """`exc` as the command line's error when an override set what it is about: a field set
-        by an option (``failures.0.at`` by ``--fail q2@5``, ``plant.type`` by ``--plant``) is
-        an :class:`InputError` naming the option; any other field keeps its ConfigError, with
-        the options given said after the message. Without overrides, `exc` itself."""
+    def option_error(self, exc: ConfigError) -> ConfigError:
+        """`exc` naming the command-line option when an override set what it is about: a field
+        set by an option (``failures.0.at`` by ``--fail q2@5``, ``plant.type`` by ``--plant``)
+        starts its message with the option; any other field's message ends with the options
+        given. The file and field stay (the field the option overrides). Without overrides, `exc`."""
         if not self._options or not isinstance(exc, ConfigError):
             return exc
         fld = exc.field or ""
         for prefix, opt in self._options.items():  # the most specific first
             if fld == prefix or fld.startswith(prefix + "."):
-                return InputError(f"{opt}: {exc.message}")
+                return ConfigError(f"{opt}: {exc.message}", file=exc.file, field=exc.field)
         given = " ".join(dict.fromkeys(self._options.values()))
         return ConfigError(f"{exc.message} (with {given})", file=exc.file, field=exc.field)
 
