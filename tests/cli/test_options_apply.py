@@ -175,9 +175,25 @@ def test_run_fail_where_it_cannot_apply(tmp_path, capsys):
     rc, _, err = cli(capsys, "run", p, "--fail", "q2@0.05", "--mode", "locked", *o)
     assert rc in (0, 1), err
     assert summary(tmp_path / "o")["failures"][0]["at"] == 0.05
-    # a floating-base velocity config has no physics for a failure
-    rc, _, err = cli(capsys, "run", "humanoid_reach", "--fail", "right_elbow_joint@0.01", "--mode", "locked", *o)
-    assert rc == 2 and "physics for a floating-base robot" in err and "--fail right_elbow_joint@0.01" in err
+    # a floating-base velocity config has no physics for a failure: the advice is the floating
+    # base's (before: "allowed: mode locked, or plant: mujoco", each refused in turn)
+    for mode in ("free_swinging", "locked"):
+        rc, _, err = cli(capsys, "run", "humanoid_reach", "--fail", "right_elbow_joint@0.01", "--mode", mode, *o)
+        assert rc == 2 and "field 'controller.level': physics for a floating-base robot" in err, err
+        assert "allowed on this robot: controller.level: acceleration and leave out the velocity level's" in err
+        assert "--fail right_elbow_joint@0.01" in err and "mode locked, or plant" not in err
+    # ... and it is accepted: the acceleration level takes the failure
+    from ftqp.experiment.build import build
+    from ftqp.experiment.config import apply_overrides, load_config
+
+    raw = read_yaml(CONFIGS / "humanoid_reach.yaml", "run config")
+    raw["robot"]["path"] = str(CONFIGS / raw["robot"]["path"])
+    raw["controller"] = {k: v for k, v in raw["controller"].items() if k not in ("cost", "feedback_gain")}
+    raw["controller"]["level"] = "acceleration"
+    (tmp_path / "acc.yaml").write_text(yaml.safe_dump(raw))
+    cfg = load_config(tmp_path / "acc.yaml")
+    apply_overrides(cfg, None, ["right_elbow_joint@0.01"])
+    assert build(cfg, 0.02).events[0].mode == "free_swinging"
 
 
 def test_run_mode_free_swinging_on_the_kinematic_plant(tmp_path, capsys):

@@ -87,7 +87,7 @@ HINTS = {
     ("ftqp/experiment/build/plant.py", "allowed: the joints of the robot: {}"): f"{OPTS}::test_run_fail_where_it_cannot_apply",
     ("ftqp/experiment/build/plant.py", "allowed: {}"): f"{HERE}::test_api_hints_are_accepted[failure-event-mode-response]",
     ("ftqp/experiment/build/plant.py", "allowed at controller.level acceleration: continue, brake_then_continu"): f"{OPTS}::test_run_response_where_it_cannot_apply",
-    ("ftqp/experiment/build/plant.py", "allowed: mode locked, or plant: {type: mujoco} (--plant mujoco)"): f"{HERE}::test_api_hints_are_accepted[failure-event-kinematic]",
+    ("ftqp/experiment/build/plant.py", "allowed: mode locked, or plant: {type: mujoco} (ftqp run --plant mujoco)"): f"{OPTS}::test_run_mode_free_swinging_on_the_kinematic_plant",
     ("ftqp/experiment/build/plant.py", "allowed: 0 <= at <= {}"): f"{OPTS}::test_run_fail_where_it_cannot_apply",
     ("ftqp/experiment/build/plant.py", "allowed: a finite number >= 0"): f"{HERE}::test_api_hints_are_accepted[failure-event-number]",
     ("ftqp/experiment/build/plant.py", "allowed: detect_delay <= {} s, or a settle_timeout longer than the det"): f"{OPTS}::test_run_detect_delay_after_the_end_is_refused_or_warned",
@@ -114,7 +114,7 @@ HINTS = {
     ("ftqp/experiment/config/run.py", "allowed at controller.level acceleration: qp, minimum_norm"): f"{HERE}::test_config_hints_are_accepted[gradient-projection-at-acceleration]",
     ("ftqp/experiment/config/run.py", "allowed: actuation: torque, got {}"): f"{HERE}::test_config_hints_are_accepted[servo-at-acceleration]",
     ("ftqp/experiment/config/run.py", "allowed: dt = k·timestep (k = 1, 2, ...), e.g. dt = {}"): f"{HERE}::test_config_hints_are_accepted[dt-on-the-timestep]",
-    ("ftqp/experiment/config/run.py", "allowed: mode locked, or plant: {type: mujoco} (ftqp run --plant mujoc"): f"{OPTS}::test_run_mode_free_swinging_on_the_kinematic_plant",
+    ("ftqp/experiment/campaign/schema.py", "allowed: plant: {type: mujoco} with its timestep, servo and joint_limits"): f"{HERE}::test_campaign_hints_are_accepted[plant]",
     ("ftqp/experiment/config/run.py", "allowed: kinematic, mujoco"): f"{HERE}::test_api_hints_are_accepted[override-plant]",
     ("ftqp/experiment/config/run.py", "allowed at controller.level acceleration: continue, brake_then_continu"): f"{HERE}::test_config_hints_are_accepted[hold-at-acceleration]",
     ("ftqp/experiment/config/tasks.py", "allowed: {}"): f"{HERE}::test_config_hints_are_accepted[task-type]",
@@ -279,6 +279,7 @@ CAMPAIGN = {"configs": ["fig6"], "failures": {"joints": ["q2"], "times": [0.5]}}
         ("damping", {"damping": float("inf")}, "got inf; allowed: a finite number >= 0", {"damping": 0.5}),
         ("joint", {"joints": ["q7"]}, "allowed: q1, q2, q3", {"joints": ["q1"]}),
         ("vary-column", "joint", "allowed: run-config keys", "horizon"),
+        ("plant", {"plant": {"type": "kinematic"}}, "allowed: plant: {type: mujoco}", {"plant": {"type": "mujoco", "timestep": 0.002}}),
     ],
 )  # fmt: skip
 def test_campaign_hints_are_accepted(tmp_path, name, bad, says, good):
@@ -290,6 +291,8 @@ def test_campaign_hints_are_accepted(tmp_path, name, bad, says, good):
         raw = copy.deepcopy(CAMPAIGN)
         if isinstance(change, str):
             raw["vary"] = {change: [2.0]}
+        elif "plant" in change:
+            raw.update(change)
         else:
             raw["failures"].update(change)
         p = tmp_path / "c.yaml"
@@ -359,7 +362,7 @@ def _api_cases(tmp_path):
         "fail-joint-wholebody": (lambda: wb.controller.fail_joint("right_elbow_joint", "broken"), "allowed: free_swinging, locked", [lambda: wb.controller.fail_joint("right_elbow_joint", "locked")]),
         "failure-event-mode-response": (events(mode="broken"), "allowed: free_swinging, locked", [events(mode="locked"), events(mode="locked", response="continue")]),
         "failure-event-number": (events(mode="locked", detect_delay=float("nan")), "allowed: a finite number >= 0", [events(mode="locked", detect_delay=0.01)]),
-        "failure-event-kinematic": (lambda: kin_build()("free_swinging"), "allowed: mode locked, or plant: {type: mujoco} (--plant mujoco)",
+        "failure-event-kinematic": (lambda: kin_build()("free_swinging"), "allowed: mode locked, or plant: {type: mujoco} (ftqp run --plant mujoco)",
                                     [lambda: kin_build()("locked"), lambda: kin_build(plant={"type": "mujoco"}, settle_timeout=0.05)("free_swinging")]),
         "override-plant": (lambda: apply_overrides(load_config(write(tmp_path, {**_base(F), "initial": {"q": Q0}}, "o.yaml")), "gazebo"), "allowed: kinematic, mujoco",
                            [lambda: apply_overrides(load_config(write(tmp_path, {**_base(F), "initial": {"q": Q0}}, "o.yaml")), "mujoco")]),

@@ -80,7 +80,7 @@ def test_config_errors_name_file_field_and_allowed(tmp_path):
     assert "plant.timestep" in msg and "dt" in msg and str(p) in msg
     p = _write(tmp_path, "fig6", failures=[{"joint": "q2", "at": 1.0}])
     with pytest.raises(ConfigError, match=r"failures\.0\.mode.*kinematic plant"):
-        load_config(p)
+        build(load_config(p))  # when the run is built, where the robot is known (before any step)
     p = _write(tmp_path, "fig6", plant={"type": "mujoco"}, failures=[{"joint": "q2", "at": 1.0, "response": "pray"}])
     with pytest.raises(ConfigError, match="hold") as e:
         load_config(p)

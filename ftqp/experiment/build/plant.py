@@ -76,7 +76,7 @@ def check_failures(cfg, joint_names, events=None, *, once: bool = True, horizon:
         if cfg.plant.type == "kinematic" and e.mode == "free_swinging":
             raise ConfigError(
                 f"a free_swinging failure of joint '{e.joint}' needs physics: the kinematic plant has no mass; "
-                "allowed: mode locked, or plant: {type: mujoco} (--plant mujoco)",
+                "allowed: mode locked, or plant: {type: mujoco} (ftqp run --plant mujoco)",
                 file=cfg.source,
                 field=f"{fld}.mode",
             )

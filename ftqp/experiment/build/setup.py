@@ -198,9 +198,9 @@ def build(config: RunConfig | str | Path, horizon: float | None = None, events=N
             start = _on_paths(cfg, ctrl, q0)
     T = _horizon(cfg, horizon, arm, tasks)
     steps = step_count(cfg, T)
+    if cfg.plant.type != "kinematic" or (cfg.failures if events is None else events):
+        check_physics(cfg, wb)  # first: a floating base's advice is its own (controller.level)
     events = check_failures(cfg, wb.joint_names, events, horizon=T)
-    if cfg.plant.type != "kinematic" or events:
-        check_physics(cfg, wb)
     if acc:  # the model's velocity limits are the QP's bounds (rate_cap is a velocity-level field)
         caps = None if cap is None else np.array(cap, dtype=float)
         warn_uncapped(wb.name, wb.joint_names, wb.velocity_limit, src)

@@ -153,6 +153,16 @@ class CampaignSpec(Strict):
     failures: FailuresSpec
     plant: dict[str, Any] = Field(default_factory=lambda: {"type": "mujoco"})
 
+    @field_validator("plant")
+    @classmethod
+    def _physics(cls, v: dict[str, Any]) -> dict[str, Any]:
+        if v.get("type", "mujoco") != "mujoco":
+            raise ValueError(
+                f"type {v.get('type')!r}: a campaign's failure runs are MuJoCo runs (the kinematic plant has no "
+                "mass to swing); allowed: plant: {type: mujoco} with its timestep, servo and joint_limits"
+            )
+        return v
+
     @field_validator("configs")
     @classmethod
     def _configs(cls, v: list[str]) -> list[str]:

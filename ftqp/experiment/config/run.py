@@ -181,15 +181,18 @@ class RunConfig(Strict):
         """`exc` naming the command-line option when an override set what it is about: a field
         set by an option (``failures.0.at`` by ``--fail q2@5``, ``plant.type`` by ``--plant``)
         starts its message with the option; any other field's message ends with the options
-        given. The file and field stay (the field the option overrides). Without overrides, `exc`."""
+        given (``--horizon`` only for a failure's field or ``dt``). The file and field stay (the
+        field the option overrides). Without overrides, `exc`."""
         if not self._options or not isinstance(exc, ConfigError):
             return exc
         fld = exc.field or ""
         for prefix, opt in self._options.items():  # the most specific first
             if fld == prefix or fld.startswith(prefix + "."):
                 return ConfigError(f"{opt}: {exc.message}", file=exc.file, field=exc.field)
-        given = " ".join(dict.fromkeys(self._options.values()))
-        return ConfigError(f"{exc.message} (with {given})", file=exc.file, field=exc.field)
+        # --horizon only where it counts (a failure's time, the step count), the others always
+        related = fld.startswith("failures") or fld == "dt"
+        given = " ".join(dict.fromkeys(v for k, v in self._options.items() if k != "horizon" or related))
+        return ConfigError(f"{exc.message} (with {given})", file=exc.file, field=exc.field) if given else exc
 
     def error(self, message: str, fld: str | None = None) -> ConfigError:
         """A :class:`ConfigError` at field `fld` (mapped by :meth:`where`)."""
@@ -365,14 +368,8 @@ def check_plant(cfg: RunConfig) -> None:
                 file=cfg.source,
                 field="plant.timestep",
             )
-    for i, f in enumerate(cfg.failures):
-        if cfg.plant.type == "kinematic" and f.mode == "free_swinging":
-            raise ConfigError(
-                f"a free_swinging failure of joint '{f.joint}' needs physics: the kinematic plant has no mass; "
-                "allowed: mode locked, or plant: {type: mujoco} (ftqp run --plant mujoco)",
-                file=cfg.source,
-                field=f"failures.{i}.mode",
-            )
+    # a free_swinging failure on the kinematic plant is refused when the run is built, where the
+    # robot is known: a floating base needs other advice (ftqp.experiment.build.plant.check_physics)
 
 
 def load_config(path: str | Path) -> RunConfig:
