@@ -220,6 +220,7 @@ def config_error(exc: ValidationError, file: Path | str | None, root: type[BaseM
     if bound is not None and isinstance(value, float) and not math.isfinite(value):
         # NaN fails `gt`/`ge` with "should be greater than 0", inf passes `ge`: say finite in both
         limit = (err.get("ctx") or {}).get(bound[1])
+        limit = f"{limit:g}" if isinstance(limit, int | float) else limit
         msg = f"got {value}; allowed: a finite number {bound[0]} {limit}"
     elif err["type"] == "model_type":
         keys = _model_keys(root, (err.get("ctx") or {}).get("class_name"))

@@ -115,6 +115,7 @@ HINTS = {
     ("ftqp/experiment/config/run.py", "allowed: actuation: torque, got {}"): f"{HERE}::test_config_hints_are_accepted[servo-at-acceleration]",
     ("ftqp/experiment/config/run.py", "allowed: dt = k·timestep (k = 1, 2, ...), e.g. dt = {}"): f"{HERE}::test_config_hints_are_accepted[dt-on-the-timestep]",
     ("ftqp/experiment/campaign/schema.py", "allowed: plant: {type: mujoco} with its timestep, servo and joint_limits"): f"{HERE}::test_campaign_hints_are_accepted[plant]",
+    ("ftqp/experiment/campaign/schema.py", "allowed: detect_delay <= {} s, or a longer settle_timeout (vary: {settle_timeout: [...]})"): f"{HERE}::test_campaign_hints_are_accepted[detect-delay]",
     ("ftqp/experiment/config/run.py", "allowed: kinematic, mujoco"): f"{HERE}::test_api_hints_are_accepted[override-plant]",
     ("ftqp/experiment/config/run.py", "allowed at controller.level acceleration: continue, brake_then_continu"): f"{HERE}::test_config_hints_are_accepted[hold-at-acceleration]",
     ("ftqp/experiment/config/tasks.py", "allowed: {}"): f"{HERE}::test_config_hints_are_accepted[task-type]",
@@ -279,6 +280,7 @@ CAMPAIGN = {"configs": ["fig6"], "failures": {"joints": ["q2"], "times": [0.5]}}
         ("damping", {"damping": float("inf")}, "got inf; allowed: a finite number >= 0", {"damping": 0.5}),
         ("joint", {"joints": ["q7"]}, "allowed: q1, q2, q3", {"joints": ["q1"]}),
         ("vary-column", "joint", "allowed: run-config keys", "horizon"),
+        ("detect-delay", {"detect_delay": 45.0}, "allowed: detect_delay <= 30 s, or a longer settle_timeout", {"detect_delay": 30.0}),
         ("plant", {"plant": {"type": "kinematic"}}, "allowed: plant: {type: mujoco}", {"plant": {"type": "mujoco", "timestep": 0.002}}),
     ],
 )  # fmt: skip

@@ -429,6 +429,20 @@ def check_times(file: Path | None, spec: CampaignSpec, entry: ConfigEntry, varia
     h = float(cfg.plant.timestep)
     grid = f"the physics timestep grid of config {entry.given} (plant.timestep = {seconds(h)} s)"
     times = spec.failures.times
+    # a run ends at most settle_timeout s after its failure (or at T, if later): a detection after
+    # that never happens, and the response with it
+    latest = max(times.to if isinstance(times, TimesRange) else max(times), 0.0)
+    st, d = float(cfg.settle_timeout), float(spec.failures.detect_delay)
+    room = max(T - latest, st)
+    if d > room + 1e-9:
+        raise ConfigError(
+            f"detect_delay {seconds(d)} s puts the detection of the failure at {seconds(latest)} s after the end "
+            f"of its run with config {entry.given} (at most {seconds(latest + room)} s: {what}, or settle_timeout "
+            f"{seconds(st)} s after the failure), so its response would never happen; allowed: detect_delay <= "
+            f"{seconds(room)} s, or a longer settle_timeout (vary: {{settle_timeout: [...]}})",
+            file=file,
+            field="failures.detect_delay",
+        )
     if isinstance(times, TimesRange):
         r = f"{{from: {seconds(times.start)}, to: {seconds(times.to)}, count: {times.count}}}"
         if times.to > T + 1e-9:
