@@ -156,9 +156,9 @@ class CampaignSpec(Strict):
     @field_validator("plant")
     @classmethod
     def _physics(cls, v: dict[str, Any]) -> dict[str, Any]:
-        if v.get("type", "mujoco") != "mujoco":
+        if v.get("type") == "kinematic":  # an unknown type is the run config's error (plant.type)
             raise ValueError(
-                f"type {v.get('type')!r}: a campaign's failure runs are MuJoCo runs (the kinematic plant has no "
+                "type 'kinematic': a campaign's failure runs are MuJoCo runs (the kinematic plant has no "
                 "mass to swing); allowed: plant: {type: mujoco} with its timestep, servo and joint_limits"
             )
         return v
