@@ -89,6 +89,8 @@ class RunConfig(Strict):
     #: where the converted task: came from: (task file or None when inline)
     _task_form: bool = PrivateAttr(default=False)
     _task_file: Path | None = PrivateAttr(default=None)
+    #: command-line overrides (:func:`apply_overrides`): dotted field -> the option that set it
+    _options: dict[str, str] = PrivateAttr(default_factory=dict)
 
     _finite = finite_validator(
         "dt", "horizon", "damping", "tolerance", "singular_threshold", "settle_timeout",
@@ -100,6 +102,20 @@ class RunConfig(Strict):
     def _robot_form(cls, v: Any) -> Any:
         if not isinstance(v, (str, dict, RobotSpec)):
             raise ValueError(f"robot must be a file path or a mapping {{path, compiler, base}}, got {v!r}")
+        return v
+
+    @field_validator("task", mode="before")
+    @classmethod
+    def _task_value(cls, v: Any) -> Any:
+        if v is not None and not isinstance(v, str | dict):
+            raise ValueError(f"task must be a task file (path) or a mapping {{frame, track, path}}, got {v!r}")
+        return v
+
+    @field_validator("measure", mode="before")
+    @classmethod
+    def _measure_form(cls, v: Any) -> Any:
+        if not isinstance(v, dict | list | MeasureSpec):
+            raise ValueError(f"measure must be a mapping {{kind, weights, scale, joints}} or a list of them, got {v!r}")
         return v
 
     @field_validator("tasks")
@@ -163,6 +179,23 @@ class RunConfig(Strict):
                 return self._task_file, rest or None
             return self._source, f"task.{rest}" if rest else "task"
         return self._source, fld
+
+    def option_error(self, exc: ConfigError) -> ConfigError:
+        """`exc` naming the command-line option when an override set what it is about: a field
+        set by an option (``failures.0.at`` by ``--fail q2@5``, ``plant.type`` by ``--plant``)
+        starts its message with the option; any other field's message ends with the options
+        given (``--horizon`` only for a failure's field or ``dt``). The file and field stay (the
+        field the option overrides). Without overrides, `exc`."""
+        if not self._options or not isinstance(exc, ConfigError):
+            return exc
+        fld = exc.field or ""
+        for prefix, opt in self._options.items():  # the most specific first
+            if fld == prefix or fld.startswith(prefix + "."):
+                return ConfigError(f"{opt}: {exc.message}", file=exc.file, field=exc.field)
+        # --horizon only where it counts (a failure's time, the step count), the others always
+        related = fld.startswith("failures") or fld == "dt"
+        given = " ".join(dict.fromkeys(v for k, v in self._options.items() if k != "horizon" or related))
+        return ConfigError(f"{exc.message} (with {given})", file=exc.file, field=exc.field) if given else exc
 
     def error(self, message: str, fld: str | None = None) -> ConfigError:
         """A :class:`ConfigError` at field `fld` (mapped by :meth:`where`)."""
@@ -331,14 +364,8 @@ def check_plant(cfg: RunConfig) -> None:
                 file=cfg.source,
                 field="plant.timestep",
             )
-    for i, f in enumerate(cfg.failures):
-        if cfg.plant.type == "kinematic" and f.mode == "free_swinging":
-            raise ConfigError(
-                f"a free_swinging failure of joint '{f.joint}' needs physics: the kinematic plant has no mass; "
-                "allowed: mode locked, or plant: {type: mujoco} (ftqp run --plant mujoco)",
-                file=cfg.source,
-                field=f"failures.{i}.mode",
-            )
+    # a free_swinging failure on the kinematic plant is refused when the run is built, where the
+    # robot is known: a floating base needs other advice (ftqp.experiment.build.plant.check_physics)
 
 
 def load_config(path: str | Path) -> RunConfig:
@@ -353,10 +380,12 @@ def apply_overrides(cfg: RunConfig, plant: str | None = None, fail=None, **spec)
     mujoco), ``fail`` (a list of ``JOINT@TIME``) with ``spec`` (mode, damping, detect_delay,
     response: the same for each; None keeps the default). Without ``fail``, ``spec`` changes the
     config's own failures; with neither, it is refused (an option is never silently ignored)."""
+    options: dict[str, str] = {}
     if plant is not None:
         if plant not in ("kinematic", "mujoco"):
             raise InputError(f"--plant {plant!r}: allowed: kinematic, mujoco")
         cfg.plant.type = plant
+        options["plant.type"] = f"--plant {plant}"
     given = {k: v for k, v in spec.items() if v is not None}
     if fail or given:
         if fail:
@@ -376,8 +405,17 @@ def apply_overrides(cfg: RunConfig, plant: str | None = None, fail=None, **spec)
             opt = f"--{err.field.replace('_', '-')}" if err.field else "--fail options"
             value = given.get(err.field) if err.field else None
             raise InputError(f"{opt}{'' if value is None else f' {value!r}'}: {err.message}") from None
+        for i in range(len(base)):
+            options.update({f"failures.{i}.{k}": f"--{k.replace('_', '-')} {v:g}" if isinstance(v, float)
+                            else f"--{k.replace('_', '-')} {v}" for k, v in given.items()})  # fmt: skip
+        for i, text in enumerate(fail or []):
+            options[f"failures.{i}"] = f"--fail {text}"
+    cfg._options = options
     level_defaults(cfg)
-    check_plant(cfg)
+    try:
+        check_plant(cfg)
+    except ConfigError as exc:
+        raise cfg.option_error(exc) from None
 
 
 def step_count(cfg: RunConfig, T: float) -> int:
