@@ -150,6 +150,8 @@
   </default>
 
   <worldbody>
+    <!-- for ftqp render --camera front_right: the right arm's side (the default view frames the whole run) -->
+    <camera name="front_right" pos="1.7 -1.7 1.25" mode="targetbody" target="pelvis"/>
     <body name="pelvis" pos="0 0 0.78" childclass="humanoid">
       <freejoint name="floating_base"/>
       <geom class="dark" type="box" pos="0 0 -0.076" size="0.055 0.085 0.05" mass="3.813"/>
