@@ -108,3 +108,45 @@ def test_locked_and_brake_then_continue_stop_the_joint(tmp_path):
         assert np.all(np.abs(r.rec.qd[k : r.rec.rows, dof]) < 1e-9), j
     assert r.ctrl.failed_joints == {"left_elbow_joint": "locked", "right_elbow_joint": "locked"}
     assert r.fell_at is None
+
+
+def test_sweeps_and_campaigns_take_acceleration_level_configs(tmp_path):
+    """A campaign over humanoid_stand's elbow at the torque level: each row is what a fresh run
+    with that failure gives (the campaign's cached setups are copies made before any step: a copy
+    that lost its fault term ran the QP as minimum norm), qp and minimum_norm differ, and the rows
+    carry the torque metrics; the sweep's CSV has their columns."""
+    from ftqp.experiment.build.plant import FailureEvent
+    from ftqp.experiment.campaign.execute import clear_cache, sweep_runner
+    from ftqp.experiment.campaign.schema import load_campaign
+    from ftqp.experiment.campaign.spec import groups
+    from ftqp.experiment.sweep import fresh_failure_run, write_sweep
+
+    c = tmp_path / "c.yaml"
+    c.write_text(
+        yaml.safe_dump(
+            {
+                "configs": [str(CONFIGS / "humanoid_stand.yaml")],
+                "vary": {"controller.type": ["qp", "minimum_norm"], "horizon": [0.25], "settle_timeout": [0.05]},
+                "failures": {"joints": ["right_elbow_joint"], "times": [0.2], "responses": ["continue"]},
+                "plant": {"type": "mujoco", "actuation": "torque", "timestep": 0.001},
+            }
+        )
+    )
+    clear_cache()
+    rows = {}
+    for g in groups(list(load_campaign(c).runs())):
+        (row,) = sweep_runner(g)
+        rows[g.first.override_dict["controller.type"]] = row
+    assert rows["qp"]["first_acceleration"] != rows["minimum_norm"]["first_acceleration"]
+    raw = yaml.safe_load((CONFIGS / "humanoid_stand.yaml").read_text())
+    raw.update(horizon=0.25, settle_timeout=0.05)
+    cfg = parse_config(raw, tmp_path / "s.yaml", CONFIGS)
+    for ctrl in ("qp", "minimum_norm"):
+        ev = FailureEvent("right_elbow_joint", 0.2, response="continue")
+        fresh = fresh_failure_run(cfg.model_copy(deep=True), ev, ctrl).metrics()[0]
+        assert rows[ctrl]["first_acceleration"] == pytest.approx(fresh["first_acceleration"], rel=1e-9, abs=1e-9)
+        assert rows[ctrl]["fell"] is False and rows[ctrl]["max_slip_after"] is not None
+    paths = write_sweep(list(rows.values()), tmp_path)
+    header = paths["csv"].read_text().splitlines()[0].split(",")
+    assert {"fell", "min_com_margin_after", "max_slip_after", "peak_torque_fraction_after"} <= set(header)
+    assert "| fell |" in paths["md"].read_text()
