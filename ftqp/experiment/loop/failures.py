@@ -27,7 +27,13 @@ with the inertia the plant simulates: the failed joint keeps its motor rotor, so
 ``dof_armature``), ``settled_angle`` (q_i at the end minus q_i at the onset, wrapped to (−π, π],
 the convention of θ̂ (38–39)), ``predicted_swing`` (θ̂_i), ``task_completed`` (the hard tasks
 stayed within ``tolerance`` to the end: never for a ``hold`` of a moving robot) and
-``max_task_error_after`` (the largest task error from the onset on).
+``max_task_error_after`` (the largest task error from the onset on); ``end_time`` (plant time of
+the failure's last measured row) and ``end_reason``: ``settled`` (the quiet window: the settled
+fields are the state at its end), ``timeout`` (``settle_timeout`` passed: the settled fields are the
+state at the timeout, whatever the phase of a swing that never settles) or ``periodic`` (the run
+was made with ``periodic_stop`` and the swing was conservative, hence periodic: it ended after one
+full period, ``swing_period`` s, with the peak known; it has no settled state, so ``settle_time``,
+``settled_ee_displacement`` and ``settled_angle`` are None; :mod:`ftqp.experiment.loop.settle`).
 """
 
 from __future__ import annotations
@@ -103,6 +109,8 @@ class Live:
     max_rot: float = 0.0
     row_on: int | None = None  #: the first records row after the onset (torque runs' metrics)
     row_detect: int | None = None  #: ... after the detection
+    end_reason: str | None = None  #: settled, timeout or periodic (see the module docstring)
+    swing_period: float | None = None  #: s, the measured period of a periodic stop
 
     def predict(self, robot, q) -> None:
         """a_i (22) and θ̂_i (38–39) at the onset configuration `q`."""
@@ -130,6 +138,7 @@ class Live:
         timed_out = t - self.t_on >= settle_timeout - 1e-9
         if settled or timed_out:
             self.settle_time = max(0.0, self.quiet_since - self.t_on) if settled else None
+            self.end_reason = "settled" if settled else "timeout"
             self.t_end = t
             self.end_disp = d
             self.end_angle = wrap_angle(q[self.qpos] - self.q_on[self.qpos])
@@ -170,6 +179,8 @@ class Live:
             "max_position_error_after": self.max_pos,
             "max_rotation_error_after": self.max_rot,
             "end_time": self.t_end,
+            "end_reason": self.end_reason,
+            "swing_period": self.swing_period,
         }
 
 

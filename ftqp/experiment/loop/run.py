@@ -38,6 +38,7 @@ import mujoco
 import numpy as np
 
 from ftqp.errors import InputError, RunFailed
+from ftqp.experiment.loop import settle
 from ftqp.experiment.loop.failures import Live, displacement
 from ftqp.experiment.records import Records
 from ftqp.sim.plants import MujocoPlant
@@ -65,9 +66,10 @@ class _Timed:
 class Run:
     """A run of `setup` on its plant with its failure events (or `events`); :meth:`step` takes
     one control period, :meth:`finish` runs to the end (the horizon, then until every failure has
-    ended). ``settle_timeout`` defaults to the config's."""
+    ended). ``settle_timeout`` defaults to the config's; ``periodic_stop``: a conservative free
+    swing after a hold ends after one period (:mod:`ftqp.experiment.loop.settle`)."""
 
-    def __init__(self, setup, events=None, *, settle_timeout: float | None = None):
+    def __init__(self, setup, events=None, *, settle_timeout: float | None = None, periodic_stop: bool = False):
         cfg = setup.config
         self.setup, self.plant = setup, setup.plant
         self.ctrl = setup.controller
@@ -76,6 +78,8 @@ class Run:
         self.T, self.steps = float(setup.horizon), int(setup.steps)
         self.settle_timeout = float(cfg.settle_timeout if settle_timeout is None else settle_timeout)
         self.tol = float(cfg.tolerance)
+        self.periodic_stop = bool(periodic_stop)
+        self._x_rows = 0  # rows of rec.x computed from their q (positions)
         self.physics = isinstance(self.plant, (MujocoPlant, TorquePlant))
         #: the acceleration level on the torque plant: the plant calls the controller (_Timed)
         self.torque = isinstance(self.plant, TorquePlant)
@@ -374,6 +378,8 @@ class Run:
         :meth:`positions`."""
         try:
             while not self.done():
+                if self.held_at is not None and settle.hold_to_end(self):  # compiled: to the end
+                    continue
                 self.step()
                 if progress is not None:
                     progress(self)
@@ -384,11 +390,9 @@ class Run:
     def positions(self) -> None:
         """The end-effector positions of every recorded row (``rec.x``), from its q: computed
         after the steps, not between them (only a failure under way needs them as it goes)."""
-        rec = self.rec
-        if not self._frames:
-            return
-        for k in range(rec.rows):
-            rec.x[k] = self._ee(rec.q[k])
+        if self._frames:
+            settle.positions(self, min(self._x_rows, self.rec.rows))
+        self._x_rows = self.rec.rows
 
     def run_to(self, t: float) -> None:
         """Step until the plant time reaches `t` (rounded down to a control step)."""
@@ -413,6 +417,7 @@ class Run:
         self.q_ref = snap["q_ref"].copy()
         self.k = snap["k"]
         self.rec.rows = snap["rows"]
+        self._x_rows = min(self._x_rows, snap["rows"])
         self.ctrl = snap["ctrl"]
         self.held_at = snap["held_at"]
         self.live = copy.deepcopy(snap["live"])

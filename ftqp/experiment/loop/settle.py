@@ -1,0 +1,181 @@
+"""The held phase of a failure run in one compiled call (:func:`ftqp.sim.hold.held_periods`), and
+the end-effector positions of the records (:func:`positions`).
+
+:func:`hold_to_end` takes over a :class:`ftqp.experiment.loop.run.Run` once a ``hold`` has
+stopped its controller: one failure under way on the mujoco plant, detected, its first
+acceleration known, the controller one of the arm controllers (:class:`ftqp.control.controllers.Controller`:
+its observation is one chain of compiled calls) and a row already observed at the hold. It then
+runs the remaining control periods to the run's end with the Python loop's numbers, bit for bit
+(the kernel's docstring says how); anything else (the whole-body controller, several failures,
+the torque plant) goes on in :meth:`Run.step`.
+
+**Periodic stop** (``Run(..., periodic_stop=True)``): a free swing (``free_swinging``, ``hold``)
+with no damping on the failed joint (``damping`` 0 and the model's own ``dof_damping``), no
+friction loss and no fluid forces is conservative, hence periodic; the failure then ends after one
+full period of the swing (see :mod:`ftqp.sim.hold`) instead of at ``settle_timeout``, its metrics
+saying so (``end_reason: periodic``, ``swing_period``; a periodic swing has no settled state, so
+``settle_time``, ``settled_ee_displacement`` and ``settled_angle`` are None). Off by default:
+the metrics of a full window are today's.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ftqp.control.controllers import Controller
+from ftqp.experiment.loop.failures import SETTLE_TOL, SETTLE_WINDOW, wrap_angle
+from ftqp.sim import hold
+from ftqp.sim.mjc import address, struct_address
+from ftqp.sim.plants import MujocoPlant
+
+#: set False to run every step in Python (the benchmark's "before"; tests compare the two)
+ENABLED = True
+
+
+def _entry_points(site: bool) -> tuple[int, ...] | None:
+    names = ("mj_step1", "mj_step2", "mj_kinematics", "mj_comPos", "mj_jacSite" if site else "mj_jacBody")
+    addrs = tuple(address(n) for n in names)
+    return addrs if all(addrs) else None
+
+
+def _eligible(run) -> bool:
+    if not ENABLED or run.held_at is None or run.torque or len(run.live) != 1:
+        return False
+    f = run.live[0]
+    ctrl, plant = run.ctrl, run.plant
+    if f.state != "detected" or f.first_acc is None or not isinstance(plant, MujocoPlant):
+        return False
+    kind = type(ctrl)
+    if not (isinstance(ctrl, Controller) and kind.observe is Controller.observe):
+        return False
+    if kind._kinematics is not Controller._kinematics or not ctrl._ws.fused or getattr(ctrl, "limits", ()):
+        return False
+    if any(t.source is not None for t in run.setup.tasks) or not run._flat:
+        return False
+    rec = run.rec
+    # the hold's references are in the controller: a row was observed at the hold
+    return rec.rows > 0 and rec.t[rec.rows - 1] >= run.held_at - 1e-9
+
+
+def periodic_allowed(run, f) -> bool:
+    """The failed joint swings conservatively (see the module docstring)."""
+    e, m = f.event, run.plant.model
+    if e.mode != "free_swinging" or e.response != "hold":
+        return False
+    opt = m.opt
+    return bool(
+        m.dof_damping[f.dof] == 0.0
+        and m.dof_frictionloss[f.dof] == 0.0
+        and opt.viscosity == 0.0
+        and opt.density == 0.0
+        and not np.any(opt.wind)
+    )
+
+
+def hold_to_end(run) -> bool:
+    """Run `run` to its end in the compiled hold loop if it can (see the module docstring);
+    False when it cannot (nothing was done)."""
+    if not _eligible(run):
+        return False
+    f, plant, ctrl = run.live[0], run.plant, run.ctrl
+    site = ctrl.task.obj == mujoco.mjtObj.mjOBJ_SITE
+    fns = _entry_points(site)
+    structs = (plant.model, plant.data, ctrl.robot.model, ctrl.robot.data, run._model, run._data)
+    addrs = tuple(struct_address(s) for s in structs)
+    if fns is None or not all(addrs):
+        return False
+    iv = np.zeros(hold.N_INT, dtype=np.int64)
+    fv = np.zeros(hold.N_FLOAT)
+    (iv[hold.I_STEP1], iv[hold.I_STEP2], iv[hold.I_KIN], iv[hold.I_COMPOS], iv[hold.I_JAC]) = fns
+    (iv[hold.I_M], iv[hold.I_D], iv[hold.I_RM], iv[hold.I_RD], iv[hold.I_EM], iv[hold.I_ED]) = addrs
+    from ftqp.sim.plants import steps_per_period
+
+    iv[hold.I_NSUB] = steps_per_period(run.dt, plant.timestep)
+    iv[hold.I_WANT] = 1 if ctrl.want else 0
+    iv[hold.I_FRAME] = int(ctrl._frame_id)
+    iv[hold.I_K], iv[hold.I_STEPS], iv[hold.I_DOF] = run.k, run.steps, f.dof
+    iv[hold.I_NTASK] = len(run.setup.tasks)
+    jac = ctrl._jac
+    if not jac.flags.c_contiguous:
+        return False
+    iv[hold.I_JACP] = ctrl._jacp.ctypes.data
+    iv[hold.I_JACR] = ctrl._jacr.ctypes.data
+    ended = f.t_end is not None
+    iv[hold.I_ENDED] = 1 if ended else 0
+    iv[hold.I_QUIET] = 0 if f.quiet_since is None else 1
+    fv[hold.F_QUIET_SINCE] = 0.0 if f.quiet_since is None else f.quiet_since
+    iv[hold.I_PERIODIC] = 1 if (run.periodic_stop and not ended and periodic_allowed(run, f)) else 0
+    fv[hold.F_DT], fv[hold.F_TON] = run.dt, f.t_on
+    fv[hold.F_TIMEOUT], fv[hold.F_WINDOW], fv[hold.F_TOL] = run.settle_timeout - 1e-9, SETTLE_WINDOW - 1e-9, SETTLE_TOL
+    fv[hold.F_PEAK], fv[hold.F_MAXERR], fv[hold.F_MAXPOS], fv[hold.F_MAXROT] = f.peak, f.max_err, f.max_pos, f.max_rot
+    fv[hold.F_Q_ON] = f.q_on[f.qpos]
+    fv[hold.F_LAST_V] = 0.0
+    if iv[hold.I_PERIODIC]:  # the swing so far: the kernel counts turning points from the hold on
+        fv[hold.F_LAST_V] = float(plant.data.qvel[f.dof])
+    locked = np.flatnonzero(plant._locked).astype(np.int64)
+    frames = run._frames
+    f_site = np.array([1 if s else 0 for s, _ in frames], dtype=np.int64)
+    f_id = np.array([i for _, i in frames], dtype=np.int64)
+    x_on = np.ascontiguousarray(f.x_on if f.x_on is not None else np.zeros(0), dtype=float)
+    rec, d, rd = run.rec, plant.data, run._data
+    end = max(run.steps, int(np.ceil((f.t_on + run.settle_timeout) / run.dt)) + 2)
+    rec.reserve(end + 1)
+    while True:
+        iv[hold.I_ROW], iv[hold.I_CAP] = rec.rows, rec.capacity
+        status = hold.held_periods(
+            iv, fv, plant._servo.array, ctrl._ws.ptr, ctrl._ws.dims, ctrl._jw.block, ctrl._q, ctrl._rec,
+            ctrl._out_task, ctrl._out_pos, ctrl._out_rot, ctrl._out_f,
+            d.qpos, d.qvel, d.qfrc_constraint, locked, plant._lock_q, plant._r, run.q_ref, plant._hqd, plant._kdqd_on,
+            rd.qpos, rd.site_xpos, rd.xpos, f_site, f_id, x_on,
+            rec.t, rec.q, rec.qd, rec.x, rec.task_error, rec.position_error, rec.rotation_error, rec.f, rec.s,
+            rec.infeasible, rec.stuck, rec.step_us, rec.err,
+        )  # fmt: skip
+        rec.rows, run.k = int(iv[hold.I_ROW]), int(iv[hold.I_K])
+        if status == hold.FULL:
+            rec.reserve(2 * rec.capacity)
+            continue
+        break
+    info = ctrl.info
+    info.task_error, info.position_error = float(ctrl._out_task[0]), float(ctrl._out_pos[0])
+    info.rotation_error, info.f = float(ctrl._out_rot[0]), float(ctrl._out_f[0])
+    info.s, info.infeasible = 1.0, False
+    run.q_ref = run.q_ref + 0.0
+    f.peak, f.max_err, f.max_pos, f.max_rot = (
+        float(fv[i]) for i in (hold.F_PEAK, hold.F_MAXERR, hold.F_MAXPOS, hold.F_MAXROT)
+    )
+    f.quiet_since = float(fv[hold.F_QUIET_SINCE]) if iv[hold.I_QUIET] else None
+    if not ended and iv[hold.I_ENDED]:
+        row, how = int(iv[hold.I_END_ROW]), int(iv[hold.I_SETTLED])
+        f.t_end = float(rec.t[row])
+        f.end_reason = {hold.SETTLED: "settled", hold.TIMED_OUT: "timeout", hold.PERIODIC: "periodic"}[how]
+        if how == hold.SETTLED:
+            f.settle_time = max(0.0, f.quiet_since - f.t_on)
+        if how == hold.PERIODIC:
+            f.swing_period = float(fv[hold.F_PERIOD])
+        else:
+            f.end_disp = float(fv[hold.F_END_DISP])
+            f.end_angle = wrap_angle(rec.q[row, f.qpos] - f.q_on[f.qpos])
+    if status == hold.BAD_Q:  # the Python loop's check reports it at the next step
+        return False
+    return True
+
+
+def positions(run, start: int) -> None:
+    """``rec.x`` of rows start … rows − 1 from their q, in one compiled call (``Run._ee`` per row)."""
+    rec = run.rec
+    frames = run._frames
+    fn, m, d = address("mj_kinematics"), struct_address(run._model), struct_address(run._data)
+    if not (fn and m and d):
+        for k in range(start, rec.rows):
+            rec.x[k] = run._ee(rec.q[k])
+        return
+    iv = np.zeros(hold.N_INT, dtype=np.int64)
+    iv[hold.I_KIN], iv[hold.I_EM], iv[hold.I_ED] = fn, m, d
+    f_site = np.array([1 if s else 0 for s, _ in frames], dtype=np.int64)
+    f_id = np.array([i for _, i in frames], dtype=np.int64)
+    rd = run._data
+    hold.positions_into(iv, rd.qpos, rec.q, rd.site_xpos, rd.xpos, f_site, f_id, rec.x, start, rec.rows)
+
+
+__all__ = ["ENABLED", "hold_to_end", "periodic_allowed", "positions"]

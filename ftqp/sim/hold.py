@@ -1,0 +1,244 @@
+"""The compiled hold loop: the control periods of a run after a ``hold`` response, in one call.
+
+After a hold every joint but the failed one is locked (:meth:`ftqp.sim.plants.MujocoPlant.hold_others`),
+the controller no longer steps (it only observes its task errors against the references at the
+hold) and the failed joint swings. :func:`held_periods` runs the control periods of that phase with
+no Python between physics steps, doing per period exactly what the Python loop
+(:meth:`ftqp.experiment.loop.run.Run.step`) does, in the same order and with the same C functions
+and compiled kernels, so every number is the same bit for bit:
+
+1. the row of the period: the controller's observation at the measured q (the measures
+   ``compute_into`` or ``mj_kinematics``, ``mj_comPos``, the frame Jacobian, ``kernels.assemble``:
+   the body of :meth:`ftqp.control.controllers.Controller._kinematics`) and the record's columns;
+2. while the failure is under way: the end-effector frames at q (``mj_kinematics`` on the run's
+   own ``MjData``), the displacement from the onset, the peak, the largest errors, the quiet
+   window (:meth:`ftqp.experiment.loop.failures.Live.measure`) and, when asked, the periodic stop;
+3. the plant's control period: the servo reference put back on q_ref, ``nsub`` physics steps of
+   ``mj_step1`` → :func:`ftqp.measures.kernels.servo_into` → ``mj_step2``, the locked joints pinned.
+
+**Periodic stop** (``I_PERIODIC`` = 1; :mod:`ftqp.experiment.loop.settle` decides when it may be
+on): a free swing with every other joint held, no damping, no friction and no constraint force on
+the failed joint is a conservative one-dof pendulum, periodic. The loop then ends the failure at
+the third sign change of q̇_i sampled at the control steps (a libration: from the first turning
+point back to it, through the other one; the period is the time between the two) or once
+|q_i − q_i(onset)| ≥ 2π (a rotation: the joint went once round). Every angle the swing reaches has
+then been reached, so the peak is known (to the sampling of the control steps, as in a full
+window). A constraint force on the failed joint at any physics step (a joint limit, a contact)
+turns the stop off for the rest of the run.
+
+All state is in two arrays, ``iv`` (int64) and ``fv`` (float64), slots ``I_*`` and ``F_*``; the
+record columns are passed as arrays and written from row ``iv[I_ROW]``. The call returns
+:data:`DONE` (the run's end: the horizon reached and the failure ended), :data:`FULL` (the record
+is full: reserve rows and call again) or :data:`BAD_Q` (a non-finite q: the Python loop reports it).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+
+from ftqp.measures import kernels
+from ftqp.measures.general_kernels import compute_into, set_qpos
+from ftqp.sim.mjc import call2, call_jac
+
+_OPTS = dict(cache=True, fastmath=False, nogil=True)
+
+# int slots
+(
+    I_STEP1,  #: mj_step1's address
+    I_STEP2,
+    I_KIN,  #: mj_kinematics
+    I_COMPOS,  #: mj_comPos
+    I_JAC,  #: mj_jacSite or mj_jacBody (the controller's frame)
+    I_M,  #: the plant's mjModel, mjData
+    I_D,
+    I_RM,  #: the controller's robot's mjModel, mjData
+    I_RD,
+    I_EM,  #: the run's own mjModel, mjData (end-effector frames)
+    I_ED,
+    I_NSUB,  #: physics steps per control period
+    I_WANT,  #: the controller computes measures (compute_into) or only kinematics
+    I_FRAME,  #: the controller's frame id
+    I_K,  #: in/out: the control step
+    I_STEPS,  #: the horizon's control steps
+    I_DOF,  #: the failed joint's dof (= qpos address: nq = nv)
+    I_ROW,  #: in/out: the record's rows
+    I_CAP,  #: the record's capacity
+    I_QUIET,  #: in/out: 1 while a quiet window is open (F_QUIET_SINCE its start)
+    I_ENDED,  #: in/out: 1 once the failure has ended
+    I_END_ROW,  #: out: the row it ended at
+    I_SETTLED,  #: out: 1 settled, 2 timed out, 3 periodic stop
+    I_PERIODIC,  #: in/out: 1 while the periodic stop is on
+    I_TURNS,  #: in/out: sign changes of q̇_i seen
+    I_NTASK,  #: tasks in the record's err columns
+    I_JACP,  #: the addresses of the controller's Jacobian rows (3 × n each)
+    I_JACR,
+) = range(28)
+N_INT = 28
+# float slots
+(
+    F_DT,
+    F_TON,  #: the onset (plant time)
+    F_TIMEOUT,  #: settle_timeout − 1e-9
+    F_WINDOW,  #: SETTLE_WINDOW − 1e-9
+    F_TOL,  #: SETTLE_TOL
+    F_QUIET_SINCE,
+    F_PEAK,
+    F_MAXERR,
+    F_MAXPOS,
+    F_MAXROT,
+    F_END_DISP,
+    F_LAST_V,  #: the last nonzero q̇_i sampled
+    F_T_TURN1,  #: the first sign change
+    F_PERIOD,  #: out: the swing's period (periodic stop)
+    F_Q_ON,  #: q_i at the onset
+) = range(15)
+N_FLOAT = 15
+
+DONE, FULL, BAD_Q = 0, 1, 2
+TWO_PI = 2.0 * math.pi
+#: I_SETTLED values
+SETTLED, TIMED_OUT, PERIODIC = 1, 2, 3
+
+
+@nb.njit(**_OPTS)
+def _displacement(x, x_on, nf):
+    """max over frames of ‖x_f − x_on,f‖, summed as numpy's norm does (a0 + (a1 + a2))."""
+    best = 0.0
+    for f in range(nf):
+        a0 = (x[3 * f] - x_on[3 * f]) ** 2
+        a1 = (x[3 * f + 1] - x_on[3 * f + 1]) ** 2
+        a2 = (x[3 * f + 2] - x_on[3 * f + 2]) ** 2
+        d = math.sqrt(a0 + (a1 + a2))
+        if f == 0 or d > best:
+            best = d
+    return best
+
+
+@nb.njit(**_OPTS)
+def frame_positions(iv, run_qpos, q, site_xpos, xpos, f_site, f_id, x):
+    """The run's end-effector frames at q into x (3 per frame): ``Run._ee``."""
+    for j in range(q.shape[0]):
+        run_qpos[j] = q[j]
+    call2(iv[I_KIN], iv[I_EM], iv[I_ED])
+    for f in range(f_id.shape[0]):
+        src = site_xpos if f_site[f] else xpos
+        for c in range(3):
+            x[3 * f + c] = src[f_id[f], c]
+
+
+@nb.njit(**_OPTS)
+def positions_into(iv, run_qpos, rec_q, site_xpos, xpos, f_site, f_id, rec_x, start, stop):
+    """Rows start … stop − 1 of the record's x from its q (``Run.positions``)."""
+    for k in range(start, stop):
+        frame_positions(iv, run_qpos, rec_q[k], site_xpos, xpos, f_site, f_id, rec_x[k])
+
+
+@nb.njit(**_OPTS)
+def held_periods(
+    iv, fv, servo, ws_ptr, ws_dims, block, ctrl_q, step,
+    out_task, out_pos, out_rot, out_f,
+    qpos, qvel, qfrc_con, locked, lock_q, sref, q_ref, hqd, kdqd,
+    run_qpos, site_xpos, xpos, f_site, f_id, x_on,
+    r_t, r_q, r_qd, r_x, r_task, r_pos, r_rot, r_f, r_s, r_inf, r_stuck, r_us, r_err,
+):  # fmt: skip
+    """The held phase's control periods until the run's end (see the module docstring)."""
+    n = qpos.shape[0]
+    nf = f_id.shape[0]
+    dof = iv[I_DOF]
+    dt = fv[F_DT]
+    jp, jr = iv[I_JACP], iv[I_JACR]
+    while True:
+        row = iv[I_ROW]
+        if row >= iv[I_CAP]:
+            return FULL
+        k = iv[I_K]
+        t = k * dt
+        # 1. the controller observes q (Controller._kinematics at the hold's references)
+        if iv[I_WANT]:
+            if compute_into(ws_ptr, ws_dims, qpos, block) != 0:
+                return BAD_Q
+        else:
+            if set_qpos(ws_ptr, ws_dims, qpos) != 0:
+                return BAD_Q
+            call2(iv[I_KIN], iv[I_RM], iv[I_RD])
+        for j in range(n):
+            ctrl_q[j] = qpos[j]
+        call2(iv[I_COMPOS], iv[I_RM], iv[I_RD])
+        call_jac(iv[I_JAC], iv[I_RM], iv[I_RD], jp, jr, iv[I_FRAME])
+        kernels.assemble(step)
+        te, pe, re = out_task[0], out_pos[0], out_rot[0]
+        # the row (Run._record)
+        r_t[row] = t
+        for j in range(n):
+            r_q[row, j] = qpos[j]
+            r_qd[row, j] = qvel[j]
+        r_task[row], r_pos[row], r_rot[row], r_f[row] = te, pe, re, out_f[0]
+        r_s[row], r_inf[row], r_stuck[row], r_us[row] = 1.0, False, False, 0.0
+        for j in range(iv[I_NTASK]):
+            r_err[row, j, 0] = pe
+            r_err[row, j, 1] = re
+        # 2. the failure under way (Live.measure)
+        if iv[I_ENDED] == 0:
+            x = r_x[row]
+            frame_positions(iv, run_qpos, qpos, site_xpos, xpos, f_site, f_id, x)
+            d = _displacement(x, x_on, nf) if nf else 0.0
+            if d > fv[F_PEAK]:
+                fv[F_PEAK] = d
+            if te > fv[F_MAXERR]:
+                fv[F_MAXERR] = te
+            if pe > fv[F_MAXPOS]:
+                fv[F_MAXPOS] = pe
+            if re > fv[F_MAXROT]:
+                fv[F_MAXROT] = re
+            v = qvel[dof]
+            if abs(v) < fv[F_TOL]:
+                if iv[I_QUIET] == 0:
+                    iv[I_QUIET] = 1
+                    fv[F_QUIET_SINCE] = t
+            else:
+                iv[I_QUIET] = 0
+            settled = iv[I_QUIET] == 1 and t - fv[F_QUIET_SINCE] >= fv[F_WINDOW]
+            timed_out = t - fv[F_TON] >= fv[F_TIMEOUT]
+            periodic = False
+            if iv[I_PERIODIC] and not (settled or timed_out):
+                last = fv[F_LAST_V]
+                if v != 0.0:
+                    if last != 0.0 and (v > 0.0) != (last > 0.0):
+                        iv[I_TURNS] += 1
+                        if iv[I_TURNS] == 1:
+                            fv[F_T_TURN1] = t
+                        elif iv[I_TURNS] == 3:
+                            fv[F_PERIOD] = t - fv[F_T_TURN1]
+                            periodic = True
+                    fv[F_LAST_V] = v
+                if iv[I_TURNS] == 0 and abs(qpos[dof] - fv[F_Q_ON]) >= TWO_PI:
+                    fv[F_PERIOD] = t - fv[F_TON]
+                    periodic = True
+            if settled or timed_out or periodic:
+                iv[I_ENDED] = 1
+                iv[I_END_ROW] = row
+                iv[I_SETTLED] = SETTLED if settled else (TIMED_OUT if timed_out else PERIODIC)
+                fv[F_END_DISP] = d
+        iv[I_ROW] = row + 1
+        # 3. the control period (Run._advance → MujocoPlant.advance with q̇ = 0)
+        for j in range(n):
+            sref[j] = q_ref[j] + 0.0
+            hqd[j] = 0.0
+            kdqd[j] = 0.0
+        for _ in range(iv[I_NSUB]):
+            call2(iv[I_STEP1], iv[I_M], iv[I_D])
+            kernels.servo_into(servo)
+            call2(iv[I_STEP2], iv[I_M], iv[I_D])
+            if iv[I_PERIODIC] and qfrc_con[dof] != 0.0:
+                iv[I_PERIODIC] = 0
+        for j in locked:
+            qpos[j] = lock_q[j]
+            qvel[j] = 0.0
+        iv[I_K] = k + 1
+        if k + 1 >= iv[I_STEPS] and iv[I_ENDED]:
+            return DONE
+
+
+__all__ = ["BAD_Q", "DONE", "FULL", "held_periods", "positions_into"]

@@ -1,0 +1,91 @@
+"""MuJoCo's C entry points for compiled loops: their addresses in the library the Python bindings
+use, and numba intrinsics that call them (no Python between physics steps).
+
+:func:`address` finds ``mj_step1``, ``mj_step2``, ``mj_kinematics``, ``mj_comPos``,
+``mj_jacSite``, ``mj_jacBody`` (0 when the library or the name cannot be found: callers then keep
+their Python path). An ``MjModel`` / ``MjData`` is passed by its ``_address``. The calls are the
+same C functions the bindings call, on the same structs, so a compiled loop gives the numbers of
+the Python loop bit for bit; what the bindings add around a call (turning a MuJoCo error into a
+Python exception) is not there, so only functions that do not raise on valid models are called
+(``ftqp.measures.general`` calls ``mj_kinematics`` this way too).
+"""
+
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+import mujoco
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+_LIB: ctypes.CDLL | bool | None = None
+_ADDR: dict[str, int] = {}
+
+
+def _library():
+    global _LIB
+    if _LIB is None:
+        _LIB = False
+        here = Path(mujoco.__file__).parent
+        libs = sorted(here.glob("libmujoco.so*")) + sorted(here.glob("libmujoco*.dylib"))
+        if libs:
+            try:
+                _LIB = ctypes.CDLL(str(libs[0]))
+            except OSError:
+                _LIB = False
+    return _LIB or None
+
+
+def address(name: str) -> int:
+    """The address of MuJoCo's C function `name`, or 0."""
+    if name not in _ADDR:
+        lib, addr = _library(), 0
+        if lib is not None:
+            try:
+                addr = int(ctypes.cast(getattr(lib, name), ctypes.c_void_p).value or 0)
+            except AttributeError:
+                addr = 0
+        _ADDR[name] = addr
+    return _ADDR[name]
+
+
+def struct_address(obj) -> int:
+    """The C address of an ``MjModel`` or ``MjData`` (0 if the bindings do not expose it)."""
+    return int(getattr(obj, "_address", 0) or 0)
+
+
+@intrinsic
+def call2(typingctx, fn, a, b):
+    """``void fn(void* a, void* b)`` at address `fn` (mj_step1(m, d), mj_kinematics(m, d), ...)."""
+    sig = types.void(types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.VoidType(), [cgutils.voidptr_t, cgutils.voidptr_t])
+        fptr = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(fptr, [builder.inttoptr(args[1], cgutils.voidptr_t), builder.inttoptr(args[2], cgutils.voidptr_t)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def call_jac(typingctx, fn, m, d, jacp, jacr, i):
+    """``void fn(const mjModel*, const mjData*, mjtNum* jacp, mjtNum* jacr, int id)`` at address
+    `fn` (mj_jacSite, mj_jacBody); `jacp`, `jacr` are addresses of 3×nv buffers."""
+    sig = types.void(types.intp, types.intp, types.intp, types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        vp = cgutils.voidptr_t
+        fnty = ir.FunctionType(ir.VoidType(), [vp, vp, vp, vp, ir.IntType(32)])
+        fptr = builder.inttoptr(args[0], fnty.as_pointer())
+        ptrs = [builder.inttoptr(a, vp) for a in args[1:5]]
+        builder.call(fptr, [*ptrs, builder.trunc(args[5], ir.IntType(32))])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+__all__ = ["address", "call2", "call_jac", "struct_address"]
