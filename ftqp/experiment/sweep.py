@@ -98,6 +98,7 @@ def failure_sweep(
     failures=None,
     horizon: float | None = None,
     progress: Callable[[dict], None] | None = None,
+    periodic_stop: bool = False,
 ) -> list[dict]:
     """Failures along the path of `config` (a file, a shipped name or a :class:`RunConfig`),
     branched from one run per controller (see the module docstring).
@@ -106,7 +107,9 @@ def failure_sweep(
     `damping`, `detect_delay` and `response`; or `failures`: a list of failure specs
     (:class:`FailureEvent`, dicts with its fields, or :class:`ftqp.experiment.config.FailureSpec`),
     one branch each. The plant is the config's when it is ``mujoco``, else the default mujoco
-    plant. `progress` is called after each branch with its row.
+    plant. `progress` is called after each branch with its row. `periodic_stop`: a conservative
+    free swing after a hold ends after one period (:mod:`ftqp.experiment.loop.settle`; its rows
+    say ``end_reason: periodic``).
     """
     base = _config(config)
     if base.plant.type != "mujoco":
@@ -131,7 +134,7 @@ def failure_sweep(
         plans.append((c, setup, events))
     rows: list[dict] = []
     for c, setup, events in plans:
-        main = Run(setup, ())
+        main = Run(setup, (), periodic_stop=periodic_stop)
         for e in sorted(events, key=lambda e: e.at):
             rows.append(_branch(main, e, c))
             if progress is not None:

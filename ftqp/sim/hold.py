@@ -104,13 +104,14 @@ SETTLED, TIMED_OUT, PERIODIC = 1, 2, 3
 
 @nb.njit(**_OPTS)
 def _displacement(x, x_on, nf):
-    """max over frames of ‖x_f − x_on,f‖, summed as numpy's norm does (a0 + (a1 + a2))."""
+    """max over frames of ‖x_f − x_on,f‖, summed in numpy's order ((a0 + a1) + a2: bit for bit
+    ``ftqp.experiment.loop.failures.displacement``)."""
     best = 0.0
     for f in range(nf):
-        a0 = (x[3 * f] - x_on[3 * f]) ** 2
-        a1 = (x[3 * f + 1] - x_on[3 * f + 1]) ** 2
-        a2 = (x[3 * f + 2] - x_on[3 * f + 2]) ** 2
-        d = math.sqrt(a0 + (a1 + a2))
+        e0 = x[3 * f] - x_on[3 * f]
+        e1 = x[3 * f + 1] - x_on[3 * f + 1]
+        e2 = x[3 * f + 2] - x_on[3 * f + 2]
+        d = math.sqrt((e0 * e0 + e1 * e1) + e2 * e2)
         if f == 0 or d > best:
             best = d
     return best

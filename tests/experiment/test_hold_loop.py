@@ -1,0 +1,91 @@
+"""The compiled hold loop (ftqp/sim/hold.py, ftqp/experiment/loop/settle.py; issue 16 §1): the
+held phase of a failure run gives the Python loop's records, metrics and plant state bit for bit;
+the periodic stop ends a conservative free swing after one period with the peak of the full
+window (to the control steps' sampling of the peak) and says so in its metrics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ftqp.experiment.build import FailureEvent, build
+from ftqp.experiment.config import load_config
+from ftqp.experiment.loop import Run, settle
+from ftqp.experiment.loop.failures import displacement
+from ftqp.experiment.records import _COLUMNS
+
+
+def _run(config, joint, at, *, controller=None, damping=0.0, settle_timeout=3.0, compiled=True, periodic=False):
+    cfg = load_config(config)
+    cfg.plant.type, cfg.failures, cfg.settle_timeout = "mujoco", [], settle_timeout
+    if controller:
+        cfg.controller.type, cfg.controller.solver = controller, None
+    setup = build(cfg, None, events=[FailureEvent(joint, at, "free_swinging", damping, 0.0, "hold")])
+    was = settle.ENABLED
+    settle.ENABLED = compiled
+    try:
+        return Run(setup, periodic_stop=periodic).finish()
+    finally:
+        settle.ENABLED = was
+
+
+@pytest.mark.parametrize(
+    "config, joint, at, controller, damping",
+    [("fig6", "q2", 5.0, None, 0.0), ("fig6", "q2", 5.005, "minimum_norm", 20.0), ("fig9_min", "e1", 6.5, None, 0.0)],
+)
+def test_compiled_hold_equals_python_loop(config, joint, at, controller, damping):
+    a = _run(config, joint, at, controller=controller, damping=damping, compiled=False)
+    b = _run(config, joint, at, controller=controller, damping=damping, compiled=True)
+    assert a.rec.rows == b.rec.rows and a.k == b.k
+    for name in _COLUMNS:
+        if name != "step_us":  # the controller's wall time
+            np.testing.assert_array_equal(a.rec.view(name), b.rec.view(name), err_msg=name)
+    assert a.metrics() == b.metrics()
+    np.testing.assert_array_equal(a.plant.snapshot().physics, b.plant.snapshot().physics)
+    assert a.ctrl.info == b.ctrl.info
+
+
+def _bound(run, f) -> float:
+    """How far the largest control-step sample of the displacement can lie below its peak: the
+    nearest sample is at most dt/2 from the peak, so at most max|D''|·(dt/2)²/2 below it (D''
+    from second differences of the samples, with a factor 2 of margin)."""
+    r0 = int(np.searchsorted(run.rec.view("t"), f["at"] - 1e-9))
+    x = run.rec.view("x")[r0 : r0 + int(round(f["settle_time"] or 30.0) / run.dt)]
+    d = displacement(x, run.live[0].x_on)
+    ddd = np.abs(np.diff(d, 2)).max() / run.dt**2
+    return 2.0 * ddd * (run.dt / 2) ** 2 / 2
+
+
+@pytest.mark.parametrize("config, joint, at, controller", [("fig6", "q2", 2.5, None), ("fig5", "q3", 8.125, None)])
+def test_periodic_stop_has_the_peak_of_the_full_window(config, joint, at, controller):
+    full = _run(config, joint, at, controller=controller, settle_timeout=30.0)
+    early = _run(config, joint, at, controller=controller, settle_timeout=30.0, periodic=True)
+    f, e = full.metrics()[0], early.metrics()[0]
+    assert f["end_reason"] == "timeout" and f["end_time"] == pytest.approx(at + 30.0, abs=0.011)
+    assert e["end_reason"] == "periodic" and e["swing_period"] > 0.5
+    assert e["end_time"] < at + 3 * e["swing_period"]  # the failure ended after a period, not the window
+    assert e["settle_time"] is None and e["settled_ee_displacement"] is None and e["settled_angle"] is None
+    # the early run's rows are the first rows of the full one: its peak is one of the full run's samples
+    n = early.rec.rows
+    np.testing.assert_array_equal(early.rec.q[: min(n, full.rec.rows)], full.rec.q[: min(n, full.rec.rows)])
+    assert e["peak_ee_displacement"] <= f["peak_ee_displacement"]
+    assert f["peak_ee_displacement"] - e["peak_ee_displacement"] <= _bound(full, f)
+    assert f["peak_ee_displacement"] - e["peak_ee_displacement"] <= 2e-4 * f["peak_ee_displacement"]
+    for k in ("first_acceleration", "predicted_acceleration", "predicted_swing", "task_completed"):
+        assert e[k] == f[k]
+
+
+def test_periodic_stop_leaves_damped_swings_alone():
+    a = _run("fig6", "q2", 5.005, damping=20.0, settle_timeout=30.0)
+    b = _run("fig6", "q2", 5.005, damping=20.0, settle_timeout=30.0, periodic=True)
+    assert a.metrics() == b.metrics() and b.metrics()[0]["end_reason"] == "settled"
+
+
+def test_displacement_kernel_sums_as_numpy():
+    from ftqp.sim.hold import _displacement
+
+    rng = np.random.default_rng(3)
+    for nf in (1, 2, 3):
+        x, x_on = rng.normal(size=(2000, 3 * nf)) * 2.0, rng.normal(size=3 * nf)
+        got = np.array([_displacement(r, x_on, nf) for r in x])
+        np.testing.assert_array_equal(got, displacement(x, x_on))
