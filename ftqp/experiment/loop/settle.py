@@ -29,7 +29,8 @@ from ftqp.sim import hold
 from ftqp.sim.mjc import address, struct_address
 from ftqp.sim.plants import MujocoPlant
 
-#: set False to run every step in Python (the benchmark's "before"; tests compare the two)
+#: set False to run every step in Python and every row's position again at each ``positions``
+#: (the loop before issue 16: the benchmark's "before"; tests compare the two)
 ENABLED = True
 
 
@@ -166,7 +167,9 @@ def positions(run, start: int) -> None:
     rec = run.rec
     frames = run._frames
     fn, m, d = address("mj_kinematics"), struct_address(run._model), struct_address(run._data)
-    if not (fn and m and d):
+    if not ENABLED:  # the loop before issue 16: every row, in Python
+        start = 0
+    if not (ENABLED and fn and m and d):
         for k in range(start, rec.rows):
             rec.x[k] = run._ee(rec.q[k])
         return

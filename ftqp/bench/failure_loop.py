@@ -1,0 +1,250 @@
+"""The failure loop against the physics limit (issue 16 §1): ``python -m ftqp.bench.failure_loop``.
+
+One failure sweep (default: fig6, joint q2 failing at 16 times along the path, held, undamped,
+the config's 30 s settle window, QP and minimum norm: 32 runs) is timed run by run, end to end,
+in each mode, and the same number of physics steps is then replayed with ``mujoco.mj_step(m, d,
+nstep=N)`` alone on the same models (the nominal steps on the servoed model, the branches' on the
+held one): the ratio wall / mj_step-only says how far the loop is from the physics. Modes, run
+interleaved in one process (``--repeat R``: the list of modes R times over; medians reported):
+
+* ``python``: every control step in Python, every row's position again per branch: the loop before
+  issue 16 (:data:`ftqp.experiment.loop.settle.ENABLED` False);
+* ``compiled``: the held phase in one compiled call (:mod:`ftqp.sim.hold`); metrics identical;
+* ``periodic``: compiled, and the periodic stop (``periodic_stop=True``: a conservative swing ends
+  after one period; peaks equal to the full window's to its sampling, settled fields None).
+
+Per mode: median wall per run (ms, from the branch's start at the previous failure time: its
+share of the nominal run, the branch, its metrics and verdict), runs per minute (runs / the
+sweep's wall), physics steps per run, the mj_step-only time of those steps and the ratio, and
+whether every row equals the ``python`` mode's (metrics and verdict, bit for bit; ``periodic``:
+the peaks' largest relative difference instead). Setups are built before the clock starts (a
+campaign's worker builds each once). A whole-body ``tasks:`` config (``--wholebody``, default
+dual_arm_carry, left elbow, 4 times) is timed the same way. The machine and its 1-minute load
+average before and after each mode are recorded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import statistics
+import time
+
+import mujoco
+
+from ftqp.experiment.build import FailureEvent, build
+from ftqp.experiment.config import load_config
+from ftqp.experiment.loop import Run, settle
+from ftqp.experiment.summary import branch_verdict
+from ftqp.experiment.sweep import sweep_times
+from ftqp.provenance import load_average, machine
+
+MODES = ("python", "compiled", "periodic")
+
+
+def _setups(config: str, controllers, horizon=None) -> list:
+    out = []
+    for c in controllers:
+        cfg = load_config(config)
+        cfg.plant.type, cfg.failures = "mujoco", []
+        cfg.controller.type = c
+        if c != "qp":
+            cfg.controller.solver = None
+        out.append((c, build(cfg, horizon)))
+    return out
+
+
+def _sweep(setups, joint: str, times: int, periodic: bool) -> dict:
+    """The sweep run by run: rows, per-run walls and physics steps, the models to replay on."""
+    rows, walls, steps = [], [], []
+    n_nominal = n_branch = 0
+    held = nominal = None
+    t_all = time.perf_counter()
+    for c, setup in setups:
+        main = Run(setup, (), periodic_stop=periodic)
+        h = main.h
+        for at in sweep_times(setup.horizon, times):
+            e = FailureEvent(joint, at, "free_swinging", 0.0, 0.0, "hold")
+            t0 = time.perf_counter()
+            tn = main.plant.time
+            main.run_to(round(e.at / h) * h)
+            tb = main.plant.time
+            snap = main.snapshot()
+            try:
+                main.fork()
+                main.add(e)
+                main.finish()
+                m = main.metrics()[0]
+                v, _ = branch_verdict(main.setup, main)
+                te = main.plant.time
+                if held is None:
+                    held = (copy.deepcopy(main.plant.model), main.plant.snapshot())
+            finally:
+                main.restore(snap)
+            walls.append(time.perf_counter() - t0)
+            a, b = round((tb - tn) / h), round((te - tb) / h)
+            n_nominal, n_branch = n_nominal + a, n_branch + b
+            steps.append(a + b)
+            rows.append({"controller": c, **m, "verdict": v})
+        if nominal is None:
+            nominal = (copy.deepcopy(main.plant.model), main.plant.snapshot())
+    wall = time.perf_counter() - t_all
+    return {
+        "rows": rows,
+        "walls": walls,
+        "steps": steps,
+        "wall": wall,
+        "n": (n_nominal, n_branch),
+        "models": (nominal, held),
+    }
+
+
+def _replay(models, n: tuple[int, int]) -> float:
+    """Wall of ``mj_step(nstep=…)`` alone: the nominal steps on the servoed model, the branches' on
+    the held one, each from a state of the sweep."""
+    total = 0.0
+    for (model, snap), k in zip(models, n):
+        if model is None or k == 0:
+            continue
+        d = mujoco.MjData(model)
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        mujoco.mj_setState(model, d, snap.physics, spec)
+        t0 = time.perf_counter()
+        mujoco.mj_step(model, d, nstep=int(k))
+        total += time.perf_counter() - t0
+    return total
+
+
+def _load1() -> float:
+    la = load_average()
+    return float(la[0]) if la else float("nan")
+
+
+def _same(a: list[dict], b: list[dict]) -> bool:
+    return len(a) == len(b) and all(x == y for x, y in zip(a, b))
+
+
+def _peak_diff(a: list[dict], b: list[dict]) -> float:
+    return max(
+        abs(x["peak_ee_displacement"] - y["peak_ee_displacement"]) / max(abs(x["peak_ee_displacement"]), 1e-12)
+        for x, y in zip(a, b)
+    )
+
+
+def _set(mode: str) -> bool:
+    settle.ENABLED = mode != "python"
+    return mode == "periodic"
+
+
+def bench_case(config: str, joint: str, times: int, controllers, modes=MODES, repeat: int = 3) -> dict:
+    """One sweep in every mode, `repeat` times over, interleaved (see the module docstring)."""
+    setups = {m: [_setups(config, controllers) for _ in range(repeat)] for m in modes}
+    per: dict[str, list[dict]] = {m: [] for m in modes}
+    was = settle.ENABLED
+    try:
+        _set("compiled")
+        _sweep(_setups(config, controllers[:1]), joint, 1, False)  # compiles/loads the kernels
+        for r in range(repeat):
+            for m in modes:
+                periodic = _set(m)
+                la0 = _load1()
+                res = _sweep(setups[m][r], joint, times, periodic)
+                res["replay"] = _replay(res.pop("models"), res["n"])
+                res["load"] = (la0, _load1())
+                per[m].append(res)
+    finally:
+        settle.ENABLED = was
+    out = {}
+    ref = per[modes[0]][0]["rows"]
+    for m in modes:
+        rs = per[m]
+        runs = len(rs[0]["rows"])
+        walls = [w for r in rs for w in r["walls"]]
+        ratio = [r["wall"] / r["replay"] for r in rs]
+        out[m] = {
+            "runs": runs,
+            "median_wall_per_run_ms": 1e3 * statistics.median(walls),
+            "runs_per_min": statistics.median(60.0 * runs / r["wall"] for r in rs),
+            "physics_steps_per_run": statistics.median(rs[0]["steps"]),
+            "mj_step_only_per_run_ms": 1e3 * statistics.median(r["replay"] / runs for r in rs),
+            "ratio_wall_to_mj_step": statistics.median(ratio),
+            "ratios": ratio,
+            "load_average": [r["load"] for r in rs],
+            "rows_equal_to_" + modes[0]: all(_same(ref, r["rows"]) for r in rs),
+            "peak_max_rel_diff_to_" + modes[0]: max(_peak_diff(ref, r["rows"]) for r in rs),
+        }
+    return out
+
+
+def bench_failure_loop(
+    config: str = "fig6",
+    joint: str = "q2",
+    times: int = 16,
+    controllers=("qp", "minimum_norm"),
+    wholebody: str | None = "dual_arm_carry",
+    wb_joint: str = "left_elbow_joint",
+    wb_times: int = 4,
+    repeat: int = 3,
+) -> dict:
+    result = {
+        "benchmark": "failure_loop",
+        "machine": machine(solvers=[]),
+        "case": {"config": config, "joint": joint, "times": times, "controllers": list(controllers)},
+        "modes": bench_case(config, joint, times, controllers, repeat=repeat),
+    }
+    if wholebody:
+        result["wholebody_case"] = {"config": wholebody, "joint": wb_joint, "times": wb_times}
+        result["wholebody"] = bench_case(wholebody, wb_joint, wb_times, ("qp",), repeat=repeat)
+    return result
+
+
+def format_markdown(result: dict) -> str:
+    mach = result["machine"]
+    lines = [
+        f"machine: {mach.get('cpu')}, {mach.get('cores')} cores, load average {mach.get('load_average')}",
+        "",
+        "| case | mode | runs | median wall per run (ms) | runs/min | physics steps per run "
+        "| mj_step only per run (ms) | wall / mj_step only | 1-min load (before, after) | rows equal | peak rel. diff |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for key, case in (("modes", result["case"]), ("wholebody", result.get("wholebody_case"))):
+        if key not in result:
+            continue
+        name = f"{case['config']} {case['joint']} x{case['times']}"
+        for m, r in result[key].items():
+            eq = next(v for k, v in r.items() if k.startswith("rows_equal"))
+            pd = next(v for k, v in r.items() if k.startswith("peak_max"))
+            load = ", ".join(f"{a:.1f}-{b:.1f}" for a, b in r["load_average"])
+            lines.append(
+                f"| {name} | {m} | {r['runs']} | {r['median_wall_per_run_ms']:.1f} | {r['runs_per_min']:.0f} "
+                f"| {r['physics_steps_per_run']:.0f} | {r['mj_step_only_per_run_ms']:.1f} "
+                f"| {r['ratio_wall_to_mj_step']:.2f} | {load} | {eq} | {pd:.1e} |"
+            )
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m ftqp.bench.failure_loop", description=__doc__.split("\n\n")[0])
+    p.add_argument("--config", default="fig6")
+    p.add_argument("--joint", default="q2")
+    p.add_argument("--times", type=int, default=16)
+    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--wholebody", default="dual_arm_carry", help="a fixed-base tasks: config, or 'none'")
+    p.add_argument("--wb-joint", default="left_elbow_joint")
+    p.add_argument("--wb-times", type=int, default=4)
+    p.add_argument("--out", help="write the result as JSON here")
+    a = p.parse_args(argv)
+    res = bench_failure_loop(
+        a.config, a.joint, a.times, wholebody=None if a.wholebody == "none" else a.wholebody,
+        wb_joint=a.wb_joint, wb_times=a.wb_times, repeat=a.repeat,
+    )  # fmt: skip
+    print(format_markdown(res))
+    if a.out:
+        with open(a.out, "w") as fh:
+            json.dump(res, fh, indent=1, default=str)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
