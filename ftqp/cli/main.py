@@ -970,6 +970,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--settle-timeout", type=float, default=None, help="s after a failure at most (default: the config's, 30)"
     )
     fs.add_argument("--horizon", type=float, default=None, help="seconds of path (default: the config's)")
+    fs.add_argument(
+        "--periodic-stop",
+        action="store_true",
+        help="an undamped held free swing ends after one period (end_reason periodic; settled fields empty)",
+    )
     fs.add_argument("--out", default=None, help="output folder (default: results/<config stem>-sweep-<joint>)")
     fs.add_argument(
         "--no-progress", action="store_true", help="no progress on stderr (without it: one line per failure run)"

@@ -60,6 +60,7 @@ def cli_sweep(args, console, err_console) -> int:
             detect_delay=args.detect_delay,
             horizon=args.horizon,
             progress=progress,
+            periodic_stop=bool(getattr(args, "periodic_stop", False)),
         )
         title = (
             f"{stem}: {args.mode}, {args.response}, damping {args.damping:g}, {args.times} times, "

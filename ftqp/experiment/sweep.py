@@ -36,7 +36,10 @@ from ftqp.experiment.loop import METRICS, Run
 from ftqp.experiment.summary import branch_verdict
 
 #: sweep.csv columns
-COLUMNS = ("controller", "joint", "time", *[m for m in METRICS if m not in ("joint", "at")], "verdict")
+COLUMNS = (
+    "controller", "joint", "time", *[m for m in METRICS if m not in ("joint", "at")], "end_reason", "swing_period",
+    "verdict",
+)  # fmt: skip
 #: what the rows of an acceleration-level sweep add (the torque plant: :func:`failure_aftermath`)
 TORQUE_COLUMNS = tuple(m for m in TORQUE_FAILURE_METRICS if m not in ("demoted_tasks", "final_task_errors"))
 CONTROLLERS = ("qp", "gradient_projection", "minimum_norm")

@@ -89,3 +89,16 @@ def test_displacement_kernel_sums_as_numpy():
         x, x_on = rng.normal(size=(2000, 3 * nf)) * 2.0, rng.normal(size=3 * nf)
         got = np.array([_displacement(r, x_on, nf) for r in x])
         np.testing.assert_array_equal(got, displacement(x, x_on))
+
+
+def test_failure_sweep_cli_periodic_stop(tmp_path):
+    import csv
+
+    from ftqp.cli import main as cli
+
+    out = tmp_path / "s"
+    argv = ["failure-sweep", "fig6", "--joint", "q2", "--times", "1", "--controllers", "qp"]
+    assert cli.main([*argv, "--periodic-stop", "--no-progress", "--out", str(out)]) == 0
+    (row,) = list(csv.DictReader((out / "sweep.csv").open()))
+    assert row["end_reason"] == "periodic" and float(row["swing_period"]) > 0.5
+    assert row["settled_ee_displacement"] == "" and row["settle_time"] == ""
