@@ -7,8 +7,9 @@ nstep=N)`` alone on the same models (the nominal steps on the servoed model, the
 held one): the ratio wall / mj_step-only says how far the loop is from the physics. Modes, run
 interleaved in one process (``--repeat R``: the list of modes R times over; medians reported):
 
-* ``python``: every control step in Python, every row's position again per branch: the loop before
-  issue 16 (:data:`ftqp.experiment.loop.settle.ENABLED` False);
+* ``python``: every control step and physics step in Python, every row's position again per
+  branch: the loop before issue 16 (:data:`ftqp.experiment.loop.settle.ENABLED` and
+  :data:`ftqp.sim.hold.ENABLED` False);
 * ``compiled``: the held phase in one compiled call (:mod:`ftqp.sim.hold`); metrics identical;
 * ``periodic``: compiled, and the periodic stop (``periodic_stop=True``: a conservative swing ends
   after one period; peaks equal to the full window's to its sampling, settled fields None).
@@ -39,6 +40,7 @@ from ftqp.experiment.loop import Run, settle
 from ftqp.experiment.summary import branch_verdict
 from ftqp.experiment.sweep import sweep_times
 from ftqp.provenance import load_average, machine
+from ftqp.sim import hold
 
 MODES = ("python", "compiled", "periodic")
 
@@ -133,7 +135,7 @@ def _peak_diff(a: list[dict], b: list[dict]) -> float:
 
 
 def _set(mode: str) -> bool:
-    settle.ENABLED = mode != "python"
+    settle.ENABLED = hold.ENABLED = mode != "python"
     return mode == "periodic"
 
 
@@ -141,7 +143,7 @@ def bench_case(config: str, joint: str, times: int, controllers, modes=MODES, re
     """One sweep in every mode, `repeat` times over, interleaved (see the module docstring)."""
     setups = {m: [_setups(config, controllers) for _ in range(repeat)] for m in modes}
     per: dict[str, list[dict]] = {m: [] for m in modes}
-    was = settle.ENABLED
+    was = settle.ENABLED, hold.ENABLED
     try:
         _set("compiled")
         _sweep(_setups(config, controllers[:1]), joint, 1, False)  # compiles/loads the kernels
@@ -154,7 +156,7 @@ def bench_case(config: str, joint: str, times: int, controllers, modes=MODES, re
                 res["load"] = (la0, _load1())
                 per[m].append(res)
     finally:
-        settle.ENABLED = was
+        settle.ENABLED, hold.ENABLED = was
     out = {}
     ref = per[modes[0]][0]["rows"]
     for m in modes:

@@ -97,6 +97,8 @@ N_INT = 28
 N_FLOAT = 15
 
 DONE, FULL, BAD_Q = 0, 1, 2
+#: False: ``MujocoPlant._steps`` steps in Python (the loop before issue 16; the benchmark's "before")
+ENABLED = True
 TWO_PI = 2.0 * math.pi
 #: I_SETTLED values
 SETTLED, TIMED_OUT, PERIODIC = 1, 2, 3
@@ -134,6 +136,17 @@ def positions_into(iv, run_qpos, rec_q, site_xpos, xpos, f_site, f_id, rec_x, st
     """Rows start … stop − 1 of the record's x from its q (``Run.positions``)."""
     for k in range(start, stop):
         frame_positions(iv, run_qpos, rec_q[k], site_xpos, xpos, f_site, f_id, rec_x[k])
+
+
+@nb.njit(**_OPTS)
+def servo_steps(fns, servo, k):
+    """`k` physics steps of the servoed plant: ``mj_step1`` → :func:`ftqp.measures.kernels.servo_into`
+    → ``mj_step2`` (``MujocoPlant._steps``); `fns`: the addresses of mj_step1, mj_step2, the
+    plant's mjModel and mjData."""
+    for _ in range(k):
+        call2(fns[0], fns[2], fns[3])
+        kernels.servo_into(servo)
+        call2(fns[1], fns[2], fns[3])
 
 
 @nb.njit(**_OPTS)
@@ -242,4 +255,4 @@ def held_periods(
             return DONE
 
 
-__all__ = ["BAD_Q", "DONE", "FULL", "held_periods", "positions_into"]
+__all__ = ["BAD_Q", "DONE", "FULL", "held_periods", "positions_into", "servo_steps"]

@@ -80,6 +80,7 @@ import numpy as np
 from ftqp.errors import InputError
 from ftqp.measures import kernels
 from ftqp.model.robot import Robot
+from ftqp.sim import hold, mjc
 
 #: rotor inertia (kg m², kg for slides) that holds a joint still: its acceleration under a torque
 #: τ is τ/1e10 and its coupling into the free joints' accelerations ~1e-10 relative
@@ -486,6 +487,7 @@ class MujocoPlant(Plant):
             n=n,
         )
         self._ready = False
+        self._cfns: np.ndarray | None = None  # mj_step1, mj_step2, model, data addresses (_steps)
 
     def __reduce__(self):
         # Rebuild from the constructor arguments, then restore the state: the record of the
@@ -538,7 +540,14 @@ class MujocoPlant(Plant):
 
     def _steps(self, k: int) -> None:
         """`k` physics steps, each: state-dependent terms, the servo torque, integration. The hot
-        path: nothing is allocated, names are bound once."""
+        path: nothing is allocated; one compiled call (:func:`ftqp.sim.hold.servo_steps`, the same
+        C functions) when MuJoCo's entry points are reachable, else names bound once."""
+        fns = self._cfns
+        if fns is None:
+            fns = self._cfns = _c_entry(self.model, self.data)
+        if fns.size and hold.ENABLED:
+            hold.servo_steps(fns, self._servo.array, k)
+            return
         m, d, table = self.model, self.data, self._servo.array
         step1, servo, step2 = mujoco.mj_step1, kernels.servo_into, mujoco.mj_step2
         for _ in range(k):
@@ -708,6 +717,12 @@ class MujocoPlant(Plant):
         if quiet_since is not None and run >= quiet_steps:
             return quiet_since - f.time
         return None
+
+
+def _c_entry(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """The addresses :func:`ftqp.sim.hold.servo_steps` calls (empty when one is not reachable)."""
+    addrs = [mjc.address("mj_step1"), mjc.address("mj_step2"), mjc.struct_address(model), mjc.struct_address(data)]
+    return np.array(addrs if all(addrs) else [], dtype=np.int64)
 
 
 def _rebuild_mujoco(robot: Robot, args: dict, snap: MujocoState | None) -> MujocoPlant:

@@ -13,29 +13,48 @@ from ftqp.experiment.config import load_config
 from ftqp.experiment.loop import Run, settle
 from ftqp.experiment.loop.failures import displacement
 from ftqp.experiment.records import _COLUMNS
+from ftqp.sim import hold
 
 
-def _run(config, joint, at, *, controller=None, damping=0.0, settle_timeout=3.0, compiled=True, periodic=False):
+def _run(
+    config,
+    joint,
+    at,
+    *,
+    controller=None,
+    damping=0.0,
+    settle_timeout=3.0,
+    compiled=True,
+    periodic=False,
+    response="hold",
+):
     cfg = load_config(config)
     cfg.plant.type, cfg.failures, cfg.settle_timeout = "mujoco", [], settle_timeout
     if controller:
         cfg.controller.type, cfg.controller.solver = controller, None
-    setup = build(cfg, None, events=[FailureEvent(joint, at, "free_swinging", damping, 0.0, "hold")])
-    was = settle.ENABLED
-    settle.ENABLED = compiled
+    setup = build(cfg, None, events=[FailureEvent(joint, at, "free_swinging", damping, 0.0, response)])
+    was = settle.ENABLED, hold.ENABLED
+    settle.ENABLED = hold.ENABLED = compiled
     try:
         return Run(setup, periodic_stop=periodic).finish()
     finally:
-        settle.ENABLED = was
+        settle.ENABLED, hold.ENABLED = was
 
 
 @pytest.mark.parametrize(
-    "config, joint, at, controller, damping",
-    [("fig6", "q2", 5.0, None, 0.0), ("fig6", "q2", 5.005, "minimum_norm", 20.0), ("fig9_min", "e1", 6.5, None, 0.0)],
+    "config, joint, at, controller, damping, response",
+    [
+        ("fig6", "q2", 5.0, None, 0.0, "hold"),
+        ("fig6", "q2", 5.005, "minimum_norm", 20.0, "hold"),
+        ("fig9_min", "e1", 6.5, None, 0.0, "hold"),
+        ("fig6", "q2", 5.0, None, 0.0, "continue"),  # the compiled physics steps only (MujocoPlant._steps)
+        ("dual_arm_carry", "left_elbow_joint", 1.5, None, 0.0, "hold"),  # the whole-body controller: Python
+    ],
 )
-def test_compiled_hold_equals_python_loop(config, joint, at, controller, damping):
-    a = _run(config, joint, at, controller=controller, damping=damping, compiled=False)
-    b = _run(config, joint, at, controller=controller, damping=damping, compiled=True)
+def test_compiled_hold_equals_python_loop(config, joint, at, controller, damping, response):
+    kw = dict(controller=controller, damping=damping, response=response, settle_timeout=2.0)
+    a = _run(config, joint, at, compiled=False, **kw)
+    b = _run(config, joint, at, compiled=True, **kw)
     assert a.rec.rows == b.rec.rows and a.k == b.k
     for name in _COLUMNS:
         if name != "step_us":  # the controller's wall time
