@@ -188,16 +188,17 @@ def bench_failure_loop(
     wb_joint: str = "left_elbow_joint",
     wb_times: int = 4,
     repeat: int = 3,
+    modes=MODES,
 ) -> dict:
     result = {
         "benchmark": "failure_loop",
         "machine": machine(solvers=[]),
         "case": {"config": config, "joint": joint, "times": times, "controllers": list(controllers)},
-        "modes": bench_case(config, joint, times, controllers, repeat=repeat),
+        "modes": bench_case(config, joint, times, controllers, modes, repeat=repeat),
     }
     if wholebody:
         result["wholebody_case"] = {"config": wholebody, "joint": wb_joint, "times": wb_times}
-        result["wholebody"] = bench_case(wholebody, wb_joint, wb_times, ("qp",), repeat=repeat)
+        result["wholebody"] = bench_case(wholebody, wb_joint, wb_times, ("qp",), modes, repeat=repeat)
     return result
 
 
@@ -226,6 +227,14 @@ def format_markdown(result: dict) -> str:
     return "\n".join(lines)
 
 
+def _modes(text: str) -> tuple[str, ...]:
+    out = tuple(m.strip() for m in text.split(",") if m.strip())
+    bad = [m for m in out if m not in MODES]
+    if bad or not out:
+        raise SystemExit(f"unknown modes {bad}; allowed: {', '.join(MODES)}")
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m ftqp.bench.failure_loop", description=__doc__.split("\n\n")[0])
     p.add_argument("--config", default="fig6")
@@ -235,11 +244,12 @@ def main(argv=None) -> int:
     p.add_argument("--wholebody", default="dual_arm_carry", help="a fixed-base tasks: config, or 'none'")
     p.add_argument("--wb-joint", default="left_elbow_joint")
     p.add_argument("--wb-times", type=int, default=4)
+    p.add_argument("--modes", default=",".join(MODES), help=f"comma-separated, of {', '.join(MODES)}")
     p.add_argument("--out", help="write the result as JSON here")
     a = p.parse_args(argv)
     res = bench_failure_loop(
         a.config, a.joint, a.times, wholebody=None if a.wholebody == "none" else a.wholebody,
-        wb_joint=a.wb_joint, wb_times=a.wb_times, repeat=a.repeat,
+        wb_joint=a.wb_joint, wb_times=a.wb_times, repeat=a.repeat, modes=_modes(a.modes),
     )  # fmt: skip
     print(format_markdown(res))
     if a.out:

@@ -9,13 +9,14 @@ runs the remaining control periods to the run's end with the Python loop's numbe
 (the kernel's docstring says how); anything else (the whole-body controller, several failures,
 the torque plant) goes on in :meth:`Run.step`.
 
-**Periodic stop** (``Run(..., periodic_stop=True)``): a free swing (``free_swinging``, ``hold``)
-with no damping on the failed joint (``damping`` 0 and the model's own ``dof_damping``), no
+**Periodic stop** (``Run(..., periodic_stop=True)``): a free swing (``free_swinging``, ``hold``) of
+a hinge with no damping on the failed joint (``damping`` 0 and the model's own ``dof_damping``), no
 friction loss and no fluid forces is conservative, hence periodic; the failure then ends after one
 full period of the swing (see :mod:`ftqp.sim.hold`) instead of at ``settle_timeout``, its metrics
 saying so (``end_reason: periodic``, ``swing_period``; a periodic swing has no settled state, so
 ``settle_time``, ``settled_ee_displacement`` and ``settled_angle`` are None). Off by default:
-the metrics of a full window are today's.
+the metrics of a full window are today's. Only the compiled loop stops early: runs it does not
+take (the whole-body controller's) keep their full window (``end_reason: timeout``).
 """
 
 from __future__ import annotations
@@ -66,7 +67,8 @@ def periodic_allowed(run, f) -> bool:
         return False
     opt = m.opt
     return bool(
-        m.dof_damping[f.dof] == 0.0
+        int(m.jnt_type[m.dof_jntid[f.dof]]) == int(mujoco.mjtJoint.mjJNT_HINGE)  # a slide may fall for ever
+        and m.dof_damping[f.dof] == 0.0
         and m.dof_frictionloss[f.dof] == 0.0
         and opt.viscosity == 0.0
         and opt.density == 0.0
