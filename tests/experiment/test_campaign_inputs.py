@@ -101,6 +101,10 @@ FIELD_CASES = {
         {**SMALL, "failures": {"joints": ["q2"], "times": [1.0], "detect_delay": float("inf")}},
         "failures.detect_delay",
     ),
+    (FailuresSpec, "periodic_stop"): (
+        {**SMALL, "failures": {"joints": ["q2"], "times": [1.0], "periodic_stop": "sometimes"}},
+        "failures.periodic_stop",
+    ),
     (TimesRange, "start"): (
         {**SMALL, "failures": {"joints": ["q2"], "times": {"from": float("nan"), "to": 1.0, "count": 2}}},
         "failures.times.from",

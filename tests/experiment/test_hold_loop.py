@@ -121,3 +121,21 @@ def test_failure_sweep_cli_periodic_stop(tmp_path):
     (row,) = list(csv.DictReader((out / "sweep.csv").open()))
     assert row["end_reason"] == "periodic" and float(row["swing_period"]) > 0.5
     assert row["settled_ee_displacement"] == "" and row["settle_time"] == ""
+
+
+def test_campaign_periodic_stop():
+    from ftqp.experiment.campaign.execute import execute_group
+    from ftqp.experiment.campaign.schema import parse_campaign
+    from ftqp.experiment.campaign.spec import groups
+    from tests.reference.sweeps import reference
+
+    raw = {
+        "configs": ["fig6"],
+        "failures": {"joints": ["q2"], "times": [2.5], "periodic_stop": True},
+        "plant": {"type": "mujoco"},
+    }
+    (row,) = execute_group(groups(parse_campaign(raw).runs())[0])
+    full = next(r for r in reference("fig6_q2_hold") if r["controller"] == "qp" and r["time"] == 2.5)
+    assert row["error"] == "" and row["settled_ee_displacement"] is None and row["settle_time"] is None
+    assert row["peak_ee_displacement"] == pytest.approx(full["peak_ee_displacement"], rel=2e-4)
+    assert row["peak_ee_displacement"] <= full["peak_ee_displacement"]

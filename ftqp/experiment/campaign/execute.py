@@ -240,8 +240,12 @@ def sweep_runner(group: RunGroup) -> list[dict]:
 
     spec = group.first
     cfg = _checked_base_config(spec)
+    failures = [s.failure() for s in group.specs]
+    periodic = [bool(f.pop("periodic_stop", False)) for f in failures]  # a run's flag, not the failure's
+    if len(set(periodic)) > 1:
+        raise RunFailed("the runs of one group differ in periodic_stop")
     with _sweep_builds_cached(sweep):
-        rows = sweep.failure_sweep(cfg, failures=[s.failure() for s in group.specs], controllers=[cfg.controller.type])
+        rows = sweep.failure_sweep(cfg, failures=failures, controllers=[cfg.controller.type], periodic_stop=periodic[0])
     return _match(group, list(rows))
 
 

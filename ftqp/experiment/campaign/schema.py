@@ -109,6 +109,10 @@ class FailuresSpec(Strict):
     mode: Literal["free_swinging", "locked"] = "free_swinging"
     damping: float = Field(default=0.0, ge=0.0, description="N m s/rad on the failed joint after the failure")
     detect_delay: float = Field(default=0.0, ge=0.0, description="s before the controller knows")
+    periodic_stop: bool = Field(
+        default=False,
+        description="an undamped held free swing ends after one period (ftqp.experiment.loop.settle)",
+    )
 
     @field_validator("joints", "responses")
     @classmethod
@@ -230,6 +234,7 @@ class Campaign:
                                     c.given, c.path, c.digest, var, self.spec.plant,
                                     joint=joint, time=t, response=resp, mode=f.mode,
                                     damping=f.damping, detect_delay=f.detect_delay,
+                                    extra={"periodic_stop": True} if f.periodic_stop else None,
                                 )
                             )  # fmt: skip
         return out
