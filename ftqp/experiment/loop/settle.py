@@ -28,7 +28,7 @@ from ftqp.control.controllers import Controller
 from ftqp.experiment.loop.failures import SETTLE_TOL, SETTLE_WINDOW, wrap_angle
 from ftqp.sim import hold
 from ftqp.sim.mjc import address, struct_address
-from ftqp.sim.plants import MujocoPlant
+from ftqp.sim.plants import MujocoPlant, steps_per_period
 
 #: set False to run every step in Python and every row's position again at each ``positions``
 #: (the loop before issue 16: the benchmark's "before"; tests compare the two)
@@ -92,8 +92,6 @@ def hold_to_end(run) -> bool:
     fv = np.zeros(hold.N_FLOAT)
     (iv[hold.I_STEP1], iv[hold.I_STEP2], iv[hold.I_KIN], iv[hold.I_COMPOS], iv[hold.I_JAC]) = fns
     (iv[hold.I_M], iv[hold.I_D], iv[hold.I_RM], iv[hold.I_RD], iv[hold.I_EM], iv[hold.I_ED]) = addrs
-    from ftqp.sim.plants import steps_per_period
-
     iv[hold.I_NSUB] = steps_per_period(run.dt, plant.timestep)
     iv[hold.I_WANT] = 1 if ctrl.want else 0
     iv[hold.I_FRAME] = int(ctrl._frame_id)
