@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import json
 import statistics
 import time
 
@@ -39,6 +38,7 @@ from ftqp.experiment.config import load_config
 from ftqp.experiment.loop import Run, settle
 from ftqp.experiment.summary import branch_verdict
 from ftqp.experiment.sweep import sweep_times
+from ftqp.files import strictjson
 from ftqp.provenance import load_average, machine
 from ftqp.sim import hold
 
@@ -253,8 +253,7 @@ def main(argv=None) -> int:
     )  # fmt: skip
     print(format_markdown(res))
     if a.out:
-        with open(a.out, "w") as fh:
-            json.dump(res, fh, indent=1, default=str)
+        strictjson.write(a.out, res, default=str)
     return 0
 
 
