@@ -190,6 +190,8 @@ def bench_failure_loop(
     repeat: int = 3,
     modes=MODES,
 ) -> dict:
+    """The sweep case in every mode and the whole-body case (see the module docstring); the
+    result with the machine."""
     result = {
         "benchmark": "failure_loop",
         "machine": machine(solvers=[]),
@@ -203,6 +205,7 @@ def bench_failure_loop(
 
 
 def format_markdown(result: dict) -> str:
+    """The result as a Markdown table, one row per case and mode."""
     mach = result["machine"]
     lines = [
         f"machine: {mach.get('cpu')}, {mach.get('cores')} cores, load average {mach.get('load_average')}",
@@ -236,6 +239,7 @@ def _modes(text: str) -> tuple[str, ...]:
 
 
 def main(argv=None) -> int:
+    """``python -m ftqp.bench.failure_loop``: run, print the table, write the JSON (``--out``)."""
     p = argparse.ArgumentParser(prog="python -m ftqp.bench.failure_loop", description=__doc__.split("\n\n")[0])
     p.add_argument("--config", default="fig6")
     p.add_argument("--joint", default="q2")

@@ -30,7 +30,8 @@ stayed within ``tolerance`` to the end: never for a ``hold`` of a moving robot) 
 ``max_task_error_after`` (the largest task error from the onset on); ``end_time`` (plant time of
 the failure's last measured row) and ``end_reason``: ``settled`` (the quiet window: the settled
 fields are the state at its end), ``timeout`` (``settle_timeout`` passed: the settled fields are the
-state at the timeout, whatever the phase of a swing that never settles) or ``periodic`` (the run
+state at the timeout, whatever the phase of a swing that never settles), ``fell`` (a torque run's
+robot fell: the window ends with it) or ``periodic`` (the run
 was made with ``periodic_stop`` and the swing was conservative, hence periodic: it ended after one
 full period, ``swing_period`` s, with the peak known; it has no settled state, so ``settle_time``,
 ``settled_ee_displacement`` and ``settled_angle`` are None; :mod:`ftqp.experiment.loop.settle`).
@@ -109,7 +110,7 @@ class Live:
     max_rot: float = 0.0
     row_on: int | None = None  #: the first records row after the onset (torque runs' metrics)
     row_detect: int | None = None  #: ... after the detection
-    end_reason: str | None = None  #: settled, timeout or periodic (see the module docstring)
+    end_reason: str | None = None  #: settled, timeout, fell or periodic (see the module docstring)
     swing_period: float | None = None  #: s, the measured period of a periodic stop
 
     def predict(self, robot, q) -> None:
@@ -146,6 +147,7 @@ class Live:
     def end(self, t: float, q, x) -> None:
         """The window ends now, unsettled (the robot fell: nothing after it is a result)."""
         self.t_end = t
+        self.end_reason = "fell"
         self.end_disp = float(displacement(x, self.x_on))
         self.end_angle = wrap_angle(q[self.qpos] - self.q_on[self.qpos])
 
