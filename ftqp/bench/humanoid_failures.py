@@ -20,7 +20,6 @@ time. Nothing is asserted (``tests/experiment/test_humanoid_failures.py`` proves
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -133,7 +132,9 @@ def main(argv=None) -> int:
         f"{os.getloadavg()[0]:.1f}; {len(rows)} runs in {time.perf_counter() - t0:.0f} s"
     )
     if a.json:
-        Path(a.json).write_text(json.dumps(rows, indent=1))
+        from ftqp.files import strictjson
+
+        strictjson.write(a.json, rows)
     return 0
 
 

@@ -41,6 +41,15 @@ def cli_sweep(args, console, err_console) -> int:
         cfg.settle_timeout = float(args.settle_timeout)
     if args.horizon is not None and not (math.isfinite(args.horizon) and args.horizon > 0):
         raise InputError(f"--horizon must be a number of seconds > 0, got {args.horizon}")
+    if getattr(args, "periodic_stop", False) and (
+        args.response != "hold" or args.mode != "free_swinging" or args.damping or cfg.controller.level != "velocity"
+    ):
+        raise InputError(
+            "--periodic-stop ends an undamped free swing held still (a periodic motion) after one period; this "
+            f"sweep's failures are not one (response {args.response}, mode {args.mode}, damping {args.damping:g}, "
+            f"controller.level {cfg.controller.level}); allowed: --response hold --mode free_swinging with no "
+            "--damping, at the velocity level (the servo plant), or leave --periodic-stop out"
+        )
     joints = [j.strip() for j in args.joint.split(",") if j.strip()]
     ctrls = [c.strip() for c in args.controllers.split(",") if c.strip()]
     stem = cfg.source.stem if cfg.source is not None else (cfg.name or "run")
@@ -77,6 +86,7 @@ def cli_sweep(args, console, err_console) -> int:
                 detect_delay=args.detect_delay,
                 horizon=args.horizon,
                 progress=progress,
+                periodic_stop=bool(getattr(args, "periodic_stop", False)),
             )
         except ConfigError as exc:
             raise _option_error(exc, args) from None

@@ -48,6 +48,7 @@ COVERED = {
     ("failure-sweep", "--damping"): f"{HERE}::test_damping_on_a_locked_failure_is_refused_everywhere",
     ("failure-sweep", "--detect-delay"): f"{HERE}::test_sweep_options_where_they_cannot_apply",
     ("failure-sweep", "--settle-timeout"): f"{HERE}::test_sweep_options_where_they_cannot_apply",
+    ("failure-sweep", "--periodic-stop"): f"{HERE}::test_sweep_periodic_stop_where_it_cannot_apply",
     ("failure-sweep", "--horizon"): f"{HERE}::test_sweep_options_where_they_cannot_apply",
     ("failure-sweep", "--out"): f"{HERE}::test_sweep_options_where_they_cannot_apply",
     ("failure-sweep", "--no-progress"): "tests/experiment/test_failure_runs.py::test_failure_sweep_cli",
@@ -416,3 +417,32 @@ def test_bench_options_each_benchmark_does_not_use_are_refused(capsys, which):
     if "--horizon" in USES[which]:
         rc, _, err = cli(capsys, "bench", which, "configs/fig5.yaml", "--horizon", "-1")
         assert rc == 2 and "--horizon must be a finite number > 0 (s), got -1" in err, err
+
+
+def test_sweep_periodic_stop_where_it_cannot_apply(tmp_path, capsys):
+    """--periodic-stop needs a periodic motion: a held, undamped free swing on the servo plant.
+    With damping, another response or at the acceleration level it is refused, naming the option;
+    what the refusal allows runs (end_reason periodic in sweep.csv)."""
+    p = arm(tmp_path)
+    o = ["--times", "1", "--controllers", "qp", "--horizon", "0.05", "--no-progress"]
+    for extra in (["--damping", "2"], ["--response", "continue"]):
+        rc, _, err = cli(
+            capsys, "failure-sweep", p, "--joint", "q2", *o, "--out", tmp_path / "x", "--periodic-stop", *extra
+        )
+        assert rc == 2 and "error: --periodic-stop ends an undamped free swing held still" in err, err
+    rc, _, err = cli(
+        capsys,
+        "failure-sweep",
+        "humanoid_stand",
+        "--joint",
+        "right_elbow_joint",
+        *o,
+        "--out",
+        tmp_path / "x",
+        "--periodic-stop",
+    )
+    assert rc == 2 and "controller.level acceleration" in err, err
+    assert not (tmp_path / "x").exists()
+    rc, _, err = cli(capsys, "failure-sweep", p, "--joint", "q2", *o, "--out", tmp_path / "ok", "--periodic-stop")
+    assert rc == 0, err
+    assert "end_reason" in (tmp_path / "ok" / "sweep.csv").read_text().splitlines()[0]

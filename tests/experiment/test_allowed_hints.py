@@ -65,6 +65,8 @@ def hints_in_source() -> set[tuple[str, str]]:
 #: (file, hint) -> the test that follows it ("path::test" or "path::test[case]")
 HINTS = {
     ("ftqp/bench/campaign.py", "allowed: serial, N, N:untuned, N:chunk=K"): f"{HERE}::test_api_hints_are_accepted[bench-campaign-mode]",
+    ("ftqp/bench/failure_loop.py", "allowed: {}"): f"{HERE}::test_api_hints_are_accepted[bench-failure-loop-modes]",
+    ("ftqp/cli/sweep.py", "allowed: --response hold --mode free_swinging with no --damp"): "tests/cli/test_options_apply.py::test_sweep_periodic_stop_where_it_cannot_apply",
     ("ftqp/bench/compare.py", "allowed: {}"): f"{HERE}::test_api_hints_are_accepted[bench-compare-controllers]",
     ("ftqp/bench/wholebody.py", "allowed (installed for ftqp and mink): {}"): "tests/bench/test_wholebody_bench.py::test_cli_refuses_a_solver_mink_does_not_have",
     ("ftqp/control/acceleration/controller.py", "allowed: free_swinging, locked"): f"{HERE}::test_api_hints_are_accepted[fail-joint-acceleration]",
@@ -316,6 +318,14 @@ def _arm_setup(tmp_path):
 def _api_cases(tmp_path):
     """name -> (a call with the bad value, the hint, calls with the allowed values)."""
     from ftqp.bench.campaign import parse_mode
+    from ftqp.bench.failure_loop import _modes
+
+    def _loop_modes(text):  # the bench's refusal is a SystemExit with the message (a command's exit)
+        try:
+            return _modes(text)
+        except SystemExit as exc:
+            raise ValueError(str(exc)) from None
+
     from ftqp.bench.compare import variants
     from ftqp.control.acceleration import AccelerationParams
     from ftqp.control.controllers import ControllerParams
@@ -345,6 +355,7 @@ def _api_cases(tmp_path):
 
     return {
         "bench-campaign-mode": (lambda: parse_mode("seriall"), "allowed: serial, N, N:untuned, N:chunk=K", [lambda: parse_mode("serial"), lambda: parse_mode("2:chunk=4")]),
+        "bench-failure-loop-modes": (lambda: _loop_modes("python,fast"), "allowed: python, compiled, periodic", [lambda: _loop_modes("python,compiled,periodic")]),
         "bench-compare-controllers": (lambda: variants(["lqr"]), "allowed: qp", [lambda: variants(["qp", "minimum_norm"], ["daqp"])]),
         "fail-joint-acceleration": (lambda: acc.controller.fail_joint("right_elbow_joint", "broken"), "allowed: free_swinging, locked", [lambda: acc.controller.fail_joint("right_elbow_joint", "locked")]),
         "acceleration-params-type": (lambda: AccelerationParams(type="lqr"), "allowed: qp, minimum_norm", [lambda: AccelerationParams(type="minimum_norm")]),
@@ -374,7 +385,7 @@ def _api_cases(tmp_path):
 
 
 API_NAMES = [
-    "bench-campaign-mode", "bench-compare-controllers", "fail-joint-acceleration", "acceleration-params-type",
+    "bench-campaign-mode", "bench-failure-loop-modes", "bench-compare-controllers", "fail-joint-acceleration", "acceleration-params-type",
     "acceleration-params-number", "acceleration-params-null", "acceleration-params-bool", "fail-joint-arm", "arm-params", "make-task",
     "wholebody-params-kind", "wholebody-params-type", "wholebody-params-cost", "wholebody-params-objective",
     "wholebody-params-dt", "fail-joint-wholebody", "failure-event-mode-response", "failure-event-number",
