@@ -103,7 +103,10 @@ def _rates(setup, rec) -> dict:
     if not r or not wb.joint_dof.size:
         return out
     absqd = np.abs(qd)
-    kk, jj = np.unravel_index(int(np.argmax(absqd)), absqd.shape)
+    # ties within rounding (symmetric joints of a standing humanoid) go to the first row and joint,
+    # so that a change of the last bits of the solution does not flip the name
+    peak = float(absqd.max())
+    kk, jj = np.unravel_index(int(np.argmax(absqd >= peak * (1.0 - 1e-9))), absqd.shape)
     out["peak_joint_rate"] = float(absqd[kk, jj])
     out["peak_joint_rate_at"] = {"t": float(rec.t[kk]), "joint": wb.joint_names[jj]}
     out["peak_joint_rate_norm"] = float(np.linalg.norm(qd, axis=1).max())

@@ -74,6 +74,7 @@ from ftqp.control.acceleration.priorities import Scaler, acceptable
 from ftqp.control.qp import WholeBodyQP
 from ftqp.control.state import WholeBodyModel
 from ftqp.errors import ConfigError, InputError
+from ftqp.solvers.active_set import make_step_backend
 from ftqp.solvers.inequality import make_inequality_backend
 from ftqp.solvers.registry import default_solver
 
@@ -177,7 +178,7 @@ class AccelerationController:
             check_contacts(wb.model, ft.term.joints, [t.frame for t in self.contacts])
         self.faults = [] if p.type == "minimum_norm" else self._report
         self.solver_name = p.solver or default_solver()
-        self.backend = make_inequality_backend(self.solver_name)
+        self.backend = make_step_backend(self.solver_name)
         self._stage1 = make_inequality_backend(self.solver_name)
         self._fallback = make_inequality_backend(self.solver_name)
         self._scaler = Scaler()

@@ -1,0 +1,386 @@
+"""The acceleration step's QP solved from the last step's active set, DAQP deciding when that fails.
+
+minimise ½xᵀHx + cᵀx  s.t.  A x = b,  G x ≤ h,  lb ≤ x ≤ ub  (a :class:`~ftqp.control.qp.WholeBodyQP`,
+H positive definite). From one control step to the next the active set rarely changes (standing and
+reaching, usually no inequality is active at all), so :class:`GuessedDaqp` first solves the
+equality-constrained QP on the equalities and the rows and bounds active at the last solution W::
+
+    H x + c + Cᵀν = 0,   C x = d          (C = [A; G_W; ±e_W], d = [b; h_W; ±bound_W])
+
+by a Cholesky factor H = L Lᵀ (a trailing diagonal block of H, the contact forces' regularisation,
+kept diagonal) and the Schur complement S = C H⁻¹ Cᵀ = Zᵀ... (Z = L⁻¹Cᵀ): ν = −S⁻¹(d + Zᵀ L⁻¹c),
+x = −L⁻ᵀ(L⁻¹c + Zν) (DAQP's own dual, on the guessed working set). These are the KKT conditions of
+the QP, so x is its unique optimum exactly when every other row and bound holds and every
+inequality multiplier ν is ≥ 0; the kernel checks both (strictly: a row within 1e-12 of its bound,
+a multiplier below −1e-12, or an equality residual above 1e-10 (1 + max|b|) is not taken) and
+otherwise the step goes to DAQP (:class:`~ftqp.solvers.inequality.DaqpInequality`, warm-started as
+before), whose active set (its nonzero multipliers) is the next step's guess. The result is the
+QP's optimum either way; it differs from DAQP's own by rounding (``tests/solvers/test_active_set.py``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from ftqp.control.qp import WholeBodyQP
+from ftqp.solvers.inequality import DaqpInequality
+
+_OPTS = dict(cache=True, fastmath=False, nogil=True)
+
+
+@nb.njit(**_OPTS)
+def _row(G, lb, ub, p, n, code, out):
+    """Row `code` of the inequality set (G rows, then −e_i for lower bounds, then e_i for upper) into
+    out; returns its right-hand side."""
+    if code < p:
+        for j in range(n):
+            out[j] = G[code, j]
+        return 0.0  # caller reads h
+    out[:] = 0.0
+    if code < p + n:
+        out[code - p] = -1.0
+        return -lb[code - p]
+    out[code - p - n] = 1.0
+    return ub[code - p - n]
+
+
+@nb.njit(**_OPTS)
+def _fwd(L, nd, v):
+    """v ← L⁻¹ v (L lower, dense on its first nd rows, diagonal after)."""
+    n = v.shape[0]
+    for i in range(nd):
+        s = v[i]
+        for j in range(i):
+            s -= L[i, j] * v[j]
+        v[i] = s / L[i, i]
+    for i in range(nd, n):
+        v[i] = v[i] / L[i, i]
+
+
+@nb.njit(**_OPTS)
+def _bwd(L, nd, t, x):
+    """x ← −L⁻ᵀ t."""
+    n = t.shape[0]
+    for i in range(n - 1, nd - 1, -1):
+        x[i] = -t[i] / L[i, i]
+    for i in range(nd - 1, -1, -1):
+        s = -t[i]
+        for j in range(i + 1, nd):
+            s -= L[j, i] * x[j]
+        x[i] = s / L[i, i]
+
+
+@nb.njit(**_OPTS)
+def _schur(S, k, v):
+    """v ← S⁻¹ v with S's lower Cholesky factor in place (k × k)."""
+    for i in range(k):
+        s = v[i]
+        for j in range(i):
+            s -= S[i, j] * v[j]
+        v[i] = s / S[i, i]
+    for i in range(k - 1, -1, -1):
+        s = v[i]
+        for j in range(i + 1, k):
+            s -= S[j, i] * v[j]
+        v[i] = s / S[i, i]
+
+
+@nb.njit(**_OPTS)
+def _primal(L, nd, Z, k, u, nu, t, x):
+    """x = −L⁻ᵀ(u + Zᵀν)."""
+    n = u.shape[0]
+    for j in range(n):
+        t[j] = u[j]
+    for r in range(k):
+        w = nu[r]
+        for j in range(n):
+            t[j] += Z[r, j] * w
+    _bwd(L, nd, t, x)
+
+
+@nb.njit(**_OPTS)
+def solve_guess(H, c, A, b, G, h, lb, ub, act, na, L, Z, S, d, u, t, nu, x, w, dnu, dx, eq_tol, p_tol, d_tol):
+    """Solve the QP on the working set act[:na] (codes: see :func:`_row`); returns 1 when x is the
+    QP's optimum (see the module text), 0 when the guess does not hold, −1 when H or the working
+    set's S is not (clearly) positive definite."""
+    n = H.shape[0]
+    m = A.shape[0]
+    p = G.shape[0]
+    # Cholesky H = L Lᵀ with a trailing diagonal block (rows nd.. have no off-diagonal entries)
+    nd = 0
+    for i in range(n - 1, -1, -1):
+        off = False
+        for j in range(i):
+            if H[i, j] != 0.0 or H[j, i] != 0.0:
+                off = True
+                break
+        if off:
+            nd = i + 1
+            break
+    for j in range(nd):
+        s = H[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return -1
+        dj = math.sqrt(s)
+        L[j, j] = dj
+        for i in range(j + 1, nd):
+            s2 = 0.5 * (H[i, j] + H[j, i])
+            for k in range(j):
+                s2 -= L[i, k] * L[j, k]
+            L[i, j] = s2 / dj
+    for i in range(nd, n):
+        if not H[i, i] > 0.0:
+            return -1
+        L[i, i] = math.sqrt(H[i, i])
+    k = m + na
+    # Z[r] = L⁻¹ C̃_r with C̃ the rows of C scaled to unit ‖L⁻¹ C_r‖ (as DAQP normalises), d̃ alike
+    for r in range(k):
+        zr = Z[r]
+        if r < m:
+            for j in range(n):
+                zr[j] = A[r, j]
+            d[r] = b[r]
+        else:
+            code = act[r - m]
+            rhs = _row(G, lb, ub, p, n, code, zr)
+            d[r] = h[code] if code < p else rhs
+        _fwd(L, nd, zr)
+        s = 0.0
+        for j in range(n):
+            s += zr[j] * zr[j]
+        if not s > 0.0:
+            return -1
+        s = 1.0 / math.sqrt(s)
+        for j in range(n):
+            zr[j] *= s
+        d[r] *= s
+    for j in range(n):
+        u[j] = c[j]
+    _fwd(L, nd, u)
+    # S = Z Zᵀ (its lower Cholesky factor in place), ν = −S⁻¹(d̃ + Z u)
+    for r in range(k):
+        s = 0.0
+        for j in range(n):
+            s += Z[r, j] * u[j]
+        nu[r] = -(d[r] + s)
+        for q in range(r + 1):
+            s = 0.0
+            for j in range(n):
+                s += Z[r, j] * Z[q, j]
+            S[r, q] = s
+    for j in range(k):
+        s = S[j, j]
+        for q in range(j):
+            s -= S[j, q] * S[j, q]
+        if not s > 1e-8 * S[j, j]:  # a (nearly) dependent working set: DAQP decides
+            return -1
+        dj = math.sqrt(s)
+        S[j, j] = dj
+        for i in range(j + 1, k):
+            s2 = S[i, j]
+            for q in range(j):
+                s2 -= S[i, q] * S[j, q]
+            S[i, j] = s2 / dj
+    _schur(S, k, nu)
+    _primal(L, nd, Z, k, u, nu, t, x)
+    # two steps of iterative refinement on the KKT system H x + c + C̃ᵀν = 0, C̃ x = d̃
+    # (C̃ᵀν = L Zᵀν, C̃ x = Z Lᵀx): the Schur complement loses what the refinement gives back
+    for _ in range(2):
+        for j in range(n):  # t = Zᵀν, then r1 = H x + c + L t into u
+            s = 0.0
+            for r in range(k):
+                s += Z[r, j] * nu[r]
+            t[j] = s
+        for i in range(n):
+            s = c[i]
+            for j in range(n):
+                s += H[i, j] * x[j]
+            lim = i + 1 if i < nd else 0
+            for j in range(lim):
+                s += L[i, j] * t[j]
+            if i >= nd:
+                s += L[i, i] * t[i]
+            u[i] = s
+        for i in range(n):  # w = Lᵀx
+            s = L[i, i] * x[i]
+            if i < nd:
+                for j in range(i + 1, nd):
+                    s += L[j, i] * x[j]
+            w[i] = s
+        _fwd(L, nd, u)  # u1 = L⁻¹ r1
+        for r in range(k):  # S dν = r2 − Z u1, r2 = Z w − d̃
+            s = -d[r]
+            for j in range(n):
+                s += Z[r, j] * (w[j] - u[j])
+            dnu[r] = s
+        _schur(S, k, dnu)
+        _primal(L, nd, Z, k, u, dnu, t, dx)
+        for j in range(n):
+            x[j] += dx[j]
+        for r in range(k):
+            nu[r] += dnu[r]
+    # checks: equalities, multipliers of the active rows, the inactive rows and bounds
+    bmax = 0.0
+    for r in range(m):
+        bmax = max(bmax, abs(b[r]))
+    for r in range(m):
+        s = -b[r]
+        for j in range(n):
+            s += A[r, j] * x[j]
+        if not abs(s) <= eq_tol * (1.0 + bmax):
+            return 0
+    numax = 0.0
+    for r in range(m, k):
+        numax = max(numax, abs(nu[r]))
+    for r in range(m, k):
+        if not nu[r] >= -d_tol * (1.0 + numax):
+            return 0
+    for i in range(p):
+        s = -h[i]
+        for j in range(n):
+            s += G[i, j] * x[j]
+        if s > -p_tol * (1.0 + abs(h[i])):
+            active = False
+            for r in range(na):
+                if act[r] == i:
+                    active = True
+                    break
+            if not active:
+                return 0
+    for i in range(n):
+        if x[i] < lb[i] + p_tol * (1.0 + abs(lb[i])) or x[i] > ub[i] - p_tol * (1.0 + abs(ub[i])):
+            active = False
+            for r in range(na):
+                if act[r] == p + i or act[r] == p + n + i:
+                    active = True
+                    break
+            if not active:
+                return 0
+    return 1
+
+
+class GuessedDaqp(DaqpInequality):
+    """DAQP with the last step's active set tried first (see the module text); counts how often
+    the guess held (``guessed``) and how often DAQP decided (``daqp_solves``)."""
+
+    eq_tol = 1e-13
+    p_tol = 1e-12
+    d_tol = 1e-12
+
+    def __init__(self):
+        super().__init__()
+        self._gshape = None
+        self.guessed = 0
+        self.daqp_solves = 0
+        self._lam = None
+
+    def __getstate__(self):
+        state = super().__getstate__()
+        state["_gshape"] = None  # buffers rebuilt; the guess starts empty
+        return state
+
+    def _buffers(self, n: int, m: int, p: int) -> None:
+        self._gshape = (n, m, p)
+        k = m + p + n
+        self._L = np.zeros((n, n))
+        self._Z = np.zeros((k, n))
+        self._S = np.zeros((k, k))
+        self._d = np.zeros(k)
+        self._u = np.zeros(n)
+        self._t = np.zeros(n)
+        self._nu = np.zeros(k)
+        self._x = np.zeros(n)
+        self._w = np.zeros(n)
+        self._dx = np.zeros(n)
+        self._dnu = np.zeros(k)
+        self._act = np.zeros(p + n, dtype=np.int64)
+        self._na = 0
+
+    def solve(self, qp: WholeBodyQP) -> np.ndarray | None:
+        n, m, p = qp.n, qp.m, qp.p
+        if self._gshape != (n, m, p):
+            self._buffers(n, m, p)
+        ok = solve_guess(
+            qp.H, qp.c, qp.A, qp.b, qp.G, qp.h, qp.lb, qp.ub, self._act, self._na,
+            self._L, self._Z, self._S, self._d, self._u, self._t, self._nu, self._x, self._w, self._dnu, self._dx,
+            self.eq_tol, self.p_tol, self.d_tol,
+        )  # fmt: skip
+        if ok == 1:
+            self.guessed += 1
+            return self._x.copy()
+        self.daqp_solves += 1
+        self.load(qp)
+        x = self.solve_loaded(qp.H, qp.c, True)
+        self._h_dirty = True
+        self._na = 0
+        if x is not None:
+            self._remember(qp, x, self._lam)
+        return x
+
+    def solve_loaded(self, H: np.ndarray, c: np.ndarray, h_changed: bool = True) -> np.ndarray | None:
+        # as DaqpInequality's, keeping DAQP's multipliers (the next guess)
+        mdl = self._model
+        h_changed = h_changed or self._h_dirty
+        self._h_dirty = False
+        if mdl is None:
+            mdl = self._daqp.Model()
+            flag, _ = mdl.setup(H, c, self.M, self.bu, self.bl, self.sense)
+            settings = mdl.settings
+            settings["primal_tol"] = 1e-9
+            mdl.settings = settings
+            if flag < 0:
+                return None
+            self._model = mdl
+        else:
+            A = self.M if self.M.shape[0] else None
+            if self._cold:
+                mdl.update(H=H, f=c, A=A, bupper=self.bu, blower=self.bl, sense=self.sense)
+            elif h_changed:
+                mdl.update(H=H, f=c, A=A, bupper=self.bu, blower=self.bl)
+            else:
+                mdl.update(f=c, A=A, bupper=self.bu, blower=self.bl)
+        x, _, flag, info = mdl.solve()
+        self._cold = flag < 1
+        if flag < 1:
+            self._lam = None
+            return None
+        self._lam = info.get("lam") if isinstance(info, dict) else None
+        return x
+
+    def _remember(self, qp: WholeBodyQP, x: np.ndarray, lam) -> None:
+        """The active set of DAQP's solution: its bounds and inequality rows with nonzero multipliers
+        (a bound's side: the one x is nearer)."""
+        if lam is None:
+            return
+        n, m, p = qp.n, qp.m, qp.p
+        lam = np.asarray(lam)
+        if lam.shape != (n + m + p,):
+            return
+        na = 0
+        for i in np.flatnonzero(lam[:n]):
+            lo = abs(x[i] - qp.lb[i]) <= abs(x[i] - qp.ub[i])
+            self._act[na] = p + i if lo else p + n + i
+            na += 1
+        for i in np.flatnonzero(lam[n + m :]):
+            self._act[na] = i
+            na += 1
+        self._na = na
+
+
+def make_step_backend(name: str):
+    """The backend of the acceleration step's QP: :class:`GuessedDaqp` for ``daqp``, else
+    :func:`~ftqp.solvers.inequality.make_inequality_backend`'s."""
+    from ftqp.solvers.inequality import make_inequality_backend
+
+    if name == "daqp":
+        make_inequality_backend(name)  # SolverNotFound when daqp is not installed
+        return GuessedDaqp()
+    return make_inequality_backend(name)
+
+
+__all__ = ["GuessedDaqp", "make_step_backend", "solve_guess"]
