@@ -48,33 +48,23 @@ class JointBounds:
         velocity: bool = True,
         omega: float = 20.0,
     ):
-        self.dofs, self.qadr = wb.joint_dof, wb.joint_qpos
-        self.lower = wb.lower if position else np.full(len(self.dofs), -np.inf)
-        self.upper = wb.upper if position else np.full(len(self.dofs), np.inf)
+        self.dofs = np.asarray(wb.joint_dof, dtype=np.int64)
+        self.qadr = np.asarray(wb.joint_qpos, dtype=np.int64)
+        self.lower = np.asarray(wb.lower if position else np.full(len(self.dofs), -np.inf), dtype=float)
+        self.upper = np.asarray(wb.upper if position else np.full(len(self.dofs), np.inf), dtype=float)
         vl = np.asarray(wb.velocity_limit, dtype=float) if velocity else np.full(len(self.dofs), np.inf)
         self.vmax = np.where(vl > 0, vl, np.inf)
         self.T, self.c = horizon(dt, timestep)
         self.omega = float(omega)
 
     def apply(self, q: np.ndarray, v: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
-        d = self.dofs
-        qj, vj = q[self.qadr], v[d]
-        T, c = self.T, self.c
-        w = self.omega
-        plo = np.maximum((self.lower - qj - T * vj) / c, w * w * (self.lower - qj) - 2.0 * w * vj)
-        phi = np.minimum((self.upper - qj - T * vj) / c, w * w * (self.upper - qj) - 2.0 * w * vj)
-        vlo = (-self.vmax - vj) / T
-        vhi = (self.vmax - vj) / T
-        lo = np.maximum(plo, vlo)
-        hi = np.minimum(phi, vhi)
-        bad = lo > hi
-        if bad.any():
-            # the position bound wins: the bound of it nearest the velocity range
-            keep = np.where(plo > vhi, plo, phi)
-            lo = np.where(bad, keep, lo)
-            hi = np.where(bad, keep, hi)
-        lb[d] = np.maximum(lb[d], lo)
-        ub[d] = np.minimum(ub[d], hi)
+        """lb, ub ← their intersection with the bounds of the module text (compiled:
+        :func:`ftqp.control.acceleration.assembly.joint_bounds_into`)."""
+        from ftqp.control.acceleration.assembly import joint_bounds_into
+
+        joint_bounds_into(
+            q, v, self.qadr, self.dofs, self.lower, self.upper, self.vmax, self.T, self.c, self.omega, lb, ub
+        )
 
 
 class BaseVelocityBound:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 import mujoco
+import numba as nb
 import numpy as np
 
 from ftqp.errors import ConfigError
@@ -56,6 +57,29 @@ def box_sole(m: mujoco.MjModel, g: int, pf: np.ndarray, Rf: np.ndarray) -> tuple
     j, k = [a for a in range(3) if a != i]
     pts = [centre + sj * size[j] * A[:, j] + sk * size[k] * A[:, k] for sj, sk in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
     return np.array(pts), s * A[:, i]
+
+
+@nb.njit(cache=True, nogil=True)
+def _frame_points(local, mat, pos, normal_local, world, n, t1, t2):
+    """world = local Rᵀ + pos, n = R n_local, t₁ = the unit part of x (or y, when n is near x)
+    orthogonal to n, t₂ = n × t₁ (R = mat, row-major 3 × 3)."""
+    for i in range(local.shape[0]):
+        for a in range(3):
+            world[i, a] = (
+                local[i, 0] * mat[3 * a] + local[i, 1] * mat[3 * a + 1] + local[i, 2] * mat[3 * a + 2]
+            ) + pos[a]
+    for a in range(3):
+        n[a] = mat[3 * a] * normal_local[0] + mat[3 * a + 1] * normal_local[1] + mat[3 * a + 2] * normal_local[2]
+    ax = 0 if abs(n[0]) < 0.9 else 1
+    dot = n[ax]
+    for a in range(3):
+        t1[a] = (1.0 if a == ax else 0.0) - dot * n[a]
+    nrm = math.sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2])
+    for a in range(3):
+        t1[a] = t1[a] / nrm
+    t2[0] = n[1] * t1[2] - n[2] * t1[1]
+    t2[1] = n[2] * t1[0] - n[0] * t1[2]
+    t2[2] = n[0] * t1[1] - n[1] * t1[0]
 
 
 class ContactPoints:
@@ -122,54 +146,43 @@ class ContactPoints:
         self._mu_c = self.mu * math.cos(math.pi / nf)
         #: rows of the friction cone per point: faces + the least normal force
         self.rows_per_point = nf + 1
-        self._F = np.zeros((nf + 1, 3))
-        # (row, column) of every entry of the block diagonal: point i's rows × its 3 force columns
-        blk = np.arange(self.k)[:, None, None]
-        self._ri = (blk * (nf + 1) + np.arange(nf + 1)[None, :, None] + 0 * np.arange(3)).ravel()
-        self._ci = (blk * 3 + np.arange(3)[None, None, :] + 0 * np.arange(nf + 1)[None, :, None]).ravel()
-        self._h = np.tile(np.r_[np.zeros(nf), -self.f_min], self.k)
         self.world = np.zeros((self.k, 3))
         self.jac = np.zeros((3 * self.k, wb.nv))
         self.n = np.zeros(3)
         self.t1 = np.zeros(3)
         self.t2 = np.zeros(3)
         self._m, self._d = m, wb.data
+        self._views()
+
+    def _views(self) -> None:
+        #: per point: (its 3 rows of jac, its world position), views for mj_jac
+        self._rows = [(self.jac[3 * i : 3 * i + 3], self.world[i]) for i in range(self.k)]
 
     def __getstate__(self):
         state = self.__dict__.copy()
         state.pop("_d", None)
+        state.pop("_rows", None)
         return state
 
     def __setstate__(self, state):
         self.__dict__.update(state)
         self._d = self.task.wb.data
+        self._views()
 
     def update(self) -> None:
         """World points, normal, tangents and point Jacobians at the current kinematics."""
         p = self.task.point
-        R = p.R()
-        np.matmul(self.local, R.T, out=self.world)
-        self.world += p.pos
-        self.n[:] = R @ self.normal_local
-        a = np.array([1.0, 0.0, 0.0]) if abs(self.n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        t1 = a - (a @ self.n) * self.n
-        self.t1[:] = t1 / np.linalg.norm(t1)
-        t = self.t1
-        n = self.n
-        self.t2[:] = (n[1] * t[2] - n[2] * t[1], n[2] * t[0] - n[0] * t[2], n[0] * t[1] - n[1] * t[0])
-        for i in range(self.k):
-            mujoco.mj_jac(self._m, self._d, self.jac[3 * i : 3 * i + 3], None, self.world[i], self.body)
+        _frame_points(self.local, p.mat, p.pos, self.normal_local, self.world, self.n, self.t1, self.t2)
+        m, d, b, jac = self._m, self._d, self.body, mujoco.mj_jac
+        for jr, wr in self._rows:
+            jac(m, d, jr, None, wr, b)
 
     def cone_rows(self, G: np.ndarray, h: np.ndarray) -> None:
         """The cone rows on the k stacked forces: G (k·(faces+1) × 3k, zero on entry: only the
         block diagonal is written), h (k·(faces+1))."""
-        F = self._F
-        np.multiply(self._cs[:, :1], self.t1, out=F[: self.faces])
-        F[: self.faces] += self._cs[:, 1:] * self.t2
-        F[: self.faces] -= self._mu_c * self.n
-        F[self.faces] = -self.n
-        G[self._ri, self._ci] = np.broadcast_to(F, (self.k, nf1 := self.faces + 1, 3)).reshape(self.k * nf1 * 3)
-        h[:] = self._h
+        from ftqp.control.acceleration.assembly import cone_into
+
+        cone_into(G, h, 0, 0, self.k, self._cs, self._mu_c, self.n, self.t1, self.t2, self.f_min)
 
     def normal_forces(self, f: np.ndarray) -> np.ndarray:
         """n · f per point of stacked forces f (3k)."""

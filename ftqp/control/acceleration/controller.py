@@ -64,6 +64,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ftqp.control.acceleration import assembly as ak
 from ftqp.control.acceleration.actuation import Actuation
 from ftqp.control.acceleration.bounds import BaseVelocityBound, JointBounds, horizon
 from ftqp.control.acceleration.contacts import ContactPoints
@@ -236,6 +237,18 @@ class AccelerationController:
         self._bfix = np.zeros(self.m - self.mc)  # the braking part of the scaled rows (priorities)
         self._Jl = np.zeros((3 * self.P, nv))
         self._jcom = np.zeros((3, nv))
+        # what build() walks each step: per contact its rows of J_λ and first force column, per
+        # task its active rows (int64)
+        offs = np.cumsum([0] + [cp.k for cp in self.points])
+        self._jl_rows = [slice(3 * offs[i], 3 * offs[i + 1]) for i in range(len(self.points))]
+        self._cone_cols = [nv + 3 * int(offs[i]) for i in range(len(self.points))]
+        #: per task: (its active rows as kept in _rows, the same as int64 for the kernels)
+        self._rows64 = {
+            t.name: (self._rows[t.name], np.ascontiguousarray(self._rows[t.name], dtype=np.int64)) for t in self.tasks
+        }
+        self.hi_dofs = np.ascontiguousarray(self.hi_dofs, dtype=np.int64)
+        self.lo_dofs = np.ascontiguousarray(self.lo_dofs, dtype=np.int64)
+        self.U_dofs = np.ascontiguousarray(self.U_dofs, dtype=np.int64)
 
     # copies and pickles need nothing here: every part (tasks, contact points, rigid-body terms,
     # fault terms, solver backends) rebinds its views on the copy's own MjData itself
@@ -271,64 +284,67 @@ class AccelerationController:
         J = t.J[rows]
         return t.ffa[rows] + kd * (t.ff[rows] - J @ v) + kp * t.e[rows] - t.jdv[rows]
 
+    def _rows_of(self, task) -> np.ndarray:
+        """The task's active rows as int64 (made at :meth:`_layout`; remade if _rows changed since)."""
+        src, rows = self._rows64.get(task.name, (None, None))
+        if src is not self._rows[task.name]:
+            src = self._rows[task.name]
+            rows = np.ascontiguousarray(src, dtype=np.int64)
+            self._rows64[task.name] = (src, rows)
+        return rows
+
     def build(self, q, v, t: float) -> WholeBodyQP:
-        """The step QP at (q, v, t) (also for tests to inspect); see the module text."""
+        """The step QP at (q, v, t) (also for tests to inspect); see the module text. The blocks are
+        written in place by the compiled kernels of :mod:`.assembly` from the buffers the tasks,
+        contact points and rigid-body terms hold (index arrays made at :meth:`_layout`)."""
         q, v = self._check(q, v)
         if self.q0 is None:
             self.reset(q, v)
-        wb, p, qp, terms = self.wb, self.params, self.qp, self.terms
-        nv = wb.nv
+        p, qp, terms = self.params, self.qp, self.terms
+        nv = self.wb.nv
         terms.compute(q, v)
         M, h = terms.M, terms.h
         for task in self.tasks:
             task.update(q, t)
             task.drift(terms)
         Jl = self._Jl
-        off = 0
-        for cp in self.points:
+        for cp, rows in zip(self.points, self._jl_rows):
             cp.update()
-            Jl[3 * off : 3 * (off + cp.k)] = cp.jac
-            off += cp.k
+            Jl[rows] = cp.jac
         # cost
         H, c = qp.H, qp.c
         H[:] = 0.0
         c[:] = 0.0
         H.flat[: nv * (self.n + 1) : self.n + 1] = p.reg_acceleration
         H.flat[nv * (self.n + 1) :: self.n + 1] = p.reg_force
-        Hv, cv = H[:nv, :nv], c[:nv]
+        gains, sw = self.gains, self._soft_weight
         for task in self.soft:
-            r = self._rows[task.name]
-            if not len(r):
-                continue
-            J = task.J[r]
-            a = self._reference(task, v, r)
-            w = self._soft_weight[task.name]
-            Hv += w * (J.T @ J)
-            cv -= w * (J.T @ a)
+            rows = self._rows_of(task)
+            if len(rows):
+                kp, kd = gains[task.name]
+                ak.soft_into(H, c, task.J, rows, task.ffa, task.ff, task.e, task.jdv, kp, kd, sw[task.name], v)
         f = 0.0
         for ft in self._report:
             f += ft.compute(q, v)
-        for ft in self.faults:
-            w = p.gain * ft.term.scale
-            Hv += w * (ft.J.T @ ft.J)
-            cv -= w * (ft.J.T @ ft.r)
+        if self.faults:
+            Hv, cv = H[:nv, :nv], c[:nv]
+            for ft in self.faults:
+                w = p.gain * ft.term.scale
+                Hv += w * (ft.J.T @ ft.J)
+                cv -= w * (ft.J.T @ ft.r)
         self.info.f = f
-        # equalities
+        # equalities (the dynamics rows first) and the torque-limit rows
         A, b = qp.A, qp.b
+        G, hh = qp.G, qp.h
         A[:] = 0.0
-        r0 = 0
-        U = self.U_dofs
-        nU = len(U)
-        A[:nU, :nv] = M[U]
-        A[:nU, nv:] = -Jl[:, U].T
-        b[:nU] = -h[U]
-        r0 = nU
+        G[:] = 0.0
+        act = self.actuation
+        r_tau = ak.dynamics_into(
+            A, b, G, hh, self.p_cone, M, h, Jl, self.U_dofs, self.hi_dofs, self.lo_dofs, act.upper, act.lower
+        )
+        r0 = len(self.U_dofs)
         for task in self.contacts:
-            k = task.rows
-            kc = self.gains[task.name][1]
-            A[r0 : r0 + k, :nv] = task.J
-            b[r0 : r0 + k] = -task.jdv - kc * (task.J @ v)
-            r0 += k
+            r0 = ak.contact_into(A, b, r0, task.J, task.jdv, gains[task.name][1], v)
         tl = p.lock_time or p.dt
         for dof in self._brake_dofs:
             A[r0, dof] = 1.0
@@ -336,29 +352,16 @@ class AccelerationController:
             r0 += 1
         bfix = self._bfix
         for task in self._active:
-            r = self._rows[task.name]
-            k = len(r)
-            J = task.J[r]
-            A[r0 : r0 + k, :nv] = J
-            b[r0 : r0 + k] = self._reference(task, v, r)
-            bfix[r0 - self.mc : r0 - self.mc + k] = -self.gains[task.name][1] * (J @ v) - task.jdv[r]
-            r0 += k
-        # inequalities
-        G, hh = qp.G, qp.h
-        G[:] = 0.0
-        r0, off = 0, 0
-        for cp in self.points:
-            rows = cp.k * cp.rows_per_point
-            cp.cone_rows(G[r0 : r0 + rows, nv + 3 * off : nv + 3 * (off + cp.k)], hh[r0 : r0 + rows])
-            r0 += rows
-            off += cp.k
-        act = self.actuation
-        for dofs, sign, bound in ((self.hi_dofs, 1.0, act.upper), (self.lo_dofs, -1.0, act.lower)):
-            k = len(dofs)
-            G[r0 : r0 + k, :nv] = sign * M[dofs]
-            G[r0 : r0 + k, nv:] = -sign * Jl[:, dofs].T
-            hh[r0 : r0 + k] = sign * (bound[dofs] - h[dofs])
-            r0 += k
+            rows = self._rows_of(task)
+            kp, kd = gains[task.name]
+            r0 = ak.hard_into(
+                A, b, bfix, r0, r0 - self.mc, task.J, rows, task.ffa, task.ff, task.e, task.jdv, kp, kd, v
+            )
+        # inequalities: friction pyramids, (torque limits above), base velocity, CoM support
+        r0 = 0
+        for cp, c0 in zip(self.points, self._cone_cols):
+            r0 = ak.cone_into(G, hh, r0, c0, cp.k, cp._cs, cp._mu_c, cp.n, cp.t1, cp.t2, cp.f_min)
+        r0 = r_tau
         if self.base_bound is not None:
             self.base_bound.rows_into(v, G[r0 : r0 + 6, :nv], hh[r0 : r0 + 6])
             r0 += 6
@@ -367,8 +370,8 @@ class AccelerationController:
             self._com_rows(lim, v, G[r0 : r0 + k, :nv], hh[r0 : r0 + k])
             r0 += k
         # bounds
-        qp.lb[:] = -np.inf
-        qp.ub[:] = np.inf
+        qp.lb.fill(-np.inf)
+        qp.ub.fill(np.inf)
         self.joint_bounds.apply(q, v, qp.lb, qp.ub)
         if self._passive.any():  # a free-swinging joint is moved by the others, not bounded (the plant's stop is)
             qp.lb[:nv][self._passive] = -np.inf

@@ -59,16 +59,19 @@ class RigidBodyTerms:
                 b = int(parent[b])
         self._bias = np.zeros(self.nv)
         self._com = {}
+        self._subtree_mass = np.array(m.body_subtreemass, dtype=float)
+        self._world_children = np.flatnonzero((parent == 0) & (np.arange(nb) > 0))
         self._views()
 
     def _views(self) -> None:
         d = self.wb.data
         self.cacc, self.cvel = d.cacc, d.cvel
         self.xipos, self.subtree_com = d.xipos, d.subtree_com
+        self._cfrc_int = d.cfrc_int
 
     def __getstate__(self):
         state = self.__dict__.copy()
-        for k in ("cacc", "cvel", "xipos", "subtree_com"):
+        for k in ("cacc", "cvel", "xipos", "subtree_com", "_cfrc_int"):
             state.pop(k, None)
         return state
 
@@ -120,9 +123,23 @@ class RigidBodyTerms:
         return a[3:] + cross(a[:3], r) + cross(c[:3], vp) + self.gravity
 
     def com_acc(self, body: int = 0) -> np.ndarray:
-        """Acceleration at v̇ = 0 of the centre of mass of the subtree of `body` (0: the model)."""
+        """Acceleration at v̇ = 0 of the centre of mass of the subtree of `body` (0: the model).
+
+        The linear part of ``cfrc_int`` (``mj_rnePostConstraint``: the force the parent exerts on
+        the subtree, no contacts on this ``MjData``) is Σ_b m_b (a_b − gravity) over the subtree, so
+        the CoM acceleration is that over the subtree's mass plus gravity (the model: summed over
+        the world's children); a subtree without mass falls back to the sum over its bodies."""
         out = self._com.get(body)
         if out is not None:
+            return out
+        mass = self._subtree_mass[body]
+        if mass > 0.0:
+            if body == 0:
+                f = self._cfrc_int[self._world_children, 3:].sum(axis=0)
+            else:
+                f = self._cfrc_int[body, 3:]
+            out = f / mass + self.gravity
+            self._com[body] = out
             return out
         mask = self.in_subtree[body].copy()
         mask[0] = False
