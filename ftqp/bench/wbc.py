@@ -12,19 +12,20 @@ meshless humanoid. Printed per robot: the QP size, the median and 10–90 % rang
 solve, τ recovery) and of ``controller.build`` alone, over N steps with the first 50 dropped
 (``time.perf_counter``), the load average and the library versions.
 
-**Beside TSID.** TSID needs its own venv (``shared/reference/wbc/README.md``: pin 4.0.0,
-libpinocchio 4.0.0, the libtsid 1.10.0 wheel renamed to py3-none, ``pip install --no-deps
-tsid==1.10.0``). Give its python with ``--tsid-python`` (or ``FTQP_TSID_PYTHON``) and the TSID
-script with ``--tsid-script`` (or ``FTQP_TSID_SCRIPT``); its output is printed after ftqp's, from
-the same run (``ROBOT=g1`` for the humanoid row: TSID's G1, the robot the humanoid is modelled on),
-with one BLAS/OpenMP thread (with several on this 2-core machine TSID's solve median was 15 ms).
-Without them the bench says how to make the venv and times ftqp alone. Not done: the check that
-ftqp's ``minimum_norm`` solution equals TSID's where the weights are identical.
+**Beside TSID.** TSID needs its own venv (``shared/reference/wbc/README.md``; the commands are
+:data:`TSID_HELP`, printed when it is not given). Give its python with ``--tsid-python`` (or
+``FTQP_TSID_PYTHON``) and the TSID script with ``--tsid-script`` (or ``FTQP_TSID_SCRIPT``): each
+``--repeat`` runs ftqp and then TSID on each robot, interleaved (``ROBOT=g1`` for the humanoid row:
+TSID's G1, the robot the humanoid is modelled on), with one BLAS/OpenMP thread for TSID (with
+several on this 2-core machine TSID's solve median was 15 ms). ``--parts`` adds the median of each
+part of one step (:func:`parts`).
 
-Measured 2026-12-24 (load average 8.4 on 2 cores, one thread each, n = 1000): Talos, the same QP
-size as TSID's (62 variables, 18 equalities, 104 inequalities): ftqp 1030 µs median (build 674 µs:
-Python, not compiled), TSID 251 µs (computeProblemData 57, solve 185): ftqp is 4.1× TSID, not the
-≤ 0.5× of issue 14 §5. Humanoid (58/18/96) 1552 µs beside TSID's G1 (59/18/98) 339 µs.
+**The same problem.** With TSID's python, :func:`same_problem` solves TSID's problem once at its
+first state (:mod:`ftqp.bench.tsid_problem` in TSID's venv: half-sitting, v = 0) and ftqp's
+``minimum_norm`` QP at the same state, twice: as the bench builds it, and with TSID's terms where
+the two formulations differ (:func:`_tsid_terms`: TSID regularises each sole's wrench, adds 1e-8
+to H, uses the circumscribed pyramid and bounds each sole's summed normal force), and reports
+max |v̇ difference|, |λ difference| (each corner, and each sole's sum) and |τ difference|.
 """
 
 from __future__ import annotations
@@ -62,17 +63,22 @@ TALOS_Q = {
     "leg_right_4_joint": 0.859395,
     "leg_right_5_joint": -0.448041,
 }
-TSID_HELP = (
-    "TSID not given: make its venv as shared/reference/wbc/README.md says (python3 -m venv tsid-venv; "
-    "tsid-venv/bin/pip install pin==4.0.0 libpinocchio==4.0.0 <libtsid-1.10.0 wheel renamed py3-none>; "
-    "tsid-venv/bin/pip install eiquadprog; tsid-venv/bin/pip install --no-deps tsid==1.10.0; tsid-venv/bin/pip "
-    "install example-robot-data) and pass --tsid-python "
-    "tsid-venv/bin/python --tsid-script tsid_talos_bench.py"
-)
+TSID_HELP = """TSID not given (--tsid-python and --tsid-script, or FTQP_TSID_PYTHON and FTQP_TSID_SCRIPT): ftqp timed alone.
+Make TSID 1.10's venv (shared/reference/wbc/README.md, "Installing them"; `pip install tsid` builds
+against pin 4.1.0 and crashes):
+  python3.11 -m venv /work/tsid-venv
+  pip download --no-deps --only-binary=:all: --python-version 3.14 --platform manylinux_2_28_x86_64 libtsid==1.10.0 -d /tmp/w
+  # libtsid is published for cp314 only; a C++ library package, renamed py3-none it runs under 3.11:
+  cp /tmp/w/libtsid-1.10.0-0-cp314-cp314-manylinux_2_28_x86_64.whl /tmp/w/libtsid-1.10.0-0-py3-none-manylinux_2_28_x86_64.whl
+  /work/tsid-venv/bin/pip install pin==4.0.0 libpinocchio==4.0.0 /tmp/w/libtsid-1.10.0-0-py3-none-manylinux_2_28_x86_64.whl
+  /work/tsid-venv/bin/pip install --no-deps tsid==1.10.0
+  /work/tsid-venv/bin/pip install example-robot-data==6.0.0
+then: python -m ftqp.bench.wbc --tsid-python /work/tsid-venv/bin/python --tsid-script shared/reference/wbc/tsid_talos_bench.py --repeat 3 --parts"""
 
 
-def problem(name: str):
-    """(robot, controller, q0) of the benchmark problem on `name` (talos | humanoid)."""
+def problem(name: str, q0=None, reg_acceleration: float = 1e-6, reg_force: float = 1e-5):
+    """(robot, controller, q0) of the benchmark problem on `name` (talos | humanoid); `q0` (MuJoCo's
+    qpos layout) replaces the start (the same-problem check's TSID state)."""
     import ftqp
     from ftqp.control.acceleration import AccelerationController, AccelerationParams
     from ftqp.control.tasks import ComTask, ContactTask, FrameTask, PostureTask
@@ -81,15 +87,18 @@ def problem(name: str):
         robot = ftqp.load_robot("example-robot-data:talos_reduced", base="floating", compiler={"fusestatic": False})
         sole = [[-0.10, -0.065, 0.0], [-0.10, 0.065, 0.0], [0.10, -0.065, 0.0], [0.10, 0.065, 0.0]]
         feet = [("left_sole_link", {"points": sole}), ("right_sole_link", {"points": sole})]
-        hand, tau_scale = "wrist_right_ft_tool_link", 1.45
-        q0 = robot.neutral()
+        # TSID's hand frame is the joint frame of gripper_right_joint: this body's frame
+        hand, tau_scale = "gripper_right_motor_double_link", 1.45
+        start = robot.neutral()
         for k, val in TALOS_Q.items():
-            q0[robot.qpos_names.index(k)] = val
+            start[robot.qpos_names.index(k)] = val
     else:
         robot = ftqp.load_robot(HUMANOID)
         feet = [("left_foot", {}), ("right_foot", {})]
         hand, tau_scale = "right_hand", 1.0
-        q0 = robot.keyframe("stand")
+        start = robot.keyframe("stand")
+    if q0 is not None:
+        start = np.asarray(q0, dtype=float)
     tasks = [ContactTask(f"contact_{f}", f, mu=0.3, f_min=5.0, **kw) for f, kw in feet]
     tasks += [
         ComTask("com", axes=("x", "y", "z"), weight=1.0, kp=10.0),
@@ -97,15 +106,22 @@ def problem(name: str):
     ]
     hand_task = FrameTask("hand", hand, track="pose", weight=1.0, kp=30.0)
     tasks.append(hand_task)
-    params = AccelerationParams(dt=0.002, contact_gain=2 * np.sqrt(10.0), reg_force=1e-5, solver="daqp")
+    params = AccelerationParams(
+        dt=0.002,
+        contact_gain=2 * np.sqrt(10.0),
+        reg_acceleration=reg_acceleration,
+        reg_force=reg_force,
+        solver="daqp",
+        type="minimum_norm",
+    )
     ctl = AccelerationController(robot, tasks, params=params)
     ctl.actuation.upper *= tau_scale
     ctl.actuation.lower *= tau_scale
     ctl.joint_bounds.vmax *= 0.8
-    ctl.reset(q0)
+    ctl.reset(start)
     pos, rot = hand_task.target
     hand_task.target = (pos + np.array([0.1, 0.0, 0.1]), rot)
-    return robot, ctl, q0
+    return robot, ctl, start
 
 
 def time_ftqp(name: str, n: int = 2000, dt: float = 0.002) -> dict:
@@ -146,29 +162,214 @@ def time_ftqp(name: str, n: int = 2000, dt: float = 0.002) -> dict:
     }
 
 
+def parts(name: str, n: int = 300) -> dict:
+    """Median µs per part of one step (the state after 200 closed-loop steps, each part repeated
+    n times): MuJoCo's rigid-body terms, each task's update and J̇v, the contact points, the whole
+    build, the solve, the acceptance check and τ's recovery (``_finish``), and the whole step."""
+    from ftqp.control.acceleration.priorities import acceptable
+
+    robot, ctl, q = problem(name)
+    v = np.zeros(robot.nv)
+    t, dt = 0.0, 0.002
+    for _ in range(200):
+        ctl.step(q, v, t)
+        dv = ctl.info.vdot
+        q, v, t = robot.integrate(q, v + 0.5 * dt * dv, dt), v + dt * dv, t + dt
+
+    def med(f):
+        ts = []
+        for _ in range(n):
+            t0 = time.perf_counter()
+            f()
+            ts.append(time.perf_counter() - t0)
+        return round(1e6 * float(np.median(ts)), 1)
+
+    terms = ctl.terms
+    out = {"M_h_bias (MuJoCo)": med(lambda: terms.compute(q, v))}
+    out["tasks update"] = sum(med(lambda task=task: task.update(q, t)) for task in ctl.tasks)
+    out["tasks J̇v"] = sum(med(lambda task=task: (terms._com.clear(), task.drift(terms))) for task in ctl.tasks)
+    out["contact points"] = sum(med(cp.update) for cp in ctl.points)
+    qp = ctl.build(q, v, t)
+    out["build (all of the above + QP blocks)"] = med(lambda: ctl.build(q, v, t))
+    out["solve"] = med(lambda: ctl.backend.solve(qp))
+    x = ctl.backend.solve(qp)
+    out["acceptance check"] = med(lambda: acceptable(qp, x, 1e-6))
+    out["tau recovery (_finish)"] = med(lambda: ctl._finish(x, v))
+    out["step"] = med(lambda: ctl.step(q, v, t))
+    return out
+
+
+def _tsid_env(robot: str, n: int) -> dict:
+    env = dict(os.environ, ROBOT="talos" if robot == "talos" else "g1", N=str(n))
+    for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        env.setdefault(k, "1")  # TSID's solve takes 15 ms, not 0.2, with threads fighting a loaded machine
+    return env
+
+
+def time_tsid(python: str, script: str, robot: str, n: int) -> dict:
+    """TSID's bench script's medians (µs) from its printed lines, and its output."""
+    res = subprocess.run([python, script], env=_tsid_env(robot, n), capture_output=True, text=True, check=False)
+    out = {"output": res.stdout.strip()}
+    for line in res.stdout.splitlines():
+        parts_ = line.split()
+        if len(parts_) > 2 and parts_[0] in ("computeProblemData", "solve", "total") and parts_[1] == "median":
+            out[parts_[0] + "_us"] = float(parts_[2])
+    if res.returncode != 0:
+        out["error"] = res.stderr.strip()[-2000:]
+    return out
+
+
+def _tsid_terms(ctl, qp) -> None:
+    """Make ftqp's step QP TSID's where their formulations differ (the same-problem check only):
+    TSID 1.10's ``Contact6d`` regularises each sole's wrench (its 4 corner forces mapped to the
+    sole frame's force and moment, weights 1, 1, 1e-3, 2, 2, 2, times the contact's 1e-5) instead
+    of each corner force, ``SolverHQuadProgFast`` adds 1e-8 to H's diagonal, the pyramid is
+    |f_x|, |f_y| ≤ μ f_z per corner (circumscribed; ftqp's is inscribed), and f_min bounds each
+    sole's summed normal force (ftqp: each corner's): here f_z ≥ 0 per corner (the summed bound,
+    ~440 N here against 5, is inactive and left out). The soles are flat at half-sitting, so
+    their frames are the world's."""
+    nv = ctl.wb.nv
+    H, G, h = qp.H, qp.G, qp.h
+    W2 = np.diag(np.array([1.0, 1.0, 1e-3, 2.0, 2.0, 2.0]) ** 2)
+    off, r = 0, 0
+    for cp in ctl.points:
+        F = np.zeros((6, 3 * cp.k))
+        for i, pt in enumerate(cp.local):
+            F[:3, 3 * i : 3 * i + 3] = np.eye(3)
+            F[3:, 3 * i : 3 * i + 3] = [[0, -pt[2], pt[1]], [pt[2], 0, -pt[0]], [-pt[1], pt[0], 0]]
+        sl = slice(nv + 3 * off, nv + 3 * (off + cp.k))
+        H[sl, sl] = 1e-5 * F.T @ W2 @ F + 1e-8 * np.eye(3 * cp.k)
+        mu = cp.mu
+        for i in range(cp.k):
+            c = nv + 3 * (off + i)
+            rows = G[r : r + cp.rows_per_point]
+            rows[:] = 0.0
+            for j, (a, sgn) in enumerate(((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0))):
+                rows[j, c + a], rows[j, c + 2] = sgn, -mu
+            rows[cp.faces, c + 2] = -1.0
+            h[r : r + cp.rows_per_point] = 0.0
+            r += cp.rows_per_point
+        off += cp.k
+
+
+def same_problem(python: str) -> dict:
+    """ftqp's ``minimum_norm`` step against TSID's at TSID's first state (Talos half-sitting, v = 0,
+    t = 0; :mod:`ftqp.bench.tsid_problem` run in TSID's venv): max |v̇ difference| (joints, and the
+    base's 6 in TSID's local coordinates), max |λ difference| over the 8 corners' world forces,
+    |each sole's summed force difference|, max |τ difference| over the actuated joints (N m), with
+    ftqp's regularisation set to TSID's as far as the two formulations share one (see the report)."""
+    res = subprocess.run(
+        [python, str(Path(__file__).with_name("tsid_problem.py"))],
+        env=_tsid_env("talos", 1),
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    try:
+        ref = json.loads(res.stdout.strip().splitlines()[-1])
+    except (IndexError, json.JSONDecodeError):
+        return {"error": (res.stderr or res.stdout).strip()[-2000:]}
+    if "error" in ref:
+        return ref
+    import mujoco
+
+    robot, _, _ = problem("talos")
+    tq = np.asarray(ref["q"])
+    q = robot.neutral()
+    q[:3] = tq[:3]
+    q[3:7] = (tq[6], tq[3], tq[4], tq[5])  # Pinocchio x y z w -> MuJoCo w x y z
+    names = ref["joints"]
+    for k, nm in enumerate(names):
+        q[robot.qpos_names.index(nm)] = tq[7 + k]
+    out = {"tsid_qp": ref["qp"]}
+    tvd = np.asarray(ref["vdot"])
+    tl = np.asarray(ref["forces"]["contact_lfoot"]).reshape(4, 3)
+    tr = np.asarray(ref["forces"]["contact_rfoot"]).reshape(4, 3)
+    tlam = np.vstack([tl, tr])
+    ttau = np.asarray(ref["tau"])
+    for label, tsid_terms in (("the bench's QP", False), ("TSID's regularisation, cone and f_min in ftqp's QP", True)):
+        robot, ctl, q0 = problem("talos", q0=q, reg_acceleration=1e-8 if tsid_terms else 1e-6)
+        v = np.zeros(robot.nv)
+        qp = ctl.build(q0, v, 0.0)
+        if tsid_terms:
+            _tsid_terms(ctl, qp)
+        x = ctl.backend.solve(qp)
+        if x is None:
+            out[label] = {"error": "ftqp's QP has no solution"}
+            continue
+        nv = robot.nv
+        vd, lam = x[:nv], x[nv:].reshape(-1, 3)  # left sole's 4 corners, then the right's
+        M, h, Jl = ctl.terms.M, ctl.terms.h, ctl._Jl
+        tau_all = M @ vd + h - Jl.T @ x[nv:]
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, q0[3:7])
+        R = R.reshape(3, 3)
+        base = np.r_[R.T @ vd[:3], vd[3:6]]  # MuJoCo's world linear part -> TSID's local one (v = 0)
+        dofs = [robot.dof_names.index(nm) for nm in names]
+        out[label] = {
+            "max_abs_vdot_diff_joints": float(np.max(np.abs(vd[dofs] - tvd[6:]))),
+            "max_abs_vdot_diff_base": float(np.max(np.abs(base - tvd[:6]))),
+            "max_abs_vdot": float(np.max(np.abs(tvd))),
+            "max_abs_force_diff_N": float(np.max(np.abs(lam - tlam))),
+            "sole_force_sum_diff_N": [
+                float(np.linalg.norm(lam[:4].sum(0) - tl.sum(0))),
+                float(np.linalg.norm(lam[4:].sum(0) - tr.sum(0))),
+            ],
+            "max_abs_tau_diff_Nm": float(np.max(np.abs(tau_all[dofs] - ttau))),
+            "max_abs_tau_Nm": float(np.max(np.abs(ttau))),
+            "normal_force_sum_N": {"ftqp": float(lam[:, 2].sum()), "tsid": float(tlam[:, 2].sum())},
+            "min_corner_normal_force_N": {"ftqp": float(lam[:, 2].min()), "tsid": float(tlam[:, 2].min())},
+        }
+    out["mass_kg"] = {"ftqp": float(robot.model.body_subtreemass[0]), "tsid": ref["mass"]}
+    return out
+
+
 def main(argv=None) -> None:
     import mujoco
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--robots", default="talos,humanoid")
     ap.add_argument("-n", type=int, default=2000)
+    ap.add_argument("--repeat", type=int, default=1, help="runs of each, ftqp and TSID interleaved")
+    ap.add_argument("--parts", action="store_true", help="also the per-part medians of one step")
     ap.add_argument("--tsid-python", default=os.environ.get("FTQP_TSID_PYTHON"))
     ap.add_argument("--tsid-script", default=os.environ.get("FTQP_TSID_SCRIPT"))
     a = ap.parse_args(argv)
+    robots = a.robots.split(",")
+    tsid = bool(a.tsid_python and a.tsid_script)
     out = {
         "machine": {"cpu": platform.processor() or platform.machine(), "cpus": os.cpu_count(), "load": os.getloadavg()},
         "versions": {"python": platform.python_version(), "mujoco": mujoco.__version__, "numpy": np.__version__},
-        "ftqp": [time_ftqp(r, a.n) for r in a.robots.split(",")],
+        "runs": [],
     }
+    for k in range(a.repeat):
+        for r in robots:
+            row = {"run": k, "load": os.getloadavg()[0], "ftqp": time_ftqp(r, a.n)}
+            if tsid:
+                row["tsid"] = time_tsid(a.tsid_python, a.tsid_script, r, a.n)
+                row["tsid"].pop("output") if k else None
+                t_ftqp, t_tsid = row["ftqp"]["step_us"]["median"], row["tsid"].get("total_us")
+                row["ratio_ftqp_to_tsid"] = None if not t_tsid else round(t_ftqp / t_tsid, 3)
+            out["runs"].append(row)
+    summary = {}
+    for r in robots:
+        rows = [x for x in out["runs"] if x["ftqp"]["robot"] == r]
+        f = [x["ftqp"]["step_us"]["median"] for x in rows]
+        summary[r] = {"ftqp_step_us_median_of_runs": float(np.median(f)), "ftqp_range": [min(f), max(f)]}
+        ts = [x["tsid"].get("total_us") for x in rows if "tsid" in x and x["tsid"].get("total_us")]
+        if ts:
+            summary[r].update(
+                tsid_total_us_median_of_runs=float(np.median(ts)),
+                tsid_range=[min(ts), max(ts)],
+                ratio=round(float(np.median(f)) / float(np.median(ts)), 3),
+            )
+    out["summary"] = summary
+    if a.parts:
+        out["parts_us"] = {r: parts(r) for r in robots}
+    if a.tsid_python and "talos" in robots:
+        out["same_problem"] = same_problem(a.tsid_python)
     print(json.dumps(out, indent=2, allow_nan=False))
-    if a.tsid_python and a.tsid_script:
-        for r in a.robots.split(","):
-            env = dict(os.environ, ROBOT="talos" if r == "talos" else "g1", N=str(a.n))
-            for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-                env.setdefault(k, "1")  # TSID's solve takes 15 ms, not 0.2, with threads fighting a loaded machine
-            res = subprocess.run([a.tsid_python, a.tsid_script], env=env, capture_output=True, text=True, check=False)
-            print(f"--- TSID ({r}) ---\n{res.stdout}{res.stderr}")
-    else:
+    if not tsid:
         print(TSID_HELP)
 
 

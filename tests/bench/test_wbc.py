@@ -1,0 +1,38 @@
+"""``python -m ftqp.bench.wbc``: ftqp's step on the peers' problem (issue 14 §5); beside TSID only
+where its venv is given (``FTQP_TSID_PYTHON``)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from ftqp.bench import wbc
+
+
+def test_humanoid_step_is_timed_and_stands():
+    r = wbc.time_ftqp("humanoid", n=80)
+    assert r["qp"] == {"variables": 58, "equalities": 18, "inequalities": 96}
+    assert r["stuck_steps"] == 0 and r["step_us"]["median"] > 0
+    assert abs(r["normal_force_sum_N"] - r["weight_N"]) < 0.05 * r["weight_N"]
+
+
+def test_parts_of_one_step():
+    p = wbc.parts("humanoid", n=5)
+    assert set(p) >= {"M_h_bias (MuJoCo)", "solve", "step"} and all(np.isfinite(list(p.values())))
+
+
+def test_without_tsid_the_bench_says_how_to_make_its_venv(capsys, monkeypatch):
+    monkeypatch.delenv("FTQP_TSID_PYTHON", raising=False)
+    monkeypatch.delenv("FTQP_TSID_SCRIPT", raising=False)
+    wbc.main(["--robots", "humanoid", "-n", "60"])
+    out = capsys.readouterr().out
+    assert "pip install --no-deps tsid==1.10.0" in out and "py3-none" in out
+
+
+@pytest.mark.skipif(not os.environ.get("FTQP_TSID_PYTHON"), reason="TSID's venv not given (FTQP_TSID_PYTHON)")
+def test_same_problem_as_tsid():
+    r = wbc.same_problem(os.environ["FTQP_TSID_PYTHON"])
+    same = r["TSID's regularisation, cone and f_min in ftqp's QP"]
+    assert same["max_abs_vdot_diff_joints"] < 1e-2 and same["max_abs_tau_diff_Nm"] < 1.0
