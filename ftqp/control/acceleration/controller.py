@@ -70,6 +70,8 @@ from ftqp.control.acceleration.bounds import BaseVelocityBound, JointBounds, hor
 from ftqp.control.acceleration.contacts import ContactPoints
 from ftqp.control.acceleration.dynamics import RigidBodyTerms
 from ftqp.control.acceleration.fault import FaultTerm
+from ftqp.control.acceleration.frames import FAST as FAST_FRAMES
+from ftqp.control.acceleration.frames import FrameUpdater
 from ftqp.control.acceleration.params import AccelerationParams
 from ftqp.control.acceleration.priorities import Scaler, acceptable
 from ftqp.control.qp import WholeBodyQP
@@ -235,6 +237,7 @@ class AccelerationController:
         )
         self.qp = WholeBodyQP.empty(self.n, self.m, self.p)
         self._bfix = np.zeros(self.m - self.mc)  # the braking part of the scaled rows (priorities)
+        self._frames = FrameUpdater()
         self._Jl = np.zeros((3 * self.P, nv))
         self._jcom = np.zeros((3, nv))
         # what build() walks each step: per contact its rows of J_λ and first force column, per
@@ -304,8 +307,12 @@ class AccelerationController:
         nv = self.wb.nv
         terms.compute(q, v)
         M, h = terms.M, terms.h
+        fast = self._frames
         for task in self.tasks:
-            task.update(q, t)
+            if type(task) in FAST_FRAMES:
+                fast.update(task, t)
+            else:
+                task.update(q, t)
             task.drift(terms)
         Jl = self._Jl
         for cp, rows in zip(self.points, self._jl_rows):

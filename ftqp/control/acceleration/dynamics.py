@@ -19,6 +19,7 @@ the M of MuJoCo's forward dynamics), ``mj_comVel``, ``mj_passive`` and ``mj_rne`
 from __future__ import annotations
 
 import mujoco
+import numba as nb
 import numpy as np
 
 
@@ -29,6 +30,20 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
+@nb.njit(cache=True, nogil=True)
+def _point_acc(c, a, o, p, g):
+    r0, r1, r2 = p[0] - o[0], p[1] - o[1], p[2] - o[2]
+    w0, w1, w2 = c[0], c[1], c[2]
+    v0 = c[3] + (w1 * r2 - w2 * r1)
+    v1 = c[4] + (w2 * r0 - w0 * r2)
+    v2 = c[5] + (w0 * r1 - w1 * r0)
+    out = np.empty(3)
+    out[0] = a[3] + (a[1] * r2 - a[2] * r1) + (w1 * v2 - w2 * v1) + g[0]
+    out[1] = a[4] + (a[2] * r0 - a[0] * r2) + (w2 * v0 - w0 * v2) + g[1]
+    out[2] = a[5] + (a[0] * r1 - a[1] * r0) + (w0 * v1 - w1 * v0) + g[2]
+    return out
 
 
 class RigidBodyTerms:
@@ -116,11 +131,9 @@ class RigidBodyTerms:
         return self.cacc[b, :3].copy()
 
     def point_acc(self, b: int, p: np.ndarray) -> np.ndarray:
-        """Classical acceleration at v̇ = 0 of the world point p fixed to body b."""
-        c, a = self.cvel[b], self.cacc[b]
-        r = p - self._ref(b)
-        vp = c[3:] + cross(c[:3], r)
-        return a[3:] + cross(a[:3], r) + cross(c[:3], vp) + self.gravity
+        """Classical acceleration at v̇ = 0 of the world point p fixed to body b (compiled:
+        a_0 + α × r + ω × (v_0 + ω × r) + gravity, r = p − o)."""
+        return _point_acc(self.cvel[b], self.cacc[b], self.subtree_com[self.root[b]], p, self.gravity)
 
     def com_acc(self, body: int = 0) -> np.ndarray:
         """Acceleration at v̇ = 0 of the centre of mass of the subtree of `body` (0: the model).

@@ -20,6 +20,9 @@ controller, never an exception).
 
 from __future__ import annotations
 
+import math
+
+import numba as nb
 import numpy as np
 
 from ftqp.control.qp import WholeBodyQP
@@ -27,13 +30,37 @@ from ftqp.control.qp import WholeBodyQP
 
 def acceptable(qp: WholeBodyQP, x, tol: float, eq_tol: float = 1e-9) -> bool:
     """A finite x with max|A x − b| ≤ eq_tol (1 + max|b|) (the dynamics rows: 1e-9 relative) and
-    the inequality rows and bounds within tol (1 + max|h|)."""
-    if x is None or not np.all(np.isfinite(x)):
+    the inequality rows and bounds within tol (1 + max|h|) (compiled: :func:`_acceptable`)."""
+    if x is None:
         return False
-    eq, ineq, viol = qp.residuals(x)
-    eq_scale = 1.0 + (float(np.max(np.abs(qp.b))) if qp.m else 0.0)
-    scale = 1.0 + (float(np.max(np.abs(qp.h))) if qp.p else 0.0)
-    return eq <= eq_tol * eq_scale and ineq <= tol * scale and viol <= tol * scale
+    return bool(_acceptable(qp.A, qp.b, qp.G, qp.h, qp.lb, qp.ub, np.asarray(x, dtype=float), tol, eq_tol))
+
+
+@nb.njit(cache=True, nogil=True)
+def _acceptable(A, b, G, h, lb, ub, x, tol, eq_tol):
+    n = x.shape[0]
+    for j in range(n):
+        if not math.isfinite(x[j]):
+            return False
+    bmax, eq = 0.0, 0.0
+    for i in range(A.shape[0]):
+        s = 0.0
+        for j in range(n):
+            s += A[i, j] * x[j]
+        eq = max(eq, abs(s - b[i]))
+        bmax = max(bmax, abs(b[i]))
+    hmax, ineq = 0.0, 0.0
+    for i in range(G.shape[0]):
+        s = 0.0
+        for j in range(n):
+            s += G[i, j] * x[j]
+        ineq = max(ineq, s - h[i])
+        hmax = max(hmax, abs(h[i]))
+    viol = 0.0
+    for j in range(n):
+        viol = max(viol, lb[j] - x[j], x[j] - ub[j])
+    scale = 1.0 + hmax
+    return eq <= eq_tol * (1.0 + bmax) and ineq <= tol * scale and viol <= tol * scale
 
 
 class Scaler:
