@@ -310,10 +310,10 @@ class AccelerationController:
         fast = self._frames
         for task in self.tasks:
             if type(task) in FAST_FRAMES:
-                fast.update(task, t)
+                fast.update(task, q, t)
             else:
                 task.update(q, t)
-            task.drift(terms)
+            fast.drift(task, terms)
         Jl = self._Jl
         for cp, rows in zip(self.points, self._jl_rows):
             cp.update()

@@ -46,6 +46,18 @@ def _point_acc(c, a, o, p, g):
     return out
 
 
+@nb.njit(cache=True, nogil=True)
+def _subtree_acc(cfrc_int, bodies, mass, g):
+    """(Σ over `bodies` of cfrc_int's linear part) / mass + gravity."""
+    out = np.zeros(3)
+    for b in bodies:
+        for a in range(3):
+            out[a] += cfrc_int[b, 3 + a]
+    for a in range(3):
+        out[a] = out[a] / mass + g[a]
+    return out
+
+
 class RigidBodyTerms:
     """M, h and bias accelerations of a :class:`~ftqp.control.state.WholeBodyModel` at (q, v)."""
 
@@ -75,7 +87,8 @@ class RigidBodyTerms:
         self._bias = np.zeros(self.nv)
         self._com = {}
         self._subtree_mass = np.array(m.body_subtreemass, dtype=float)
-        self._world_children = np.flatnonzero((parent == 0) & (np.arange(nb) > 0))
+        self._world_children = np.flatnonzero((parent == 0) & (np.arange(nb) > 0)).astype(np.int64)
+        self._one = np.arange(nb, dtype=np.int64).reshape(nb, 1)  # body b alone, for _subtree_acc
         self._views()
 
     def _views(self) -> None:
@@ -147,11 +160,9 @@ class RigidBodyTerms:
             return out
         mass = self._subtree_mass[body]
         if mass > 0.0:
-            if body == 0:
-                f = self._cfrc_int[self._world_children, 3:].sum(axis=0)
-            else:
-                f = self._cfrc_int[body, 3:]
-            out = f / mass + self.gravity
+            out = _subtree_acc(
+                self._cfrc_int, self._world_children if body == 0 else self._one[body], mass, self.gravity
+            )
             self._com[body] = out
             return out
         mask = self.in_subtree[body].copy()
