@@ -1,21 +1,27 @@
 """The acceleration step's QP solved from the last step's active set, DAQP deciding when that fails.
 
 minimise ½xᵀHx + cᵀx  s.t.  A x = b,  G x ≤ h,  lb ≤ x ≤ ub  (a :class:`~ftqp.control.qp.WholeBodyQP`,
-H positive definite). From one control step to the next the active set rarely changes (standing and
-reaching, usually no inequality is active at all), so :class:`GuessedDaqp` first solves the
+H positive definite). From one control step to the next the active set rarely changes (standing,
+usually no inequality is active at all), so :class:`GuessedDaqp` first solves the
 equality-constrained QP on the equalities and the rows and bounds active at the last solution W::
 
     H x + c + Cᵀν = 0,   C x = d          (C = [A; G_W; ±e_W], d = [b; h_W; ±bound_W])
 
-by a Cholesky factor H = L Lᵀ (a trailing diagonal block of H, the contact forces' regularisation,
-kept diagonal) and the Schur complement S = C H⁻¹ Cᵀ = Zᵀ... (Z = L⁻¹Cᵀ): ν = −S⁻¹(d + Zᵀ L⁻¹c),
-x = −L⁻ᵀ(L⁻¹c + Zν) (DAQP's own dual, on the guessed working set). These are the KKT conditions of
-the QP, so x is its unique optimum exactly when every other row and bound holds and every
-inequality multiplier ν is ≥ 0; the kernel checks both (strictly: a row within 1e-12 of its bound,
-a multiplier below −1e-12, or an equality residual above 1e-10 (1 + max|b|) is not taken) and
-otherwise the step goes to DAQP (:class:`~ftqp.solvers.inequality.DaqpInequality`, warm-started as
-before), whose active set (its nonzero multipliers) is the next step's guess. The result is the
-QP's optimum either way; it differs from DAQP's own by rounding (``tests/solvers/test_active_set.py``).
+with H = L Lᵀ (Cholesky; H's trailing diagonal block, the contact forces' regularisation, kept
+diagonal), Z = L⁻¹Cᵀ with its columns scaled to unit norm (as DAQP normalises its rows), the Schur
+complement S = ZᵀZ = C H⁻¹ Cᵀ: ν = −S⁻¹(d + Zᵀ L⁻¹c), x = −L⁻ᵀ(L⁻¹c + Zν) (DAQP's own dual, on
+the guessed working set), then :data:`REFINE` steps of iterative refinement on the KKT system
+(the Schur complement squares the conditioning; the refinement gives the digits back: without it
+the equality residual was 1e-8 against DAQP's 1e-14 on humanoid_reach_physics). These are the KKT
+conditions of the QP, so x is its unique optimum exactly when every other row and bound holds and
+every inequality multiplier is ≥ 0; the kernel checks both, strictly (a row within 1e-12 of its
+bound, a multiplier below −1e-12, a nearly dependent working set or an equality residual above
+1e-13 (1 + max|b|) is not taken), and otherwise the step goes to DAQP
+(:class:`~ftqp.solvers.inequality.DaqpInequality`, warm-started from its own last working set),
+whose active set (its nonzero multipliers) is the next step's guess. The result is the QP's
+optimum either way; it differs from DAQP's own by rounding (1e-14 relative on the bench's steps;
+``tests/solvers/test_active_set.py``). The guess held on 2348 of humanoid_reach_physics' 2501
+steps and on 9999 of humanoid_stand's 10001.
 """
 
 from __future__ import annotations
@@ -29,6 +35,8 @@ from ftqp.control.qp import WholeBodyQP
 from ftqp.solvers.inequality import DaqpInequality
 
 _OPTS = dict(cache=True, fastmath=False, nogil=True)
+#: steps of iterative refinement of the KKT solution
+REFINE = 1
 
 
 @nb.njit(**_OPTS)
@@ -188,9 +196,9 @@ def solve_guess(H, c, A, b, G, h, lb, ub, act, na, L, Z, S, d, u, t, nu, x, w, d
             S[i, j] = s2 / dj
     _schur(S, k, nu)
     _primal(L, nd, Z, k, u, nu, t, x)
-    # two steps of iterative refinement on the KKT system H x + c + C̃ᵀν = 0, C̃ x = d̃
+    # REFINE steps of iterative refinement on the KKT system H x + c + C̃ᵀν = 0, C̃ x = d̃
     # (C̃ᵀν = L Zᵀν, C̃ x = Z Lᵀx): the Schur complement loses what the refinement gives back
-    for _ in range(2):
+    for _ in range(REFINE):
         for j in range(n):  # t = Zᵀν, then r1 = H x + c + L t into u
             s = 0.0
             for r in range(k):
@@ -198,8 +206,11 @@ def solve_guess(H, c, A, b, G, h, lb, ub, act, na, L, Z, S, d, u, t, nu, x, w, d
             t[j] = s
         for i in range(n):
             s = c[i]
-            for j in range(n):
-                s += H[i, j] * x[j]
+            if i < nd:  # H's rows nd.. are diagonal (and its columns nd.. zero above)
+                for j in range(nd):
+                    s += H[i, j] * x[j]
+            else:
+                s += H[i, i] * x[i]
             lim = i + 1 if i < nd else 0
             for j in range(lim):
                 s += L[i, j] * t[j]
