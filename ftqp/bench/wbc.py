@@ -185,10 +185,23 @@ def parts(name: str, n: int = 300) -> dict:
         return round(1e6 * float(np.median(ts)), 1)
 
     terms = ctl.terms
+    fast = getattr(ctl, "_frames", None)  # what build runs (an older tree: the tasks' own)
+    try:
+        from ftqp.control.acceleration.frames import FAST as fast_types
+    except ImportError:
+        fast_types = ()
+
+    def update(task):
+        return fast.update(task, q, t) if type(task) in fast_types else task.update(q, t)
+
+    def drift(task):
+        terms._com.clear()
+        return fast.drift(task, terms) if fast is not None else task.drift(terms)
+
     out = {"M_h_bias (MuJoCo)": med(lambda: terms.compute(q, v))}
-    out["tasks update"] = sum(med(lambda task=task: task.update(q, t)) for task in ctl.tasks)
-    out["tasks J̇v"] = sum(med(lambda task=task: (terms._com.clear(), task.drift(terms))) for task in ctl.tasks)
-    out["contact points"] = sum(med(cp.update) for cp in ctl.points)
+    out["tasks update"] = round(sum(med(lambda task=task: update(task)) for task in ctl.tasks), 1)
+    out["tasks J̇v"] = round(sum(med(lambda task=task: drift(task)) for task in ctl.tasks), 1)
+    out["contact points"] = round(sum(med(cp.update) for cp in ctl.points), 1)
     qp = ctl.build(q, v, t)
     out["build (all of the above + QP blocks)"] = med(lambda: ctl.build(q, v, t))
     out["solve"] = med(lambda: ctl.backend.solve(qp))

@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ftqp.control.acceleration.assembly import joint_bounds_into
+
 
 def horizon(dt: float, timestep: float | None) -> tuple[float, float]:
     """(T, c) of the module text for a control period `dt` made of steps of `timestep`."""
@@ -60,8 +62,6 @@ class JointBounds:
     def apply(self, q: np.ndarray, v: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
         """lb, ub ← their intersection with the bounds of the module text (compiled:
         :func:`ftqp.control.acceleration.assembly.joint_bounds_into`)."""
-        from ftqp.control.acceleration.assembly import joint_bounds_into
-
         joint_bounds_into(
             q, v, self.qadr, self.dofs, self.lower, self.upper, self.vmax, self.T, self.c, self.omega, lb, ub
         )
