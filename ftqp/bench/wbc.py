@@ -26,6 +26,17 @@ first state (:mod:`ftqp.bench.tsid_problem` in TSID's venv: half-sitting, v = 0)
 the two formulations differ (:func:`_tsid_terms`: TSID regularises each sole's wrench, adds 1e-8
 to H, uses the circumscribed pyramid and bounds each sole's summed normal force), and reports
 max |v̇ difference|, |λ difference| (each corner, and each sole's sum) and |τ difference|.
+
+Measured 2026-12-24 (2 cores shared, load average 4.6–7.1, 3 interleaved runs of n = 2000; the
+tree before issue 14's speed work, 4c1e2d4, timed by this same bench): Talos (62 variables, 18
+equalities, 104 inequalities, as TSID's) one step 1000–1154 µs before, **318–334 µs** now (build
+173–195, solve 35–48 with the guessed active set of :mod:`ftqp.solvers.active_set`), TSID
+217–234 µs: ftqp is 1.42–1.46× TSID, not the ≤ 0.5× of issue 14 §5 (what is left: the task
+updates and MuJoCo calls in Python, ~110 µs of build, and τ's recovery, ~44 µs). Humanoid
+(58/18/96) 951–1189 → 303–321 µs beside TSID's G1 (59/18/98) 198–215 µs. The same problem at TSID's
+first state, with TSID's terms: v̇ within 4e-4 (of 2.4), τ within 0.30 N m (of 109), each sole's
+force sum within 0.8 N (of ~450); corner forces within 9 N (their split inside a sole is fixed only
+by the 1e-8 regularisation: ill-determined in both).
 """
 
 from __future__ import annotations
@@ -265,12 +276,9 @@ def _tsid_terms(ctl, qp) -> None:
         off += cp.k
 
 
-def same_problem(python: str) -> dict:
-    """ftqp's ``minimum_norm`` step against TSID's at TSID's first state (Talos half-sitting, v = 0,
-    t = 0; :mod:`ftqp.bench.tsid_problem` run in TSID's venv): max |v̇ difference| (joints, and the
-    base's 6 in TSID's local coordinates), max |λ difference| over the 8 corners' world forces,
-    |each sole's summed force difference|, max |τ difference| over the actuated joints (N m), with
-    ftqp's regularisation set to TSID's as far as the two formulations share one (see the report)."""
+def tsid_first_step(python: str) -> dict:
+    """TSID's solution at its first state (:mod:`ftqp.bench.tsid_problem` run with TSID's python),
+    or {"error": ...}."""
     res = subprocess.run(
         [python, str(Path(__file__).with_name("tsid_problem.py"))],
         env=_tsid_env("talos", 1),
@@ -279,9 +287,20 @@ def same_problem(python: str) -> dict:
         check=False,
     )
     try:
-        ref = json.loads(res.stdout.strip().splitlines()[-1])
+        return json.loads(res.stdout.strip().splitlines()[-1])
     except (IndexError, json.JSONDecodeError):
         return {"error": (res.stderr or res.stdout).strip()[-2000:]}
+
+
+def same_problem(python: str | None = None, ref: dict | None = None) -> dict:
+    """ftqp's ``minimum_norm`` step against TSID's at TSID's first state (Talos half-sitting, v = 0,
+    t = 0; `ref` = :func:`tsid_first_step`, run with TSID's `python` when not given): max |v̇
+    difference| (joints, and the base's 6 in TSID's local coordinates), max |λ difference| over the
+    8 corners' world forces, |each sole's summed force difference|, max |τ difference| over the
+    actuated joints (N m), for ftqp's QP as the bench builds it and with TSID's terms
+    (:func:`_tsid_terms`)."""
+    if ref is None:
+        ref = tsid_first_step(python)
     if "error" in ref:
         return ref
     import mujoco

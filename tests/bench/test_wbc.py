@@ -3,12 +3,17 @@ where its venv is given (``FTQP_TSID_PYTHON``)."""
 
 from __future__ import annotations
 
+import json
 import os
+from importlib import metadata
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from ftqp.bench import wbc
+
+HAVE_ERD = any(d.metadata["Name"] == "example-robot-data" for d in metadata.distributions())
 
 
 def test_humanoid_step_is_timed_and_stands():
@@ -31,8 +36,16 @@ def test_without_tsid_the_bench_says_how_to_make_its_venv(capsys, monkeypatch):
     assert "pip install --no-deps tsid==1.10.0" in out and "py3-none" in out
 
 
-@pytest.mark.skipif(not os.environ.get("FTQP_TSID_PYTHON"), reason="TSID's venv not given (FTQP_TSID_PYTHON)")
+@pytest.mark.skipif(not HAVE_ERD, reason="example-robot-data not installed (pip install '.[robots]')")
 def test_same_problem_as_tsid():
-    r = wbc.same_problem(os.environ["FTQP_TSID_PYTHON"])
+    """Against TSID 1.10's solution at its first state (recorded from ``ftqp/bench/tsid_problem.py``
+    in TSID's venv: ``data/tsid_talos_first_step.json``; with FTQP_TSID_PYTHON, TSID is run now):
+    with TSID's terms in ftqp's QP the two agree to 1e-3 in v̇ and 1 N m in τ."""
+    py = os.environ.get("FTQP_TSID_PYTHON")
+    ref = None if py else json.loads((Path(__file__).parent / "data" / "tsid_talos_first_step.json").read_text())
+    r = wbc.same_problem(py, ref)
     same = r["TSID's regularisation, cone and f_min in ftqp's QP"]
-    assert same["max_abs_vdot_diff_joints"] < 1e-2 and same["max_abs_tau_diff_Nm"] < 1.0
+    assert same["max_abs_vdot_diff_joints"] < 1e-3 and same["max_abs_vdot_diff_base"] < 1e-3
+    assert same["max_abs_tau_diff_Nm"] < 1.0 and max(same["sole_force_sum_diff_N"]) < 2.0
+    built = r["the bench's QP"]
+    assert built["max_abs_vdot_diff_joints"] > 10 * same["max_abs_vdot_diff_joints"]  # the terms matter
