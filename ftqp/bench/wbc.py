@@ -34,9 +34,11 @@ equalities, 104 inequalities, as TSID's) one step 1000–1154 µs before, **318�
 217–234 µs: ftqp is 1.42–1.46× TSID, not the ≤ 0.5× of issue 14 §5 (what is left: the task
 updates and MuJoCo calls in Python, ~110 µs of build, and τ's recovery, ~44 µs). Humanoid
 (58/18/96) 951–1189 → 303–321 µs beside TSID's G1 (59/18/98) 198–215 µs. The same problem at TSID's
-first state, with TSID's terms: v̇ within 4e-4 (of 2.4), τ within 0.30 N m (of 109), each sole's
-force sum within 0.8 N (of ~450); corner forces within 9 N (their split inside a sole is fixed only
-by the 1e-8 regularisation: ill-determined in both).
+first state: as the bench builds it, v̇ differs by up to 0.30 (of 2.4), τ by 30 N m (of 109), each
+sole's force sum by 108 N (ftqp spreads the load by ‖λ‖², TSID by the soles' wrenches); with TSID's
+terms in ftqp's QP, v̇ within 3.3e-5 (the grippers, at their upper limit, held by ftqp's position
+bound), forces within 2e-7 N, τ within 7e-8 N m; without ftqp's position bounds too, v̇ within
+1e-14, forces 2e-11 N, τ 6e-13 N m: the same QP, solved to rounding.
 """
 
 from __future__ import annotations
@@ -245,22 +247,24 @@ def time_tsid(python: str, script: str, robot: str, n: int) -> dict:
 
 def _tsid_terms(ctl, qp) -> None:
     """Make ftqp's step QP TSID's where their formulations differ (the same-problem check only):
-    TSID 1.10's ``Contact6d`` regularises each sole's wrench (its 4 corner forces mapped to the
-    sole frame's force and moment, weights 1, 1, 1e-3, 2, 2, 2, times the contact's 1e-5) instead
-    of each corner force, ``SolverHQuadProgFast`` adds 1e-8 to H's diagonal, the pyramid is
-    |f_x|, |f_y| ≤ μ f_z per corner (circumscribed; ftqp's is inscribed), and f_min bounds each
-    sole's summed normal force (ftqp: each corner's): here f_z ≥ 0 per corner (the summed bound,
-    ~440 N here against 5, is inactive and left out). The soles are flat at half-sitting, so
-    their frames are the world's."""
+    TSID 1.10's ``Contact6d`` regularises each sole's wrench (its 4 corner forces, in the sole's
+    frame, mapped to the sole frame's force and moment, weights 1, 1, 1e-3, 2, 2, 2, times the
+    contact's 1e-5) instead of each corner force, ``SolverHQuadProgFast`` adds 1e-8 to H's
+    diagonal, the pyramid is |f_x|, |f_y| ≤ μ f_z per corner in the sole's frame (circumscribed;
+    ftqp's is inscribed), and f_min bounds each sole's summed normal force (ftqp: each corner's):
+    here f_z ≥ 0 per corner (the summed bound, ~440 N here against 5, is inactive and left out).
+    ftqp's forces are world-frame: the rows act on Rᵀf (R the sole's orientation, 1.7 mrad off
+    the world's at half-sitting)."""
     nv = ctl.wb.nv
     H, G, h = qp.H, qp.G, qp.h
     W2 = np.diag(np.array([1.0, 1.0, 1e-3, 2.0, 2.0, 2.0]) ** 2)
     off, r = 0, 0
     for cp in ctl.points:
+        Rt = cp.task.point.R().T
         F = np.zeros((6, 3 * cp.k))
         for i, pt in enumerate(cp.local):
-            F[:3, 3 * i : 3 * i + 3] = np.eye(3)
-            F[3:, 3 * i : 3 * i + 3] = [[0, -pt[2], pt[1]], [pt[2], 0, -pt[0]], [-pt[1], pt[0], 0]]
+            F[:3, 3 * i : 3 * i + 3] = Rt
+            F[3:, 3 * i : 3 * i + 3] = np.array([[0, -pt[2], pt[1]], [pt[2], 0, -pt[0]], [-pt[1], pt[0], 0]]) @ Rt
         sl = slice(nv + 3 * off, nv + 3 * (off + cp.k))
         H[sl, sl] = 1e-5 * F.T @ W2 @ F + 1e-8 * np.eye(3 * cp.k)
         mu = cp.mu
@@ -269,8 +273,8 @@ def _tsid_terms(ctl, qp) -> None:
             rows = G[r : r + cp.rows_per_point]
             rows[:] = 0.0
             for j, (a, sgn) in enumerate(((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0))):
-                rows[j, c + a], rows[j, c + 2] = sgn, -mu
-            rows[cp.faces, c + 2] = -1.0
+                rows[j, c : c + 3] = sgn * Rt[a] - mu * Rt[2]
+            rows[cp.faces, c : c + 3] = -Rt[2]
             h[r : r + cp.rows_per_point] = 0.0
             r += cp.rows_per_point
         off += cp.k
@@ -315,17 +319,29 @@ def same_problem(python: str | None = None, ref: dict | None = None) -> dict:
         q[robot.qpos_names.index(nm)] = tq[7 + k]
     out = {"tsid_qp": ref["qp"]}
     tvd = np.asarray(ref["vdot"])
-    tl = np.asarray(ref["forces"]["contact_lfoot"]).reshape(4, 3)
-    tr = np.asarray(ref["forces"]["contact_rfoot"]).reshape(4, 3)
-    tlam = np.vstack([tl, tr])
     ttau = np.asarray(ref["tau"])
-    for label, tsid_terms in (("the bench's QP", False), ("TSID's regularisation, cone and f_min in ftqp's QP", True)):
+    variants = (
+        ("the bench's QP", False, True),
+        ("TSID's regularisation, cone and f_min in ftqp's QP", True, True),
+        # TSID bounds no joint position; at half-sitting both grippers sit at their upper limit (0),
+        # where ftqp's position bound (bounds.py) holds their v̇ ≤ 0
+        ("... and without ftqp's joint-position bounds", True, False),
+    )
+    for label, tsid_terms, position_bounds in variants:
         robot, ctl, q0 = problem("talos", q0=q, reg_acceleration=1e-8 if tsid_terms else 1e-6)
+        if not position_bounds:
+            ctl.joint_bounds.lower[:] = -np.inf
+            ctl.joint_bounds.upper[:] = np.inf
         v = np.zeros(robot.nv)
         qp = ctl.build(q0, v, 0.0)
         if tsid_terms:
             _tsid_terms(ctl, qp)
         x = ctl.backend.solve(qp)
+        # TSID's corner forces are in each sole's frame: to the world's
+        Rl, Rr = (cp.task.point.R() for cp in ctl.points)
+        tl = np.asarray(ref["forces"]["contact_lfoot"]).reshape(4, 3) @ Rl.T
+        tr = np.asarray(ref["forces"]["contact_rfoot"]).reshape(4, 3) @ Rr.T
+        tlam = np.vstack([tl, tr])
         if x is None:
             out[label] = {"error": "ftqp's QP has no solution"}
             continue

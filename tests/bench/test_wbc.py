@@ -40,12 +40,14 @@ def test_without_tsid_the_bench_says_how_to_make_its_venv(capsys, monkeypatch):
 def test_same_problem_as_tsid():
     """Against TSID 1.10's solution at its first state (recorded from ``ftqp/bench/tsid_problem.py``
     in TSID's venv: ``data/tsid_talos_first_step.json``; with FTQP_TSID_PYTHON, TSID is run now):
-    with TSID's terms in ftqp's QP the two agree to 1e-3 in v̇ and 1 N m in τ."""
+    with TSID's terms in ftqp's QP and without its joint-position bounds, the same solution."""
     py = os.environ.get("FTQP_TSID_PYTHON")
     ref = None if py else json.loads((Path(__file__).parent / "data" / "tsid_talos_first_step.json").read_text())
     r = wbc.same_problem(py, ref)
-    same = r["TSID's regularisation, cone and f_min in ftqp's QP"]
-    assert same["max_abs_vdot_diff_joints"] < 1e-3 and same["max_abs_vdot_diff_base"] < 1e-3
-    assert same["max_abs_tau_diff_Nm"] < 1.0 and max(same["sole_force_sum_diff_N"]) < 2.0
+    same = r["... and without ftqp's joint-position bounds"]
+    assert same["max_abs_vdot_diff_joints"] < 1e-9 and same["max_abs_vdot_diff_base"] < 1e-9
+    assert same["max_abs_tau_diff_Nm"] < 1e-6 and same["max_abs_force_diff_N"] < 1e-6
+    near = r["TSID's regularisation, cone and f_min in ftqp's QP"]  # the grippers' position bound
+    assert near["max_abs_vdot_diff_joints"] < 1e-4 and near["max_abs_tau_diff_Nm"] < 1e-6
     built = r["the bench's QP"]
     assert built["max_abs_vdot_diff_joints"] > 10 * same["max_abs_vdot_diff_joints"]  # the terms matter
