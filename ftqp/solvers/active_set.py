@@ -290,10 +290,8 @@ class GuessedDaqp(DaqpInequality):
         self.daqp_solves = 0
         self._lam = None
 
-    def __getstate__(self):
-        state = super().__getstate__()
-        state["_gshape"] = None  # buffers rebuilt; the guess starts empty
-        return state
+    # copies and pickles keep the guess and its buffers (so a copy's next guessed solve is the
+    # original's, bit for bit); DAQP's workspace is set up afresh (DaqpInequality.__getstate__)
 
     def _buffers(self, n: int, m: int, p: int) -> None:
         self._gshape = (n, m, p)
