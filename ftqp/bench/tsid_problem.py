@@ -79,7 +79,7 @@ solver.resize(form.nVar, form.nEq, form.nIn)
 HQP = form.computeProblemData(0.0, q, v)
 sol = solver.solve(HQP)
 if sol.status != 0:
-    print(json.dumps({"error": f"TSID's QP failed (status {sol.status})"}))
+    print(json.dumps({"error": f"TSID's QP failed (status {sol.status})"}, allow_nan=False))
     sys.exit(1)
 names = [model.names[j] for j in range(2, model.njoints)]
 out = {
@@ -93,4 +93,4 @@ out = {
     "hand_frame": HAND,
     "qp": {"variables": form.nVar, "equalities": form.nEq, "inequalities": form.nIn},
 }
-print(json.dumps(out))
+print(json.dumps(out, allow_nan=False))
