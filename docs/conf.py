@@ -121,7 +121,6 @@ DOCSTRING_PENDING = {
     "ftqp.control.acceleration.params.AccelerationParams",
     "ftqp.control.acceleration.params.AccelerationParams.task_kd",
     "ftqp.control.acceleration.bounds.BaseVelocityBound.apply",
-    "ftqp.control.acceleration.bounds.JointBounds.apply",
     "ftqp.control.acceleration.dynamics.RigidBodyTerms.ang_acc",
     "ftqp.control.acceleration.dynamics.RigidBodyTerms.compute",
     "ftqp.control.acceleration.dynamics.RigidBodyTerms.omega",

@@ -110,6 +110,7 @@ class FrameUpdater:
             task.drift(terms)
 
     def update(self, task, q, t: float) -> None:
+        """``task.update(q, t)`` for a task of :data:`FAST` (see the module text)."""
         kind = type(task)
         if kind is ComTask:
             wb = task.wb
