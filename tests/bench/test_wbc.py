@@ -1,0 +1,53 @@
+"""``python -m ftqp.bench.wbc``: ftqp's step on the peers' problem (issue 14 §5); beside TSID only
+where its venv is given (``FTQP_TSID_PYTHON``)."""
+
+from __future__ import annotations
+
+import json
+import os
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ftqp.bench import wbc
+
+HAVE_ERD = any(d.metadata["Name"] == "example-robot-data" for d in metadata.distributions())
+
+
+def test_humanoid_step_is_timed_and_stands():
+    r = wbc.time_ftqp("humanoid", n=80)
+    assert r["qp"] == {"variables": 58, "equalities": 18, "inequalities": 96}
+    assert r["stuck_steps"] == 0 and r["step_us"]["median"] > 0
+    assert abs(r["normal_force_sum_N"] - r["weight_N"]) < 0.05 * r["weight_N"]
+
+
+def test_parts_of_one_step():
+    p = wbc.parts("humanoid", n=5)
+    assert set(p) >= {"M_h_bias (MuJoCo)", "solve", "step"} and all(np.isfinite(list(p.values())))
+
+
+def test_without_tsid_the_bench_says_how_to_make_its_venv(capsys, monkeypatch):
+    monkeypatch.delenv("FTQP_TSID_PYTHON", raising=False)
+    monkeypatch.delenv("FTQP_TSID_SCRIPT", raising=False)
+    wbc.main(["--robots", "humanoid", "-n", "60"])
+    out = capsys.readouterr().out
+    assert "pip install --no-deps tsid==1.10.0" in out and "py3-none" in out
+
+
+@pytest.mark.skipif(not HAVE_ERD, reason="example-robot-data not installed (pip install '.[robots]')")
+def test_same_problem_as_tsid():
+    """Against TSID 1.10's solution at its first state (recorded from ``ftqp/bench/tsid_problem.py``
+    in TSID's venv: ``data/tsid_talos_first_step.json``; with FTQP_TSID_PYTHON, TSID is run now):
+    with TSID's terms in ftqp's QP and without its joint-position bounds, the same solution."""
+    py = os.environ.get("FTQP_TSID_PYTHON")
+    ref = None if py else json.loads((Path(__file__).parent / "data" / "tsid_talos_first_step.json").read_text())
+    r = wbc.same_problem(py, ref)
+    same = r["... and without ftqp's joint-position bounds"]
+    assert same["max_abs_vdot_diff_joints"] < 1e-9 and same["max_abs_vdot_diff_base"] < 1e-9
+    assert same["max_abs_tau_diff_Nm"] < 1e-6 and same["max_abs_force_diff_N"] < 1e-6
+    near = r["TSID's regularisation, cone and f_min in ftqp's QP"]  # the grippers' position bound
+    assert near["max_abs_vdot_diff_joints"] < 1e-4 and near["max_abs_tau_diff_Nm"] < 1e-6
+    built = r["the bench's QP"]
+    assert built["max_abs_vdot_diff_joints"] > 10 * same["max_abs_vdot_diff_joints"]  # the terms matter
