@@ -115,26 +115,7 @@ _REQUIRED = {"module", "class", "exception", "function", "method", "property", "
 #: conflict); reported as a note, not a warning, until they are filled. Only these two rooms may
 #: appear here (tests/docs/test_docstrings.py checks it).
 DOCSTRING_PENDING_ROOMS = ("ftqp.sim.", "ftqp.control.acceleration.")
-DOCSTRING_PENDING = {
-    "ftqp.control.acceleration.controller.AccelerationController.task",
-    "ftqp.control.acceleration.controller.AccelerationStepInfo",
-    "ftqp.control.acceleration.params.AccelerationParams",
-    "ftqp.control.acceleration.params.AccelerationParams.task_kd",
-    "ftqp.control.acceleration.bounds.BaseVelocityBound.apply",
-    "ftqp.control.acceleration.dynamics.RigidBodyTerms.ang_acc",
-    "ftqp.control.acceleration.dynamics.RigidBodyTerms.compute",
-    "ftqp.control.acceleration.dynamics.RigidBodyTerms.omega",
-    "ftqp.control.acceleration.dynamics.RigidBodyTerms.point_vel",
-    "ftqp.control.acceleration.fault.FaultTerm.set_weights",
-    "ftqp.sim.torque_plant.TorquePlant.reset",
-    "ftqp.sim.torque_plant.TorquePlant.restore",
-    "ftqp.sim.failure.FailureResult",
-    "ftqp.sim.plants.KinematicState",
-    "ftqp.sim.torque_plant.TorquePlant.q",
-    "ftqp.sim.torque_plant.TorquePlant.qd",
-    "ftqp.sim.torque_plant.TorquePlant.snapshot",
-    "ftqp.sim.torque_plant.TorquePlant.time",
-}
+DOCSTRING_PENDING: set[str] = set()
 _missing: list[str] = []
 
 

@@ -39,6 +39,9 @@ EQUILIBRIUM_TOL = 1e-6
 
 @dataclass(frozen=True)
 class FailureResult:
+    """One simulated free-swinging failure at one configuration: the failed joint's first
+    acceleration and settled displacement in MuJoCo, beside the measures' predictions."""
+
     joint: str
     first_acceleration: float  #: rad/s² (m/s² for a slide) right after the failure
     displacement: float  #: settled q_i − q_i(0), rad (m)

@@ -277,6 +277,8 @@ class Plant(ABC):
 # -- kinematic --------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class KinematicState:
+    """The kinematic plant's state: q, q̇ and the time (what :meth:`KinematicPlant.snapshot` keeps)."""
+
     q: np.ndarray
     qd: np.ndarray
     time: float

@@ -219,6 +219,8 @@ class TorquePlant:
 
     # -- state -----------------------------------------------------------------------------------------
     def reset(self, q0, v0=None) -> None:
+        """Start at q0 (and v0, default rest) at t = 0: failures, locks and the model's damping and
+        armature undone."""
         m, d = self.model, self.data
         q0 = np.asarray(q0, dtype=float)
         if q0.shape != (self.nq,) or not np.all(np.isfinite(q0)):
@@ -276,10 +278,12 @@ class TorquePlant:
 
     @property
     def q(self) -> np.ndarray:
+        """The plant's qpos now (a copy)."""
         return self.data.qpos.copy()
 
     @property
     def qd(self) -> np.ndarray:
+        """The plant's qvel now (a copy)."""
         return self.data.qvel.copy()
 
     @property
@@ -289,9 +293,12 @@ class TorquePlant:
 
     @property
     def time(self) -> float:
+        """The plant's time (s)."""
         return float(self.data.time)
 
     def snapshot(self):
+        """The plant's whole state (MuJoCo's integration state, the held torque, failures and locks, the
+        edited damping and armature), for :meth:`restore` (a sweep branches from it)."""
         m, d = self.model, self.data
         spec = mujoco.mjtState.mjSTATE_INTEGRATION
         phys = np.empty(mujoco.mj_stateSize(m, spec))
@@ -302,6 +309,7 @@ class TorquePlant:
         return (phys, arrays, tuple(self.failures.items()))
 
     def restore(self, snap) -> None:
+        """Back to a :meth:`snapshot`."""
         m, d = self.model, self.data
         phys, arrays, failures = snap
         mujoco.mj_setState(m, d, phys, mujoco.mjtState.mjSTATE_INTEGRATION)

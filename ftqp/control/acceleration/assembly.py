@@ -32,6 +32,8 @@ def _jv(J, r, v):
 
 @nb.njit(**_OPTS)
 def soft_into(H, c, J, rows, ffa, ff, e, jdv, kp, kd, w, v):
+    """A soft task's term into the v̇ block: H += w JᵀJ, c −= w Jᵀa on its active `rows`, with
+    a = ẍ_ref + K_d (ẋ_ref − J v) + K_p e − J̇v (the controller module text)."""
     nv = v.shape[0]
     for r in rows:
         a = ffa[r] + kd * (ff[r] - _jv(J, r, v)) + kp * e[r] - jdv[r]
@@ -62,6 +64,7 @@ def hard_into(A, b, bfix, r0, f0, J, rows, ffa, ff, e, jdv, kp, kd, v):
 
 @nb.njit(**_OPTS)
 def contact_into(A, b, r0, J, jdv, kc, v):
+    """A contact's rows from r0 on: J v̇ = −J̇v − K_c J v (drift stabilised); returns the next row."""
     nv = v.shape[0]
     for r in range(J.shape[0]):
         for j in range(nv):
@@ -126,6 +129,9 @@ def cone_into(G, hh, r0, c0, npts, cs, mu_c, n, t1, t2, f_min):
 
 @nb.njit(**_OPTS)
 def joint_bounds_into(q, v, qadr, dofs, lower, upper, vmax, T, c, w, lb, ub):
+    """lb, ub of each joint dof ← their intersection with the position bounds over the period
+    (q + T v + c v̇ inside the range, and the critically damped approach of gain `w`) and the
+    velocity bounds |v + T v̇| ≤ vmax (``docs/math.md`` § "Acceleration level" 4)."""
     for k in range(dofs.shape[0]):
         d = dofs[k]
         qj, vj = q[qadr[k]], v[d]

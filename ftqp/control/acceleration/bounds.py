@@ -86,6 +86,8 @@ class BaseVelocityBound:
         self.T, _ = horizon(dt, timestep)
 
     def apply(self, v: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
+        """lb, ub of the base's angular dofs ← their intersection with |ω + T v̇| ≤ angular over the
+        period T (the linear part is a row of its own: :meth:`rows_into`)."""
         s = slice(self.a + 3, self.a + 6)
         lb[s] = np.maximum(lb[s], (-self.angular - v[s]) / self.T)
         ub[s] = np.minimum(ub[s], (self.angular - v[s]) / self.T)

@@ -91,6 +91,10 @@ LAST_STAGE_REG = 1e-4
 
 @dataclass
 class AccelerationStepInfo:
+    """What the last :meth:`AccelerationController.step` did: the scale s of the hard tasks, which
+    stage solved it (scaled, relaxed, contacts relaxed, stuck), f, the errors, and the solution
+    (v̇, the contact forces, τ) with its dynamics residual."""
+
     s: float = 1.0  #: fraction of the non-contact hard tasks' commanded acceleration achieved
     f: float = 0.0  #: the fault measure at q
     infeasible: bool = False  #: the step was scaled (s < 1)
@@ -616,6 +620,7 @@ class AccelerationController:
             self._layout()
 
     def task(self, name: str):
+        """The task named `name` (an InputError lists the tasks when there is none)."""
         for t in self.tasks:
             if t.name == name:
                 return t

@@ -108,6 +108,9 @@ class RigidBodyTerms:
         self._views()
 
     def compute(self, q: np.ndarray, v: np.ndarray) -> None:
+        """M(q) (``M``, with the rotors' armature) and h = qfrc_bias − qfrc_passive (``h``, with a failed
+        joint's damping change) at (q, v), and the bias accelerations at v̇ = 0 (``cacc``) that the
+        tasks' J̇v read: MuJoCo's kinematics, composite inertia, RNE and post-constraint passes."""
         wb = self.wb
         m, d = wb.model, wb.data
         d.qpos[:] = q
@@ -134,13 +137,16 @@ class RigidBodyTerms:
         return self.subtree_com[self.root[b]]
 
     def omega(self, b: int) -> np.ndarray:
+        """World angular velocity of body `b` (rad/s, a view of MuJoCo's ``cvel``)."""
         return self.cvel[b, :3]
 
     def point_vel(self, b: int, p: np.ndarray) -> np.ndarray:
+        """World linear velocity (m/s) of the point `p` (world) fixed to body `b`."""
         c = self.cvel[b]
         return c[3:] + cross(c[:3], p - self._ref(b))
 
     def ang_acc(self, b: int) -> np.ndarray:
+        """World angular acceleration of body `b` at v̇ = 0 (rad/s²): its J̇v rows."""
         return self.cacc[b, :3].copy()
 
     def point_acc(self, b: int, p: np.ndarray) -> np.ndarray:

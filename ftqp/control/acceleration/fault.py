@@ -46,6 +46,7 @@ class FaultTerm:
         self.r = np.zeros(self.gm.m)
 
     def set_weights(self, W: np.ndarray) -> None:
+        """The term's weight matrix W (m × m, symmetric PSD) and its square root W½."""
         self.W = np.array(W, dtype=float)
         self.Wh = sqrt_psd(self.W)
 

@@ -10,6 +10,10 @@ from ftqp.errors import ConfigError
 
 @dataclass(frozen=True)
 class AccelerationParams:
+    """The acceleration-level controller's settings (each field's comment gives its unit and
+    default; the config's ``controller:`` fields of :data:`ftqp.experiment.config.controller.ACCELERATION_ONLY`
+    map onto them); checked on construction (a ConfigError at ``controller.<field>``)."""
+
     #: ``qp`` (with the fault term) or ``minimum_norm`` (the same QP without it)
     type: str = "qp"
     #: control period (s); the plant runs the controller every dt (zero-order hold in between)
@@ -93,6 +97,7 @@ class AccelerationParams:
                 )
 
     def task_kd(self, kp: float) -> float:
+        """The critically damped K_d = 2√K_p of a task with only K_p given."""
         return 2.0 * math.sqrt(kp)
 
 
