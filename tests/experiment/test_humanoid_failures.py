@@ -150,3 +150,36 @@ def test_sweeps_and_campaigns_take_acceleration_level_configs(tmp_path):
     header = paths["csv"].read_text().splitlines()[0].split(",")
     assert {"fell", "min_com_margin_after", "max_slip_after", "peak_torque_fraction_after"} <= set(header)
     assert "| fell |" in paths["md"].read_text()
+
+
+@pytest.mark.parametrize("joint", ["right_elbow_joint", "right_shoulder_roll_joint"])
+def test_hold_with_critical_damping_settles_at_the_predicted_swing(tmp_path, joint):
+    """response hold after 1 s of standing, the failed arm joint critically damped: the physics
+    settles it at the measure's θ̂ (38–39) to 1e-3 rad (measured: 3.9e-5 and 9.3e-6 rad), the
+    robot standing still on its soles meanwhile."""
+    import math
+
+    import mujoco
+
+    from ftqp.experiment.build.plant import FailureEvent
+
+    setup = _stand(tmp_path, [], horizon=1.0, settle=8.0)
+    r = Run(setup)
+    r.run_to(1.0)
+    q = r.plant.q
+    robot = ftqp.Robot(model=setup.robot.model, name="humanoid with rotors", armature=True)
+    i = robot.joint_names.index(joint)
+    jw = ftqp.jointwise(robot, q)
+    dof = int(setup.wb.joint_dof[setup.wb.joint_index(joint)])
+    d = mujoco.MjData(robot.model)
+    d.qpos[:] = q
+    mujoco.mj_forward(robot.model, d)
+    M = np.zeros((robot.nv, robot.nv))
+    mujoco.mj_fullM(robot.model, d, M)
+    b = 2.0 * math.sqrt(M[dof, dof] * max(math.hypot(jw.g[i], jw.dg[i, dof]), 1e-9))
+    r.add(FailureEvent(joint, 1.0, "free_swinging", b, 0.0, "hold"))
+    r.finish()
+    (m,) = r.metrics()
+    assert m["settle_time"] is not None and r.fell_at is None
+    assert abs(m["settled_angle"] - m["predicted_swing"]) <= 1e-3, (m["settled_angle"], m["predicted_swing"])
+    assert m["predicted_swing"] == pytest.approx(jw.swing[i], rel=1e-9)
