@@ -25,8 +25,6 @@ import platform
 import time
 from pathlib import Path
 
-import yaml
-
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 REACH = ("right_elbow_joint", "right_shoulder_pitch_joint")
 STANCE = ("left_knee_joint", "left_ankle_pitch_joint")
@@ -56,9 +54,10 @@ def one(config: str, joint: str, at: float, damping: float, controller: str, set
     from ftqp.experiment.config import parse_config
     from ftqp.experiment.contacts import failure_aftermath
     from ftqp.experiment.loop.run import Run
+    from ftqp.schema import read_yaml
 
     path = CONFIGS / f"{config}.yaml"
-    raw = yaml.safe_load(path.read_text())
+    raw = read_yaml(path, "run config")
     raw["controller"]["type"] = controller
     raw["settle_timeout"] = settle
     if config == "humanoid_stand":

@@ -162,3 +162,20 @@ def test_measuring_every_joint_is_refused_the_legs_carry_the_soles():
     with pytest.raises(ConfigError) as ei:
         build(cfg)
     assert ei.value.field == "measure.joints" and "'leg_left_1_joint' moves body 'left_sole_link'" in str(ei.value)
+
+
+@needs_erd
+def test_talos_stands_on_the_torque_plant_from_the_first_step(tmp_path):
+    """configs/talos_reach_physics.yaml: the sole boxes the plant adds from the contacts' points
+    carry Talos from t = 0 (its base starts 0.1 mm low: a sole exactly on a soft floor has no
+    contact at the first step and the legs would jump), the legs stay quiet, nothing falls."""
+    from ftqp.experiment.loop.run import Run
+
+    setup = build("talos_reach_physics", horizon=0.05)
+    r = Run(setup).finish()
+    assert any("sole box" in a for a in r.plant.added) and r.fell_at is None
+    legs = [setup.wb.dof_names.index(n) for n in setup.wb.dof_names if n.startswith("leg_")]
+    # rad/s: the controller's own motion (the reach and the fault term start at once) stays below
+    # 0.8; started exactly on the floor a leg jumped to 6.9 rad/s in the first step
+    assert np.max(np.abs(r.rec.qd[1 : r.rec.rows][:, legs])) < 1.0
+    assert r.plant.data.ncon >= 8 and r.ctrl.info.forces[:, 2].min() >= 1.0 - 1e-9
