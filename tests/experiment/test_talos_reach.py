@@ -178,4 +178,8 @@ def test_talos_stands_on_the_torque_plant_from_the_first_step(tmp_path):
     # rad/s: the controller's own motion (the reach and the fault term start at once) stays below
     # 0.8; started exactly on the floor a leg jumped to 6.9 rad/s in the first step
     assert np.max(np.abs(r.rec.qd[1 : r.rec.rows][:, legs])) < 1.0
-    assert r.plant.data.ncon >= 8 and r.ctrl.info.forces[:, 2].min() >= 1.0 - 1e-9
+    floor = r.plant.contact_forces()  # both soles on the floor, carrying the robot
+    weight = float(setup.wb.model.body_subtreemass[0]) * 9.81
+    assert set(floor) == {"left_sole_link", "right_sole_link"}
+    assert sum(f[2] for f in floor.values()) == pytest.approx(weight, rel=0.15)  # moving: 7 % over at 0.05 s
+    assert r.ctrl.info.forces[:, 2].min() >= 1.0 - 1e-9
