@@ -8,6 +8,8 @@ and :class:`ftqp.experiment.loop.run.Run`, exactly what ``ftqp run`` does):
 * ``humanoid_reach_physics``: the right elbow and the right shoulder pitch failing free-swinging
   during the reach, undamped and with 2 N m s/rad, at each of `times`, response ``continue``;
 * ``humanoid_stand``: the left knee and the left ankle pitch failing in double support at 0.5 s;
+* with ``--robot talos``: the same on ``talos_reach_physics`` (its elbow ``arm_right_4_joint`` and
+  first shoulder joint ``arm_right_1_joint``; the left knee and ankle pitch at 0.5 s of the reach);
 
 each under ``controller.type: qp`` (the fault term until the failure is known:
 ``fault_after_failure`` false) and ``minimum_norm``, every other setting the shipped config's,
@@ -42,10 +44,22 @@ KEYS = (
 )
 
 
-def cases(times=(0.5, 1.0, 1.5)) -> list[tuple[str, str, float, float]]:
+#: ``--robot talos``: example-robot-data's Talos (the robots extra), the elbow and the first shoulder
+#: joint of the right arm during talos_reach_physics; no standing config: its stance failures are
+#: the left knee and ankle pitch at 0.5 s of the same reach
+TALOS = {
+    "reach": "talos_reach_physics",
+    "joints": ("arm_right_4_joint", "arm_right_1_joint"),
+    "stand": "talos_reach_physics",
+    "stance": ("leg_left_4_joint", "leg_left_5_joint"),
+}
+HUMANOID = {"reach": "humanoid_reach_physics", "joints": REACH, "stand": "humanoid_stand", "stance": STANCE}
+
+
+def cases(times=(0.5, 1.0, 1.5), robot: dict = HUMANOID) -> list[tuple[str, str, float, float]]:
     """(config, joint, time, damping) of the study."""
-    out = [("humanoid_reach_physics", j, float(t), d) for j in REACH for d in (0.0, 2.0) for t in times]
-    return out + [("humanoid_stand", j, 0.5, 0.0) for j in STANCE]
+    out = [(robot["reach"], j, float(t), d) for j in robot["joints"] for d in (0.0, 2.0) for t in times]
+    return out + [(robot["stand"], j, 0.5, 0.0) for j in robot["stance"]]
 
 
 def one(config: str, joint: str, at: float, damping: float, controller: str, settle: float) -> dict:
@@ -96,7 +110,7 @@ def table(rows: list[dict]) -> str:
         def pair(k):
             return f"{_g(a[k])} / {_g(b[k])}"
 
-        reach = cfg == "humanoid_reach_physics"
+        reach = joint not in STANCE + TALOS["stance"]
         lines.append(
             f"| {cfg} | {joint} | {at:g} | {damping:g} | {fell(a)} / {fell(b)} "
             f"| {pair('peak_ee_displacement') if reach else '–'} | {pair('settled_ee_displacement') if reach else '–'} "
@@ -110,11 +124,12 @@ def main(argv=None) -> int:
     ap.add_argument("--times", default="0.5,1.0,1.5", help="failure times along the reach (s), comma separated")
     ap.add_argument("--settle", type=float, default=1.5, help="the failure window (s): settle_timeout")
     ap.add_argument("--json", help="write the rows to this JSON file too")
+    ap.add_argument("--robot", choices=("humanoid", "talos"), default="humanoid", help="talos: needs ftqp[robots]")
     a = ap.parse_args(argv)
     times = [float(t) for t in a.times.split(",") if t.strip()]
     rows = []
     t0 = time.perf_counter()
-    for cfg, joint, at, damping in cases(times):
+    for cfg, joint, at, damping in cases(times, TALOS if a.robot == "talos" else HUMANOID):
         for ctrl in ("qp", "minimum_norm"):
             rows.append(one(cfg, joint, at, damping, ctrl, a.settle))
             r = rows[-1]
