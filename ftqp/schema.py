@@ -229,6 +229,8 @@ def config_error(exc: ValidationError, file: Path | str | None, root: type[BaseM
         msg = f"unknown key; allowed keys here: {', '.join(_allowed_keys(root, loc))}"
     elif err["type"] == "missing":
         msg = "required field is missing"
+    elif err["type"] in ("bool_parsing", "bool_type"):
+        msg = f"got {_short(value)}; allowed: true, false"
     elif msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
     elif msg.startswith("Assertion failed, "):

@@ -159,7 +159,7 @@ CASES: dict[tuple[str, str], Case] = {
     ("InitialSpec", "margin"): Case(F, put("initial.margin", NAN), "initial.margin", ("got nan; allowed: a finite number >= 0",)),
     # -- tasks: (the fields every item has, once: on the posture item) ------------------------------
     ("_TaskItem", "name"): Case(H, task(4, name=5), "tasks.4.name", STR),
-    ("_TaskItem", "hard"): Case(H, task(4, hard="maybe"), "tasks.4.hard", ("valid boolean",)),
+    ("_TaskItem", "hard"): Case(H, task(4, hard="maybe"), "tasks.4.hard", ("allowed: true, false",)),
     ("_TaskItem", "weight"): Case(H, task(4, weight=-1.0), "tasks.4.weight", ("greater than 0",)),
     ("_TaskItem", "feedback_gain"): Case(H, task(4, feedback_gain=NAN), "tasks.4.feedback_gain", ("got nan; allowed: a finite number >= 0",)),
     ("_TaskItem", "kp"): Case(A, task(3, kp=-1.0), "tasks.3.kp", ("greater than or equal to 0",)),
@@ -245,7 +245,7 @@ CASES: dict[tuple[str, str], Case] = {
     ("ControllerSpec", "lock_time"): Case(A, put("controller.lock_time", 0.0), "controller.lock_time", ("greater than 0",)),
     ("ControllerSpec", "relax_weight"): Case(A, put("controller.relax_weight", NAN), "controller.relax_weight", ("got nan; allowed: a finite number >= 0",)),
     ("ControllerSpec", "contact_relax_weight"): Case(A, put("controller.contact_relax_weight", -1.0), "controller.contact_relax_weight", ("greater than or equal to 0",)),
-    ("ControllerSpec", "fault_after_failure"): Case(A, put("controller.fault_after_failure", "sometimes"), "controller.fault_after_failure", ("valid boolean",)),
+    ("ControllerSpec", "fault_after_failure"): Case(A, put("controller.fault_after_failure", "sometimes"), "controller.fault_after_failure", ("allowed: true, false",)),
     ("ControllerSpec", "limit_omega"): Case(A, put("controller.limit_omega", -1.0), "controller.limit_omega", ("greater than or equal to 0",)),
     ("ControllerSpec", "com_limit_omega"): Case(A, put("controller.com_limit_omega", INF), "controller.com_limit_omega", FINITE),
     # -- plant: -----------------------------------------------------------------------------------
@@ -253,7 +253,7 @@ CASES: dict[tuple[str, str], Case] = {
     ("PlantSpec", "actuation"): Case(A, put("plant.actuation", "hydraulic"), "plant.actuation", ("'servo' or 'torque'",)),
     ("PlantSpec", "timestep"): Case(A, put("plant.timestep", NAN), "plant.timestep", ("got nan; allowed: a finite number > 0",)),
     ("PlantSpec", "servo"): Case(F, put("plant", {"type": "mujoco", "servo": 50}), "plant.servo", ("must be a mapping with keys kp, kd",)),
-    ("PlantSpec", "joint_limits"): Case(F, put("plant", {"type": "mujoco", "joint_limits": "maybe"}), "plant.joint_limits", ("valid boolean",)),
+    ("PlantSpec", "joint_limits"): Case(F, put("plant", {"type": "mujoco", "joint_limits": "maybe"}), "plant.joint_limits", ("allowed: true, false",)),
     ("PlantSpec", "contact"): Case(A, put("plant.contact", "stiff"), "plant.contact", ("must be a mapping with keys cone, condim",)),
     ("PlantSpec", "fall_height"): Case(A, put("plant.fall_height", -0.1), "plant.fall_height", ("greater than 0",)),
     ("ServoSpec", "kp"): Case(F, put("plant", {"type": "mujoco", "servo": {"kp": NAN}}), "plant.servo.kp", ("kp must be a finite number >= 0 or a list",)),
@@ -270,7 +270,7 @@ CASES: dict[tuple[str, str], Case] = {
     ("FailureSpec", "detect_delay"): Case(F, put("failures", [{"joint": "q2", "at": 1.0, "mode": "locked", "detect_delay": -0.5}]), "failures.0.detect_delay", ("greater than or equal to 0",)),
     ("FailureSpec", "response"): Case(F, put("failures", [{"joint": "q2", "at": 1.0, "mode": "locked", "response": "pray"}]), "failures.0.response", ("'hold', 'brake_then_continue' or 'continue'",)),
     # -- plots: -----------------------------------------------------------------------------------
-    ("PlotsSpec", "enabled"): Case(F, put("plots", {"enabled": "maybe"}), "plots.enabled", ("valid boolean",)),
+    ("PlotsSpec", "enabled"): Case(F, put("plots", {"enabled": "maybe"}), "plots.enabled", ("allowed: true, false",)),
     ("PlotsSpec", "against"): Case(F, put("plots", {"against": "w"}), "plots.against", ("'auto', 'x', 'y', 'z', 'distance' or 't'",)),
     ("PlotsSpec", "plane"): Case(F, put("plots", {"plane": "ab"}), "plots.plane", ("'auto', 'xy', 'xz' or 'yz'",)),
     ("PlotsSpec", "snapshots"): Case(F, put("plots", {"snapshots": 100}), "plots.snapshots", ("less than or equal to 60",)),
