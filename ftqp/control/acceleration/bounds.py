@@ -26,6 +26,7 @@ the limit is in the base frame, as at velocity level).
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from ftqp.control.acceleration.assembly import joint_bounds_into
@@ -104,4 +105,24 @@ class BaseVelocityBound:
         h[3:] = self.linear + vb
 
 
-__all__ = ["BaseVelocityBound", "JointBounds", "horizon"]
+def com_support_rows(lim, wb, terms, jcom: np.ndarray, v: np.ndarray, T: float, c2: float, omega: float, G, h) -> None:
+    """The 2k rows of a ``com_support`` limit with k edges (n_i, d_i; margin m) into G, h, with
+    c̈ = J_c v̇ + J̇_c v: n_iᵀ (c + T ċ + c₂ c̈)_xy ≤ d_i − m (the CoM after the period, T and c₂ of
+    :func:`horizon`) and n_iᵀ c̈ ≤ ω² (d_i − m − n_iᵀc) − 2ω n_iᵀċ (a critically damped approach to
+    the edge, ω = ``com_limit_omega``: without it the CoM reaches the edge at a speed the feet
+    cannot stop). `jcom` (3 × nv) is a buffer; `terms` the step's RigidBodyTerms."""
+    mujoco.mj_jacSubtreeCom(wb.model, wb.data, jcom, lim.body)
+    Jxy = jcom[:2]
+    cxy = lim.com_xy()
+    cd = Jxy @ v
+    acc = terms.com_acc(lim.body)[:2]
+    N = lim.normals
+    k = len(N)
+    room = lim.offsets - lim.margin - N @ cxy
+    G[:k] = c2 * (N @ Jxy)
+    h[:k] = room - N @ (T * cd + c2 * acc)
+    G[k:] = N @ Jxy
+    h[k:] = omega * omega * room - 2.0 * omega * (N @ cd) - N @ acc
+
+
+__all__ = ["BaseVelocityBound", "JointBounds", "com_support_rows", "horizon"]

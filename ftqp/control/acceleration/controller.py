@@ -39,7 +39,7 @@ for: the floating-base dynamics rows, the friction pyramids and the torque limit
 its limits and any λ in the pyramids give a v̇: the forward dynamics); the contacts' and locked
 joints' rows become a weighted term ½ w_c ‖·‖² (``contact_relax_weight``, large: the robot keeps
 its feet as well as it can), the hard tasks' braking rows stay weighted, the CoM support, joint
-and base-velocity bounds leave, every variable gets the regularisation :data:`LAST_STAGE_REG`
+and base-velocity bounds leave, every variable gets the regularisation :data:`~ftqp.control.acceleration.priorities.LAST_STAGE_REG`
 (:attr:`AccelerationStepInfo.contacts_relaxed`). Only when a
 solver fails even there is the step **stuck**: the bias torque h_A clipped to the limits is
 returned, v̇ = 0, λ = 0 recorded.
@@ -66,14 +66,15 @@ import numpy as np
 
 from ftqp.control.acceleration import assembly as ak
 from ftqp.control.acceleration.actuation import Actuation
-from ftqp.control.acceleration.bounds import BaseVelocityBound, JointBounds, horizon
+from ftqp.control.acceleration.bounds import BaseVelocityBound, JointBounds, com_support_rows, horizon
 from ftqp.control.acceleration.contacts import ContactPoints
 from ftqp.control.acceleration.dynamics import RigidBodyTerms
+from ftqp.control.acceleration.failed import hold_dofs, outboard_tasks
 from ftqp.control.acceleration.fault import FaultTerm
 from ftqp.control.acceleration.frames import FAST as FAST_FRAMES
 from ftqp.control.acceleration.frames import FrameUpdater
 from ftqp.control.acceleration.params import AccelerationParams
-from ftqp.control.acceleration.priorities import Scaler, acceptable
+from ftqp.control.acceleration.priorities import Scaler, acceptable, contacts_relaxed, relaxed
 from ftqp.control.qp import WholeBodyQP
 from ftqp.control.state import WholeBodyModel
 from ftqp.errors import ConfigError, InputError
@@ -82,11 +83,6 @@ from ftqp.solvers.inequality import make_inequality_backend
 from ftqp.solvers.registry import default_solver
 
 log = logging.getLogger("ftqp.acceleration")
-
-#: regularisation added to every variable at the last stage (:meth:`AccelerationController._contacts_relaxed`):
-#: the contact weight 1e4 over ``reg_acceleration`` 1e-6 leaves a condition number of ~1e10, where
-#: the active-set solvers decline (a humanoid's waist at 40 rad/s: daqp and ProxQP fail, with it daqp solves)
-LAST_STAGE_REG = 1e-4
 
 
 @dataclass
@@ -224,7 +220,7 @@ class AccelerationController:
         lim = actuated & ~locked
         self.hi_dofs = np.flatnonzero(lim & np.isfinite(act.upper))
         self.lo_dofs = np.flatnonzero(lim & np.isfinite(act.lower))
-        self._held = self._hold_dofs(lim) if self.holding else []
+        self._held = hold_dofs(self.wb.model, self.points, self.wb.free_dof, lim) if self.holding else []
         #: the braked dofs' rows v̇_j = −v_j / t_lock: the failed locked joints', then a hold's
         self._brake_dofs = np.asarray(self._locked + self._held, dtype=np.int64)
         self.n = nv + 3 * self.P
@@ -378,7 +374,18 @@ class AccelerationController:
             r0 += 6
         for lim in self.limits:
             k = 2 * lim.rows
-            self._com_rows(lim, v, G[r0 : r0 + k, :nv], hh[r0 : r0 + k])
+            com_support_rows(
+                lim,
+                self.wb,
+                terms,
+                self._jcom,
+                v,
+                self.T,
+                self.c2,
+                p.com_limit_omega,
+                G[r0 : r0 + k, :nv],
+                hh[r0 : r0 + k],
+            )
             r0 += k
         # bounds
         qp.lb.fill(-np.inf)
@@ -390,28 +397,6 @@ class AccelerationController:
         if self.base_bound is not None:
             self.base_bound.apply(v, qp.lb, qp.ub)
         return qp
-
-    def _com_rows(self, lim, v, G, h) -> None:
-        """Per edge i (n_i, d_i; margin m), with c̈ = J_c v̇ + J̇_c v (2 rows per edge):
-        n_iᵀ (c + T ċ + c₂ c̈)_xy ≤ d_i − m (the CoM after the period) and
-        n_iᵀ c̈ ≤ ω² (d_i − m − n_iᵀc) − 2ω n_iᵀċ (a critically damped approach to the edge,
-        ω = ``com_limit_omega``: without it the CoM reaches the edge at a speed the feet cannot stop)."""
-        import mujoco
-
-        wb = self.wb
-        mujoco.mj_jacSubtreeCom(wb.model, wb.data, self._jcom, lim.body)
-        Jxy = self._jcom[:2]
-        cxy = lim.com_xy()
-        cd = Jxy @ v
-        acc = self.terms.com_acc(lim.body)[:2]
-        N = lim.normals
-        k = len(N)
-        room = lim.offsets - lim.margin - N @ cxy
-        w = self.params.com_limit_omega
-        G[:k] = self.c2 * (N @ Jxy)
-        h[:k] = room - N @ (self.T * cd + self.c2 * acc)
-        G[k:] = N @ Jxy
-        h[k:] = w * w * room - 2.0 * w * (N @ cd) - N @ acc
 
     # -- the step ------------------------------------------------------------------------------------
 
@@ -428,11 +413,15 @@ class AccelerationController:
             info.s, info.infeasible = s, True
             self.infeasible_steps += 1
             if x is None:
-                x = self._relaxed(qp)
+                p = self.params
+                x = relaxed(qp, self.mc, self._bfix, p.relax_weight, self._fallback, self._tol, self.wb.joint_dof)
                 info.relaxed = x is not None
                 self.relaxed_steps += int(x is not None)
                 if x is None:
-                    x = self._contacts_relaxed(qp)
+                    x = contacts_relaxed(
+                        qp, len(self.U_dofs), self.mc, self._bfix, p.relax_weight, p.contact_relax_weight,
+                        self.p_cone + len(self.hi_dofs) + len(self.lo_dofs), self._fallback, self._tol,
+                    )  # fmt: skip
                     info.contacts_relaxed = x is not None
                     self.contacts_relaxed_steps += int(x is not None)
                     if x is not None and self.contacts_relaxed_steps == 1:
@@ -449,44 +438,6 @@ class AccelerationController:
             else:
                 log.info("t=%.4f: hard task accelerations infeasible; scaled by s=%.6f", t, s)
         return self._finish(x, v)
-
-    def _relaxed(self, qp: WholeBodyQP):
-        """Stage 3 (s = 0 infeasible): the s = 0 rows (the hard frames braking, A_o x = b_f) as a
-        weighted term ½ w_relax ‖A_o x − b_f‖² under the never-scaled rows; then, if that fails,
-        the same without the joint position/velocity bounds (a joint that hit a stop in the plant,
-        or a failed joint's impact, can leave no v̇ inside them that the torques can make); None
-        when even that fails (stuck)."""
-        mc = self.mc
-        Ao, bo = qp.A[mc:], self._bfix
-        w = self.params.relax_weight
-        H, c = qp.H + w * (Ao.T @ Ao), qp.c - w * (Ao.T @ bo)
-        sub = WholeBodyQP(H, c, qp.A[:mc], qp.b[:mc], qp.G, qp.h, qp.lb, qp.ub)
-        x = self._fallback.solve(sub)
-        if acceptable(sub, x, self._tol):
-            return x
-        lb, ub = qp.lb.copy(), qp.ub.copy()
-        lb[self.wb.joint_dof], ub[self.wb.joint_dof] = -np.inf, np.inf
-        sub = WholeBodyQP(H, c, qp.A[:mc], qp.b[:mc], qp.G, qp.h, lb, ub)
-        x = self._fallback.solve(sub)
-        return x if acceptable(sub, x, self._tol) else None
-
-    def _contacts_relaxed(self, qp: WholeBodyQP):
-        """The last stage (module text): the dynamics rows as constraints with the friction
-        pyramids and the torque limits; the contacts' and braked joints' rows weighted by
-        ``contact_relax_weight``, the hard tasks' braking rows by ``relax_weight``; no CoM support,
-        joint or base-velocity bounds. None only when the solver fails."""
-        nU, mc = len(self.U_dofs), self.mc
-        p = self.params
-        Ac, bc = qp.A[nU:mc], qp.b[nU:mc]
-        Ao, bo = qp.A[mc:], self._bfix
-        H = qp.H + p.contact_relax_weight * (Ac.T @ Ac) + p.relax_weight * (Ao.T @ Ao)
-        H.flat[:: qp.n + 1] += LAST_STAGE_REG
-        c = qp.c - p.contact_relax_weight * (Ac.T @ bc) - p.relax_weight * (Ao.T @ bo)
-        pt = self.p_cone + len(self.hi_dofs) + len(self.lo_dofs)
-        free = np.full(qp.n, np.inf)
-        sub = WholeBodyQP(H, c, qp.A[:nU], qp.b[:nU], qp.G[:pt], qp.h[:pt], -free, free)
-        x = self._fallback.solve(sub)
-        return x if acceptable(sub, x, self._tol) else None
 
     def _finish(self, x, v) -> np.ndarray:
         wb, terms, act, info = self.wb, self.terms, self.actuation, self.info
@@ -569,47 +520,14 @@ class AccelerationController:
             self._layout()
 
     def _demote(self, body: int, joint: str) -> None:
-        """The hard frame-like tasks whose frame moves with `body` (the failed joint's child
-        body: the frame is outboard of the passive joint) leave the hard set and are followed as
-        weighted terms (weight ``relax_weight``) under the contacts and the balance. Kept hard, the
-        QP reaches for such a frame through the passive joint's dynamics — it swings the rest of
-        the arm and the whole body to whip the free link into place — and throws the robot over
-        (measured on the meshless humanoid: issue 15's closing note). A task demoted stays in the
-        cost to the end of the run (:attr:`demoted`: task name -> the joint that demoted it)."""
-        m = self.wb.model
-
-        def outboard(b: int) -> bool:
-            while b > 0:
-                if b == body:
-                    return True
-                b = int(m.body_parentid[b])
-            return False
-
-        for t in list(self.others):
-            points = [getattr(t, k) for k in ("point", "a", "b") if getattr(t, k, None) is not None]
-            if t.type in ("frame", "relative_frame") and any(outboard(fp.body) for fp in points):
-                self.others.remove(t)
-                self.soft.append(t)
-                self.demoted[t.name] = joint
-                self._soft_weight[t.name] = self.params.relax_weight
-
-    def _hold_dofs(self, lim: np.ndarray) -> list[int]:
-        """The dofs a hold brakes: the floating base's (when the robot stands on contacts) and
-        every actuated joint `lim` off the contacts' chains; the legs' joints are then fixed by
-        the contact rows (a stance leg's joints are what keeps its foot and the held base
-        together), so every dof but the failed ones has its acceleration set."""
-        m = self.wb.model
-        chain = set()
-        for cp in self.points:
-            b = int(cp.body)
-            while b > 0:
-                for j in range(int(m.body_jntadr[b]), int(m.body_jntadr[b]) + int(m.body_jntnum[b])):
-                    adr = int(m.jnt_dofadr[j])
-                    chain.update(range(adr, adr + (6 if m.jnt_type[j] == 0 else 3 if m.jnt_type[j] == 1 else 1)))
-                b = int(m.body_parentid[b])
-        free = self.wb.free_dof
-        base = list(range(free, free + 6)) if (free >= 0 and self.points) else []
-        return base + [int(d) for d in np.flatnonzero(lim) if int(d) not in chain]
+        """The hard frame-like tasks outboard of a free-swinging joint (:func:`.failed.outboard_tasks`)
+        leave the hard set and are followed as weighted terms (weight ``relax_weight``) under the
+        contacts and the balance, to the end of the run (:attr:`demoted`: task -> the joint)."""
+        for t in outboard_tasks(self.wb.model, self.others, body):
+            self.others.remove(t)
+            self.soft.append(t)
+            self.demoted[t.name] = joint
+            self._soft_weight[t.name] = self.params.relax_weight
 
     def hold(self) -> None:
         """The ``hold`` response at the torque level (module text): from the next step on every

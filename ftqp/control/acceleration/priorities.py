@@ -14,7 +14,7 @@ s = 0 is the acceleration-level "hold still" of the velocity level (J u = 0): th
 to rest with its K_d (it does not keep its velocity, as J v̇ = 0 would).
 
 Stage 1 infeasible even at s = 0: the controller's stage 3 (the hard rows as a weighted term,
-:meth:`AccelerationController._relaxed`) or, when even that fails, a **stuck** step (recorded by the
+:func:`relaxed`; then the last stage, :func:`contacts_relaxed`) or, when even that fails, a **stuck** step (recorded by the
 controller, never an exception).
 """
 
@@ -117,4 +117,48 @@ class Scaler:
         return x, s, failed
 
 
-__all__ = ["Scaler", "acceptable"]
+#: regularisation added to every variable at the last stage (:func:`contacts_relaxed`): the
+#: contact weight 1e4 over ``reg_acceleration`` 1e-6 leaves a condition number of ~1e10, where the
+#: active-set solvers decline (a humanoid's waist at 40 rad/s: daqp and ProxQP fail, with it daqp solves)
+LAST_STAGE_REG = 1e-4
+
+
+def relaxed(qp: WholeBodyQP, mc: int, bfix: np.ndarray, w: float, backend, tol: float, joint_dofs):
+    """Stage 3 (s = 0 infeasible): the s = 0 rows (the hard frames braking, A_o x = b_f) as a
+    weighted term ½ w ‖A_o x − b_f‖² under the never-scaled first `mc` rows; then, if that fails,
+    the same without the position/velocity bounds of `joint_dofs` (a joint that hit a stop in the
+    plant, or a failed joint's impact, can leave no v̇ inside them that the torques can make);
+    None when even that fails."""
+    Ao = qp.A[mc:]
+    H, c = qp.H + w * (Ao.T @ Ao), qp.c - w * (Ao.T @ bfix)
+    sub = WholeBodyQP(H, c, qp.A[:mc], qp.b[:mc], qp.G, qp.h, qp.lb, qp.ub)
+    x = backend.solve(sub)
+    if acceptable(sub, x, tol):
+        return x
+    lb, ub = qp.lb.copy(), qp.ub.copy()
+    lb[joint_dofs], ub[joint_dofs] = -np.inf, np.inf
+    sub = WholeBodyQP(H, c, qp.A[:mc], qp.b[:mc], qp.G, qp.h, lb, ub)
+    x = backend.solve(sub)
+    return x if acceptable(sub, x, tol) else None
+
+
+def contacts_relaxed(
+    qp: WholeBodyQP, n_dyn: int, mc: int, bfix: np.ndarray, w: float, w_contact: float, n_keep: int, backend, tol: float
+):
+    """The last stage (the controller's module text): the first `n_dyn` rows (the floating-base
+    dynamics) as constraints with the first `n_keep` inequality rows (the friction pyramids and
+    the torque limits); the contacts' and braked joints' rows (`n_dyn`..`mc`) weighted by
+    `w_contact`, the hard tasks' braking rows by `w`; no CoM support, joint or base-velocity
+    bounds; :data:`LAST_STAGE_REG` on every variable. None only when the solver fails."""
+    Ac, bc = qp.A[n_dyn:mc], qp.b[n_dyn:mc]
+    Ao = qp.A[mc:]
+    H = qp.H + w_contact * (Ac.T @ Ac) + w * (Ao.T @ Ao)
+    H.flat[:: qp.n + 1] += LAST_STAGE_REG
+    c = qp.c - w_contact * (Ac.T @ bc) - w * (Ao.T @ bfix)
+    free = np.full(qp.n, np.inf)
+    sub = WholeBodyQP(H, c, qp.A[:n_dyn], qp.b[:n_dyn], qp.G[:n_keep], qp.h[:n_keep], -free, free)
+    x = backend.solve(sub)
+    return x if acceptable(sub, x, tol) else None
+
+
+__all__ = ["LAST_STAGE_REG", "Scaler", "acceptable", "contacts_relaxed", "relaxed"]
