@@ -22,6 +22,7 @@ time. Nothing is asserted (``tests/experiment/test_humanoid_failures.py`` proves
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import time
@@ -126,7 +127,14 @@ def main(argv=None) -> int:
     ap.add_argument("--json", help="write the rows to this JSON file too")
     ap.add_argument("--robot", choices=("humanoid", "talos"), default="humanoid", help="talos: needs ftqp[robots]")
     a = ap.parse_args(argv)
-    times = [float(t) for t in a.times.split(",") if t.strip()]
+    try:
+        times = [float(t) for t in a.times.split(",") if t.strip()]
+    except ValueError:
+        ap.error(f"--times {a.times}: give failure times in s, comma separated, e.g. 0.5,1.0,1.5")
+    if not times or not all(math.isfinite(t) and 0 < t < 2.5 for t in times):
+        ap.error(f"--times {a.times}: every time must be inside the 2.5 s reach (0 < t < 2.5)")
+    if not (math.isfinite(a.settle) and a.settle > 0):
+        ap.error(f"--settle {a.settle}: the failure window must be a finite number of seconds > 0")
     rows = []
     t0 = time.perf_counter()
     for cfg, joint, at, damping in cases(times, TALOS if a.robot == "talos" else HUMANOID):
