@@ -58,62 +58,71 @@ def _setups(config: str, controllers, horizon=None) -> list:
 
 
 def _sweep(setups, joint: str, times: int, periodic: bool) -> dict:
-    """The sweep run by run: rows, per-run walls and physics steps, the models to replay on."""
-    rows, walls, steps = [], [], []
+    """The sweep run by run: rows, per-run walls and physics steps, and the physics segments to
+    replay: each nominal stretch from the plant's state at its start, each branch from its state
+    after the failure's first period (the hold made), with the model's damping and armature then."""
+    rows, walls, steps, segments = [], [], [], []
     n_nominal = n_branch = 0
-    held = nominal = None
     t_all = time.perf_counter()
     for c, setup in setups:
         main = Run(setup, (), periodic_stop=periodic)
-        h = main.h
+        h, plant = main.h, main.plant
+        start = plant.snapshot()
         for at in sweep_times(setup.horizon, times):
             e = FailureEvent(joint, at, "free_swinging", 0.0, 0.0, "hold")
             t0 = time.perf_counter()
-            tn = main.plant.time
+            tn = plant.time
             main.run_to(round(e.at / h) * h)
-            tb = main.plant.time
+            tb = plant.time
             snap = main.snapshot()
             try:
                 main.fork()
                 main.add(e)
+                main.step()  # the failure's first period (what finish() starts with)
+                held = plant.snapshot()
                 main.finish()
                 m = main.metrics()[0]
                 v, _ = branch_verdict(main.setup, main)
-                te = main.plant.time
-                if held is None:
-                    held = (copy.deepcopy(main.plant.model), main.plant.snapshot())
+                te = plant.time
             finally:
                 main.restore(snap)
             walls.append(time.perf_counter() - t0)
             a, b = round((tb - tn) / h), round((te - tb) / h)
             n_nominal, n_branch = n_nominal + a, n_branch + b
+            segments += [(c, start, a), (c, held, b)]
+            start = snap["plant"]
             steps.append(a + b)
             rows.append({"controller": c, **m, "verdict": v})
-        if nominal is None:
-            nominal = (copy.deepcopy(main.plant.model), main.plant.snapshot())
     wall = time.perf_counter() - t_all
+    models = {c: copy.deepcopy(setup.plant.model) for c, setup in setups}
     return {
         "rows": rows,
         "walls": walls,
         "steps": steps,
         "wall": wall,
         "n": (n_nominal, n_branch),
-        "models": (nominal, held),
+        "segments": (models, segments),
     }
 
 
-def _replay(models, n: tuple[int, int]) -> float:
-    """Wall of ``mj_step(nstep=…)`` alone: the nominal steps on the servoed model, the branches' on
-    the held one, each from a state of the sweep."""
+def _replay(segments) -> float:
+    """Wall of ``mj_step(nstep=…)`` alone over the sweep's physics: every segment (a nominal
+    stretch, a branch) as many steps as it took, from its own start state, on its model (the
+    plant's, with the damping and armature it had then: servoed, or held); the servo torque is
+    the one at the segment's start, held (mj_step alone)."""
+    models, segs = segments
+    datas = {c: mujoco.MjData(m) for c, m in models.items()}
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
     total = 0.0
-    for (model, snap), k in zip(models, n):
-        if model is None or k == 0:
+    for c, snap, k in segs:
+        if k == 0:
             continue
-        d = mujoco.MjData(model)
-        spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        mujoco.mj_setState(model, d, snap.physics, spec)
+        m, d = models[c], datas[c]
+        m.dof_damping[:] = snap.arrays["dof_damping"]
+        m.dof_armature[:] = snap.arrays["dof_armature"]
+        mujoco.mj_setState(m, d, snap.physics, spec)
         t0 = time.perf_counter()
-        mujoco.mj_step(model, d, nstep=int(k))
+        mujoco.mj_step(m, d, nstep=int(k))
         total += time.perf_counter() - t0
     return total
 
@@ -152,7 +161,7 @@ def bench_case(config: str, joint: str, times: int, controllers, modes=MODES, re
                 periodic = _set(m)
                 la0 = _load1()
                 res = _sweep(setups[m][r], joint, times, periodic)
-                res["replay"] = _replay(res.pop("models"), res["n"])
+                res["replay"] = _replay(res.pop("segments"))
                 res["load"] = (la0, _load1())
                 per[m].append(res)
     finally:

@@ -252,6 +252,30 @@ class Controller:
         state = {k: getattr(self, k) for k in self._CARRIED}
         return (_rebuild, (type(self), self.robot, self.task, self.path, self.terms, self.params), state)
 
+    def share(self) -> dict | None:
+        """What a branch needs to use this controller itself instead of a copy
+        (:meth:`ftqp.experiment.loop.run.Run.fork`): the carried attributes as they are now (put
+        back by :meth:`unshare` when the branch ends), or None when it cannot be shared (a stateful
+        solver: a copy would start it cold). A copy and this controller step alike bit for bit
+        (see the class docstring), so a branch stepping this one gives the copy's numbers, as long
+        as it is not told of a failure (``fail_joint``: the run copies it then)."""
+        if not self._stateless():
+            return None
+        return {k: dataclasses.replace(v) if isinstance(v, StepInfo) else v for k, v in self._state().items()}
+
+    def unshare(self, state: dict) -> None:
+        """Back to the state :meth:`share` kept (the branch's steps undone: nothing else a next step
+        reads was changed by them)."""
+        for k, v in state.items():
+            setattr(self, k, dataclasses.replace(v) if isinstance(v, StepInfo) else v)
+
+    def _state(self) -> dict:
+        return {k: getattr(self, k) for k in self._CARRIED if k not in ("q0", "failed_joints")}
+
+    def _stateless(self) -> bool:
+        """No solve depends on an earlier one (closed-form controllers keep no solver state)."""
+        return True
+
     def __setstate__(self, state: dict) -> None:
         for k, v in state.items():
             if k == "failed_joints":
@@ -393,6 +417,9 @@ class QPController(Controller):
         # the scaled problem (q̇, s) for infeasible steps, built lazily
         self._scaled: StepQP | None = None
         self._scaled_backend = None
+
+    def _stateless(self) -> bool:
+        return not self.backend.stateful
 
     def _reset_solvers(self) -> None:
         self.backend.reset()

@@ -37,8 +37,9 @@ import time
 import mujoco
 import numpy as np
 
+from ftqp.control.controllers import Controller
 from ftqp.errors import InputError, RunFailed
-from ftqp.experiment.loop import settle
+from ftqp.experiment.loop import nominal, settle
 from ftqp.experiment.loop.failures import Live, displacement
 from ftqp.experiment.records import Records
 from ftqp.sim.plants import MujocoPlant
@@ -111,6 +112,8 @@ class Run:
         self.held_at: float | None = None  # plant time of a hold: the controller stops
         self.live: list[Live] = []
         self.failure: BaseException | None = None  # what stopped the run early, if anything
+        self._nominal: tuple | None = None  # the compiled nominal period's record (nominal.fast_path)
+        self._shared: tuple | None = None  # (controller, its kept state): shared with a branch (fork)
         for e in setup.events if events is None else events:
             self.add(e)
 
@@ -238,6 +241,8 @@ class Run:
             if f.state != "detected" or f.known:
                 continue
             e = f.event
+            if self.torque or e.response != "hold":
+                self._own()
             if self.torque:  # the acceleration level: told of every failure, and holds itself
                 mode = "locked" if e.response == "brake_then_continue" else e.mode
                 self.ctrl.fail_joint(e.joint, mode, e.damping if mode == "free_swinging" else None)
@@ -258,12 +263,15 @@ class Run:
         live = self.live
         if live:
             self._events_at(self.plant.time)
+        elif self._step_nominal(t):
+            return
         q, qd_meas = self.plant.q, self.plant.qd
         ctrl = self.ctrl
         us = 0.0
         if self.held_at is None:
             if live:
-                self._tell()
+                self._tell()  # may give the branch its own controller (fork, _own)
+                ctrl = self.ctrl
             t0 = time.perf_counter_ns()
             qd = np.asarray(ctrl.step(q, t, qd=qd_meas), dtype=float)
             us = (time.perf_counter_ns() - t0) * 1e-3
@@ -281,6 +289,38 @@ class Run:
             f.measure(t, q, qd_meas, x, info, self.settle_timeout)
         self._advance(qd)
         self.k += 1
+
+    def _step_nominal(self, t: float) -> bool:
+        """:meth:`step` before any failure with the row and the plant's period in one compiled call
+        (:mod:`ftqp.experiment.loop.nominal`: the same numbers); False when it cannot (nothing done)."""
+        fast = nominal.fast_path(self)
+        if fast is None:
+            return False
+        plant, ctrl, rec = self.plant, self.ctrl, self.rec
+        q, qd_meas = plant.q, plant.qd
+        t0 = time.perf_counter_ns()
+        qd = np.asarray(ctrl.step(q, t, qd=qd_meas), dtype=float)
+        us = (time.perf_counter_ns() - t0) * 1e-3
+        if qd.shape != qd_meas.shape:
+            raise RunFailed(f"the controller returned invalid joint rates at t = {t:.6g} s: {qd.tolist()}")
+        k = rec.rows
+        if k >= rec.capacity:
+            rec.reserve(k + 1)
+            fast = nominal.fast_path(self)
+        info = ctrl.info
+        table, fns, servo = fast
+        # an arm controller's StepInfo has no ``stuck``: False, as _record's getattr gives
+        if nominal.period(
+            table, fns, servo, k, t, info.task_error, info.position_error, info.rotation_error, info.f,
+            float(info.s), bool(info.infeasible), False, us, qd, self.q_ref,
+        ):  # fmt: skip
+            if not np.all(np.isfinite(qd)):
+                raise RunFailed(f"the controller returned invalid joint rates at t = {t:.6g} s: {qd.tolist()}")
+            self._record(t, q, qd_meas, None, info, us)
+            self._advance(qd)  # a non-finite reference: the plant reports it
+        rec.rows = k + 1
+        self.k += 1
+        return True
 
     def _step_torque(self) -> None:
         """One control period of the torque plant: it advances, calling the controller at the
@@ -419,14 +459,31 @@ class Run:
         self.rec.rows = snap["rows"]
         self._x_rows = min(self._x_rows, snap["rows"])
         self.ctrl = snap["ctrl"]
+        if self._shared is not None:
+            if self._shared[0] is self.ctrl:
+                self.ctrl.unshare(self._shared[1])
+            self._shared = None
         self.held_at = snap["held_at"]
         self.live = copy.deepcopy(snap["live"])
         self.fell_at, self.fell_why = snap["fell"]
 
     def fork(self) -> None:
-        """Give this run its own copy of the controller (so a failure told to it stays in this
-        branch); see :class:`ftqp.control.controllers.Controller` on copies."""
-        self.ctrl = copy.deepcopy(self.ctrl)
+        """Give this run its own controller (so a failure told to it stays in this branch); see
+        :class:`ftqp.control.controllers.Controller` on copies. An arm controller with no solver
+        state is shared instead (:meth:`~ftqp.control.controllers.Controller.share`: the branch
+        steps it as it would its copy, and :meth:`restore` puts its carried state back), and copied
+        only when the branch tells it of a failure (:meth:`_own`); a ``hold`` branch never does."""
+        ctrl = self.ctrl
+        state = ctrl.share() if isinstance(ctrl, Controller) else None
+        if state is None:
+            self.ctrl = copy.deepcopy(ctrl)
+        else:
+            self._shared = (ctrl, state)
+
+    def _own(self) -> None:
+        """The branch's own copy of a shared controller, before it changes more than its steps do."""
+        if self._shared is not None and self.ctrl is self._shared[0]:
+            self.ctrl = copy.deepcopy(self.ctrl)
 
     # -- results ---------------------------------------------------------------------------------
     def metrics(self) -> list[dict]:
