@@ -57,16 +57,39 @@ def _setups(config: str, controllers, horizon=None) -> list:
     return out
 
 
+class _Replay:
+    """``mj_step(nstep=…)`` alone on a private copy of a plant's model: a segment of a run (a
+    nominal stretch, a branch) as many steps as it took, from its own start state, with the
+    model's damping and armature then (servoed, or held); the servo torque stays the one at the
+    segment's start (mj_step alone)."""
+
+    def __init__(self, plant):
+        self.model = copy.deepcopy(plant.model)
+        self.data = mujoco.MjData(self.model)
+
+    def __call__(self, snap, k: int) -> float:
+        if k == 0:
+            return 0.0
+        m, d = self.model, self.data
+        m.dof_damping[:] = snap.arrays["dof_damping"]
+        m.dof_armature[:] = snap.arrays["dof_armature"]
+        mujoco.mj_setState(m, d, snap.physics, mujoco.mjtState.mjSTATE_INTEGRATION)
+        t0 = time.perf_counter()
+        mujoco.mj_step(m, d, nstep=int(k))
+        return time.perf_counter() - t0
+
+
 def _sweep(setups, joint: str, times: int, periodic: bool) -> dict:
-    """The sweep run by run: rows, per-run walls and physics steps, and the physics segments to
-    replay: each nominal stretch from the plant's state at its start, each branch from its state
-    after the failure's first period (the hold made), with the model's damping and armature then."""
-    rows, walls, steps, segments = [], [], [], []
+    """The sweep run by run: rows, per-run walls and physics steps, and right after each run (off
+    its clock) the replay of its physics with mj_step alone (:class:`_Replay`: the nominal stretch
+    from the plant's state at its start, the branch from its state after the failure's first
+    period, the hold made), so that both see the same load."""
+    rows, walls, steps, replays = [], [], [], []
     n_nominal = n_branch = 0
-    t_all = time.perf_counter()
     for c, setup in setups:
         main = Run(setup, (), periodic_stop=periodic)
         h, plant = main.h, main.plant
+        replay = _Replay(plant)
         start = plant.snapshot()
         for at in sweep_times(setup.horizon, times):
             e = FailureEvent(joint, at, "free_swinging", 0.0, 0.0, "hold")
@@ -88,43 +111,19 @@ def _sweep(setups, joint: str, times: int, periodic: bool) -> dict:
                 main.restore(snap)
             walls.append(time.perf_counter() - t0)
             a, b = round((tb - tn) / h), round((te - tb) / h)
-            n_nominal, n_branch = n_nominal + a, n_branch + b
-            segments += [(c, start, a), (c, held, b)]
+            replays.append(replay(start, a) + replay(held, b))
             start = snap["plant"]
+            n_nominal, n_branch = n_nominal + a, n_branch + b
             steps.append(a + b)
             rows.append({"controller": c, **m, "verdict": v})
-    wall = time.perf_counter() - t_all
-    models = {c: copy.deepcopy(setup.plant.model) for c, setup in setups}
     return {
         "rows": rows,
         "walls": walls,
         "steps": steps,
-        "wall": wall,
+        "wall": sum(walls),
+        "replay": sum(replays),
         "n": (n_nominal, n_branch),
-        "segments": (models, segments),
     }
-
-
-def _replay(segments) -> float:
-    """Wall of ``mj_step(nstep=…)`` alone over the sweep's physics: every segment (a nominal
-    stretch, a branch) as many steps as it took, from its own start state, on its model (the
-    plant's, with the damping and armature it had then: servoed, or held); the servo torque is
-    the one at the segment's start, held (mj_step alone)."""
-    models, segs = segments
-    datas = {c: mujoco.MjData(m) for c, m in models.items()}
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    total = 0.0
-    for c, snap, k in segs:
-        if k == 0:
-            continue
-        m, d = models[c], datas[c]
-        m.dof_damping[:] = snap.arrays["dof_damping"]
-        m.dof_armature[:] = snap.arrays["dof_armature"]
-        mujoco.mj_setState(m, d, snap.physics, spec)
-        t0 = time.perf_counter()
-        mujoco.mj_step(m, d, nstep=int(k))
-        total += time.perf_counter() - t0
-    return total
 
 
 def _load1() -> float:
@@ -161,7 +160,6 @@ def bench_case(config: str, joint: str, times: int, controllers, modes=MODES, re
                 periodic = _set(m)
                 la0 = _load1()
                 res = _sweep(setups[m][r], joint, times, periodic)
-                res["replay"] = _replay(res.pop("segments"))
                 res["load"] = (la0, _load1())
                 per[m].append(res)
     finally:

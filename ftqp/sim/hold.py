@@ -11,7 +11,8 @@ and compiled kernels, so every number is the same bit for bit:
    ``compute_into`` or ``mj_kinematics``, ``mj_comPos``, the frame Jacobian, ``kernels.assemble``:
    the body of :meth:`ftqp.control.controllers.Controller._kinematics`) and the record's columns;
 2. while the failure is under way: the end-effector frames at q (``mj_kinematics`` on the run's
-   own ``MjData``), the displacement from the onset, the peak, the largest errors, the quiet
+   own ``MjData``; when the run's model is the controller's, its ``site_xpos`` / ``xpos`` after
+   step 1's ``mj_kinematics`` at the same q, the same numbers without a second call), the displacement from the onset, the peak, the largest errors, the quiet
    window (:meth:`ftqp.experiment.loop.failures.Live.measure`) and, when asked, the periodic stop;
 3. the plant's control period: the servo reference put back on q_ref, ``nsub`` physics steps of
    ``mj_step1`` → :func:`ftqp.measures.kernels.servo_into` → ``mj_step2``, the locked joints pinned.
@@ -22,8 +23,11 @@ the failed joint is a conservative one-dof pendulum, periodic. The loop then end
 the third sign change of q̇_i sampled at the control steps (a libration: from the first turning
 point back to it, through the other one; the period is the time between the two) or once
 |q_i − q_i(onset)| ≥ 2π (a rotation: the joint went once round). Every angle the swing reaches has
-then been reached, so the peak is known (to the sampling of the control steps, as in a full
-window). A constraint force on the failed joint at any physics step (a joint limit, a contact)
+then been reached, so the peak is known to the sampling of the control steps: the stopped run's
+rows are the full window's first rows, so its peak P is one of the full window's samples, and
+P ≤ P_full ≤ P + |g_{k−1} − 2g_k + g_{k+1}|/8 at its peak row k (g the sampled displacement; the
+crest's parabola, derived in docs/guide/campaigns.md). Turning points are counted from the
+kernel's first row on (its q̇_i the first sample). A constraint force on the failed joint at any physics step (a joint limit, a contact)
 turns the stop off for the rest of the run.
 
 All state is in two arrays, ``iv`` (int64) and ``fv`` (float64), slots ``I_*`` and ``F_*``; the
@@ -74,8 +78,9 @@ _OPTS = dict(cache=True, fastmath=False, nogil=True)
     I_NTASK,  #: tasks in the record's err columns
     I_JACP,  #: the addresses of the controller's Jacobian rows (3 × n each)
     I_JACR,
-) = range(28)
-N_INT = 28
+    I_SAMEKIN,  #: 1: the run's frames are in the controller's model: read them from its kinematics
+) = range(29)
+N_INT = 29
 # float slots
 (
     F_DT,
@@ -196,7 +201,13 @@ def held_periods(
         # 2. the failure under way (Live.measure)
         if iv[I_ENDED] == 0:
             x = r_x[row]
-            frame_positions(iv, run_qpos, qpos, site_xpos, xpos, f_site, f_id, x)
+            if iv[I_SAMEKIN]:  # the controller's mj_kinematics at this q (step 1): the same numbers
+                for fr in range(nf):
+                    src = site_xpos if f_site[fr] else xpos
+                    for c in range(3):
+                        x[3 * fr + c] = src[f_id[fr], c]
+            else:
+                frame_positions(iv, run_qpos, qpos, site_xpos, xpos, f_site, f_id, x)
             d = _displacement(x, x_on, nf) if nf else 0.0
             if d > fv[F_PEAK]:
                 fv[F_PEAK] = d

@@ -1,7 +1,8 @@
 """The compiled hold loop (ftqp/sim/hold.py, ftqp/experiment/loop/settle.py; issue 16 §1): the
 held phase of a failure run gives the Python loop's records, metrics and plant state bit for bit;
 the periodic stop ends a conservative free swing after one period with the peak of the full
-window (to the control steps' sampling of the peak) and says so in its metrics."""
+window (at most |Δ²g|/8 below it at the peak row: the control steps' sampling) and says so in its
+metrics."""
 
 from __future__ import annotations
 
@@ -64,18 +65,29 @@ def test_compiled_hold_equals_python_loop(config, joint, at, controller, damping
     assert a.ctrl.info == b.ctrl.info
 
 
-def _bound(run, f) -> float:
-    """How far the largest control-step sample of the displacement can lie below its peak: the
-    nearest sample is at most dt/2 from the peak, so at most max|D''|·(dt/2)²/2 below it (D''
-    from second differences of the samples, with a factor 2 of margin)."""
-    r0 = int(np.searchsorted(run.rec.view("t"), f["at"] - 1e-9))
-    x = run.rec.view("x")[r0 : r0 + int(round(f["settle_time"] or 30.0) / run.dt)]
-    d = displacement(x, run.live[0].x_on)
-    ddd = np.abs(np.diff(d, 2)).max() / run.dt**2
-    return 2.0 * ddd * (run.dt / 2) ** 2 / 2
+def _peak_bound(run) -> float:
+    """B = |g_{k−1} − 2 g_k + g_{k+1}| / 8 at the run's peak row k (g: the sampled displacement of
+    its failure): how far its peak can lie below any later sample of the same swing (the peak's
+    parabola through three samples, the nearest sample at most dt/2 from its vertex; the campaigns
+    guide derives it)."""
+    f = run.live[0]
+    x = run.rec.view("x")[f.row_on :]
+    g = displacement(x, f.x_on)
+    end = int(np.searchsorted(run.rec.view("t")[f.row_on :], f.t_end + 1e-9))
+    k = int(np.argmax(g[:end]))
+    assert g[k] == f.peak and k + 1 < len(g)
+    return abs(g[k - 1] - 2.0 * g[k] + g[k + 1]) / 8.0
 
 
-@pytest.mark.parametrize("config, joint, at, controller", [("fig6", "q2", 2.5, None), ("fig5", "q3", 8.125, None)])
+@pytest.mark.parametrize(
+    "config, joint, at, controller",
+    [
+        ("fig6", "q2", 2.5, None),
+        ("fig6", "q2", 4.0625, None),  # the bench's largest gap: 0.65 B
+        ("fig6", "q2", 9.6875, "minimum_norm"),
+        ("fig5", "q3", 8.125, None),
+    ],
+)
 def test_periodic_stop_has_the_peak_of_the_full_window(config, joint, at, controller):
     full = _run(config, joint, at, controller=controller, settle_timeout=30.0)
     early = _run(config, joint, at, controller=controller, settle_timeout=30.0, periodic=True)
@@ -88,8 +100,11 @@ def test_periodic_stop_has_the_peak_of_the_full_window(config, joint, at, contro
     n = early.rec.rows
     np.testing.assert_array_equal(early.rec.q[: min(n, full.rec.rows)], full.rec.q[: min(n, full.rec.rows)])
     assert e["peak_ee_displacement"] <= f["peak_ee_displacement"]
-    assert f["peak_ee_displacement"] - e["peak_ee_displacement"] <= _bound(full, f)
-    assert f["peak_ee_displacement"] - e["peak_ee_displacement"] <= 2e-4 * f["peak_ee_displacement"]
+    # ... and at most B below it (exact equality is not reachable: a later cycle samples the swing's
+    # crest at another phase; B is reached when the early window's nearest sample is dt/2 off it)
+    gap, bound = f["peak_ee_displacement"] - e["peak_ee_displacement"], _peak_bound(early)
+    assert gap <= bound
+    assert bound <= 2e-4 * f["peak_ee_displacement"]
     for k in ("first_acceleration", "predicted_acceleration", "predicted_swing", "task_completed"):
         assert e[k] == f[k]
 

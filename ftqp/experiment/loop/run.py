@@ -112,6 +112,7 @@ class Run:
         self.held_at: float | None = None  # plant time of a hold: the controller stops
         self.live: list[Live] = []
         self.failure: BaseException | None = None  # what stopped the run early, if anything
+        self._hold_constants: tuple | None = None  # (controller, settle._constants of it)
         self._nominal: tuple | None = None  # the compiled nominal period's record (nominal.fast_path)
         self._shared: tuple | None = None  # (controller, its kept state): shared with a branch (fork)
         for e in setup.events if events is None else events:

@@ -12,7 +12,8 @@ the torque plant) goes on in :meth:`Run.step`.
 **Periodic stop** (``Run(..., periodic_stop=True)``): a free swing (``free_swinging``, ``hold``) of
 a hinge with no damping on the failed joint (``damping`` 0 and the model's own ``dof_damping``), no
 friction loss and no fluid forces is conservative, hence periodic; the failure then ends after one
-full period of the swing (see :mod:`ftqp.sim.hold`) instead of at ``settle_timeout``, its metrics
+full period of the swing (see :mod:`ftqp.sim.hold`: its peak is the full window's to the control
+steps' sampling, at most |Δ²g|/8 at the peak row below it) instead of at ``settle_timeout``, its metrics
 saying so (``end_reason: periodic``, ``swing_period``; a periodic swing has no settled state, so
 ``settle_time``, ``settled_ee_displacement`` and ``settled_angle`` are None). Off by default:
 the metrics of a full window are today's. Only the compiled loop stops early: runs it does not
@@ -55,9 +56,9 @@ def _eligible(run) -> bool:
         return False
     if any(t.source is not None for t in run.setup.tasks) or not run._flat:
         return False
-    rec = run.rec
-    # the hold's references are in the controller: a row was observed at the hold
-    return rec.rows > 0 and rec.t[rec.rows - 1] >= run.held_at - 1e-9
+    # the hold's references go into the controller at the first row at or after the hold
+    # (hold_to_end observes there first when that row is still to come)
+    return run.rec.rows > 0 and plant.time >= run.held_at - 1e-9
 
 
 def periodic_allowed(run, f) -> bool:
@@ -76,32 +77,55 @@ def periodic_allowed(run, f) -> bool:
     )
 
 
+def _constants(run):
+    """What the held phase's call needs that stays the same for a run and its controller: the
+    int slots of the C entry points, structs, sizes and Jacobian buffers, the frames' kinds and
+    ids (made once per run and controller: every branch of a sweep shares them); None when the
+    entry points or structs cannot be reached."""
+    ctrl, plant = run.ctrl, run.plant
+    cached = run._hold_constants
+    if cached is not None and cached[0] is ctrl:
+        return cached[1]
+    site = ctrl.task.obj == mujoco.mjtObj.mjOBJ_SITE
+    fns = _entry_points(site)
+    structs = (plant.model, plant.data, ctrl.robot.model, ctrl.robot.data, run._model, run._data)
+    addrs = tuple(struct_address(s) for s in structs)
+    out = None
+    if fns is not None and all(addrs) and ctrl._jac.flags.c_contiguous:
+        iv = np.zeros(hold.N_INT, dtype=np.int64)
+        (iv[hold.I_STEP1], iv[hold.I_STEP2], iv[hold.I_KIN], iv[hold.I_COMPOS], iv[hold.I_JAC]) = fns
+        (iv[hold.I_M], iv[hold.I_D], iv[hold.I_RM], iv[hold.I_RD], iv[hold.I_EM], iv[hold.I_ED]) = addrs
+        iv[hold.I_NSUB] = steps_per_period(run.dt, plant.timestep)
+        iv[hold.I_WANT] = 1 if ctrl.want else 0
+        iv[hold.I_FRAME] = int(ctrl._frame_id)
+        iv[hold.I_NTASK] = len(run.setup.tasks)
+        iv[hold.I_JACP] = ctrl._jacp.ctypes.data
+        iv[hold.I_JACR] = ctrl._jacr.ctypes.data
+        iv[hold.I_SAMEKIN] = 1 if run._model is ctrl.robot.model else 0
+        frames = run._frames
+        f_site = np.array([1 if s else 0 for s, _ in frames], dtype=np.int64)
+        f_id = np.array([i for _, i in frames], dtype=np.int64)
+        out = (iv, f_site, f_id)
+    run._hold_constants = (ctrl, out)
+    return out
+
+
 def hold_to_end(run) -> bool:
     """Run `run` to its end in the compiled hold loop if it can (see the module docstring);
     False when it cannot (nothing was done)."""
     if not _eligible(run):
         return False
     f, plant, ctrl = run.live[0], run.plant, run.ctrl
-    site = ctrl.task.obj == mujoco.mjtObj.mjOBJ_SITE
-    fns = _entry_points(site)
-    structs = (plant.model, plant.data, ctrl.robot.model, ctrl.robot.data, run._model, run._data)
-    addrs = tuple(struct_address(s) for s in structs)
-    if fns is None or not all(addrs):
+    const = _constants(run)
+    if const is None:
         return False
-    iv = np.zeros(hold.N_INT, dtype=np.int64)
+    iv0, f_site, f_id = const
+    rec = run.rec
+    if rec.t[rec.rows - 1] < run.held_at - 1e-9:  # the row at the hold is this period's: observe there
+        ctrl.observe(plant.q, run.held_at, plant.qd)
+    iv = iv0.copy()
     fv = np.zeros(hold.N_FLOAT)
-    (iv[hold.I_STEP1], iv[hold.I_STEP2], iv[hold.I_KIN], iv[hold.I_COMPOS], iv[hold.I_JAC]) = fns
-    (iv[hold.I_M], iv[hold.I_D], iv[hold.I_RM], iv[hold.I_RD], iv[hold.I_EM], iv[hold.I_ED]) = addrs
-    iv[hold.I_NSUB] = steps_per_period(run.dt, plant.timestep)
-    iv[hold.I_WANT] = 1 if ctrl.want else 0
-    iv[hold.I_FRAME] = int(ctrl._frame_id)
     iv[hold.I_K], iv[hold.I_STEPS], iv[hold.I_DOF] = run.k, run.steps, f.dof
-    iv[hold.I_NTASK] = len(run.setup.tasks)
-    jac = ctrl._jac
-    if not jac.flags.c_contiguous:
-        return False
-    iv[hold.I_JACP] = ctrl._jacp.ctypes.data
-    iv[hold.I_JACR] = ctrl._jacr.ctypes.data
     ended = f.t_end is not None
     iv[hold.I_ENDED] = 1 if ended else 0
     iv[hold.I_QUIET] = 0 if f.quiet_since is None else 1
@@ -112,14 +136,12 @@ def hold_to_end(run) -> bool:
     fv[hold.F_PEAK], fv[hold.F_MAXERR], fv[hold.F_MAXPOS], fv[hold.F_MAXROT] = f.peak, f.max_err, f.max_pos, f.max_rot
     fv[hold.F_Q_ON] = f.q_on[f.qpos]
     fv[hold.F_LAST_V] = 0.0
-    if iv[hold.I_PERIODIC]:  # the swing so far: the kernel counts turning points from the hold on
+    if iv[hold.I_PERIODIC]:  # the kernel counts turning points from its first row on
         fv[hold.F_LAST_V] = float(plant.data.qvel[f.dof])
     locked = np.flatnonzero(plant._locked).astype(np.int64)
-    frames = run._frames
-    f_site = np.array([1 if s else 0 for s, _ in frames], dtype=np.int64)
-    f_id = np.array([i for _, i in frames], dtype=np.int64)
     x_on = np.ascontiguousarray(f.x_on if f.x_on is not None else np.zeros(0), dtype=float)
-    rec, d, rd = run.rec, plant.data, run._data
+    rec, d = run.rec, plant.data
+    rd = ctrl.robot.data if iv[hold.I_SAMEKIN] else run._data  # where the frames are read (I_SAMEKIN)
     end = max(run.steps, int(np.ceil((f.t_on + run.settle_timeout) / run.dt)) + 2)
     rec.reserve(end + 1)
     while True:
