@@ -2,17 +2,23 @@
 
 One failure sweep (default: fig6, joint q2 failing at 16 times along the path, held, undamped,
 the config's 30 s settle window, QP and minimum norm: 32 runs) is timed run by run, end to end,
-in each mode, and the same number of physics steps is then replayed with ``mujoco.mj_step(m, d,
-nstep=N)`` alone on the same models (the nominal steps on the servoed model, the branches' on the
-held one): the ratio wall / mj_step-only says how far the loop is from the physics. Modes, run
-interleaved in one process (``--repeat R``: the list of modes R times over; medians reported):
+in each mode, and right after each run (off its clock, so that both see the same load) its
+physics is replayed with ``mujoco.mj_step(m, d, nstep=N)`` alone on a copy of the plant's model:
+its nominal stretch from the state it started from (servoed model), its branch from the state
+after the failure's first period (the hold made: held model), each as many steps as the run
+took. The ratio Σ wall / Σ mj_step-only over the sweep says how far the loop is from the
+physics. Modes, run interleaved in one process (``--repeat R``: the list of modes R times over;
+medians reported):
 
 * ``python``: every control step and physics step in Python, every row's position again per
-  branch: the loop before issue 16 (:data:`ftqp.experiment.loop.settle.ENABLED` and
-  :data:`ftqp.sim.hold.ENABLED` False);
-* ``compiled``: the held phase in one compiled call (:mod:`ftqp.sim.hold`); metrics identical;
+  branch: the loop before issue 16 (:data:`ftqp.experiment.loop.settle.ENABLED`,
+  :data:`ftqp.sim.hold.ENABLED` and :data:`ftqp.control.fused.ENABLED` False);
+* ``compiled``: the held phase in one compiled call (:mod:`ftqp.sim.hold`), the nominal period's
+  row and physics in another (:mod:`ftqp.experiment.loop.nominal`), the controller's kinematics
+  chain in a third (:mod:`ftqp.control.fused`); metrics identical;
 * ``periodic``: compiled, and the periodic stop (``periodic_stop=True``: a conservative swing ends
-  after one period; peaks equal to the full window's to its sampling, settled fields None).
+  after one period; peaks equal to the full window's to its sampling, P ≤ P_full ≤ P + |Δ²g|/8,
+  settled fields None).
 
 Per mode: median wall per run (ms, from the branch's start at the previous failure time: its
 share of the nominal run, the branch, its metrics and verdict), runs per minute (runs / the
@@ -33,6 +39,7 @@ import time
 
 import mujoco
 
+from ftqp.control import fused
 from ftqp.experiment.build import FailureEvent, build
 from ftqp.experiment.config import load_config
 from ftqp.experiment.loop import Run, settle
@@ -102,7 +109,9 @@ def _sweep(setups, joint: str, times: int, periodic: bool) -> dict:
                 main.fork()
                 main.add(e)
                 main.step()  # the failure's first period (what finish() starts with)
-                held = plant.snapshot()
+                t1 = time.perf_counter()
+                held = plant.snapshot()  # the bench's, off the run's clock
+                t0 += time.perf_counter() - t1
                 main.finish()
                 m = main.metrics()[0]
                 v, _ = branch_verdict(main.setup, main)
@@ -143,7 +152,7 @@ def _peak_diff(a: list[dict], b: list[dict]) -> float:
 
 
 def _set(mode: str) -> bool:
-    settle.ENABLED = hold.ENABLED = mode != "python"
+    settle.ENABLED = hold.ENABLED = fused.ENABLED = mode != "python"
     return mode == "periodic"
 
 
@@ -151,7 +160,7 @@ def bench_case(config: str, joint: str, times: int, controllers, modes=MODES, re
     """One sweep in every mode, `repeat` times over, interleaved (see the module docstring)."""
     setups = {m: [_setups(config, controllers) for _ in range(repeat)] for m in modes}
     per: dict[str, list[dict]] = {m: [] for m in modes}
-    was = settle.ENABLED, hold.ENABLED
+    was = settle.ENABLED, hold.ENABLED, fused.ENABLED
     try:
         _set("compiled")
         _sweep(_setups(config, controllers[:1]), joint, 1, False)  # compiles/loads the kernels
@@ -163,7 +172,7 @@ def bench_case(config: str, joint: str, times: int, controllers, modes=MODES, re
                 res["load"] = (la0, _load1())
                 per[m].append(res)
     finally:
-        settle.ENABLED, hold.ENABLED = was
+        settle.ENABLED, hold.ENABLED, fused.ENABLED = was
     out = {}
     ref = per[modes[0]][0]["rows"]
     for m in modes:

@@ -38,6 +38,7 @@ except ImportError:  # pragma: no cover - numpy without the private module: the 
         out[...] = np.linalg.solve(a, b)
 
 
+from ftqp.control import fused
 from ftqp.control.qp import StepQP
 from ftqp.errors import ConfigError, InputError
 from ftqp.measures import kernels
@@ -246,6 +247,7 @@ class Controller:
         site = task.obj == mujoco.mjtObj.mjOBJ_SITE
         self._jacfn = mujoco.mj_jacSite if site else mujoco.mj_jacBody
         self._frame_id = task.id
+        self._fused: np.ndarray | bool | None = None  # ftqp.control.fused slots (False: not reachable)
 
     def __reduce__(self):
         self._reset_solvers()
@@ -367,18 +369,27 @@ class Controller:
             )
         if omega is not None:
             ref[15:18] = omega
-        model, data = self._mj
-        if self.want:
-            # q, MuJoCo's kinematics (in the robot's MjData) and the measures: one compiled call
-            self._ws.compute_into(q, self._jw.block)
-        else:
-            if set_qpos(self._ws.ptr, self._ws.dims, q) != 0:  # the robot's qpos (checked finite)
+        iv = self._fused
+        if iv is None:
+            iv = fused.slots(self)
+            iv = self._fused = False if iv is None else iv
+        if fused.ENABLED and iv is not False:
+            # the chain below in one compiled call (ftqp.control.fused: the same numbers)
+            if fused.kinematics(iv, self._ws.ptr, self._ws.dims, q, self._jw.block, self._q, self._rec) != 0:
                 raise InputError(f"q has non-finite entries: {np.asarray(q).tolist()}")
-            mujoco.mj_kinematics(model, data)
-        self._q[:] = q
-        mujoco.mj_comPos(model, data)
-        self._jacfn(model, data, self._jacp, self._jacr, self._frame_id)
-        kernels.assemble(self._rec)
+        else:
+            model, data = self._mj
+            if self.want:
+                # q, MuJoCo's kinematics (in the robot's MjData) and the measures: one compiled call
+                self._ws.compute_into(q, self._jw.block)
+            else:
+                if set_qpos(self._ws.ptr, self._ws.dims, q) != 0:  # the robot's qpos (checked finite)
+                    raise InputError(f"q has non-finite entries: {np.asarray(q).tolist()}")
+                mujoco.mj_kinematics(model, data)
+            self._q[:] = q
+            mujoco.mj_comPos(model, data)
+            self._jacfn(model, data, self._jacp, self._jacr, self._frame_id)
+            kernels.assemble(self._rec)
         info = self.info
         info.task_error = float(self._out_task[0])
         info.position_error = float(self._out_pos[0])
