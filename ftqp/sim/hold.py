@@ -16,6 +16,9 @@ and compiled kernels, so every number is the same bit for bit:
    window (:meth:`ftqp.experiment.loop.failures.Live.measure`) and, when asked, the periodic stop;
 3. the plant's control period: the servo reference put back on q_ref, ``nsub`` physics steps of
    ``mj_step1`` → :func:`ftqp.measures.kernels.servo_into` → ``mj_step2``, the locked joints pinned.
+   After a ``hold`` no joint is servoed (on = K_p,on = 0, and the period sets K_d q̇_ref = h q̇_ref
+   = 0), so servo_into writes τ = 0·bias + 0·(r − q) + 0 = +0 and r ← r + 0: with ``qfrc_applied``
+   already +0 (``I_NOSERVO``, checked by the caller) the call is left out, the same numbers.
 
 **Periodic stop** (``I_PERIODIC`` = 1; :mod:`ftqp.experiment.loop.settle` decides when it may be
 on): a free swing with every other joint held, no damping, no friction and no constraint force on
@@ -79,8 +82,9 @@ _OPTS = dict(cache=True, fastmath=False, nogil=True)
     I_JACP,  #: the addresses of the controller's Jacobian rows (3 × n each)
     I_JACR,
     I_SAMEKIN,  #: 1: the run's frames are in the controller's model: read them from its kinematics
-) = range(29)
-N_INT = 29
+    I_NOSERVO,  #: 1: no joint servoed and qfrc_applied +0: the servo's torque is +0 at every step
+) = range(30)
+N_INT = 30
 # float slots
 (
     F_DT,
@@ -252,9 +256,11 @@ def held_periods(
             sref[j] = q_ref[j] + 0.0
             hqd[j] = 0.0
             kdqd[j] = 0.0
+        noservo = iv[I_NOSERVO]
         for _ in range(iv[I_NSUB]):
             call2(iv[I_STEP1], iv[I_M], iv[I_D])
-            kernels.servo_into(servo)
+            if not noservo:
+                kernels.servo_into(servo)
             call2(iv[I_STEP2], iv[I_M], iv[I_D])
             if iv[I_PERIODIC] and qfrc_con[dof] != 0.0:
                 iv[I_PERIODIC] = 0

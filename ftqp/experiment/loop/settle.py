@@ -138,6 +138,9 @@ def hold_to_end(run) -> bool:
     fv[hold.F_LAST_V] = 0.0
     if iv[hold.I_PERIODIC]:  # the kernel counts turning points from its first row on
         fv[hold.F_LAST_V] = float(plant.data.qvel[f.dof])
+    qfrc = plant.data.qfrc_applied
+    off = not (plant._on.any() or plant._kp_on.any() or qfrc.any() or np.signbit(qfrc).any())
+    iv[hold.I_NOSERVO] = 1 if off else 0
     locked = np.flatnonzero(plant._locked).astype(np.int64)
     x_on = np.ascontiguousarray(f.x_on if f.x_on is not None else np.zeros(0), dtype=float)
     rec, d = run.rec, plant.data
