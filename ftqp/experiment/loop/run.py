@@ -475,7 +475,8 @@ class Run:
         steps it as it would its copy, and :meth:`restore` puts its carried state back), and copied
         only when the branch tells it of a failure (:meth:`_own`); a ``hold`` branch never does."""
         ctrl = self.ctrl
-        state = ctrl.share() if isinstance(ctrl, Controller) else None
+        # shared once at a time: a fork inside a branch (not restored yet) copies
+        state = ctrl.share() if isinstance(ctrl, Controller) and self._shared is None else None
         if state is None:
             self.ctrl = copy.deepcopy(ctrl)
         else:
