@@ -16,10 +16,15 @@ robot:
 horizon: 2.5
 # talos_reach's half-sitting start, the base 0.1 mm lower: MuJoCo's contacts are soft, a sole
 # starting exactly on the floor has no contact at the first step while the QP's torques assume
-# one (the legs then jump: 0.5 rad/s in 1 ms); 0.1 mm in, the soles carry the robot from t = 0
+# one (the legs then jump: 0.5 rad/s in 1 ms); 0.1 mm in, the soles carry the robot from t = 0.
+# The grippers start 5 mrad open: half-sitting puts them on their closed stop (0), where the soft
+# contacts' first steps jolt the light finger links 1e-6 rad past it before the QP's approach
+# (limit_margin) pulls them in, and a pass of the stop in the physics is a degraded verdict
 initial:
   q:
     floating_base_z: 1.01917218
+    gripper_left_joint: -0.005
+    gripper_right_joint: -0.005
     torso_2_joint: 0.006761
     arm_left_1_joint: 0.25847
     arm_left_2_joint: 0.173046

@@ -37,8 +37,9 @@ recovery, ~45 µs). Humanoid (58/18/96) 951–1189 → 303–337 µs beside TSID
 198–266 µs. The same problem at TSID's
 first state: as the bench builds it, v̇ differs by up to 0.30 (of 2.4), τ by 30 N m (of 109), each
 sole's force sum by 108 N (ftqp spreads the load by ‖λ‖², TSID by the soles' wrenches); with TSID's
-terms in ftqp's QP, v̇ within 3.3e-5 (the grippers, at their upper limit, held by ftqp's position
-bound), forces within 2e-7 N, τ within 7e-8 N m; without ftqp's position bounds too, v̇ within
+terms in ftqp's QP, v̇ within 0.4 on the grippers (at their upper limit: ftqp's approach to the
+limit less ``limit_margin`` pulls them in at ω²δ = 0.4 rad/s²; 3.3e-5 before the margin), τ
+within 8.6e-4 N m; without ftqp's position bounds too, v̇ within
 1e-14, forces 2e-11 N, τ 6e-13 N m: the same QP, solved to rounding.
 """
 
@@ -47,7 +48,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import subprocess
 import time
 from pathlib import Path
@@ -77,7 +77,7 @@ TALOS_Q = {
     "leg_right_4_joint": 0.859395,
     "leg_right_5_joint": -0.448041,
 }
-TSID_HELP = """TSID not given (--tsid-python and --tsid-script, or FTQP_TSID_PYTHON and FTQP_TSID_SCRIPT): ftqp timed alone.
+TSID_HELP = """TSID not given (--tsid-python, or FTQP_TSID_PYTHON): ftqp timed alone.
 Make TSID 1.10's venv (shared/reference/wbc/README.md, "Installing them"; `pip install tsid` builds
 against pin 4.1.0 and crashes):
   python3.11 -m venv /work/tsid-venv
@@ -87,7 +87,7 @@ against pin 4.1.0 and crashes):
   /work/tsid-venv/bin/pip install pin==4.0.0 libpinocchio==4.0.0 /tmp/w/libtsid-1.10.0-0-py3-none-manylinux_2_28_x86_64.whl
   /work/tsid-venv/bin/pip install --no-deps tsid==1.10.0
   /work/tsid-venv/bin/pip install example-robot-data==6.0.0
-then: python -m ftqp.bench.wbc --tsid-python /work/tsid-venv/bin/python --tsid-script shared/reference/wbc/tsid_talos_bench.py --repeat 3 --parts"""
+then: ftqp bench wbc --tsid-python /work/tsid-venv/bin/python --repeat 3 --parts"""
 
 
 def problem(name: str, q0=None, reg_acceleration: float = 1e-6, reg_force: float = 1e-5):
@@ -127,6 +127,8 @@ def problem(name: str, q0=None, reg_acceleration: float = 1e-6, reg_force: float
         reg_force=reg_force,
         solver="daqp",
         type="minimum_norm",
+        # TSID's dynamics are continuous (no plant step): the plant's implicit damping h·D left out
+        implicit_damping=False,
     )
     ctl = AccelerationController(robot, tasks, params=params)
     ctl.actuation.upper *= tau_scale
@@ -325,14 +327,15 @@ def same_problem(python: str | None = None, ref: dict | None = None) -> dict:
         ("the bench's QP", False, True),
         ("TSID's regularisation, cone and f_min in ftqp's QP", True, True),
         # TSID bounds no joint position; at half-sitting both grippers sit at their upper limit (0),
-        # where ftqp's position bound (bounds.py) holds their v̇ ≤ 0
+        # where ftqp's position bounds (bounds.py) pull them limit_margin inside
         ("... and without ftqp's joint-position bounds", True, False),
     )
     for label, tsid_terms, position_bounds in variants:
         robot, ctl, q0 = problem("talos", q0=q, reg_acceleration=1e-8 if tsid_terms else 1e-6)
         if not position_bounds:
-            ctl.joint_bounds.lower[:] = -np.inf
-            ctl.joint_bounds.upper[:] = np.inf
+            jb = ctl.joint_bounds
+            for arr, x in ((jb.lower, -np.inf), (jb.upper, np.inf), (jb.lower_in, -np.inf), (jb.upper_in, np.inf)):
+                arr[:] = x
         v = np.zeros(robot.nv)
         qp = ctl.build(q0, v, 0.0)
         if tsid_terms:
@@ -373,29 +376,71 @@ def same_problem(python: str | None = None, ref: dict | None = None) -> dict:
     return out
 
 
-def main(argv=None) -> None:
-    import mujoco
+#: the robots of the bench (``ftqp bench wbc ROBOT ...``)
+ROBOTS = ("talos", "humanoid")
+#: TSID's step script shipped with ftqp (run by TSID's python; :mod:`ftqp.bench.tsid_step`)
+TSID_SCRIPT = Path(__file__).with_name("tsid_step.py")
 
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--robots", default="talos,humanoid")
-    ap.add_argument("-n", type=int, default=2000)
-    ap.add_argument("--repeat", type=int, default=1, help="runs of each, ftqp and TSID interleaved")
-    ap.add_argument("--parts", action="store_true", help="also the per-part medians of one step")
-    ap.add_argument("--tsid-python", default=os.environ.get("FTQP_TSID_PYTHON"))
-    ap.add_argument("--tsid-script", default=os.environ.get("FTQP_TSID_SCRIPT"))
-    a = ap.parse_args(argv)
-    robots = a.robots.split(",")
-    tsid = bool(a.tsid_python and a.tsid_script)
+
+def check_tsid_python(python: str | None) -> str | None:
+    """`python` (TSID's interpreter) if it runs and imports tsid; an InputError saying how to make
+    TSID's venv otherwise (None stays None: ftqp is timed alone)."""
+    from ftqp.errors import InputError
+
+    if python is None:
+        return None
+    res = None
+    try:
+        res = subprocess.run(
+            [python, "-c", "import tsid, pinocchio"], capture_output=True, text=True, check=False, timeout=120
+        )
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise InputError(
+            f"--tsid-python {python}: cannot run it ({exc}); give the python of TSID 1.10's venv\n{TSID_HELP}"
+        ) from None
+    if res.returncode != 0:
+        tail = (res.stderr.strip().splitlines() or ["?"])[-1]
+        raise InputError(
+            f"--tsid-python {python}: it cannot import tsid and pinocchio ({tail}); give the python of TSID 1.10's "
+            "venv\n"
+            f"{TSID_HELP}"
+        )
+    return python
+
+
+def bench_wbc(
+    robots=ROBOTS,
+    number: int = 2000,
+    repeat: int = 1,
+    with_parts: bool = False,
+    tsid_python: str | None = None,
+    tsid_script: str | None = None,
+    progress=None,
+) -> dict:
+    """The bench of the module text as a result dict (``machine``, ``versions``, ``runs``,
+    ``summary`` per robot with the ftqp/TSID ratio, ``parts_us`` with `with_parts`,
+    ``same_problem`` when TSID is given and Talos benched). `tsid_script` defaults to the shipped
+    :data:`TSID_SCRIPT`; without `tsid_python` ftqp is timed alone."""
+    from ftqp.provenance import machine
+
+    robots = list(robots)
+    tsid = tsid_python is not None
+    script = str(tsid_script or TSID_SCRIPT)
     out = {
-        "machine": {"cpu": platform.processor() or platform.machine(), "cpus": os.cpu_count(), "load": os.getloadavg()},
-        "versions": {"python": platform.python_version(), "mujoco": mujoco.__version__, "numpy": np.__version__},
+        "benchmark": "wbc",
+        "machine": {**machine("daqp"), "load_before": list(os.getloadavg())},
+        "number": number,
+        "repeat": repeat,
+        "tsid": None if not tsid else {"python": tsid_python, "script": script},
         "runs": [],
     }
-    for k in range(a.repeat):
+    for k in range(repeat):
         for r in robots:
-            row = {"run": k, "load": os.getloadavg()[0], "ftqp": time_ftqp(r, a.n)}
+            if progress is not None:
+                progress(f"round {k + 1}/{repeat}: {r}: ftqp" + (", then TSID" if tsid else ""))
+            row = {"run": k, "load": os.getloadavg()[0], "ftqp": time_ftqp(r, number)}
             if tsid:
-                row["tsid"] = time_tsid(a.tsid_python, a.tsid_script, r, a.n)
+                row["tsid"] = time_tsid(tsid_python, script, r, number)
                 row["tsid"].pop("output") if k else None
                 t_ftqp, t_tsid = row["ftqp"]["step_us"]["median"], row["tsid"].get("total_us")
                 row["ratio_ftqp_to_tsid"] = None if not t_tsid else round(t_ftqp / t_tsid, 3)
@@ -406,19 +451,100 @@ def main(argv=None) -> None:
         f = [x["ftqp"]["step_us"]["median"] for x in rows]
         summary[r] = {"ftqp_step_us_median_of_runs": float(np.median(f)), "ftqp_range": [min(f), max(f)]}
         ts = [x["tsid"].get("total_us") for x in rows if "tsid" in x and x["tsid"].get("total_us")]
+        ratios = [x["ratio_ftqp_to_tsid"] for x in rows if x.get("ratio_ftqp_to_tsid")]
         if ts:
             summary[r].update(
                 tsid_total_us_median_of_runs=float(np.median(ts)),
                 tsid_range=[min(ts), max(ts)],
                 ratio=round(float(np.median(f)) / float(np.median(ts)), 3),
+                ratio_range=[min(ratios), max(ratios)],
             )
+        errors = [x["tsid"]["error"] for x in rows if "tsid" in x and "error" in x["tsid"]]
+        if errors:
+            summary[r]["tsid_error"] = errors[-1]
     out["summary"] = summary
-    if a.parts:
+    out["machine"]["load_after"] = list(os.getloadavg())
+    if with_parts:
         out["parts_us"] = {r: parts(r) for r in robots}
-    if a.tsid_python and "talos" in robots:
-        out["same_problem"] = same_problem(a.tsid_python)
+    if tsid and "talos" in robots:
+        out["same_problem"] = same_problem(tsid_python)
+    return out
+
+
+def format_markdown(result: dict) -> str:
+    """The bench's table: per robot the QP's size, ftqp's step (median of the runs' medians and the
+    range), TSID's and their ratio; the parts and the same-problem figures when measured."""
+    from ftqp.provenance import machine_line
+
+    m = result["machine"]
+    load = " → ".join(f"{m[k][0]:.1f}" for k in ("load_before", "load_after") if k in m)
+    lines = [
+        "# One acceleration-level step beside TSID (ftqp bench wbc)",
+        "",
+        f"{machine_line(m)}; 1-minute load {load}.",
+        "",
+        f"{result['repeat']} interleaved round(s) of {result['number']} closed-loop steps per robot; "
+        "the medians of one step (kinematics, M and h, tasks, contacts, build, solve, τ).",
+        "",
+        "| robot | QP (variables / equalities / inequalities) | ftqp step µs (range) | TSID step µs (range) | ftqp / TSID |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for r, s in result["summary"].items():
+        qp = next(x["ftqp"]["qp"] for x in result["runs"] if x["ftqp"]["robot"] == r)
+        lo, hi = s["ftqp_range"]
+        label = f"{r} (TSID: G1)" if r == "humanoid" and "ratio" in s else r  # TSID's robot of that row
+        row = f"| {label} | {qp['variables']} / {qp['equalities']} / {qp['inequalities']} | "
+        row += f"{s['ftqp_step_us_median_of_runs']:.0f} ({lo:.0f}–{hi:.0f}) | "
+        if "ratio" in s:
+            tl, th = s["tsid_range"]
+            rl, rh = s["ratio_range"]
+            row += (
+                f"{s['tsid_total_us_median_of_runs']:.0f} ({tl:.0f}–{th:.0f}) | {s['ratio']:.2f} ({rl:.2f}–{rh:.2f}) |"
+            )
+        else:
+            row += "– | – |"
+        lines.append(row)
+    if result.get("tsid") is None:
+        lines += [
+            "",
+            "TSID not given (`--tsid-python`): ftqp timed alone.",
+            "",
+            "```",
+            TSID_HELP.split("\n", 1)[1],
+            "```",
+        ]
+    errs = {r: s["tsid_error"] for r, s in result["summary"].items() if "tsid_error" in s}
+    for r, e in errs.items():
+        lines += ["", f"TSID failed on {r}: {e.splitlines()[-1] if e else '?'}"]
+    for r, p in (result.get("parts_us") or {}).items():
+        lines += ["", f"Parts of one ftqp step on {r} (median µs):", ""]
+        lines += [f"- {k}: {v}" for k, v in p.items()]
+    same = result.get("same_problem")
+    if same and "error" not in same:
+        lines += ["", "The same problem at TSID's first state (ftqp's minimum_norm QP against TSID's solution):", ""]
+        for label, d in same.items():
+            if isinstance(d, dict) and "max_abs_vdot_diff_joints" in d:
+                lines.append(
+                    f"- {label}: max |Δv̇| {d['max_abs_vdot_diff_joints']:.2g} (joints), "
+                    f"{d['max_abs_vdot_diff_base']:.2g} (base); max |Δλ| {d['max_abs_force_diff_N']:.2g} N; "
+                    f"max |Δτ| {d['max_abs_tau_diff_Nm']:.2g} N m"
+                )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> None:
+    """``python -m ftqp.bench.wbc``: the JSON of :func:`bench_wbc` (``ftqp bench wbc`` prints the table)."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--robots", default="talos,humanoid")
+    ap.add_argument("-n", type=int, default=2000)
+    ap.add_argument("--repeat", type=int, default=1, help="runs of each, ftqp and TSID interleaved")
+    ap.add_argument("--parts", action="store_true", help="also the per-part medians of one step")
+    ap.add_argument("--tsid-python", default=os.environ.get("FTQP_TSID_PYTHON"))
+    ap.add_argument("--tsid-script", default=os.environ.get("FTQP_TSID_SCRIPT"))
+    a = ap.parse_args(argv)
+    out = bench_wbc(a.robots.split(","), a.n, a.repeat, a.parts, check_tsid_python(a.tsid_python), a.tsid_script)
     print(json.dumps(out, indent=2, allow_nan=False))
-    if not tsid:
+    if out["tsid"] is None:
         print(TSID_HELP)
 
 

@@ -68,7 +68,7 @@ def load_wholebody(config):
     if cfg.controller.level != "velocity":
         raise InputError(
             f"{cfg.source or config}: controller.level {cfg.controller.level}; bench wholebody sets velocity-level "
-            "steps beside mink (a velocity IK); the acceleration level's bench is python -m ftqp.bench.wbc"
+            "steps beside mink (a velocity IK); the acceleration level's bench is ftqp bench wbc"
         )
     if why_not(cfg, load_config_robot(cfg)) is None:
         raise InputError(

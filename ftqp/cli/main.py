@@ -249,6 +249,7 @@ BENCH_OPTIONS = {
     "compare": {"solvers", "horizon"},
     "physics": {"repeat", "number"},
     "campaign": {"repeat", "number"},
+    "wbc": {"repeat", "number", "tsid_python", "parts"},
 }
 
 
@@ -260,6 +261,8 @@ def _bench_unused(args) -> None:
         "horizon": args.horizon is not None,
         "rate_cap": args.rate_cap is not None,
         "scaling": bool(args.scaling),
+        "tsid_python": args.tsid_python is not None,
+        "parts": bool(args.parts),
     }
     unused = [k for k, v in given.items() if v and k not in BENCH_OPTIONS[args.which]]
     if unused:
@@ -334,6 +337,19 @@ def cmd_bench(args) -> int:
             progress=lambda msg: err_console.print(msg, highlight=False, markup=False),
         )
         text = bcamp.format_markdown(result)
+    elif args.which == "wbc":
+        from ftqp.bench import wbc
+
+        bad = [t for t in args.targets if t not in wbc.ROBOTS]
+        if bad:
+            raise InputError(f"bench wbc: unknown robot {', '.join(bad)}; allowed: {', '.join(wbc.ROBOTS)}")
+        robots = list(dict.fromkeys(args.targets)) or list(wbc.ROBOTS)
+        tsid_python = wbc.check_tsid_python(args.tsid_python or os.environ.get("FTQP_TSID_PYTHON") or None)
+        result = wbc.bench_wbc(
+            robots, number=args.number or 2000, repeat=args.repeat, with_parts=args.parts, tsid_python=tsid_python,
+            progress=lambda msg: err_console.print(msg, highlight=False, markup=False),
+        )  # fmt: skip
+        text = wbc.format_markdown(result)
     elif args.which == "physics":
         from ftqp.bench import physics as bp
 
@@ -863,13 +879,13 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="benchmarks (medians and ratios, with the machine)")
     b.add_argument(
         "which",
-        choices=["measures", "step", "wholebody", "compare", "physics", "campaign"],
+        choices=["measures", "step", "wholebody", "compare", "physics", "campaign", "wbc"],
         help="measures: one jointwise call vs Pinocchio; step: one control step vs mink.solve_ik; "
         "wholebody: one whole-body step of tasks: configs vs mink.solve_ik on the same tasks; "
         "compare: run configs under every controller and solver; physics: µs per 1 ms MuJoCo plant step; "
         "campaign: failure runs per minute, serial vs Dask LocalCluster with 1, 2 and all workers, and 2 workers "
         "untuned and with 4 runs a task (--number: runs of the default campaign, 400; --repeat: interleaved "
-        "rounds, 1)",
+        "rounds, 1); wbc: one acceleration-level step (Talos, the humanoid) beside TSID 1.10 (--tsid-python)",
     )
     b.add_argument(
         "targets",
@@ -899,6 +915,14 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="wholebody: step time against nv = 7 … 44 (generated trees, the Panda, the shipped configs)",
     )
+    b.add_argument(
+        "--tsid-python",
+        default=None,
+        metavar="PYTHON",
+        help="wbc: the python of TSID 1.10's venv (default: $FTQP_TSID_PYTHON; without it ftqp is timed alone "
+        "and the commands that make the venv are printed)",
+    )
+    b.add_argument("--parts", action="store_true", help="wbc: also the median of each part of one step")
     b.add_argument(
         "--out",
         default=None,

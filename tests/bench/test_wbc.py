@@ -47,7 +47,30 @@ def test_same_problem_as_tsid():
     same = r["... and without ftqp's joint-position bounds"]
     assert same["max_abs_vdot_diff_joints"] < 1e-9 and same["max_abs_vdot_diff_base"] < 1e-9
     assert same["max_abs_tau_diff_Nm"] < 1e-6 and same["max_abs_force_diff_N"] < 1e-6
-    near = r["TSID's regularisation, cone and f_min in ftqp's QP"]  # the grippers' position bound
-    assert near["max_abs_vdot_diff_joints"] < 1e-4 and near["max_abs_tau_diff_Nm"] < 1e-6
+    # with ftqp's position bounds: the grippers sit on their upper limit at half-sitting, and the
+    # damped approach to the limit less limit_margin pulls them in at ω²δ = 400 × 1e-3 rad/s²
+    near = r["TSID's regularisation, cone and f_min in ftqp's QP"]
+    assert abs(near["max_abs_vdot_diff_joints"] - 0.4) < 1e-3
     built = r["the bench's QP"]
     assert built["max_abs_vdot_diff_joints"] > 10 * same["max_abs_vdot_diff_joints"]  # the terms matter
+
+
+def test_cli_bench_wbc_prints_the_table_and_writes_it(tmp_path, capsys):
+    """``ftqp bench wbc humanoid``: the table (QP size, ftqp's step; TSID's columns empty without
+    its python), the parts with --parts, and bench.md/bench.json with --out."""
+    from ftqp.cli.main import main
+
+    monkey = os.environ.pop("FTQP_TSID_PYTHON", None)
+    try:
+        rc = main(["bench", "wbc", "humanoid", "--number", "60", "--repeat", "1", "--parts", "--out", str(tmp_path)])
+    finally:
+        if monkey is not None:
+            os.environ["FTQP_TSID_PYTHON"] = monkey
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "| humanoid | 58 / 18 / 96 |" in out and "TSID not given" in out and "tau recovery" in out
+    files = sorted(p.name for p in tmp_path.iterdir())
+    assert any(f.endswith(".json") for f in files) and any(f.endswith(".md") for f in files), files
+    res = json.loads(next(p for p in tmp_path.iterdir() if p.suffix == ".json").read_text())
+    assert res["benchmark"] == "wbc" and res["summary"]["humanoid"]["ftqp_step_us_median_of_runs"] > 0
+

@@ -75,6 +75,8 @@ COVERED = {
     ("bench", "--horizon"): f"{HERE}::test_bench_options_each_benchmark_does_not_use_are_refused",
     ("bench", "--rate-cap"): f"{HERE}::test_bench_options_each_benchmark_does_not_use_are_refused",
     ("bench", "--scaling"): "tests/bench/test_wholebody_bench.py::test_cli_scaling_takes_no_configs_and_one_solver",
+    ("bench", "--tsid-python"): f"{HERE}::test_bench_options_each_benchmark_does_not_use_are_refused",
+    ("bench", "--parts"): f"{HERE}::test_bench_options_each_benchmark_does_not_use_are_refused",
     ("bench", "--out"): "tests/cli/test_cli_review_fixes.py::test_bench_out_that_is_a_file_is_refused_before_running",
 }  # fmt: skip
 
@@ -393,9 +395,10 @@ USES = {
     "compare": {"--solvers", "--horizon"},
     "physics": {"--repeat", "--number"},
     "campaign": {"--repeat", "--number"},
+    "wbc": {"--repeat", "--number", "--tsid-python", "--parts"},
 }
 VALUES = {"--repeat": ["2"], "--number": ["3"], "--solvers": ["daqp"], "--horizon": ["0.1"],
-          "--rate-cap": ["0.5"], "--scaling": []}  # fmt: skip
+          "--rate-cap": ["0.5"], "--scaling": [], "--tsid-python": [sys.executable], "--parts": []}  # fmt: skip
 
 
 @pytest.mark.parametrize("which", list(USES))
@@ -417,6 +420,13 @@ def test_bench_options_each_benchmark_does_not_use_are_refused(capsys, which):
     if "--horizon" in USES[which]:
         rc, _, err = cli(capsys, "bench", which, "configs/fig5.yaml", "--horizon", "-1")
         assert rc == 2 and "--horizon must be a finite number > 0 (s), got -1" in err, err
+    if "--tsid-python" in USES[which]:  # a python without TSID, and no python at all: refused, the venv's recipe
+        for py in (sys.executable, str(ROOT / "no-such-python")):
+            rc, _, err = cli(capsys, "bench", which, "humanoid", "--tsid-python", py, "--number", "3")
+            assert rc == 2 and f"--tsid-python {py}:" in err and "give the python of TSID" in err, err
+            assert "tsid==1.10.0" in err, err
+        rc, _, err = cli(capsys, "bench", which, "nao")
+        assert rc == 2 and "unknown robot nao; allowed: talos, humanoid" in err, err
 
 
 def test_sweep_periodic_stop_where_it_cannot_apply(tmp_path, capsys):

@@ -44,17 +44,18 @@ def _feet(com=True):
     return feet
 
 
-def test_joint_position_limit_holds_against_a_task_beyond_it(robot):
+@pytest.mark.parametrize("margin", [0.0, 1e-3])
+def test_joint_position_limit_holds_against_a_task_beyond_it(robot, margin):
+    """The elbow driven 1 rad past its lower limit comes to rest `limit_margin` inside it (the
+    damped approach aims there; it does not overshoot) and never passes the limit."""
     i = robot.joint_names.index("right_elbow_joint")
     lo = robot.lower[i]
     tasks = [*_feet(), JointTask("elbow", ["right_elbow_joint"], targets=[lo - 1.0], weight=10.0, kp=400.0)]
-    ctl = AccelerationController(robot, tasks, params=AccelerationParams(dt=DT))
+    ctl = AccelerationController(robot, tasks, params=AccelerationParams(dt=DT, limit_margin=margin))
     qadr = robot.joint_qpos[i]
-    lowest = np.inf
-    for q, _ in _run(robot, ctl, 120):
-        lowest = min(lowest, q[qadr])
-    assert lowest >= lo - 1e-9
-    assert lowest <= lo + 1e-3  # it got there
+    path = [q[qadr] for q, _ in _run(robot, ctl, 300)]
+    assert min(path) >= lo + margin - 1e-9
+    assert path[-1] <= lo + margin + 1e-5  # it got there
 
 
 def test_joint_velocity_limit_holds(robot):

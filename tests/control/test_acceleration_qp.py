@@ -47,8 +47,14 @@ def _controller(robot, hand=None, measures=(), **kw):
 
 
 def _inverse_torque(robot, ctl, q, v):
-    """τ from mj_inverse with the QP's v̇ and contact forces (see the module text)."""
-    m = robot.model
+    """τ from mj_inverse with the QP's v̇ and contact forces (see the module text), in MuJoCo's
+    discrete-time form (``invdiscrete``: the inverse of the integrator's step, joint damping
+    implicit, at the controller's physics step) when the controller models the plant's implicit
+    damping, as it does by default."""
+    m = copy.deepcopy(robot.model)
+    if ctl.terms.implicit_step > 0.0:
+        m.opt.timestep = ctl.terms.implicit_step
+        m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = q, v
     mujoco.mj_forward(m, d)
@@ -80,9 +86,14 @@ def test_at_rest_in_double_support_tau_equals_mj_inverse(robot):
     assert ctl.info.s == 1.0 and not ctl.info.stuck
 
 
-def test_dynamics_rows_hold_while_moving(robot):
+@pytest.mark.parametrize("implicit", [True, False])
+def test_dynamics_rows_hold_while_moving(robot, implicit):
+    """While moving, τ is MuJoCo's inverse dynamics of the QP's v̇ and forces: its discrete-time
+    form (damping implicit: what the plant's Euler step does) by default, the continuous one with
+    ``implicit_damping=False``; the two differ by h D v̇ (the humanoid's 0.5 N m s/rad joints)."""
     rng = np.random.default_rng(3)
-    ctl = _controller(robot, hand=[0.40, -0.20, 0.95])
+    ctl = _controller(robot, hand=[0.40, -0.20, 0.95], implicit_damping=implicit)
+    assert (ctl.terms.implicit_step > 0.0) == implicit
     q = robot.keyframe("stand")
     ctl.reset(q)
     v = 0.2 * rng.standard_normal(robot.nv)

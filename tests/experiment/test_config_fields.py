@@ -247,6 +247,7 @@ CASES: dict[tuple[str, str], Case] = {
     ("ControllerSpec", "contact_relax_weight"): Case(A, put("controller.contact_relax_weight", -1.0), "controller.contact_relax_weight", ("greater than or equal to 0",)),
     ("ControllerSpec", "fault_after_failure"): Case(A, put("controller.fault_after_failure", "sometimes"), "controller.fault_after_failure", ("allowed: true, false",)),
     ("ControllerSpec", "limit_omega"): Case(A, put("controller.limit_omega", -1.0), "controller.limit_omega", ("greater than or equal to 0",)),
+    ("ControllerSpec", "limit_margin"): Case(A, put("controller.limit_margin", NAN), "controller.limit_margin", ("got nan; allowed: a finite number >= 0",)),
     ("ControllerSpec", "com_limit_omega"): Case(A, put("controller.com_limit_omega", INF), "controller.com_limit_omega", FINITE),
     # -- plant: -----------------------------------------------------------------------------------
     ("PlantSpec", "type"): Case(H, put("plant", {"type": "gazebo"}), "plant.type", ("'kinematic' or 'mujoco'",)),

@@ -128,15 +128,16 @@ def cone_into(G, hh, r0, c0, npts, cs, mu_c, n, t1, t2, f_min):
 
 
 @nb.njit(**_OPTS)
-def joint_bounds_into(q, v, qadr, dofs, lower, upper, vmax, T, c, w, lb, ub):
+def joint_bounds_into(q, v, qadr, dofs, lower, upper, lower_in, upper_in, vmax, T, c, w, lb, ub):
     """lb, ub of each joint dof ← their intersection with the position bounds over the period
-    (q + T v + c v̇ inside the range, and the critically damped approach of gain `w`) and the
-    velocity bounds |v + T v̇| ≤ vmax (``docs/math.md`` § "Acceleration level" 4)."""
+    (q + T v + c v̇ inside [lower, upper]), the critically damped approach of gain `w` to the
+    range shrunk by the margin ([lower_in, upper_in]) and the velocity bounds |v + T v̇| ≤ vmax
+    (``docs/math.md`` § "Acceleration level" 4)."""
     for k in range(dofs.shape[0]):
         d = dofs[k]
         qj, vj = q[qadr[k]], v[d]
-        plo = max((lower[k] - qj - T * vj) / c, w * w * (lower[k] - qj) - 2.0 * w * vj)
-        phi = min((upper[k] - qj - T * vj) / c, w * w * (upper[k] - qj) - 2.0 * w * vj)
+        plo = max((lower[k] - qj - T * vj) / c, w * w * (lower_in[k] - qj) - 2.0 * w * vj)
+        phi = min((upper[k] - qj - T * vj) / c, w * w * (upper_in[k] - qj) - 2.0 * w * vj)
         vlo = (-vmax[k] - vj) / T
         vhi = (vmax[k] - vj) / T
         lo = max(plo, vlo)

@@ -13,10 +13,13 @@ step (v_j is between v and v_k) and q_k inside, the bounds are
 and, because those alone let a joint reach its limit at a speed no torque can stop within one
 period (the QP then has no solution), a critically damped approach with ω = ``limit_omega``:
 
-    v̇ ≤ ω² (q_max − q) − 2ω v,        v̇ ≥ ω² (q_min − q) − 2ω v
+    v̇ ≤ ω² (q_max − δ − q) − 2ω v,        v̇ ≥ ω² (q_min + δ − q) − 2ω v
 
 (inactive far from a limit; near it the joint approaches like a critically damped spring, which
-does not overshoot), all intersected. Where they conflict (a joint at speed right at a limit: lb > ub) the position
+does not overshoot), all intersected. The approach aims δ = ``limit_margin`` inside the range
+(at most a quarter of it): the plant's soft contacts move a stance leg's joints by ~1e-5 rad
+from the QP's v̇ in a step, so a joint the QP brings to rest exactly at its limit is pushed past
+it in the physics; resting δ inside, it is not (the one-period bound keeps the limit itself). Where they conflict (a joint at speed right at a limit: lb > ub) the position
 bound wins (lb = ub = the position bound nearest the velocity bound): a joint limit is a hard stop
 in the plant, a velocity limit is not. Free and ball dofs get none; the base velocity limit is
 |v_ang + T v̇_ang| ≤ angular on the free joint's angular dofs (base frame in MuJoCo's qvel) and
@@ -50,6 +53,7 @@ class JointBounds:
         position: bool = True,
         velocity: bool = True,
         omega: float = 20.0,
+        margin: float = 0.0,
     ):
         self.dofs = np.asarray(wb.joint_dof, dtype=np.int64)
         self.qadr = np.asarray(wb.joint_qpos, dtype=np.int64)
@@ -59,13 +63,21 @@ class JointBounds:
         self.vmax = np.where(vl > 0, vl, np.inf)
         self.T, self.c = horizon(dt, timestep)
         self.omega = float(omega)
+        #: the range the damped approach aims at: δ inside each finite limit (at most ¼ of the range)
+        span = self.upper - self.lower
+        delta = np.where(
+            np.isfinite(span), np.minimum(float(margin), 0.25 * np.where(np.isfinite(span), span, 0.0)), float(margin)
+        )
+        self.lower_in = self.lower + delta
+        self.upper_in = self.upper - delta
 
     def apply(self, q: np.ndarray, v: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
         """lb, ub ← their intersection with the bounds of the module text (compiled:
         :func:`ftqp.control.acceleration.assembly.joint_bounds_into`)."""
         joint_bounds_into(
-            q, v, self.qadr, self.dofs, self.lower, self.upper, self.vmax, self.T, self.c, self.omega, lb, ub
-        )
+            q, v, self.qadr, self.dofs, self.lower, self.upper, self.lower_in, self.upper_in, self.vmax,
+            self.T, self.c, self.omega, lb, ub,
+        )  # fmt: skip
 
 
 class BaseVelocityBound:

@@ -166,8 +166,10 @@ class AccelerationController:
                 "(give <motor ctrlrange>, forcerange or actuatorfrcrange, or URDF <limit effort>)",
                 wb.name, len(missing), ", ".join(missing[:6]) + (", ..." if len(missing) > 6 else ""),
             )  # fmt: skip
-        self.terms = RigidBodyTerms(wb)
-        self.joint_bounds = JointBounds(wb, p.dt, p.timestep, p.joint_limits, p.velocity_limits, p.limit_omega)
+        self.terms = RigidBodyTerms(wb, (p.timestep or p.dt) if p.implicit_damping else None)
+        self.joint_bounds = JointBounds(
+            wb, p.dt, p.timestep, p.joint_limits, p.velocity_limits, p.limit_omega, p.limit_margin
+        )
         self.base_bound = (
             None if p.base_velocity_limit is None else BaseVelocityBound(wb, *p.base_velocity_limit, p.dt, p.timestep)
         )

@@ -8,6 +8,13 @@ the M of MuJoCo's forward dynamics), ``mj_comVel``, ``mj_passive`` and ``mj_rne`
   motion is M v̇ + h = Sᵀτ + J_cᵀλ (issue 14 §1), joint damping and springs counted in h (the
   README's prototype: without the passive forces the model's 0.5 N m s/rad damping is a torque
   error). ``damping_change`` (per dof) corrects the damping a failure changes in the plant.
+* **the plant's implicit damping**: MuJoCo's Euler (unless ``eulerdamp`` is disabled) and its
+  implicit integrators integrate joint damping D implicitly, v' = v + h (M + hD)⁻¹ f, f the
+  forces at v (−Dv among them): the step's acceleration obeys (M + hD) v̇ + h = Sᵀτ + J_cᵀλ. Given
+  the physics step h (``step``), ``M`` carries hD on its diagonal, so the τ the QP recovers gives
+  the plant the QP's v̇. Without it a light link with damping gets a different v̇: hD/M_ii is 0.81
+  on Talos' grippers and 0.065 on the humanoid's ankle rolls, which passed their joint limits in
+  the physics by 1e-6–1e-5 while the QP kept them inside. RK4 integrates damping explicitly: no hD.
 * **bias accelerations** (J̇v): ``mj_rnePostConstraint`` with ``qacc = 0`` gives every body's
   spatial acceleration ``cacc`` at v̇ = 0 (about the root's subtree CoM, world axes; MuJoCo seeds
   the world with −gravity, removed here). The classical acceleration of a point p fixed to body b
@@ -58,10 +65,26 @@ def _subtree_acc(cfrc_int, bodies, mass, g):
     return out
 
 
+def implicit_step(model, step: float | None) -> float:
+    """The h of the module text's (M + hD) for a plant stepping `model` by `step` seconds: `step`
+    when its integrator treats joint damping implicitly (Euler with ``eulerdamp``, implicit,
+    implicitfast), else 0 (a failure may add damping to a dof that had none)."""
+    if step is None:
+        return 0.0
+    integ = int(model.opt.integrator)
+    if integ == int(mujoco.mjtIntegrator.mjINT_RK4):
+        return 0.0
+    if integ == int(mujoco.mjtIntegrator.mjINT_EULER) and model.opt.disableflags & int(
+        mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+    ):
+        return 0.0
+    return float(step)
+
+
 class RigidBodyTerms:
     """M, h and bias accelerations of a :class:`~ftqp.control.state.WholeBodyModel` at (q, v)."""
 
-    def __init__(self, wb):
+    def __init__(self, wb, step: float | None = None):
         self.wb = wb
         m = wb.model
         self.nv = int(m.nv)
@@ -70,6 +93,10 @@ class RigidBodyTerms:
         self.v = np.zeros(self.nv)
         #: per dof: damping added (+) or removed (−) in the plant since the model was read
         self.damping_change = np.zeros(self.nv)
+        #: h of the module text's hD (0: damping explicit, as RK4 or no physics step given)
+        self.implicit_step = implicit_step(m, step)
+        self._damping = np.array(m.dof_damping, dtype=float)
+        self._hd = np.zeros(self.nv)
         self.gravity = np.array(m.opt.gravity, dtype=float)
         self.mass = np.array(m.body_mass, dtype=float)
         self.root = np.array(m.body_rootid, dtype=np.int64)
@@ -124,6 +151,10 @@ class RigidBodyTerms:
         mujoco.mj_rne(m, d, 0, self._bias)
         d.qfrc_bias[:] = self._bias
         mujoco.mj_fullM(m, d, self.M)
+        if self.implicit_step > 0.0:
+            np.add(self._damping, self.damping_change, out=self._hd)
+            self._hd *= self.implicit_step
+            self.M.flat[:: self.nv + 1] += self._hd
         np.subtract(self._bias, d.qfrc_passive, out=self.h)
         if self.damping_change.any():
             self.h += self.damping_change * v
@@ -184,4 +215,4 @@ class RigidBodyTerms:
         return out
 
 
-__all__ = ["RigidBodyTerms"]
+__all__ = ["RigidBodyTerms", "implicit_step"]

@@ -52,8 +52,15 @@ class AccelerationParams:
     #: ω (1/s) of the critically damped approach to a joint limit, and to the CoM support's edge
     #: (:mod:`.bounds`; ``docs/math.md`` § "Acceleration level" 4)
     limit_omega: float = 20.0
+    #: δ (rad, or m for a slide) inside each joint limit the damped approach aims at (at most a
+    #: quarter of the range): MuJoCo's soft contacts move stance-leg joints ~1e-5 from the QP's v̇,
+    #: so a joint brought to rest exactly at its limit passes it in the physics
+    limit_margin: float = 1e-3
     com_limit_omega: float = 5.0
     joint_limits: bool = True
+    #: the plant integrates joint damping implicitly, as MuJoCo's Euler and implicit integrators
+    #: do (the model's integrator is read): M carries h·D, h = timestep (:mod:`.dynamics`)
+    implicit_damping: bool = True
     velocity_limits: bool = True
     objective: str = "minimize"
 
@@ -77,6 +84,7 @@ class AccelerationParams:
             "relax_weight",
             "contact_relax_weight",
             "limit_omega",
+            "limit_margin",
             "com_limit_omega",
         ):
             x = getattr(self, name)

@@ -36,7 +36,7 @@ class BaseVelocitySpec(Strict):
 #: fields of the acceleration level only (:class:`ftqp.control.acceleration.AccelerationParams`)
 ACCELERATION_ONLY = (
     "kp", "kd", "contact_gain", "reg_acceleration", "reg_force", "fault_kp", "fault_kd", "lock_time",
-    "relax_weight", "contact_relax_weight", "limit_omega", "com_limit_omega", "fault_after_failure",
+    "relax_weight", "contact_relax_weight", "limit_omega", "limit_margin", "com_limit_omega", "fault_after_failure",
 )  # fmt: skip
 #: fields of the velocity level only (given at the acceleration level they are refused)
 VELOCITY_ONLY = ("cost", "feedback_gain", "rate_cap")
@@ -101,6 +101,10 @@ class ControllerSpec(Strict):
     fault_after_failure: bool | None = None
     #: acceleration level: ω (1/s) of the critically damped approach to a joint limit
     limit_omega: float | None = Field(default=None, ge=0.0, description="1/s")
+    #: acceleration level: δ inside each joint limit the approach aims at (default 1e-3: MuJoCo's
+    #: soft contacts move stance-leg joints ~1e-5 from the QP's step, so a joint resting exactly at
+    #: its limit would pass it in the physics)
+    limit_margin: float | None = Field(default=None, ge=0.0, description="rad (m for a slide joint)")
     #: acceleration level: ω (1/s) of the approach to the CoM support's edge
     com_limit_omega: float | None = Field(default=None, ge=0.0, description="1/s")
 
