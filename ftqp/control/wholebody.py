@@ -49,6 +49,7 @@ import numpy as np
 
 from ftqp.control.limits import BaseVelocityLimit, JointPositionLimit, RateCap
 from ftqp.control.qp import WholeBodyQP
+from ftqp.control.scaling import HardTaskScaler
 from ftqp.control.state import WholeBodyModel
 from ftqp.control.tasks.base import Task
 from ftqp.errors import ConfigError, InputError
@@ -198,8 +199,7 @@ class WholeBodyController:
         #: task and limit is of a type it knows; False: always the reference build
         self.compiled = bool(compiled)
         self._plan = None
-        self._sp: WholeBodyQP | None = None  # the scaled step's stage-1 QP, allocated once per shape
-        self._b_full = np.zeros(self.m)
+        self._scaler = HardTaskScaler()  # the scaled step (stage-1 QP allocated once per shape)
         #: joints that have failed (:meth:`fail_joint`): name -> mode
         self.failed_joints: dict[str, str] = {}
         self._fdof = np.zeros(0, dtype=np.int64)  # their dofs (u = qvel there: hinge/slide)
@@ -482,50 +482,11 @@ class WholeBodyController:
         info.task_error = float(np.hypot(pe, re))
 
     def _scaled_step(self, qp: WholeBodyQP) -> tuple[np.ndarray | None, float]:
-        """Largest s ∈ [0, 1] with J_c u = v_c, J_o u = s v_o, G u ≤ h, lb ≤ u ≤ ub (stage 1:
-        minimise ½ε‖y‖² + ½s² − s over y = u/σ and s, first with σ = 1, ε = 1e-9, then, if the
-        solver declines that, with σ the largest finite bound magnitude and ε = 1e-7), then the
-        step QP with v_o scaled by s (stage 2; falls back to stage 1's u). (None, 0) when stage 1
-        is infeasible: stuck."""
-        n, m, mc = qp.n, qp.m, self.mc
-        finite = np.concatenate([qp.lb[np.isfinite(qp.lb)], qp.ub[np.isfinite(qp.ub)]])
-        big = max(1.0, float(np.max(np.abs(finite)))) if finite.size else 1.0
-        sp = self._sp
-        if sp is None or (sp.n, sp.m, sp.p) != (n + 1, m, qp.p):
-            sp = self._sp = WholeBodyQP.empty(n + 1, m, qp.p)
-        y = None
-        for sigma, eps in ((1.0, 1e-9), (big, 1e-7)):
-            sp.H[:] = 0.0
-            sp.H[np.arange(n), np.arange(n)] = eps
-            sp.H[n, n] = 1.0
-            sp.c[:] = 0.0
-            sp.c[n] = -1.0
-            sp.A[:, :n] = sigma * qp.A
-            sp.A[:, n] = 0.0
-            sp.b[:] = 0.0
-            sp.b[:mc] = qp.b[:mc]
-            sp.A[mc:, n] = -qp.b[mc:]
-            sp.G[:, :n] = sigma * qp.G
-            sp.h[:] = qp.h
-            sp.lb[:n], sp.ub[:n] = qp.lb / sigma, qp.ub / sigma
-            sp.lb[n], sp.ub[n] = 0.0, 1.0
-            y = self._scaled_backend.solve(sp)
-            if self._ok(sp, y):
-                break
-            y = None
-        if y is None:
-            return None, 0.0
-        s = float(np.clip(y[n], 0.0, 1.0)) * (1.0 - 1e-9)
-        b_full = self._b_full
-        b_full[:] = qp.b
-        try:
-            qp.b[mc:] *= s
-            x = self.backend.solve(qp)
-            if not self._ok(qp, x):
-                self.solver_failures += 1
-                x = y[:n] * sigma
-        finally:
-            qp.b[:] = b_full
+        """Largest s ∈ [0, 1] with J_c u = v_c, J_o u = s v_o, G u ≤ h, lb ≤ u ≤ ub, then the step
+        QP with v_o scaled by s (:class:`ftqp.control.scaling.HardTaskScaler`, b_f = 0; stage 2
+        falls back to stage 1's u). (None, 0) when stage 1 is infeasible: stuck."""
+        x, s, failed = self._scaler.solve(qp, self.mc, None, self.backend, self._scaled_backend, self._ok)
+        self.solver_failures += int(failed)
         return x, s
 
     def task(self, name: str) -> Task:

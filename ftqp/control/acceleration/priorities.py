@@ -3,7 +3,8 @@
 The first ``mc`` equality rows (floating-base dynamics, contacts, locked joints) are never
 scaled; the other hard tasks' rows J v̇ = ẍ_ref + K_d (ẋ_ref − J v) + K_p e − J̇v are split into
 b_o = b_s + b_f with b_f = −K_d J v − J̇v (the braking part) and b_s = ẍ_ref + K_d ẋ_ref + K_p e (the
-commanded part), and the commanded part is scaled by the largest common s ∈ [0, 1]::
+commanded part), and the commanded part is scaled by the largest common s ∈ [0, 1]
+(:mod:`ftqp.control.scaling`, shared with the velocity level)::
 
     stage 1:  maximise s over (x, s):  A_c x = b_c,  A_o x = s b_s + b_f,  G x ≤ h,  lb ≤ x ≤ ub
               (minimise ½ε‖y‖² + ½s² − s over y = x/σ: σ = 1, ε = 1e-9, then σ the largest
@@ -26,6 +27,7 @@ import numba as nb
 import numpy as np
 
 from ftqp.control.qp import WholeBodyQP
+from ftqp.control.scaling import HardTaskScaler
 
 
 def acceptable(qp: WholeBodyQP, x, tol: float, eq_tol: float = 1e-9) -> bool:
@@ -63,58 +65,13 @@ def _acceptable(A, b, G, h, lb, ub, x, tol, eq_tol):
     return eq <= eq_tol * (1.0 + bmax) and ineq <= tol * scale and viol <= tol * scale
 
 
-class Scaler:
-    """Stage 1 and 2 of the module text, with a stage-1 QP allocated once per shape."""
-
-    def __init__(self):
-        self._sp: WholeBodyQP | None = None
-
-    def __getstate__(self):
-        return {"_sp": None}
+class Scaler(HardTaskScaler):
+    """Stage 1 and 2 of the module text: :class:`ftqp.control.scaling.HardTaskScaler` (shared with
+    the velocity level) with this level's acceptance check (:func:`acceptable` at `tol`)."""
 
     def solve(self, qp: WholeBodyQP, mc: int, bfix: np.ndarray, backend, stage1_backend, tol: float):
         """(x or None, s, stage-2 failed); ``qp.b[mc:]`` = b_s + b_f, `bfix` = b_f."""
-        n, m = qp.n, qp.m
-        finite = np.concatenate([qp.lb[np.isfinite(qp.lb)], qp.ub[np.isfinite(qp.ub)]])
-        big = max(1.0, float(np.max(np.abs(finite)))) if finite.size else 1.0
-        sp = self._sp
-        if sp is None or (sp.n, sp.m, sp.p) != (n + 1, m, qp.p):
-            sp = self._sp = WholeBodyQP.empty(n + 1, m, qp.p)
-        y = None
-        sigma = 1.0
-        for sigma, eps in ((1.0, 1e-9), (big, 1e-7)):
-            sp.H[:] = 0.0
-            sp.H[np.arange(n), np.arange(n)] = eps
-            sp.H[n, n] = 1.0
-            sp.c[:] = 0.0
-            sp.c[n] = -1.0
-            sp.A[:, :n] = sigma * qp.A
-            sp.A[:, n] = 0.0
-            sp.b[:mc] = qp.b[:mc]
-            sp.b[mc:] = bfix
-            sp.A[mc:, n] = -(qp.b[mc:] - bfix)
-            sp.G[:, :n] = sigma * qp.G
-            sp.h[:] = qp.h
-            sp.lb[:n], sp.ub[:n] = qp.lb / sigma, qp.ub / sigma
-            sp.lb[n], sp.ub[n] = 0.0, 1.0
-            y = stage1_backend.solve(sp)
-            if acceptable(sp, y, tol):
-                break
-            y = None
-        if y is None:
-            return None, 0.0, False
-        s = float(np.clip(y[n], 0.0, 1.0)) * (1.0 - 1e-9)
-        b_full = qp.b.copy()
-        failed = False
-        try:
-            qp.b[mc:] = s * (b_full[mc:] - bfix) + bfix
-            x = backend.solve(qp)
-            if not acceptable(qp, x, tol):
-                failed = True
-                x = y[:n] * sigma
-        finally:
-            qp.b[:] = b_full
-        return x, s, failed
+        return super().solve(qp, mc, bfix, backend, stage1_backend, lambda p, x: acceptable(p, x, tol))
 
 
 #: regularisation added to every variable at the last stage (:func:`contacts_relaxed`): the
