@@ -73,4 +73,3 @@ def test_cli_bench_wbc_prints_the_table_and_writes_it(tmp_path, capsys):
     assert any(f.endswith(".json") for f in files) and any(f.endswith(".md") for f in files), files
     res = json.loads(next(p for p in tmp_path.iterdir() if p.suffix == ".json").read_text())
     assert res["benchmark"] == "wbc" and res["summary"]["humanoid"]["ftqp_step_us_median_of_runs"] > 0
-

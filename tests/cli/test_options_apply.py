@@ -403,7 +403,7 @@ VALUES = {"--repeat": ["2"], "--number": ["3"], "--solvers": ["daqp"], "--horizo
 
 @pytest.mark.parametrize("which", list(USES))
 def test_bench_options_each_benchmark_does_not_use_are_refused(capsys, which):
-    from ftqp.cli.main import _bench_unused
+    from ftqp.cli.bench import _bench_unused
 
     parser = build_parser()
     for flag, value in VALUES.items():
