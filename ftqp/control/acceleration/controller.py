@@ -75,6 +75,7 @@ from ftqp.control.acceleration.frames import FAST as FAST_FRAMES
 from ftqp.control.acceleration.frames import FrameUpdater
 from ftqp.control.acceleration.params import AccelerationParams
 from ftqp.control.acceleration.priorities import Scaler, acceptable, contacts_relaxed, relaxed
+from ftqp.control.acceleration.recovery import finish_into
 from ftqp.control.qp import WholeBodyQP
 from ftqp.control.state import WholeBodyModel
 from ftqp.errors import ConfigError, InputError
@@ -249,6 +250,13 @@ class AccelerationController:
         self._rows64 = {
             t.name: (self._rows[t.name], np.ascontiguousarray(self._rows[t.name], dtype=np.int64)) for t in self.tasks
         }
+        # _finish's buffers: v̇, λ (and its per-point view), τ, and the dofs whose τ is clipped
+        self._vdot = np.zeros(nv)
+        self._lam = np.zeros(3 * self.P)
+        self._forces = self._lam.reshape(self.P, 3)
+        self._tau = np.zeros(nv)
+        self._clip = actuated & ~locked
+        self.A_dofs = np.ascontiguousarray(self.A_dofs, dtype=np.int64)
         self.hi_dofs = np.ascontiguousarray(self.hi_dofs, dtype=np.int64)
         self.lo_dofs = np.ascontiguousarray(self.lo_dofs, dtype=np.int64)
         self.U_dofs = np.ascontiguousarray(self.U_dofs, dtype=np.int64)
@@ -301,6 +309,10 @@ class AccelerationController:
         written in place by the compiled kernels of :mod:`.assembly` from the buffers the tasks,
         contact points and rigid-body terms hold (index arrays made at :meth:`_layout`)."""
         q, v = self._check(q, v)
+        return self._build(q, v, t)
+
+    def _build(self, q, v, t: float) -> WholeBodyQP:
+        """:meth:`build` on a checked (q, v)."""
         if self.q0 is None:
             self.reset(q, v)
         p, qp, terms = self.params, self.qp, self.terms
@@ -402,8 +414,8 @@ class AccelerationController:
 
     def step(self, q, v, t: float) -> np.ndarray:
         """τ (nv generalised forces; see the module text) for the state (q, v) at time t."""
-        qp = self.build(q, v, t)
         q, v = self._check(q, v)
+        qp = self._build(q, v, t)
         info = self.info
         info.s, info.infeasible, info.stuck, info.relaxed, info.contacts_relaxed = 1.0, False, False, False, False
         x = self.backend.solve(qp)
@@ -440,30 +452,21 @@ class AccelerationController:
         return self._finish(x, v)
 
     def _finish(self, x, v) -> np.ndarray:
-        wb, terms, act, info = self.wb, self.terms, self.actuation, self.info
-        nv = wb.nv
-        M, h, Jl = terms.M, terms.h, self._Jl
-        tau = np.zeros(nv)
-        A = self.A_dofs
-        if x is None:
-            vdot, lam = np.zeros(nv), np.zeros(3 * self.P)
-            tau[A] = h[A]
+        """τ from the solution x (None: stuck) into the kept buffers (:func:`.recovery.finish_into`);
+        returns a copy of τ (the info's v̇, forces and τ are the buffers, rewritten each step)."""
+        info, terms = self.info, self.terms
+        solved = x is not None
+        res, scale = finish_into(
+            x if solved else self._vdot, solved, terms.M, terms.h, self._Jl, self.A_dofs, self._clip,
+            self.actuation.lower, self.actuation.upper, self._vdot, self._lam, self._tau,
+        )  # fmt: skip
+        info.vdot, info.forces, info.tau = self._vdot, self._forces, self._tau
+        if self.wb.nv:
+            info.dynamics_residual, info.dynamics_scale = res, scale
         else:
-            vdot, lam = x[:nv].copy(), x[nv:].copy()
-            tau[A] = M[A] @ vdot + h[A] - Jl[:, A].T @ lam
-        locked = np.zeros(nv, dtype=bool)
-        locked[self._locked] = True
-        clip = np.zeros(nv, dtype=bool)
-        clip[A] = True
-        clip &= ~locked
-        tau[clip] = np.clip(tau[clip], act.lower[clip], act.upper[clip])
-        info.vdot = vdot
-        info.forces = lam.reshape(self.P, 3)
-        info.tau = tau
-        info.dynamics_residual = float(np.max(np.abs(M @ vdot + h - tau - Jl.T @ lam))) if nv else 0.0
-        info.dynamics_scale = 1.0 + float(np.max(np.abs(h))) if nv else 1.0
+            info.dynamics_residual, info.dynamics_scale = 0.0, 1.0
         self._errors()
-        return tau.copy()
+        return self._tau.copy()
 
     def _errors(self) -> None:
         info = self.info

@@ -2,7 +2,9 @@
 
 ``compute(q, v)`` runs MuJoCo's smooth dynamics stages on the controller's own ``MjData``
 (no collision, no constraint solve): ``mj_kinematics``, ``mj_comPos``, ``mj_crb`` (with armature:
-the M of MuJoCo's forward dynamics), ``mj_comVel``, ``mj_passive`` and ``mj_rne`` (bias, v̇ = 0).
+the M of MuJoCo's forward dynamics), ``mj_comVel``, ``mj_passive`` and ``mj_rne`` (bias, v̇ = 0),
+in one compiled call (:func:`terms_into`: the same C functions by address, :mod:`ftqp.sim.mjc`;
+the bindings' calls when the addresses cannot be found).
 
 * ``M`` (nv × nv, dense, ``mj_fullM``) and ``h = qfrc_bias − qfrc_passive`` (nv): the equation of
   motion is M v̇ + h = Sᵀτ + J_cᵀλ (issue 14 §1), joint damping and springs counted in h (the
@@ -21,6 +23,20 @@ from __future__ import annotations
 import mujoco
 import numba as nb
 import numpy as np
+
+from ftqp.sim import mjc
+
+#: the C functions :func:`terms_into` calls, in its order (:data:`_FNS` slots)
+_NAMES = (
+    "mj_kinematics",
+    "mj_comPos",
+    "mj_crb",
+    "mj_comVel",
+    "mj_passive",
+    "mj_rne",
+    "mj_fullM",
+    "mj_rnePostConstraint",
+)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -56,6 +72,33 @@ def _subtree_acc(cfrc_int, bodies, mass, g):
     for a in range(3):
         out[a] = out[a] / mass + g[a]
     return out
+
+
+@nb.njit(cache=True, nogil=True)
+def terms_into(fns, m, d, q, v, qpos, qvel, qacc, qfrc_bias, qfrc_passive, bias, M, h, vbuf, dchange, changed):
+    """:meth:`RigidBodyTerms.compute` in one call: the C functions of `fns` (addresses, in the order
+    of :data:`_NAMES`) on the structs at `m`, `d` (addresses), MuJoCo's arrays passed as views."""
+    for j in range(q.shape[0]):
+        qpos[j] = q[j]
+    for j in range(v.shape[0]):
+        qvel[j] = v[j]
+        vbuf[j] = v[j]
+    mjc.call2(fns[0], m, d)
+    mjc.call2(fns[1], m, d)
+    mjc.call2(fns[2], m, d)
+    mjc.call2(fns[3], m, d)
+    mjc.call2(fns[4], m, d)
+    mjc.call_rne(fns[5], m, d, 0, bias.ctypes.data)
+    for j in range(v.shape[0]):
+        qfrc_bias[j] = bias[j]
+    mjc.call3(fns[6], m, d, M.ctypes.data)
+    for j in range(v.shape[0]):
+        h[j] = bias[j] - qfrc_passive[j]
+    if changed:
+        for j in range(v.shape[0]):
+            h[j] += dchange[j] * v[j]
+    qacc[:] = 0.0
+    mjc.call2(fns[7], m, d)
 
 
 class RigidBodyTerms:
@@ -96,10 +139,14 @@ class RigidBodyTerms:
         self.cacc, self.cvel = d.cacc, d.cvel
         self.xipos, self.subtree_com = d.xipos, d.subtree_com
         self._cfrc_int = d.cfrc_int
+        # the compiled path (terms_into): the C functions' and structs' addresses (this process's)
+        fns = np.array([mjc.address(n) for n in _NAMES], dtype=np.int64)
+        ms, ds = mjc.struct_address(self.wb.model), mjc.struct_address(d)
+        self._fast = (fns, ms, ds) if (fns.all() and ms and ds) else None
 
     def __getstate__(self):
         state = self.__dict__.copy()
-        for k in ("cacc", "cvel", "xipos", "subtree_com", "_cfrc_int"):
+        for k in ("cacc", "cvel", "xipos", "subtree_com", "_cfrc_int", "_fast"):
             state.pop(k, None)
         return state
 
@@ -113,6 +160,15 @@ class RigidBodyTerms:
         tasks' J̇v read: MuJoCo's kinematics, composite inertia, RNE and post-constraint passes."""
         wb = self.wb
         m, d = wb.model, wb.data
+        if self._fast is not None and q.dtype == np.float64 and v.dtype == np.float64:
+            fns, ms, ds = self._fast
+            dc = self.damping_change
+            terms_into(
+                fns, ms, ds, q, v, d.qpos, d.qvel, d.qacc, d.qfrc_bias, d.qfrc_passive,
+                self._bias, self.M, self.h, self.v, dc, bool(dc.any()),
+            )  # fmt: skip
+            self._com.clear()
+            return
         d.qpos[:] = q
         d.qvel[:] = v
         self.v[:] = v
