@@ -74,6 +74,7 @@ from ftqp.control.acceleration.fault import FaultTerm
 from ftqp.control.acceleration.frames import FAST as FAST_FRAMES
 from ftqp.control.acceleration.frames import FrameUpdater
 from ftqp.control.acceleration.params import AccelerationParams
+from ftqp.control.acceleration.plan import StepPlan
 from ftqp.control.acceleration.priorities import Scaler, acceptable, contacts_relaxed, relaxed
 from ftqp.control.acceleration.recovery import finish_into
 from ftqp.control.qp import WholeBodyQP
@@ -260,9 +261,26 @@ class AccelerationController:
         self.hi_dofs = np.ascontiguousarray(self.hi_dofs, dtype=np.int64)
         self.lo_dofs = np.ascontiguousarray(self.lo_dofs, dtype=np.int64)
         self.U_dofs = np.ascontiguousarray(self.U_dofs, dtype=np.int64)
+        self._plan, self._planned = None, False  # the compiled build (_plan_for), made on first use
 
-    # copies and pickles need nothing here: every part (tasks, contact points, rigid-body terms,
-    # fault terms, solver backends) rebinds its views on the copy's own MjData itself
+    def _plan_for(self):
+        """The compiled build of this layout (:class:`.plan.StepPlan`, made on first use), or None
+        (the Python build)."""
+        if not self._planned:
+            self._planned = True
+            self._plan = StepPlan.make(self)
+        plan = self._plan
+        if plan is not None and plan.python and not plan.valid():
+            self._plan = plan = StepPlan.make(self)
+        return plan
+
+    # copies and pickles: every part (tasks, contact points, rigid-body terms, fault terms, solver
+    # backends) rebinds its views on the copy's own MjData itself; the plan (addresses of this
+    # process's arrays) is dropped and the copy makes its own
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_plan"], state["_planned"] = None, False
+        return state
 
     # -- state -------------------------------------------------------------------------------------
 
@@ -317,6 +335,11 @@ class AccelerationController:
             self.reset(q, v)
         p, qp, terms = self.params, self.qp, self.terms
         nv = self.wb.nv
+        plan = self._plan_for()
+        if plan is not None:
+            r_tau = plan.run(q, v, t)
+            self._faults_into(q, v)
+            return self._rest(q, v, r_tau)
         terms.compute(q, v)
         M, h = terms.M, terms.h
         fast = self._frames
@@ -342,16 +365,7 @@ class AccelerationController:
             if len(rows):
                 kp, kd = gains[task.name]
                 ak.soft_into(H, c, task.J, rows, task.ffa, task.ff, task.e, task.jdv, kp, kd, sw[task.name], v)
-        f = 0.0
-        for ft in self._report:
-            f += ft.compute(q, v)
-        if self.faults:
-            Hv, cv = H[:nv, :nv], c[:nv]
-            for ft in self.faults:
-                w = p.gain * ft.term.scale
-                Hv += w * (ft.J.T @ ft.J)
-                cv -= w * (ft.J.T @ ft.r)
-        self.info.f = f
+        self._faults_into(q, v)
         # equalities (the dynamics rows first) and the torque-limit rows
         A, b = qp.A, qp.b
         G, hh = qp.G, qp.h
@@ -380,6 +394,29 @@ class AccelerationController:
         r0 = 0
         for cp, c0 in zip(self.points, self._cone_cols):
             r0 = ak.cone_into(G, hh, r0, c0, cp.k, cp._cs, cp._mu_c, cp.n, cp.t1, cp.t2, cp.f_min)
+        qp.lb.fill(-np.inf)
+        qp.ub.fill(np.inf)
+        return self._rest(q, v, r_tau)
+
+    def _faults_into(self, q, v) -> None:
+        """f at q (every measure term, :attr:`AccelerationStepInfo.f`) and the fault term's
+        ½ w scale ‖J v̇ − r‖² added to H, c (when the QP has it)."""
+        p, qp, nv = self.params, self.qp, self.wb.nv
+        f = 0.0
+        for ft in self._report:
+            f += ft.compute(q, v)
+        if self.faults:
+            Hv, cv = qp.H[:nv, :nv], qp.c[:nv]
+            for ft in self.faults:
+                w = p.gain * ft.term.scale
+                Hv += w * (ft.J.T @ ft.J)
+                cv -= w * (ft.J.T @ ft.r)
+        self.info.f = f
+
+    def _rest(self, q, v, r_tau: int) -> WholeBodyQP:
+        """The build's rows after the torque limits (base velocity, CoM support) and the bounds."""
+        p, qp, terms, nv = self.params, self.qp, self.terms, self.wb.nv
+        G, hh = qp.G, qp.h
         r0 = r_tau
         if self.base_bound is not None:
             self.base_bound.rows_into(v, G[r0 : r0 + 6, :nv], hh[r0 : r0 + 6])
@@ -399,9 +436,7 @@ class AccelerationController:
                 hh[r0 : r0 + k],
             )
             r0 += k
-        # bounds
-        qp.lb.fill(-np.inf)
-        qp.ub.fill(np.inf)
+        # bounds (opened by the caller)
         self.joint_bounds.apply(q, v, qp.lb, qp.ub)
         if self._passive.any():  # a free-swinging joint is moved by the others, not bounded (the plant's stop is)
             qp.lb[:nv][self._passive] = -np.inf
