@@ -12,10 +12,13 @@ replace, up to the order of summation):
 * :func:`dynamics_into`: the unactuated dofs' dynamics rows M_U v̇ − J_λ,Uᵀλ = −h_U and the torque
   limits ±(M_A v̇ + h_A − J_λ,Aᵀλ) ≤ ±τ_lim on the actuated dofs that have them;
 * :func:`cone_into`: a contact's friction-pyramid rows (one 3-column block per point);
-* :func:`joint_bounds_into`: :class:`~ftqp.control.acceleration.bounds.JointBounds`' bounds on v̇.
+* :func:`joint_bounds_into`: :class:`~ftqp.control.acceleration.bounds.JointBounds`' bounds on v̇;
+* :func:`all_finite`: the step's check of q and v (``np.all(np.isfinite(a))`` without temporaries).
 """
 
 from __future__ import annotations
+
+import math
 
 import numba as nb
 
@@ -149,4 +152,13 @@ def joint_bounds_into(q, v, qadr, dofs, lower, upper, vmax, T, c, w, lb, ub):
         ub[d] = min(ub[d], hi)
 
 
-__all__ = ["cone_into", "contact_into", "dynamics_into", "hard_into", "joint_bounds_into", "soft_into"]
+@nb.njit(**_OPTS)
+def all_finite(a):
+    """Every entry of the 1-D array `a` is finite."""
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    return True
+
+
+__all__ = ["all_finite", "cone_into", "contact_into", "dynamics_into", "hard_into", "joint_bounds_into", "soft_into"]

@@ -261,6 +261,7 @@ class AccelerationController:
         self.hi_dofs = np.ascontiguousarray(self.hi_dofs, dtype=np.int64)
         self.lo_dofs = np.ascontiguousarray(self.lo_dofs, dtype=np.int64)
         self.U_dofs = np.ascontiguousarray(self.U_dofs, dtype=np.int64)
+        self._any_passive = bool(self._passive.any())
         self._plan, self._planned = None, False  # the compiled build (_plan_for), made on first use
 
     def _plan_for(self):
@@ -287,10 +288,10 @@ class AccelerationController:
     def _check(self, q, v=None):
         wb = self.wb
         q = np.asarray(q, dtype=float)
-        if q.shape != (wb.nq,) or not np.all(np.isfinite(q)):
+        if q.shape != (wb.nq,) or not ak.all_finite(q):
             raise InputError(f"q must be {wb.nq} finite numbers (MuJoCo's qpos layout), got shape {q.shape}")
         v = np.zeros(wb.nv) if v is None else np.asarray(v, dtype=float)
-        if v.shape != (wb.nv,) or not np.all(np.isfinite(v)):
+        if v.shape != (wb.nv,) or not ak.all_finite(v):
             raise InputError(f"v must be {wb.nv} finite numbers (MuJoCo's qvel layout), got shape {v.shape}")
         return q, v
 
@@ -438,7 +439,7 @@ class AccelerationController:
             r0 += k
         # bounds (opened by the caller)
         self.joint_bounds.apply(q, v, qp.lb, qp.ub)
-        if self._passive.any():  # a free-swinging joint is moved by the others, not bounded (the plant's stop is)
+        if self._any_passive:  # a free-swinging joint is moved by the others, not bounded (the plant's stop is)
             qp.lb[:nv][self._passive] = -np.inf
             qp.ub[:nv][self._passive] = np.inf
         if self.base_bound is not None:
