@@ -455,47 +455,62 @@ class AccelerationController:
         info = self.info
         info.s, info.infeasible, info.stuck, info.relaxed, info.contacts_relaxed = 1.0, False, False, False, False
         x = self.backend.solve(qp)
-        if not acceptable(qp, x, self._tol):
-            x, s, failed = self._scaler.solve(qp, self.mc, self._bfix, self.backend, self._stage1, self._tol)
-            self.solver_failures += int(failed)
-            info.s, info.infeasible = s, True
-            self.infeasible_steps += 1
+        plan = self._plan
+        if plan is not None and plan.takes(x):
+            ok, res, scale = plan.finish(x, self._tol)  # the acceptance check and τ's recovery
+            if ok:
+                return self._done(res, scale)
+        elif acceptable(qp, x, self._tol):
+            return self._finish(x, v)
+        return self._finish(self._fallback_stages(qp, t), v)
+
+    def _fallback_stages(self, qp: WholeBodyQP, t: float):
+        """The step's x when the QP's first solution is not acceptable: the priorities' stages
+        (scaled, relaxed, contacts relaxed; :mod:`.priorities`), None when stuck (the module text)."""
+        info = self.info
+        x, s, failed = self._scaler.solve(qp, self.mc, self._bfix, self.backend, self._stage1, self._tol)
+        self.solver_failures += int(failed)
+        info.s, info.infeasible = s, True
+        self.infeasible_steps += 1
+        if x is None:
+            p = self.params
+            x = relaxed(qp, self.mc, self._bfix, p.relax_weight, self._fallback, self._tol, self.wb.joint_dof)
+            info.relaxed = x is not None
+            self.relaxed_steps += int(x is not None)
             if x is None:
-                p = self.params
-                x = relaxed(qp, self.mc, self._bfix, p.relax_weight, self._fallback, self._tol, self.wb.joint_dof)
-                info.relaxed = x is not None
-                self.relaxed_steps += int(x is not None)
-                if x is None:
-                    x = contacts_relaxed(
-                        qp, len(self.U_dofs), self.mc, self._bfix, p.relax_weight, p.contact_relax_weight,
-                        self.p_cone + len(self.hi_dofs) + len(self.lo_dofs), self._fallback, self._tol,
-                    )  # fmt: skip
-                    info.contacts_relaxed = x is not None
-                    self.contacts_relaxed_steps += int(x is not None)
-                    if x is not None and self.contacts_relaxed_steps == 1:
-                        log.warning(
-                            "t=%.4f: the contacts and limits admit no step: contacts followed as weighted terms", t
-                        )
-                if x is None:
-                    info.stuck = True
-                    self.stuck_steps += 1
-                    if self.stuck_steps == 1:
-                        log.warning("t=%.4f: stuck: the dynamics, contacts and limits admit no step", t)
-                elif info.relaxed:
-                    log.info("t=%.4f: hard tasks infeasible even at s = 0; followed as weighted terms", t)
-            else:
-                log.info("t=%.4f: hard task accelerations infeasible; scaled by s=%.6f", t, s)
-        return self._finish(x, v)
+                x = contacts_relaxed(
+                    qp, len(self.U_dofs), self.mc, self._bfix, p.relax_weight, p.contact_relax_weight,
+                    self.p_cone + len(self.hi_dofs) + len(self.lo_dofs), self._fallback, self._tol,
+                )  # fmt: skip
+                info.contacts_relaxed = x is not None
+                self.contacts_relaxed_steps += int(x is not None)
+                if x is not None and self.contacts_relaxed_steps == 1:
+                    log.warning("t=%.4f: the contacts and limits admit no step: contacts followed as weighted terms", t)
+            if x is None:
+                info.stuck = True
+                self.stuck_steps += 1
+                if self.stuck_steps == 1:
+                    log.warning("t=%.4f: stuck: the dynamics, contacts and limits admit no step", t)
+            elif info.relaxed:
+                log.info("t=%.4f: hard tasks infeasible even at s = 0; followed as weighted terms", t)
+        else:
+            log.info("t=%.4f: hard task accelerations infeasible; scaled by s=%.6f", t, s)
+        return x
 
     def _finish(self, x, v) -> np.ndarray:
         """τ from the solution x (None: stuck) into the kept buffers (:func:`.recovery.finish_into`);
         returns a copy of τ (the info's v̇, forces and τ are the buffers, rewritten each step)."""
-        info, terms = self.info, self.terms
+        terms = self.terms
         solved = x is not None
         res, scale = finish_into(
             x if solved else self._vdot, solved, terms.M, terms.h, self._Jl, self.A_dofs, self._clip,
             self.actuation.lower, self.actuation.upper, self._vdot, self._lam, self._tau,
         )  # fmt: skip
+        return self._done(res, scale)
+
+    def _done(self, res: float, scale: float) -> np.ndarray:
+        """The info of a finished step (v̇, λ and τ in the kept buffers; the residual, its scale)."""
+        info = self.info
         info.vdot, info.forces, info.tau = self._vdot, self._forces, self._tau
         if self.wb.nv:
             info.dynamics_residual, info.dynamics_scale = res, scale

@@ -37,6 +37,8 @@ from ftqp.control.acceleration.contacts import _frame_points
 from ftqp.control.acceleration.dynamics import _NAMES as TERM_FNS
 from ftqp.control.acceleration.dynamics import _subtree_acc, terms_into
 from ftqp.control.acceleration.frames import FAST, _com_rows, _frame_drift, _posture_rows, _rows
+from ftqp.control.acceleration.priorities import _acceptable
+from ftqp.control.acceleration.recovery import finish_into
 from ftqp.control.tasks.com import ComTask
 from ftqp.control.tasks.contact import ContactTask
 from ftqp.control.tasks.frame import FrameTask
@@ -113,6 +115,9 @@ PLAN_TABLE = TableSpec(
         Buffer("b", F8, _sz("m")), Buffer("G", F8, _sz("p", "n")), Buffer("hh", F8, _sz("p")),
         Buffer("lb", F8, _sz("n")), Buffer("ub", F8, _sz("n")), Buffer("bfix", F8, lambda d: (d["m"] - d["mc"],)),
         Buffer("scratch", F8, lambda d: (d["nv"] + SCRATCH,)),
+        Value("nact", I8, "actuated dofs"),
+        Buffer("act", I8, _sz("nact"), "the actuated dofs (sorted)"), Buffer("clip", I8, _sz("nv"), "1: τ clipped"),
+        Buffer("vdot", F8, _sz("nv")), Buffer("lam", F8, _sz("nfl")), Buffer("tau", F8, _sz("nv")),
     ),
 )  # fmt: skip
 
@@ -325,6 +330,25 @@ def build_into(table, stage):
     return r_tau
 
 
+@nb.njit(**_OPTS)
+def finish_step(table, x, tol, eq_tol):
+    """The step's end on the QP's solution x: the acceptance check (:func:`.priorities.acceptable`)
+    and, when x passes, τ's recovery (:func:`.recovery.finish_into`) into the controller's
+    buffers. Returns (accepted, the dynamics residual, its scale)."""
+    r = table[0]
+    n, m, p, nv = r.n, r.m, r.p, r.nv
+    ok = _acceptable(
+        _f2(r.A, m, n), _f1(r.b, m), _f2(r.G, p, n), _f1(r.hh, p), _f1(r.lb, n), _f1(r.ub, n), x, tol, eq_tol
+    )
+    if not ok:
+        return False, 0.0, 1.0
+    res, scale = finish_into(
+        x, True, _f2(r.M, nv, nv), _f1(r.h, nv), _f2(r.Jl, r.nfl, nv), _i1(r.act, r.nact), _i1(r.clip, nv),
+        _f1(r.lower, nv), _f1(r.upper, nv), _f1(r.vdot, nv), _f1(r.lam, r.nfl), _f1(r.tau, nv),
+    )  # fmt: skip
+    return True, res, scale
+
+
 class NotPlanned(Exception):
     """A buffer the plan would read by address is not a C-contiguous array of the right dtype and
     size (the controller keeps its Python build)."""
@@ -446,6 +470,7 @@ class StepPlan:
             hard_ids=ids(ctl._active), brakes=ctl._brake_dofs, U=ctl.U_dofs, hi=ctl.hi_dofs, lo=ctl.lo_dofs,
             upper=act.upper, lower=act.lower, Jl=ctl._Jl, H=qp.H, c=qp.c, A=qp.A, b=qp.b, G=qp.G, hh=qp.h,
             lb=qp.lb, ub=qp.ub, bfix=ctl._bfix, scratch=np.zeros(nv + SCRATCH),
+            act=ctl.A_dofs, clip=ctl._clip.astype(np.int64), vdot=ctl._vdot, lam=ctl._lam, tau=ctl._tau,
         )  # fmt: skip
         for name, arr in buffers.items():
             spec = PLAN_TABLE.buffers[name]
@@ -457,11 +482,20 @@ class StepPlan:
             nwc=len(terms._world_children), nrows=len(rows_all), nU=len(ctl.U_dofs), nhi=len(ctl.hi_dofs),
             nlo=len(ctl.lo_dofs), nbrake=len(ctl._brake_dofs), nsoft=len(ctl.soft), ncont=len(ctl.contacts),
             nhard=len(ctl._active), p_cone=ctl.p_cone, nfl=3 * ctl.P, model=mjc.struct_address(m),
-            data=mjc.struct_address(d), reg_a=p.reg_acceleration, reg_f=p.reg_force, lock_time=p.lock_time or p.dt,
+            data=mjc.struct_address(d), nact=len(ctl.A_dofs), reg_a=p.reg_acceleration, reg_f=p.reg_force, lock_time=p.lock_time or p.dt,
         )  # fmt: skip
         self.array = self.table.array
         self.terms = terms
         self.updater = ctl._frames
+
+    @staticmethod
+    def takes(x) -> bool:
+        """x can go to :meth:`finish` (a float64 1-D C-contiguous array)."""
+        return isinstance(x, np.ndarray) and x.dtype == np.float64 and x.ndim == 1 and x.flags.c_contiguous
+
+    def finish(self, x: np.ndarray, tol: float) -> tuple[bool, float, float]:
+        """:func:`finish_step` on x (:meth:`takes`)."""
+        return finish_step(self.array, x, tol, 1e-9)
 
     def valid(self) -> bool:
         """The Python-updated tasks still hold the buffers the plan reads."""

@@ -22,7 +22,7 @@ _OPTS = dict(cache=True, fastmath=False, nogil=True)
 @nb.njit(**_OPTS)
 def finish_into(x, solved, M, h, Jl, act, clip, lower, upper, vdot, lam, tau):
     """v̇, λ (x's parts, or 0 when not `solved`) and τ (module text) into `vdot`, `lam`, `tau`;
-    `act` the actuated dofs, `clip` the flags (per dof) of those clipped. Returns (the dynamics
+    `act` the actuated dofs (sorted), `clip` the flags (per dof) of those clipped. Returns (the dynamics
     residual, its scale)."""
     nv = vdot.shape[0]
     nf = lam.shape[0]
@@ -34,31 +34,25 @@ def finish_into(x, solved, M, h, Jl, act, clip, lower, upper, vdot, lam, tau):
     else:
         vdot[:] = 0.0
         lam[:] = 0.0
-    tau[:] = 0.0
-    for a in range(act.shape[0]):
-        d = act[a]
-        if solved:
-            s = 0.0
-            for j in range(nv):
-                s += M[d, j] * vdot[j]
-            f = 0.0
-            for k in range(nf):
-                f += Jl[k, d] * lam[k]
-            tau[d] = (s + h[d]) - f
-        else:
-            tau[d] = h[d]
-        if clip[d]:
-            tau[d] = min(max(tau[d], lower[d]), upper[d])
     res = 0.0
     hmax = 0.0
-    for i in range(nv):
+    a = 0
+    na = act.shape[0]
+    for i in range(nv):  # act is sorted: τ_i, then the residual of row i, from one M_i v̇ and (J_λᵀλ)_i
         s = 0.0
         for j in range(nv):
             s += M[i, j] * vdot[j]
         f = 0.0
         for k in range(nf):
             f += Jl[k, i] * lam[k]
-        res = max(res, abs(((s + h[i]) - tau[i]) - f))
+        ti = 0.0
+        if a < na and act[a] == i:
+            a += 1
+            ti = (s + h[i]) - f if solved else h[i]
+            if clip[i]:
+                ti = min(max(ti, lower[i]), upper[i])
+        tau[i] = ti
+        res = max(res, abs(((s + h[i]) - ti) - f))
         hmax = max(hmax, abs(h[i]))
     return res, 1.0 + hmax
 
