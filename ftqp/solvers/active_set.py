@@ -97,23 +97,24 @@ def _schur(S, k, v):
 
 
 @nb.njit(**_OPTS)
-def _primal(L, nd, Z, k, u, nu, t, x):
-    """x = −L⁻ᵀ(u + Zᵀν)."""
+def _primal(L, nd, Zt, k, u, nu, t, x):
+    """x = −L⁻ᵀ(u + Zᵀν) (Zt = Zᵀ, n × k)."""
     n = u.shape[0]
     for j in range(n):
-        t[j] = u[j]
-    for r in range(k):
-        w = nu[r]
-        for j in range(n):
-            t[j] += Z[r, j] * w
+        s = u[j]
+        for r in range(k):
+            s += Zt[j, r] * nu[r]
+        t[j] = s
     _bwd(L, nd, t, x)
 
 
 @nb.njit(**_OPTS)
-def solve_guess(H, c, A, b, G, h, lb, ub, act, na, L, Z, S, d, u, t, nu, x, w, dnu, dx, eq_tol, p_tol, d_tol):
+def solve_guess(H, c, A, b, G, h, lb, ub, act, na, L, Zt, S, d, u, t, nu, x, w, dnu, dx, eq_tol, p_tol, d_tol):
     """Solve the QP on the working set act[:na] (codes: see :func:`_row`); returns 1 when x is the
     QP's optimum (see the module text), 0 when the guess does not hold, −1 when H or the working
-    set's S is not (clearly) positive definite."""
+    set's S is not (clearly) positive definite. `Zt` holds Zᵀ (n × rows): every loop below runs
+    over a contiguous row, each sum taken in the order of the row-by-row formulas (the same
+    numbers as those)."""
     n = H.shape[0]
     m = A.shape[0]
     p = G.shape[0]
@@ -128,59 +129,85 @@ def solve_guess(H, c, A, b, G, h, lb, ub, act, na, L, Z, S, d, u, t, nu, x, w, d
         if off:
             nd = i + 1
             break
+    # right-looking, in place: L[i, j] = (½(H_ij + H_ji) − Σ_{k<j} L_ik L_jk) / L_jj, the sum
+    # subtracted term by term in k's order (column j of L copied to t for contiguous rows)
+    for i in range(nd):
+        for j in range(i):
+            L[i, j] = 0.5 * (H[i, j] + H[j, i])
+        L[i, i] = H[i, i]
     for j in range(nd):
-        s = H[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
+        s = L[j, j]
         if not s > 0.0:
             return -1
         dj = math.sqrt(s)
         L[j, j] = dj
         for i in range(j + 1, nd):
-            s2 = 0.5 * (H[i, j] + H[j, i])
-            for k in range(j):
-                s2 -= L[i, k] * L[j, k]
-            L[i, j] = s2 / dj
+            lij = L[i, j] / dj
+            L[i, j] = lij
+            t[i] = lij
+        for i in range(j + 1, nd):
+            lij = t[i]
+            for q in range(j + 1, i + 1):
+                L[i, q] -= lij * t[q]
     for i in range(nd, n):
         if not H[i, i] > 0.0:
             return -1
         L[i, i] = math.sqrt(H[i, i])
     k = m + na
-    # Z[r] = L⁻¹ C̃_r with C̃ the rows of C scaled to unit ‖L⁻¹ C_r‖ (as DAQP normalises), d̃ alike
+    # Zᵀ = L⁻¹ C̃ᵀ with C̃ the rows of C scaled to unit ‖L⁻¹ C_r‖ (as DAQP normalises), d̃ alike
     for r in range(k):
-        zr = Z[r]
         if r < m:
             for j in range(n):
-                zr[j] = A[r, j]
+                Zt[j, r] = A[r, j]
             d[r] = b[r]
         else:
             code = act[r - m]
-            rhs = _row(G, lb, ub, p, n, code, zr)
+            rhs = _row(G, lb, ub, p, n, code, w)
+            for j in range(n):
+                Zt[j, r] = w[j]
             d[r] = h[code] if code < p else rhs
-        _fwd(L, nd, zr)
-        s = 0.0
-        for j in range(n):
-            s += zr[j] * zr[j]
-        if not s > 0.0:
+    for j in range(nd):  # forward substitution on all k columns at once (row j final, then subtracted below)
+        piv = L[j, j]
+        for r in range(k):
+            Zt[j, r] = Zt[j, r] / piv
+        for i in range(j + 1, nd):
+            lij = L[i, j]
+            for r in range(k):
+                Zt[i, r] -= lij * Zt[j, r]
+    for i in range(nd, n):
+        piv = L[i, i]
+        for r in range(k):
+            Zt[i, r] = Zt[i, r] / piv
+    for r in range(k):
+        dnu[r] = 0.0
+    for j in range(n):
+        for r in range(k):
+            dnu[r] += Zt[j, r] * Zt[j, r]
+    for r in range(k):
+        if not dnu[r] > 0.0:
             return -1
-        s = 1.0 / math.sqrt(s)
-        for j in range(n):
-            zr[j] *= s
-        d[r] *= s
+        dnu[r] = 1.0 / math.sqrt(dnu[r])
+        d[r] *= dnu[r]
+    for j in range(n):
+        for r in range(k):
+            Zt[j, r] *= dnu[r]
     for j in range(n):
         u[j] = c[j]
     _fwd(L, nd, u)
     # S = Z Zᵀ (its lower Cholesky factor in place), ν = −S⁻¹(d̃ + Z u)
     for r in range(k):
-        s = 0.0
-        for j in range(n):
-            s += Z[r, j] * u[j]
-        nu[r] = -(d[r] + s)
+        nu[r] = 0.0
         for q in range(r + 1):
-            s = 0.0
-            for j in range(n):
-                s += Z[r, j] * Z[q, j]
-            S[r, q] = s
+            S[r, q] = 0.0
+    for j in range(n):
+        uj = u[j]
+        for r in range(k):
+            a = Zt[j, r]
+            nu[r] += a * uj
+            for q in range(r + 1):
+                S[r, q] += a * Zt[j, q]
+    for r in range(k):
+        nu[r] = -(d[r] + nu[r])
     for j in range(k):
         s = S[j, j]
         for q in range(j):
@@ -195,14 +222,14 @@ def solve_guess(H, c, A, b, G, h, lb, ub, act, na, L, Z, S, d, u, t, nu, x, w, d
                 s2 -= S[i, q] * S[j, q]
             S[i, j] = s2 / dj
     _schur(S, k, nu)
-    _primal(L, nd, Z, k, u, nu, t, x)
+    _primal(L, nd, Zt, k, u, nu, t, x)
     # REFINE steps of iterative refinement on the KKT system H x + c + C̃ᵀν = 0, C̃ x = d̃
     # (C̃ᵀν = L Zᵀν, C̃ x = Z Lᵀx): the Schur complement loses what the refinement gives back
     for _ in range(REFINE):
         for j in range(n):  # t = Zᵀν, then r1 = H x + c + L t into u
             s = 0.0
             for r in range(k):
-                s += Z[r, j] * nu[r]
+                s += Zt[j, r] * nu[r]
             t[j] = s
         for i in range(n):
             s = c[i]
@@ -225,12 +252,13 @@ def solve_guess(H, c, A, b, G, h, lb, ub, act, na, L, Z, S, d, u, t, nu, x, w, d
             w[i] = s
         _fwd(L, nd, u)  # u1 = L⁻¹ r1
         for r in range(k):  # S dν = r2 − Z u1, r2 = Z w − d̃
-            s = -d[r]
-            for j in range(n):
-                s += Z[r, j] * (w[j] - u[j])
-            dnu[r] = s
+            dnu[r] = -d[r]
+        for j in range(n):
+            wu = w[j] - u[j]
+            for r in range(k):
+                dnu[r] += Zt[j, r] * wu
         _schur(S, k, dnu)
-        _primal(L, nd, Z, k, u, dnu, t, dx)
+        _primal(L, nd, Zt, k, u, dnu, t, dx)
         for j in range(n):
             x[j] += dx[j]
         for r in range(k):
@@ -297,7 +325,7 @@ class GuessedDaqp(DaqpInequality):
         self._gshape = (n, m, p)
         k = m + p + n
         self._L = np.zeros((n, n))
-        self._Z = np.zeros((k, n))
+        self._Z = np.zeros((n, k))  # Zᵀ
         self._S = np.zeros((k, k))
         self._d = np.zeros(k)
         self._u = np.zeros(n)
