@@ -32,6 +32,7 @@ import numba as nb
 import numpy as np
 
 from ftqp.control.qp import WholeBodyQP
+from ftqp.solvers.dots import residuals_into, rows4, rows4_sub
 from ftqp.solvers.inequality import DaqpInequality
 
 _OPTS = dict(cache=True, fastmath=False, nogil=True)
@@ -97,14 +98,27 @@ def _schur(S, k, v):
 
 
 @nb.njit(**_OPTS)
-def _primal(L, nd, Zt, k, u, nu, t, x):
-    """x = −L⁻ᵀ(u + Zᵀν) (Zt = Zᵀ, n × k)."""
-    n = u.shape[0]
-    for j in range(n):
-        s = u[j]
+def _primal_t(Zt, k, nu, t):
+    """t ← t + Zᵀν (Zt = Zᵀ, n × k), each t[j] summed from its value in r's order, four rows at a time."""
+    n = t.shape[0]
+    j = 0
+    while j + 4 <= n:
+        t[j], t[j + 1], t[j + 2], t[j + 3] = rows4(Zt, j, nu, k, t[j], t[j + 1], t[j + 2], t[j + 3])
+        j += 4
+    while j < n:
+        s = t[j]
         for r in range(k):
             s += Zt[j, r] * nu[r]
         t[j] = s
+        j += 1
+
+
+@nb.njit(**_OPTS)
+def _primal(L, nd, Zt, k, u, nu, t, x):
+    """x = −L⁻ᵀ(u + Zᵀν) (Zt = Zᵀ, n × k)."""
+    for j in range(u.shape[0]):
+        t[j] = u[j]
+    _primal_t(Zt, k, nu, t)
     _bwd(L, nd, t, x)
 
 
@@ -129,26 +143,29 @@ def solve_guess(H, c, A, b, G, h, lb, ub, act, na, L, Zt, S, d, u, t, nu, x, w, 
         if off:
             nd = i + 1
             break
-    # right-looking, in place: L[i, j] = (½(H_ij + H_ji) − Σ_{k<j} L_ik L_jk) / L_jj, the sum
-    # subtracted term by term in k's order (column j of L copied to t for contiguous rows)
-    for i in range(nd):
-        for j in range(i):
-            L[i, j] = 0.5 * (H[i, j] + H[j, i])
-        L[i, i] = H[i, i]
+    # L[i, j] = (½(H_ij + H_ji) − L_i0 L_j0 − L_i1 L_j1 − …) / L_jj, four rows i side by side
     for j in range(nd):
-        s = L[j, j]
+        s = H[j, j]
+        for q in range(j):
+            s -= L[j, q] * L[j, q]
         if not s > 0.0:
             return -1
         dj = math.sqrt(s)
         L[j, j] = dj
-        for i in range(j + 1, nd):
-            lij = L[i, j] / dj
-            L[i, j] = lij
-            t[i] = lij
-        for i in range(j + 1, nd):
-            lij = t[i]
-            for q in range(j + 1, i + 1):
-                L[i, q] -= lij * t[q]
+        i = j + 1
+        while i + 4 <= nd:
+            s0, s1, s2, s3 = rows4_sub(
+                L, i, L, j, j, 0.5 * (H[i, j] + H[j, i]), 0.5 * (H[i + 1, j] + H[j, i + 1]),
+                0.5 * (H[i + 2, j] + H[j, i + 2]), 0.5 * (H[i + 3, j] + H[j, i + 3]),
+            )  # fmt: skip
+            L[i, j], L[i + 1, j], L[i + 2, j], L[i + 3, j] = s0 / dj, s1 / dj, s2 / dj, s3 / dj
+            i += 4
+        while i < nd:
+            s2 = 0.5 * (H[i, j] + H[j, i])
+            for q in range(j):
+                s2 -= L[i, q] * L[j, q]
+            L[i, j] = s2 / dj
+            i += 1
     for i in range(nd, n):
         if not H[i, i] > 0.0:
             return -1
@@ -227,29 +244,38 @@ def solve_guess(H, c, A, b, G, h, lb, ub, act, na, L, Zt, S, d, u, t, nu, x, w, 
     # (C̃ᵀν = L Zᵀν, C̃ x = Z Lᵀx): the Schur complement loses what the refinement gives back
     for _ in range(REFINE):
         for j in range(n):  # t = Zᵀν, then r1 = H x + c + L t into u
-            s = 0.0
-            for r in range(k):
-                s += Zt[j, r] * nu[r]
-            t[j] = s
-        for i in range(n):
+            t[j] = 0.0
+        _primal_t(Zt, k, nu, t)
+        i = 0
+        while i + 4 <= nd:  # H's rows nd.. are diagonal (and its columns nd.. zero above)
+            s0, s1, s2, s3 = rows4(H, i, x, nd, c[i], c[i + 1], c[i + 2], c[i + 3])
+            s0, s1, s2, s3 = rows4(L, i, t, i + 1, s0, s1, s2, s3)  # L t: the common columns, then each row's own
+            s1 += L[i + 1, i + 1] * t[i + 1]
+            s2 += L[i + 2, i + 1] * t[i + 1]
+            s2 += L[i + 2, i + 2] * t[i + 2]
+            s3 += L[i + 3, i + 1] * t[i + 1]
+            s3 += L[i + 3, i + 2] * t[i + 2]
+            s3 += L[i + 3, i + 3] * t[i + 3]
+            u[i], u[i + 1], u[i + 2], u[i + 3] = s0, s1, s2, s3
+            i += 4
+        while i < nd:
             s = c[i]
-            if i < nd:  # H's rows nd.. are diagonal (and its columns nd.. zero above)
-                for j in range(nd):
-                    s += H[i, j] * x[j]
-            else:
-                s += H[i, i] * x[i]
-            lim = i + 1 if i < nd else 0
-            for j in range(lim):
+            for j in range(nd):
+                s += H[i, j] * x[j]
+            for j in range(i + 1):
                 s += L[i, j] * t[j]
-            if i >= nd:
-                s += L[i, i] * t[i]
             u[i] = s
-        for i in range(n):  # w = Lᵀx
-            s = L[i, i] * x[i]
-            if i < nd:
-                for j in range(i + 1, nd):
-                    s += L[j, i] * x[j]
-            w[i] = s
+            i += 1
+        for i in range(nd, n):
+            u[i] = (c[i] + H[i, i] * x[i]) + L[i, i] * t[i]
+        for i in range(n):  # w = Lᵀx (row by row: each w[i] summed over j = i, i + 1, … in order)
+            w[i] = 0.0
+        for j in range(nd):
+            xj = x[j]
+            for i in range(j + 1):
+                w[i] += L[j, i] * xj
+        for i in range(nd, n):
+            w[i] = L[i, i] * x[i]
         _fwd(L, nd, u)  # u1 = L⁻¹ r1
         for r in range(k):  # S dν = r2 − Z u1, r2 = Z w − d̃
             dnu[r] = -d[r]
@@ -267,11 +293,9 @@ def solve_guess(H, c, A, b, G, h, lb, ub, act, na, L, Zt, S, d, u, t, nu, x, w, 
     bmax = 0.0
     for r in range(m):
         bmax = max(bmax, abs(b[r]))
+    residuals_into(A, m, x, n, b, dnu)  # dnu: scratch from here on
     for r in range(m):
-        s = -b[r]
-        for j in range(n):
-            s += A[r, j] * x[j]
-        if not abs(s) <= eq_tol * (1.0 + bmax):
+        if not abs(dnu[r]) <= eq_tol * (1.0 + bmax):
             return 0
     numax = 0.0
     for r in range(m, k):
@@ -279,11 +303,9 @@ def solve_guess(H, c, A, b, G, h, lb, ub, act, na, L, Zt, S, d, u, t, nu, x, w, 
     for r in range(m, k):
         if not nu[r] >= -d_tol * (1.0 + numax):
             return 0
+    residuals_into(G, p, x, n, h, dnu)
     for i in range(p):
-        s = -h[i]
-        for j in range(n):
-            s += G[i, j] * x[j]
-        if s > -p_tol * (1.0 + abs(h[i])):
+        if dnu[i] > -p_tol * (1.0 + abs(h[i])):
             active = False
             for r in range(na):
                 if act[r] == i:
