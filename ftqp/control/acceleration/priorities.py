@@ -26,6 +26,7 @@ import numba as nb
 import numpy as np
 
 from ftqp.control.qp import WholeBodyQP
+from ftqp.solvers.dots import rows4
 
 
 def acceptable(qp: WholeBodyQP, x, tol: float, eq_tol: float = 1e-9) -> bool:
@@ -43,19 +44,39 @@ def _acceptable(A, b, G, h, lb, ub, x, tol, eq_tol):
         if not math.isfinite(x[j]):
             return False
     bmax, eq = 0.0, 0.0
-    for i in range(A.shape[0]):
+    m = A.shape[0]
+    i = 0
+    while i < m:  # A x four rows side by side (ftqp.solvers.dots: each row summed in j's order)
+        if i + 4 <= m:
+            s4 = rows4(A, i, x, n, 0.0, 0.0, 0.0, 0.0)
+            for q in range(4):
+                eq = max(eq, abs(s4[q] - b[i + q]))
+                bmax = max(bmax, abs(b[i + q]))
+            i += 4
+            continue
         s = 0.0
         for j in range(n):
             s += A[i, j] * x[j]
         eq = max(eq, abs(s - b[i]))
         bmax = max(bmax, abs(b[i]))
+        i += 1
     hmax, ineq = 0.0, 0.0
-    for i in range(G.shape[0]):
+    p = G.shape[0]
+    i = 0
+    while i < p:
+        if i + 4 <= p:
+            s4 = rows4(G, i, x, n, 0.0, 0.0, 0.0, 0.0)
+            for q in range(4):
+                ineq = max(ineq, s4[q] - h[i + q])
+                hmax = max(hmax, abs(h[i + q]))
+            i += 4
+            continue
         s = 0.0
         for j in range(n):
             s += G[i, j] * x[j]
         ineq = max(ineq, s - h[i])
         hmax = max(hmax, abs(h[i]))
+        i += 1
     viol = 0.0
     for j in range(n):
         viol = max(viol, lb[j] - x[j], x[j] - ub[j])
