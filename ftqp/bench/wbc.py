@@ -178,8 +178,11 @@ def time_ftqp(name: str, n: int = 2000, dt: float = 0.002) -> dict:
 
 def parts(name: str, n: int = 300) -> dict:
     """Median µs per part of one step (the state after 200 closed-loop steps, each part repeated
-    n times): MuJoCo's rigid-body terms, each task's update and J̇v, the contact points, the whole
-    build, the solve, the acceptance check and τ's recovery (``_finish``), and the whole step."""
+    n times). With the compiled build (:mod:`ftqp.control.acceleration.plan`): MuJoCo's rigid-body
+    terms (its stage 1), the tasks, contact points and QP blocks (stage 2), the whole build, the
+    solve, the acceptance check with τ's recovery (one call), and the whole step; on the Python
+    build (a tree before it, or a controller without the plan): the rigid-body terms, each task's
+    update and J̇v, the contact points, the build, the solve, the acceptance check and τ's recovery."""
     from ftqp.control.acceleration.priorities import acceptable
 
     robot, ctl, q = problem(name)
@@ -199,6 +202,19 @@ def parts(name: str, n: int = 300) -> dict:
         return round(1e6 * float(np.median(ts)), 1)
 
     terms = ctl.terms
+    plan = ctl._plan_for() if hasattr(ctl, "_plan_for") else None
+    if plan is not None:
+        from ftqp.control.acceleration.plan import build_into
+
+        qp = ctl.build(q, v, t)
+        out = {"M_h_bias (MuJoCo)": med(lambda: build_into(plan.array, 1))}
+        out["tasks, contact points, QP blocks (compiled stage 2)"] = med(lambda: build_into(plan.array, 2))
+        out["build (all of the above + Python: targets, bounds)"] = med(lambda: ctl.build(q, v, t))
+        out["solve"] = med(lambda: ctl.backend.solve(qp))
+        x = ctl.backend.solve(qp)
+        out["acceptance check + tau recovery (one call)"] = med(lambda: plan.finish(x, 1e-6))
+        out["step"] = med(lambda: ctl.step(q, v, t))
+        return out
     fast = getattr(ctl, "_frames", None)  # what build runs (an older tree: the tasks' own)
     try:
         from ftqp.control.acceleration.frames import FAST as fast_types

@@ -51,6 +51,14 @@ the stance legs' joints then fixed by the contact rows, the non-contact hard tas
 QP: the robot stays up and still, and a free-swinging joint swings with the others held — from
 rest, its first acceleration is the paper's a_i (22) of the whole-body model.
 
+**Speed.** The build runs as one compiled call (:mod:`ftqp.control.acceleration.plan`: the
+rigid-body terms through MuJoCo's C functions, the tasks of
+:data:`~ftqp.control.acceleration.frames.FAST`, the contact points and the QP blocks; any other
+task keeps its Python update), the solve from the last step's active set
+(:mod:`ftqp.solvers.active_set`), and the acceptance check with τ's recovery as one more call
+(:mod:`ftqp.control.acceleration.recovery`); the info's v̇, forces and τ are kept buffers,
+rewritten each step (the returned τ is a copy).
+
 ``step(q, v, t)`` returns τ as an **nv-vector of generalised forces** (joint torques on the
 actuated dofs, exactly 0 elsewhere); the plant maps it to the model's motors
 (:meth:`Actuation.to_ctrl`) or to ``qfrc_applied`` (:class:`ftqp.sim.torque_plant.TorquePlant`).
@@ -271,7 +279,7 @@ class AccelerationController:
             self._planned = True
             self._plan = StepPlan.make(self)
         plan = self._plan
-        if plan is not None and plan.python and not plan.valid():
+        if plan is not None and not plan.valid(self):
             self._plan = plan = StepPlan.make(self)
         return plan
 
@@ -326,7 +334,9 @@ class AccelerationController:
     def build(self, q, v, t: float) -> WholeBodyQP:
         """The step QP at (q, v, t) (also for tests to inspect); see the module text. The blocks are
         written in place by the compiled kernels of :mod:`.assembly` from the buffers the tasks,
-        contact points and rigid-body terms hold (index arrays made at :meth:`_layout`)."""
+        contact points and rigid-body terms hold: in one compiled call over the record laid out
+        for this layout (:class:`.plan.StepPlan`), or, without it, kernel by kernel from Python
+        (the same numbers)."""
         q, v = self._check(q, v)
         return self._build(q, v, t)
 

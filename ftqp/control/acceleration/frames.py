@@ -7,7 +7,9 @@ with the rotation vector of R_d Rᵀ from MuJoCo's ``mju_mat2Quat``/``mju_quat2V
 from ``mj_jacSite``/``mj_jacBody``, the tracked rows of J, v = ẋ_d + K e, e, ẋ_d, ẍ_d and the
 position/rotation errors; J̇v from the body's bias accelerations), a CoM task (``mj_jacSubtreeCom``)
 and a posture task (``mj_differentiatePos`` into a kept buffer). Rows are copied and norms taken
-in one compiled call each.
+in one compiled call each. The controller's compiled build (:mod:`ftqp.control.acceleration.plan`)
+does the same for these classes inside its one call, with this module's row kernels; this class
+serves the Python build and the tasks the plan leaves to Python.
 """
 
 from __future__ import annotations

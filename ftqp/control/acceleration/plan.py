@@ -487,6 +487,7 @@ class StepPlan:
         self.array = self.table.array
         self.terms = terms
         self.updater = ctl._frames
+        self._upper, self._lower, self._qp = act.upper, act.lower, qp
 
     @staticmethod
     def takes(x) -> bool:
@@ -497,8 +498,12 @@ class StepPlan:
         """:func:`finish_step` on x (:meth:`takes`)."""
         return finish_step(self.array, x, tol, 1e-9)
 
-    def valid(self) -> bool:
-        """The Python-updated tasks still hold the buffers the plan reads."""
+    def valid(self, ctl) -> bool:
+        """The controller's torque limits and QP, and the Python-updated tasks' buffers, are still
+        the arrays the plan reads (one replaced, not written in place: the plan is made again)."""
+        act = ctl.actuation
+        if act.upper is not self._upper or act.lower is not self._lower or ctl.qp is not self._qp:
+            return False
         for t, bufs in self.python:
             if any(getattr(t, nm) is not a for nm, a in zip(("J", "e", "ff", "ffa", "jdv"), bufs)):
                 return False
