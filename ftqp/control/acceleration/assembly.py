@@ -7,6 +7,7 @@ replace, up to the order of summation):
 
 * :func:`soft_into`: ½ w ‖J v̇ − a‖² of a soft task, a = ẍ_ref + K_d (ẋ_ref − J v) + K_p e − J̇v,
   added to H and c on the v̇ block (zero Jacobian entries skipped: a posture row has one);
+* :func:`soft_nz_into`: the same over each row's nonzero columns (the compiled build's);
 * :func:`hard_into`: a hard task's rows J v̇ = a and the braking part b_f = −K_d J v − J̇v;
 * :func:`contact_into`: J_c v̇ = −J̇_c v − K_c J_c v;
 * :func:`dynamics_into`: the unactuated dofs' dynamics rows M_U v̇ − J_λ,Uᵀλ = −h_U and the torque
@@ -47,6 +48,27 @@ def soft_into(H, c, J, rows, ffa, ff, e, jdv, kp, kd, w, v):
             wi = w * ji
             c[i] -= wi * a
             for j in range(nv):
+                H[i, j] += wi * J[r, j]
+
+
+@nb.njit(**_OPTS)
+def soft_nz_into(H, c, J, rows, ffa, ff, e, jdv, kp, kd, w, v, cols):
+    """:func:`soft_into` over each row's nonzero columns only (listed in the scratch `cols`, nv
+    int64): the same H and c (a zero J entry adds w J_ri · 0 = 0 to an entry that is never −0)."""
+    nv = v.shape[0]
+    for r in rows:
+        a = ffa[r] + kd * (ff[r] - _jv(J, r, v)) + kp * e[r] - jdv[r]
+        nz = 0
+        for j in range(nv):
+            if J[r, j] != 0.0:
+                cols[nz] = j
+                nz += 1
+        for p in range(nz):
+            i = cols[p]
+            wi = w * J[r, i]
+            c[i] -= wi * a
+            for q in range(nz):
+                j = cols[q]
                 H[i, j] += wi * J[r, j]
 
 
@@ -161,4 +183,13 @@ def all_finite(a):
     return True
 
 
-__all__ = ["all_finite", "cone_into", "contact_into", "dynamics_into", "hard_into", "joint_bounds_into", "soft_into"]
+__all__ = [
+    "all_finite",
+    "cone_into",
+    "contact_into",
+    "dynamics_into",
+    "hard_into",
+    "joint_bounds_into",
+    "soft_into",
+    "soft_nz_into",
+]

@@ -115,6 +115,7 @@ PLAN_TABLE = TableSpec(
         Buffer("b", F8, _sz("m")), Buffer("G", F8, _sz("p", "n")), Buffer("hh", F8, _sz("p")),
         Buffer("lb", F8, _sz("n")), Buffer("ub", F8, _sz("n")), Buffer("bfix", F8, lambda d: (d["m"] - d["mc"],)),
         Buffer("scratch", F8, lambda d: (d["nv"] + SCRATCH,)),
+        Buffer("cols", I8, _sz("nv"), "scratch: a soft row's nonzero columns"),
         Value("nact", I8, "actuated dofs"),
         Buffer("act", I8, _sz("nact"), "the actuated dofs (sorted)"), Buffer("clip", I8, _sz("nv"), "1: τ clipped"),
         Buffer("vdot", F8, _sz("nv")), Buffer("lam", F8, _sz("nfl")), Buffer("tau", F8, _sz("nv")),
@@ -277,15 +278,16 @@ def build_into(table, stage):
     for i in range(nv, n):
         H[i, i] = r.reg_f
     soft = _i1(r.soft_ids, r.nsoft)
+    cols = _i1(r.cols, nv)
     for s in range(r.nsoft):
         k = soft[s]
         na = ti[k, NACT]
         if na:
             nax = ti[k, NAX]
             rows = rows_all[ti[k, ROWOFF] : ti[k, ROWOFF] + na]
-            ak.soft_into(
+            ak.soft_nz_into(
                 H, c, _f2(tp[k, P_J], nax, nv), rows, _f1(tp[k, P_FFA], nax), _f1(tp[k, P_FF], nax),
-                _f1(tp[k, P_E], nax), _f1(tp[k, P_JDV], nax), tf[k, KP], tf[k, KD], tf[k, WEIGHT], v,
+                _f1(tp[k, P_E], nax), _f1(tp[k, P_JDV], nax), tf[k, KP], tf[k, KD], tf[k, WEIGHT], v, cols,
             )  # fmt: skip
     A[:] = 0.0
     G[:] = 0.0
@@ -470,7 +472,7 @@ class StepPlan:
             hard_ids=ids(ctl._active), brakes=ctl._brake_dofs, U=ctl.U_dofs, hi=ctl.hi_dofs, lo=ctl.lo_dofs,
             upper=act.upper, lower=act.lower, Jl=ctl._Jl, H=qp.H, c=qp.c, A=qp.A, b=qp.b, G=qp.G, hh=qp.h,
             lb=qp.lb, ub=qp.ub, bfix=ctl._bfix, scratch=np.zeros(nv + SCRATCH),
-            act=ctl.A_dofs, clip=ctl._clip.astype(np.int64), vdot=ctl._vdot, lam=ctl._lam, tau=ctl._tau,
+            cols=np.zeros(nv, dtype=np.int64), act=ctl.A_dofs, clip=ctl._clip.astype(np.int64), vdot=ctl._vdot, lam=ctl._lam, tau=ctl._tau,
         )  # fmt: skip
         for name, arr in buffers.items():
             spec = PLAN_TABLE.buffers[name]
