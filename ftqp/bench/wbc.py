@@ -28,13 +28,13 @@ to H, uses the circumscribed pyramid and bounds each sole's summed normal force)
 max |v̇ difference|, |λ difference| (each corner, and each sole's sum) and |τ difference|.
 
 Measured 2026-12-24 (2 cores shared, two sets of 3 interleaved runs of n = 2000 at load averages
-4.6–7.1 and 2.9–3.8; "before" is the tree before issue 14's speed work, 4c1e2d4, timed by this
-same bench): Talos (62 variables, 18 equalities, 104 inequalities, as TSID's) one step 1000–1154 µs
-before, **303–334 µs** now (build 166–195, solve 35–48 with the guessed active set of
-:mod:`ftqp.solvers.active_set`), TSID 212–234 µs: ftqp is 1.40–1.46× TSID, not the ≤ 0.5× of issue
-14 §5 (what is left: the task updates and MuJoCo calls in Python, ~100 µs of build, and τ's
-recovery, ~45 µs). Humanoid (58/18/96) 951–1189 → 303–337 µs beside TSID's G1 (59/18/98)
-198–266 µs. The same problem at TSID's
+2.3 and 5.1): Talos (62 variables, 18 equalities, 104 inequalities, as TSID's) one step
+**86–95 µs** (build 42–45; parts: M, h 11, the tasks, contact points and QP blocks 17 in the same
+compiled call, :mod:`ftqp.control.acceleration.plan`; solve 31 with the guessed active set of
+:mod:`ftqp.solvers.active_set`; the acceptance check and τ's recovery 5), TSID 216–239 µs: ftqp
+is **0.36–0.43×** TSID, issue 14 §5's ≤ 0.5× (before: 303–334 µs with the build in Python,
+1.40–1.46×; 1000–1154 µs before issue 14's speed work, 4c1e2d4). Humanoid (58/18/96) 74–81 µs
+(one run 124 in a load spike) beside TSID's G1 (59/18/98) 201–221 µs (0.37×; that run 0.62). The same problem at TSID's
 first state: as the bench builds it, v̇ differs by up to 0.30 (of 2.4), τ by 30 N m (of 109), each
 sole's force sum by 108 N (ftqp spreads the load by ‖λ‖², TSID by the soles' wrenches); with TSID's
 terms in ftqp's QP, v̇ within 3.3e-5 (the grippers, at their upper limit, held by ftqp's position
