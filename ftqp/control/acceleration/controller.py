@@ -99,7 +99,8 @@ log = logging.getLogger("ftqp.acceleration")
 class AccelerationStepInfo:
     """What the last :meth:`AccelerationController.step` did: the scale s of the hard tasks, which
     stage solved it (scaled, relaxed, contacts relaxed, stuck), f, the errors, and the solution
-    (v̇, the contact forces, τ) with its dynamics residual."""
+    (v̇, the contact forces, τ) with its dynamics residual. ``vdot``, ``forces`` and ``tau`` are the
+    controller's buffers, rewritten by the next step (copy them to keep them)."""
 
     s: float = 1.0  #: fraction of the non-contact hard tasks' commanded acceleration achieved
     f: float = 0.0  #: the fault measure at q
