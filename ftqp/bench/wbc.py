@@ -204,7 +204,7 @@ def parts(name: str, n: int = 300) -> dict:
     terms = ctl.terms
     plan = ctl._plan_for() if hasattr(ctl, "_plan_for") else None
     if plan is not None:
-        from ftqp.control.acceleration.plan import build_into
+        from ftqp.control.acceleration.plan_kernels import build_into
 
         qp = ctl.build(q, v, t)
         out = {"M_h_bias (MuJoCo)": med(lambda: build_into(plan.array, 1))}
