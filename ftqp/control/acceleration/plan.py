@@ -117,6 +117,8 @@ class StepPlan:
 
     @classmethod
     def make(cls, ctl) -> StepPlan | None:
+        """The plan of controller `ctl` as laid out now, or None when it cannot be compiled (MuJoCo's
+        C functions not found, or a buffer not as the kernels read it: the step stays in Python)."""
         fns = np.array([mjc.address(nm) for nm in FNS], dtype=np.int64)
         if not fns.all() or ctl.terms._fast is None:
             return None
