@@ -51,6 +51,14 @@ the stance legs' joints then fixed by the contact rows, the non-contact hard tas
 QP: the robot stays up and still, and a free-swinging joint swings with the others held — from
 rest, its first acceleration is the paper's a_i (22) of the whole-body model.
 
+**Speed.** The build runs as one compiled call (:mod:`ftqp.control.acceleration.plan`: the
+rigid-body terms through MuJoCo's C functions, the tasks of
+:data:`~ftqp.control.acceleration.frames.FAST`, the contact points and the QP blocks; any other
+task keeps its Python update), the solve from the last step's active set
+(:mod:`ftqp.solvers.active_set`), and the acceptance check with τ's recovery as one more call
+(:mod:`ftqp.control.acceleration.recovery`); the info's v̇, forces and τ are kept buffers,
+rewritten each step (the returned τ is a copy).
+
 ``step(q, v, t)`` returns τ as an **nv-vector of generalised forces** (joint torques on the
 actuated dofs, exactly 0 elsewhere); the plant maps it to the model's motors
 (:meth:`Actuation.to_ctrl`) or to ``qfrc_applied`` (:class:`ftqp.sim.torque_plant.TorquePlant`).
@@ -74,7 +82,9 @@ from ftqp.control.acceleration.fault import FaultTerm
 from ftqp.control.acceleration.frames import FAST as FAST_FRAMES
 from ftqp.control.acceleration.frames import FrameUpdater
 from ftqp.control.acceleration.params import AccelerationParams
+from ftqp.control.acceleration.plan import StepPlan
 from ftqp.control.acceleration.priorities import Scaler, acceptable, contacts_relaxed, relaxed
+from ftqp.control.acceleration.recovery import finish_into
 from ftqp.control.qp import WholeBodyQP
 from ftqp.control.state import WholeBodyModel
 from ftqp.errors import ConfigError, InputError
@@ -89,7 +99,8 @@ log = logging.getLogger("ftqp.acceleration")
 class AccelerationStepInfo:
     """What the last :meth:`AccelerationController.step` did: the scale s of the hard tasks, which
     stage solved it (scaled, relaxed, contacts relaxed, stuck), f, the errors, and the solution
-    (v̇, the contact forces, τ) with its dynamics residual."""
+    (v̇, the contact forces, τ) with its dynamics residual. ``vdot``, ``forces`` and ``tau`` are the
+    controller's buffers, rewritten by the next step (copy them to keep them)."""
 
     s: float = 1.0  #: fraction of the non-contact hard tasks' commanded acceleration achieved
     f: float = 0.0  #: the fault measure at q
@@ -166,8 +177,10 @@ class AccelerationController:
                 "(give <motor ctrlrange>, forcerange or actuatorfrcrange, or URDF <limit effort>)",
                 wb.name, len(missing), ", ".join(missing[:6]) + (", ..." if len(missing) > 6 else ""),
             )  # fmt: skip
-        self.terms = RigidBodyTerms(wb)
-        self.joint_bounds = JointBounds(wb, p.dt, p.timestep, p.joint_limits, p.velocity_limits, p.limit_omega)
+        self.terms = RigidBodyTerms(wb, (p.timestep or p.dt) if p.implicit_damping else None)
+        self.joint_bounds = JointBounds(
+            wb, p.dt, p.timestep, p.joint_limits, p.velocity_limits, p.limit_omega, p.limit_margin
+        )
         self.base_bound = (
             None if p.base_velocity_limit is None else BaseVelocityBound(wb, *p.base_velocity_limit, p.dt, p.timestep)
         )
@@ -249,22 +262,47 @@ class AccelerationController:
         self._rows64 = {
             t.name: (self._rows[t.name], np.ascontiguousarray(self._rows[t.name], dtype=np.int64)) for t in self.tasks
         }
+        # _finish's buffers: v̇, λ (and its per-point view), τ, and the dofs whose τ is clipped
+        self._vdot = np.zeros(nv)
+        self._lam = np.zeros(3 * self.P)
+        self._forces = self._lam.reshape(self.P, 3)
+        self._tau = np.zeros(nv)
+        self._clip = actuated & ~locked
+        self.A_dofs = np.ascontiguousarray(self.A_dofs, dtype=np.int64)
         self.hi_dofs = np.ascontiguousarray(self.hi_dofs, dtype=np.int64)
         self.lo_dofs = np.ascontiguousarray(self.lo_dofs, dtype=np.int64)
         self.U_dofs = np.ascontiguousarray(self.U_dofs, dtype=np.int64)
+        self._any_passive = bool(self._passive.any())
+        self._plan, self._planned = None, False  # the compiled build (_plan_for), made on first use
 
-    # copies and pickles need nothing here: every part (tasks, contact points, rigid-body terms,
-    # fault terms, solver backends) rebinds its views on the copy's own MjData itself
+    def _plan_for(self):
+        """The compiled build of this layout (:class:`.plan.StepPlan`, made on first use), or None
+        (the Python build)."""
+        if not self._planned:
+            self._planned = True
+            self._plan = StepPlan.make(self)
+        plan = self._plan
+        if plan is not None and not plan.valid(self):
+            self._plan = plan = StepPlan.make(self)
+        return plan
+
+    # copies and pickles: every part (tasks, contact points, rigid-body terms, fault terms, solver
+    # backends) rebinds its views on the copy's own MjData itself; the plan (addresses of this
+    # process's arrays) is dropped and the copy makes its own
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_plan"], state["_planned"] = None, False
+        return state
 
     # -- state -------------------------------------------------------------------------------------
 
     def _check(self, q, v=None):
         wb = self.wb
         q = np.asarray(q, dtype=float)
-        if q.shape != (wb.nq,) or not np.all(np.isfinite(q)):
+        if q.shape != (wb.nq,) or not ak.all_finite(q):
             raise InputError(f"q must be {wb.nq} finite numbers (MuJoCo's qpos layout), got shape {q.shape}")
         v = np.zeros(wb.nv) if v is None else np.asarray(v, dtype=float)
-        if v.shape != (wb.nv,) or not np.all(np.isfinite(v)):
+        if v.shape != (wb.nv,) or not ak.all_finite(v):
             raise InputError(f"v must be {wb.nv} finite numbers (MuJoCo's qvel layout), got shape {v.shape}")
         return q, v
 
@@ -299,12 +337,23 @@ class AccelerationController:
     def build(self, q, v, t: float) -> WholeBodyQP:
         """The step QP at (q, v, t) (also for tests to inspect); see the module text. The blocks are
         written in place by the compiled kernels of :mod:`.assembly` from the buffers the tasks,
-        contact points and rigid-body terms hold (index arrays made at :meth:`_layout`)."""
+        contact points and rigid-body terms hold: in one compiled call over the record laid out
+        for this layout (:class:`.plan.StepPlan`), or, without it, kernel by kernel from Python
+        (the same numbers)."""
         q, v = self._check(q, v)
+        return self._build(q, v, t)
+
+    def _build(self, q, v, t: float) -> WholeBodyQP:
+        """:meth:`build` on a checked (q, v)."""
         if self.q0 is None:
             self.reset(q, v)
         p, qp, terms = self.params, self.qp, self.terms
         nv = self.wb.nv
+        plan = self._plan_for()
+        if plan is not None:
+            r_tau = plan.run(q, v, t)
+            self._faults_into(q, v)
+            return self._rest(q, v, r_tau)
         terms.compute(q, v)
         M, h = terms.M, terms.h
         fast = self._frames
@@ -330,16 +379,7 @@ class AccelerationController:
             if len(rows):
                 kp, kd = gains[task.name]
                 ak.soft_into(H, c, task.J, rows, task.ffa, task.ff, task.e, task.jdv, kp, kd, sw[task.name], v)
-        f = 0.0
-        for ft in self._report:
-            f += ft.compute(q, v)
-        if self.faults:
-            Hv, cv = H[:nv, :nv], c[:nv]
-            for ft in self.faults:
-                w = p.gain * ft.term.scale
-                Hv += w * (ft.J.T @ ft.J)
-                cv -= w * (ft.J.T @ ft.r)
-        self.info.f = f
+        self._faults_into(q, v)
         # equalities (the dynamics rows first) and the torque-limit rows
         A, b = qp.A, qp.b
         G, hh = qp.G, qp.h
@@ -368,6 +408,29 @@ class AccelerationController:
         r0 = 0
         for cp, c0 in zip(self.points, self._cone_cols):
             r0 = ak.cone_into(G, hh, r0, c0, cp.k, cp._cs, cp._mu_c, cp.n, cp.t1, cp.t2, cp.f_min)
+        qp.lb.fill(-np.inf)
+        qp.ub.fill(np.inf)
+        return self._rest(q, v, r_tau)
+
+    def _faults_into(self, q, v) -> None:
+        """f at q (every measure term, :attr:`AccelerationStepInfo.f`) and the fault term's
+        ½ w scale ‖J v̇ − r‖² added to H, c (when the QP has it)."""
+        p, qp, nv = self.params, self.qp, self.wb.nv
+        f = 0.0
+        for ft in self._report:
+            f += ft.compute(q, v)
+        if self.faults:
+            Hv, cv = qp.H[:nv, :nv], qp.c[:nv]
+            for ft in self.faults:
+                w = p.gain * ft.term.scale
+                Hv += w * (ft.J.T @ ft.J)
+                cv -= w * (ft.J.T @ ft.r)
+        self.info.f = f
+
+    def _rest(self, q, v, r_tau: int) -> WholeBodyQP:
+        """The build's rows after the torque limits (base velocity, CoM support) and the bounds."""
+        p, qp, terms, nv = self.params, self.qp, self.terms, self.wb.nv
+        G, hh = qp.G, qp.h
         r0 = r_tau
         if self.base_bound is not None:
             self.base_bound.rows_into(v, G[r0 : r0 + 6, :nv], hh[r0 : r0 + 6])
@@ -387,11 +450,9 @@ class AccelerationController:
                 hh[r0 : r0 + k],
             )
             r0 += k
-        # bounds
-        qp.lb.fill(-np.inf)
-        qp.ub.fill(np.inf)
+        # bounds (opened by the caller)
         self.joint_bounds.apply(q, v, qp.lb, qp.ub)
-        if self._passive.any():  # a free-swinging joint is moved by the others, not bounded (the plant's stop is)
+        if self._any_passive:  # a free-swinging joint is moved by the others, not bounded (the plant's stop is)
             qp.lb[:nv][self._passive] = -np.inf
             qp.ub[:nv][self._passive] = np.inf
         if self.base_bound is not None:
@@ -402,68 +463,74 @@ class AccelerationController:
 
     def step(self, q, v, t: float) -> np.ndarray:
         """τ (nv generalised forces; see the module text) for the state (q, v) at time t."""
-        qp = self.build(q, v, t)
         q, v = self._check(q, v)
+        qp = self._build(q, v, t)
         info = self.info
         info.s, info.infeasible, info.stuck, info.relaxed, info.contacts_relaxed = 1.0, False, False, False, False
         x = self.backend.solve(qp)
-        if not acceptable(qp, x, self._tol):
-            x, s, failed = self._scaler.solve(qp, self.mc, self._bfix, self.backend, self._stage1, self._tol)
-            self.solver_failures += int(failed)
-            info.s, info.infeasible = s, True
-            self.infeasible_steps += 1
+        plan = self._plan
+        if plan is not None and plan.takes(x):
+            ok, res, scale = plan.finish(x, self._tol)  # the acceptance check and τ's recovery
+            if ok:
+                return self._done(res, scale)
+        elif acceptable(qp, x, self._tol):
+            return self._finish(x, v)
+        return self._finish(self._fallback_stages(qp, t), v)
+
+    def _fallback_stages(self, qp: WholeBodyQP, t: float):
+        """The step's x when the QP's first solution is not acceptable: the priorities' stages
+        (scaled, relaxed, contacts relaxed; :mod:`.priorities`), None when stuck (the module text)."""
+        info = self.info
+        x, s, failed = self._scaler.solve(qp, self.mc, self._bfix, self.backend, self._stage1, self._tol)
+        self.solver_failures += int(failed)
+        info.s, info.infeasible = s, True
+        self.infeasible_steps += 1
+        if x is None:
+            p = self.params
+            x = relaxed(qp, self.mc, self._bfix, p.relax_weight, self._fallback, self._tol, self.wb.joint_dof)
+            info.relaxed = x is not None
+            self.relaxed_steps += int(x is not None)
             if x is None:
-                p = self.params
-                x = relaxed(qp, self.mc, self._bfix, p.relax_weight, self._fallback, self._tol, self.wb.joint_dof)
-                info.relaxed = x is not None
-                self.relaxed_steps += int(x is not None)
-                if x is None:
-                    x = contacts_relaxed(
-                        qp, len(self.U_dofs), self.mc, self._bfix, p.relax_weight, p.contact_relax_weight,
-                        self.p_cone + len(self.hi_dofs) + len(self.lo_dofs), self._fallback, self._tol,
-                    )  # fmt: skip
-                    info.contacts_relaxed = x is not None
-                    self.contacts_relaxed_steps += int(x is not None)
-                    if x is not None and self.contacts_relaxed_steps == 1:
-                        log.warning(
-                            "t=%.4f: the contacts and limits admit no step: contacts followed as weighted terms", t
-                        )
-                if x is None:
-                    info.stuck = True
-                    self.stuck_steps += 1
-                    if self.stuck_steps == 1:
-                        log.warning("t=%.4f: stuck: the dynamics, contacts and limits admit no step", t)
-                elif info.relaxed:
-                    log.info("t=%.4f: hard tasks infeasible even at s = 0; followed as weighted terms", t)
-            else:
-                log.info("t=%.4f: hard task accelerations infeasible; scaled by s=%.6f", t, s)
-        return self._finish(x, v)
+                x = contacts_relaxed(
+                    qp, len(self.U_dofs), self.mc, self._bfix, p.relax_weight, p.contact_relax_weight,
+                    self.p_cone + len(self.hi_dofs) + len(self.lo_dofs), self._fallback, self._tol,
+                )  # fmt: skip
+                info.contacts_relaxed = x is not None
+                self.contacts_relaxed_steps += int(x is not None)
+                if x is not None and self.contacts_relaxed_steps == 1:
+                    log.warning("t=%.4f: the contacts and limits admit no step: contacts followed as weighted terms", t)
+            if x is None:
+                info.stuck = True
+                self.stuck_steps += 1
+                if self.stuck_steps == 1:
+                    log.warning("t=%.4f: stuck: the dynamics, contacts and limits admit no step", t)
+            elif info.relaxed:
+                log.info("t=%.4f: hard tasks infeasible even at s = 0; followed as weighted terms", t)
+        else:
+            log.info("t=%.4f: hard task accelerations infeasible; scaled by s=%.6f", t, s)
+        return x
 
     def _finish(self, x, v) -> np.ndarray:
-        wb, terms, act, info = self.wb, self.terms, self.actuation, self.info
-        nv = wb.nv
-        M, h, Jl = terms.M, terms.h, self._Jl
-        tau = np.zeros(nv)
-        A = self.A_dofs
-        if x is None:
-            vdot, lam = np.zeros(nv), np.zeros(3 * self.P)
-            tau[A] = h[A]
+        """τ from the solution x (None: stuck) into the kept buffers (:func:`.recovery.finish_into`);
+        returns a copy of τ (the info's v̇, forces and τ are the buffers, rewritten each step)."""
+        terms = self.terms
+        solved = x is not None
+        res, scale = finish_into(
+            x if solved else self._vdot, solved, terms.M, terms.h, self._Jl, self.A_dofs, self._clip,
+            self.actuation.lower, self.actuation.upper, self._vdot, self._lam, self._tau,
+        )  # fmt: skip
+        return self._done(res, scale)
+
+    def _done(self, res: float, scale: float) -> np.ndarray:
+        """The info of a finished step (v̇, λ and τ in the kept buffers; the residual, its scale)."""
+        info = self.info
+        info.vdot, info.forces, info.tau = self._vdot, self._forces, self._tau
+        if self.wb.nv:
+            info.dynamics_residual, info.dynamics_scale = res, scale
         else:
-            vdot, lam = x[:nv].copy(), x[nv:].copy()
-            tau[A] = M[A] @ vdot + h[A] - Jl[:, A].T @ lam
-        locked = np.zeros(nv, dtype=bool)
-        locked[self._locked] = True
-        clip = np.zeros(nv, dtype=bool)
-        clip[A] = True
-        clip &= ~locked
-        tau[clip] = np.clip(tau[clip], act.lower[clip], act.upper[clip])
-        info.vdot = vdot
-        info.forces = lam.reshape(self.P, 3)
-        info.tau = tau
-        info.dynamics_residual = float(np.max(np.abs(M @ vdot + h - tau - Jl.T @ lam))) if nv else 0.0
-        info.dynamics_scale = 1.0 + float(np.max(np.abs(h))) if nv else 1.0
+            info.dynamics_residual, info.dynamics_scale = 0.0, 1.0
         self._errors()
-        return tau.copy()
+        return self._tau.copy()
 
     def _errors(self) -> None:
         info = self.info
