@@ -158,7 +158,7 @@ def time_ftqp(name: str, n: int = 2000, dt: float = 0.002) -> dict:
         v = v + dt * dv
         q = robot.integrate(q, vm, dt)
         t += dt
-    s, b = 1e6 * np.array(steps[50:]), 1e6 * np.array(builds[50:])
+    s, b = 1e6 * np.array(steps[WARMUP:]), 1e6 * np.array(builds[WARMUP:])
     return {
         "robot": name,
         "nv": robot.nv,
@@ -392,6 +392,12 @@ def same_problem(python: str | None = None, ref: dict | None = None) -> dict:
     return out
 
 
+#: steps dropped at the start of each timed run (ftqp's and the TSID script's): the first steps
+#: compile and warm the caches
+WARMUP = 50
+#: the fewest steps a run may have: the warm-up and as many timed
+MIN_STEPS = 2 * WARMUP
+
 #: the robots of the bench (``ftqp bench wbc ROBOT ...``)
 ROBOTS = ("talos", "humanoid")
 #: TSID's step script shipped with ftqp (run by TSID's python; :mod:`ftqp.bench.tsid_step`)
@@ -437,8 +443,13 @@ def bench_wbc(
     ``summary`` per robot with the ftqp/TSID ratio, ``parts_us`` with `with_parts`,
     ``same_problem`` when TSID is given and Talos benched). `tsid_script` defaults to the shipped
     :data:`TSID_SCRIPT`; without `tsid_python` ftqp is timed alone."""
+    from ftqp.errors import InputError
     from ftqp.provenance import machine
 
+    if number < MIN_STEPS:
+        raise InputError(
+            f"bench wbc --number {number}: allowed: {MIN_STEPS} or more (the first {WARMUP} steps are not timed)"
+        )
     robots = list(robots)
     tsid = tsid_python is not None
     script = str(tsid_script or TSID_SCRIPT)

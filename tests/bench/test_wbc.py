@@ -31,7 +31,7 @@ def test_parts_of_one_step():
 def test_without_tsid_the_bench_says_how_to_make_its_venv(capsys, monkeypatch):
     monkeypatch.delenv("FTQP_TSID_PYTHON", raising=False)
     monkeypatch.delenv("FTQP_TSID_SCRIPT", raising=False)
-    wbc.main(["--robots", "humanoid", "-n", "60"])
+    wbc.main(["--robots", "humanoid", "-n", "100"])
     out = capsys.readouterr().out
     assert "pip install --no-deps tsid==1.10.0" in out and "py3-none" in out
 
@@ -62,7 +62,7 @@ def test_cli_bench_wbc_prints_the_table_and_writes_it(tmp_path, capsys):
 
     monkey = os.environ.pop("FTQP_TSID_PYTHON", None)
     try:
-        rc = main(["bench", "wbc", "humanoid", "--number", "60", "--repeat", "1", "--parts", "--out", str(tmp_path)])
+        rc = main(["bench", "wbc", "humanoid", "--number", "100", "--repeat", "1", "--parts", "--out", str(tmp_path)])
     finally:
         if monkey is not None:
             os.environ["FTQP_TSID_PYTHON"] = monkey
@@ -73,3 +73,17 @@ def test_cli_bench_wbc_prints_the_table_and_writes_it(tmp_path, capsys):
     assert any(f.endswith(".json") for f in files) and any(f.endswith(".md") for f in files), files
     res = json.loads(next(p for p in tmp_path.iterdir() if p.suffix == ".json").read_text())
     assert res["benchmark"] == "wbc" and res["summary"]["humanoid"]["ftqp_step_us_median_of_runs"] > 0
+
+
+def test_cli_bench_wbc_too_few_steps_is_refused_and_the_hint_runs(capsys):
+    """The first WARMUP steps are not timed: fewer than MIN_STEPS is refused naming the option and
+    what is allowed (it ended in an IndexError on an empty median before); MIN_STEPS runs."""
+    from ftqp.cli.main import main
+
+    rc = main(["bench", "wbc", "humanoid", "--number", str(wbc.WARMUP)])
+    err = capsys.readouterr().err
+    assert rc == 2 and f"bench wbc --number {wbc.WARMUP}: allowed: {wbc.MIN_STEPS} or more" in err, err
+    rc = main(["bench", "wbc", "humanoid", "--number", str(wbc.MIN_STEPS), "--repeat", "1"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "| humanoid | 58 / 18 / 96 |" in out
+

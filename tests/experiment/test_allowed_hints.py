@@ -122,6 +122,7 @@ HINTS = {
     ("ftqp/experiment/config/tasks.py", "allowed: {}"): f"{HERE}::test_config_hints_are_accepted[task-type]",
     ("ftqp/experiment/config/tasks.py", "allowed here: {}"): f"{HERE}::test_config_hints_are_accepted[mink-task]",
     ("ftqp/experiment/summary.py", "allowed: a detect_delay that ends inside the run (the run ends when th"): f"{OPTS}::test_run_detect_delay_after_the_end_is_refused_or_warned",
+    ("ftqp/bench/wbc.py", "allowed: {} or more (the first {} steps are not timed)"): "tests/bench/test_wbc.py::test_cli_bench_wbc_too_few_steps_is_refused_and_the_hint_runs",
     ("ftqp/cli/bench.py", "allowed: {}"): "tests/bench/test_wbc.py::test_cli_bench_wbc_prints_the_table_and_writes_it",
     ("ftqp/experiment/sweep.py", "allowed: {}"): f"{OPTS}::test_sweep_options_where_they_cannot_apply",
     ("ftqp/measures/kinds.py", "allowed: {}"): f"{HERE}::test_api_hints_are_accepted[measure-kind]",
