@@ -86,4 +86,3 @@ def test_cli_bench_wbc_too_few_steps_is_refused_and_the_hint_runs(capsys):
     rc = main(["bench", "wbc", "humanoid", "--number", str(wbc.MIN_STEPS), "--repeat", "1"])
     out = capsys.readouterr().out
     assert rc == 0 and "| humanoid | 58 / 18 / 96 |" in out
-
