@@ -22,13 +22,12 @@ errors copied back to the task objects.
 
 from __future__ import annotations
 
-import ctypes
 import math
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from ftqp import mjc
 from ftqp.control import assembly_kernels as ak
 from ftqp.control.limits.com_support import ComSupport
 from ftqp.control.tasks.com import ComTask
@@ -60,26 +59,13 @@ _SYMBOLS = (
     "mju_mat2Quat",
     "mju_quat2Vel",
 )
-_ADDRESSES: dict[str, int] | None = None
 
 
 def mujoco_addresses() -> dict[str, int]:
     """C addresses of the MuJoCo functions the kernel calls, from the library the Python bindings
-    load ({} when it cannot be found)."""
-    global _ADDRESSES
-    if _ADDRESSES is None:
-        found: dict[str, int] = {}
-        here = Path(mujoco.__file__).parent
-        libs = sorted(here.glob("libmujoco.so*")) + sorted(here.glob("libmujoco*.dylib"))
-        if libs:
-            try:
-                lib = ctypes.CDLL(str(libs[0]))
-                for name in _SYMBOLS:
-                    found[name] = int(ctypes.cast(getattr(lib, name), ctypes.c_void_p).value or 0)
-            except (OSError, AttributeError):
-                found = {}
-        _ADDRESSES = found if found and all(found.values()) else {}
-    return _ADDRESSES
+    load (:func:`ftqp.mjc.address`; {} when one cannot be found)."""
+    found = {name: mjc.address(name) for name in _SYMBOLS}
+    return found if all(found.values()) else {}
 
 
 def _addr(a: np.ndarray) -> int:

@@ -25,11 +25,8 @@ import math
 
 import numba as nb
 import numpy as np
-from llvmlite import ir
-from numba import types
-from numba.core import cgutils
-from numba.extending import intrinsic
 
+from ftqp import mjc
 from ftqp.measures import general_kernels as gk
 from ftqp.measures.kernels import _f1, _f2, _i1  # views of caller-owned buffers by address
 
@@ -99,89 +96,7 @@ LIMIT = np.dtype([("body", _i8), ("row", _i8), ("rows", _i8), ("normals", _i8), 
 _DAQP_INF = 1e30
 
 
-# ---- raw memory and C calls ----------------------------------------------------------------------
-
-
-_VP = cgutils.voidptr_t
-
-
-def _ptr(builder, v):
-    return builder.inttoptr(v, _VP)
-
-
-@intrinsic
-def _c_pp(typingctx, fn, a, b):
-    """``void fn(void*, void*)``: mj_kinematics(m, d), mj_comPos(m, d), mju_mat2Quat(quat, mat)."""
-    sig = types.void(types.intp, types.intp, types.intp)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.VoidType(), [_VP, _VP])
-        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), [_ptr(builder, args[1]), _ptr(builder, args[2])])
-        return context.get_dummy_value()
-
-    return sig, codegen
-
-
-@intrinsic
-def _c_ppd(typingctx, fn, a, b, x):
-    """``void fn(void*, void*, double)``: mju_quat2Vel(res, quat, dt)."""
-    sig = types.void(types.intp, types.intp, types.intp, types.float64)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.VoidType(), [_VP, _VP, ir.DoubleType()])
-        builder.call(
-            builder.inttoptr(args[0], fnty.as_pointer()), [_ptr(builder, args[1]), _ptr(builder, args[2]), args[3]]
-        )
-        return context.get_dummy_value()
-
-    return sig, codegen
-
-
-@intrinsic
-def _c_ppppi(typingctx, fn, a, b, c, d, i):
-    """``void fn(void*, void*, void*, void*, int)``: mj_jacSite / mj_jacBody(m, d, jacp, jacr, id)."""
-    sig = types.void(types.intp, types.intp, types.intp, types.intp, types.intp, types.intp)
-
-    def codegen(context, builder, signature, args):
-        i32 = ir.IntType(32)
-        fnty = ir.FunctionType(ir.VoidType(), [_VP, _VP, _VP, _VP, i32])
-        ptrs = [_ptr(builder, v) for v in args[1:5]]
-        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), [*ptrs, builder.trunc(args[5], i32)])
-        return context.get_dummy_value()
-
-    return sig, codegen
-
-
-@intrinsic
-def _c_pppi(typingctx, fn, a, b, c, i):
-    """``void fn(void*, void*, void*, int)``: mj_jacSubtreeCom(m, d, jacp, body)."""
-    sig = types.void(types.intp, types.intp, types.intp, types.intp, types.intp)
-
-    def codegen(context, builder, signature, args):
-        i32 = ir.IntType(32)
-        fnty = ir.FunctionType(ir.VoidType(), [_VP, _VP, _VP, i32])
-        ptrs = [_ptr(builder, v) for v in args[1:4]]
-        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), [*ptrs, builder.trunc(args[4], i32)])
-        return context.get_dummy_value()
-
-    return sig, codegen
-
-
-@intrinsic
-def _c_ppdpp(typingctx, fn, a, b, x, c, d):
-    """``void fn(void*, void*, double, void*, void*)``: mj_differentiatePos(m, qvel, dt, qpos1, qpos2)."""
-    sig = types.void(types.intp, types.intp, types.intp, types.float64, types.intp, types.intp)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.VoidType(), [_VP, _VP, ir.DoubleType(), _VP, _VP])
-        a1, a2, a4, a5 = (_ptr(builder, args[k]) for k in (1, 2, 4, 5))
-        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), [a1, a2, args[3], a4, a5])
-        return context.get_dummy_value()
-
-    return sig, codegen
-
-
-# ---- pieces ----------------------------------------------------------------------------------------
+# ---- pieces (MuJoCo's C functions called by address through ftqp.mjc's intrinsics) ----
 
 
 @nb.njit(**_OPTS)
@@ -207,8 +122,8 @@ def _rotation_error(c, Rd, R, out, o):
             small[3 * i + j] = Rd[3 * i] * R[3 * j] + Rd[3 * i + 1] * R[3 * j + 1] + Rd[3 * i + 2] * R[3 * j + 2]
     quat = c.small + 9 * 8
     vel = c.small + 13 * 8
-    _c_pp(c.fn_mat2quat, quat, c.small)
-    _c_ppd(c.fn_quat2vel, vel, quat, 1.0)
+    mjc.call2(c.fn_mat2quat, quat, c.small)
+    mjc.call_quat2vel(c.fn_quat2vel, vel, quat, 1.0)
     out[o] = small[13]
     out[o + 1] = small[14]
     out[o + 2] = small[15]
@@ -220,7 +135,7 @@ def _frame_jac(c, site, fid, jac):
     nv = c.nv
     addr = jac.ctypes.data
     fn = c.fn_jacsite if site == 1 else c.fn_jacbody
-    _c_ppppi(fn, c.mj_m, c.mj_d, addr, addr + 3 * nv * 8, fid)
+    mjc.call_jac(fn, c.mj_m, c.mj_d, addr, addr + 3 * nv * 8, fid)
 
 
 @nb.njit(**_OPTS)
@@ -303,7 +218,7 @@ def _task(c, t, i, q, J, v, err):
         err[i, 1] = _norm_axes(e, t.axes, rows, 3, 6)
     elif kind == T_COM:
         jcom = _f2(c.jcom, 3, nv)
-        _c_pppi(c.fn_jacsubtreecom, c.mj_m, c.mj_d, jcom.ctypes.data, t.body)
+        mjc.call_jac_com(c.fn_jacsubtreecom, c.mj_m, c.mj_d, jcom.ctypes.data, t.body)
         com = _f1(c.subtree_com + 24 * t.body, 3)
         target = _f1(t.pos_d, rows)
         s = 0.0
@@ -331,7 +246,7 @@ def _task(c, t, i, q, J, v, err):
     else:  # T_POSTURE: v = K · difference(q, q_ref) on its dofs
         dofs = _i1(t.dadr, rows)
         diff = _f1(c.diff, nv)
-        _c_ppdpp(c.fn_differentiatepos, c.mj_m, c.diff, 1.0, q.ctypes.data, t.pos_d)
+        mjc.call_diffpos(c.fn_differentiatepos, c.mj_m, c.diff, 1.0, q.ctypes.data, t.pos_d)
         s = 0.0
         for r in range(rows):
             for k in range(nv):
@@ -412,8 +327,8 @@ def assemble(ctx, tasks, gms, terms, lims, q):
         if not math.isfinite(q[k]):
             return -1
         qpos[k] = q[k]
-    _c_pp(c.fn_kinematics, c.mj_m, c.mj_d)
-    _c_pp(c.fn_compos, c.mj_m, c.mj_d)
+    mjc.call2(c.fn_kinematics, c.mj_m, c.mj_d)
+    mjc.call2(c.fn_compos, c.mj_m, c.mj_d)
     fd = c.free_dof
     R = _f1(c.xmat + 72 * c.free_body, 9) if c.free_body >= 0 else _f1(c.xmat, 9)
     H = _f2(c.H, nv, nv)
@@ -516,7 +431,7 @@ def assemble(ctx, tasks, gms, terms, lims, q):
     jcom = _f2(c.jcom, 3, nv)
     for il in range(c.nlim):
         L = lims[il]
-        _c_pppi(c.fn_jacsubtreecom, c.mj_m, c.mj_d, jcom.ctypes.data, L.body)
+        mjc.call_jac_com(c.fn_jacsubtreecom, c.mj_m, c.mj_d, jcom.ctypes.data, L.body)
         _to_u(jcom, 3, fd, R)
         nrm = _f2(L.normals, L.rows, 2)
         off = _f1(L.offsets, L.rows)

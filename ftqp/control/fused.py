@@ -5,7 +5,7 @@ kinematics (with the measures when the criterion wants them: ``compute_into``, e
 and ``mj_kinematics``), ``mj_comPos``, the frame's Jacobian (``mj_jacSite`` / ``mj_jacBody`` into
 its 6 × n buffer) and :func:`ftqp.measures.kernels.assemble` (the step QP's data, the task
 errors and the criterion). :func:`kinematics` calls the same C functions and kernels in the same
-order from compiled code (MuJoCo's entry points by address, :mod:`ftqp.sim.mjc`), so the numbers
+order from compiled code (MuJoCo's entry points by address, :mod:`ftqp.mjc`), so the numbers
 are the Python chain's bit for bit, with one call from Python instead of five.
 
 ``iv`` (int64, slots ``K_*``): the entry points, the robot's ``mjModel`` / ``mjData``, the
@@ -21,7 +21,7 @@ import numpy as np
 
 from ftqp.measures import kernels
 from ftqp.measures.general_kernels import compute_into, set_qpos
-from ftqp.sim.mjc import address, call2, call_jac, struct_address
+from ftqp.mjc import address, call2, call_jac, struct_address
 
 _OPTS = dict(cache=True, fastmath=False, nogil=True)
 

@@ -20,13 +20,12 @@ outboard side (the paper's "others held" model does not apply there).
 
 from __future__ import annotations
 
-import ctypes
 from collections.abc import Sequence
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from ftqp import mjc
 from ftqp.errors import InputError, RobotError
 from ftqp.measures import general_kernels as gk
 from ftqp.measures.kinds import measure_kind
@@ -38,27 +37,6 @@ _FREE = int(mujoco.mjtJoint.mjJNT_FREE)
 _TYPE_NAMES = {_HINGE: "hinge", _SLIDE: "slide", _BALL: "ball", _FREE: "free"}
 
 _FIELDS = ("g", "dg", "mii", "dmii", "a", "da", "swing", "dswing")
-
-
-def _mj_kinematics_address() -> int:
-    """Address of ``mj_kinematics`` in the MuJoCo library the Python bindings use (0 when it
-    cannot be found: the kernel then runs after a Python call of ``mujoco.mj_kinematics``)."""
-    global _MJ_KIN
-    if _MJ_KIN is None:
-        _MJ_KIN = 0
-        libs = sorted(Path(mujoco.__file__).parent.glob("libmujoco.so*")) + sorted(
-            Path(mujoco.__file__).parent.glob("libmujoco*.dylib")
-        )
-        if libs:
-            try:
-                fn = ctypes.CDLL(str(libs[0])).mj_kinematics
-                _MJ_KIN = int(ctypes.cast(fn, ctypes.c_void_p).value or 0)
-            except (OSError, AttributeError):
-                _MJ_KIN = 0
-    return _MJ_KIN
-
-
-_MJ_KIN: int | None = None
 
 
 def _name(m: mujoco.MjModel, obj: mujoco.mjtObj, i: int) -> str:
@@ -293,7 +271,7 @@ class GeneralModel:
         self._keep = [a for a in arrays.values() if a is not None]
         self.ptr = np.zeros(gk.N_GPTR, dtype=np.int64)
         # one compiled call (q, kinematics, measures) when MuJoCo's C entry point is reachable
-        fn = _mj_kinematics_address()
+        fn = mjc.address("mj_kinematics")
         addr_m, addr_d = getattr(m, "_address", 0), getattr(self.data, "_address", 0)
         self.fused = bool(fn and addr_m and addr_d)
         self.ptr[gk.G_MJFN], self.ptr[gk.G_MJMODEL], self.ptr[gk.G_MJDATA] = (

@@ -21,11 +21,8 @@ from __future__ import annotations
 import math
 
 import numba as nb
-from llvmlite import ir
-from numba import types
-from numba.core import cgutils
-from numba.extending import intrinsic
 
+from ftqp import mjc
 from ftqp.measures.kernels import _f1, _f2, _i1, _i2
 
 _OPTS = dict(cache=True, fastmath=False, nogil=True)
@@ -79,27 +76,13 @@ D_NBODY, D_NV, D_M, D_NANC, D_NOUT, D_NQ, D_NJNT, D_NZERO = range(8)  # D_NOUT: 
 N_DIMS = 8
 
 
-@intrinsic
-def _call_void2(typingctx, fn, a, b):
-    """Call the C function at address `fn` as ``void fn(void*, void*)`` (mj_kinematics(m, d))."""
-    sig = types.void(types.intp, types.intp, types.intp)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.VoidType(), [cgutils.voidptr_t, cgutils.voidptr_t])
-        fptr = builder.inttoptr(args[0], fnty.as_pointer())
-        builder.call(fptr, [builder.inttoptr(args[1], cgutils.voidptr_t), builder.inttoptr(args[2], cgutils.voidptr_t)])
-        return context.get_dummy_value()
-
-    return sig, codegen
-
-
 @nb.njit(**_OPTS)
 def compute_into(ptr, dims, q, out):
     """The whole call in one pass: q into qpos, MuJoCo's ``mj_kinematics`` (called through its
     address in the table), then :func:`general_into`. Returns 0, or −1 if q is not finite."""
     if set_qpos(ptr, dims, q) != 0:
         return -1
-    _call_void2(ptr[G_MJFN], ptr[G_MJMODEL], ptr[G_MJDATA])
+    mjc.call2(ptr[G_MJFN], ptr[G_MJMODEL], ptr[G_MJDATA])
     general_into(ptr, dims, out)
     return 0
 

@@ -47,7 +47,7 @@ import numba as nb
 
 from ftqp.measures import kernels
 from ftqp.measures.general_kernels import compute_into, set_qpos
-from ftqp.sim.mjc import call2, call_jac
+from ftqp.mjc import call2, call_jac
 
 _OPTS = dict(cache=True, fastmath=False, nogil=True)
 

@@ -77,10 +77,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ftqp import mjc
 from ftqp.errors import InputError
 from ftqp.measures import kernels
 from ftqp.model.robot import Robot
-from ftqp.sim import hold, mjc
+from ftqp.sim import hold
 
 #: rotor inertia (kg m², kg for slides) that holds a joint still: its acceleration under a torque
 #: τ is τ/1e10 and its coupling into the free joints' accelerations ~1e-10 relative

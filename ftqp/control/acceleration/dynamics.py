@@ -3,7 +3,7 @@
 ``compute(q, v)`` runs MuJoCo's smooth dynamics stages on the controller's own ``MjData``
 (no collision, no constraint solve): ``mj_kinematics``, ``mj_comPos``, ``mj_crb`` (with armature:
 the M of MuJoCo's forward dynamics), ``mj_comVel``, ``mj_passive`` and ``mj_rne`` (bias, v̇ = 0),
-in one compiled call (:func:`terms_into`: the same C functions by address, :mod:`ftqp.sim.mjc`;
+in one compiled call (:func:`terms_into`: the same C functions by address, :mod:`ftqp.mjc`;
 the bindings' calls when the addresses cannot be found).
 
 * ``M`` (nv × nv, dense, ``mj_fullM``) and ``h = qfrc_bias − qfrc_passive`` (nv): the equation of
@@ -31,7 +31,7 @@ import mujoco
 import numba as nb
 import numpy as np
 
-from ftqp.sim import mjc
+from ftqp import mjc
 
 #: the C functions :func:`terms_into` calls, in its order (:data:`_FNS` slots)
 _NAMES = (

@@ -35,6 +35,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from ftqp import mjc
 from ftqp.control.acceleration.frames import FAST
 from ftqp.control.acceleration.plan_kernels import (
     BODY,
@@ -90,7 +91,6 @@ from ftqp.control.tasks.com import ComTask
 from ftqp.control.tasks.contact import ContactTask
 from ftqp.control.tasks.frame import FrameTask
 from ftqp.control.tasks.posture import PostureTask
-from ftqp.sim import mjc
 
 _SITE = mujoco.mjtObj.mjOBJ_SITE
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ftqp import mjc
 from ftqp.control.acceleration import assembly as ak
 from ftqp.control.acceleration.contacts import _frame_points
 from ftqp.control.acceleration.dynamics import _NAMES as TERM_FNS
@@ -21,7 +22,6 @@ from ftqp.control.acceleration.priorities import _acceptable
 from ftqp.control.acceleration.recovery import finish_into
 from ftqp.measures.kernels import _f1, _f2, _i1, _i2
 from ftqp.measures.tables import Buffer, TableSpec, Value
-from ftqp.sim import mjc
 
 _OPTS = dict(cache=True, fastmath=False, nogil=True)
 F8, I8 = np.float64, np.int64

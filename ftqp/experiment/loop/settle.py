@@ -27,8 +27,8 @@ import numpy as np
 
 from ftqp.control.controllers import Controller
 from ftqp.experiment.loop.failures import SETTLE_TOL, SETTLE_WINDOW, wrap_angle
+from ftqp.mjc import address, struct_address
 from ftqp.sim import hold
-from ftqp.sim.mjc import address, struct_address
 from ftqp.sim.plants import MujocoPlant, steps_per_period
 
 #: set False to run every step in Python and every row's position again at each ``positions``

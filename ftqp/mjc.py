@@ -9,8 +9,10 @@ intrinsic per C signature (:func:`call2`, :func:`call3`, :func:`call_rne`, :func
 pointer passed as an integer address (``arr.ctypes.data`` in a compiled function). An ``MjModel`` / ``MjData`` is passed by its ``_address``. The calls are the
 same C functions the bindings call, on the same structs, so a compiled loop gives the numbers of
 the Python loop bit for bit; what the bindings add around a call (turning a MuJoCo error into a
-Python exception) is not there, so only functions that do not raise on valid models are called
-(``ftqp.measures.general`` calls ``mj_kinematics`` this way too).
+Python exception) is not there, so only functions that do not raise on valid models are called.
+The one room for this: the measures' kernels (``ftqp.measures.general``), the velocity and
+acceleration steps (``ftqp.control``), the failure loop's held phase (``ftqp.sim.hold``) all call
+MuJoCo through it.
 """
 
 from __future__ import annotations
