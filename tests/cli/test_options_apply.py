@@ -321,7 +321,9 @@ def test_sweep_options_where_they_cannot_apply(tmp_path, capsys):
     assert rc == 2 and err.startswith("error: --detect-delay 100: detect_delay 100 s puts the detection"), err
     # the torque plant takes a hold (its default here): the controller brakes every other joint
     oh = [tmp_path / "hold" if a == tmp_path / "s" else a for a in o]
-    rc, _, err = cli(capsys, "failure-sweep", "humanoid_stand", "--joint", "right_elbow_joint", *oh)
+    rc, _, err = cli(  # a short failure window: the hold is what is checked, not its settling
+        capsys, "failure-sweep", "humanoid_stand", "--joint", "right_elbow_joint", *oh, "--settle-timeout", "0.2"
+    )
     assert rc == 0 and "Traceback" not in err and (tmp_path / "hold" / "sweep.csv").is_file(), err
     o2 = [a for a in o if a != "qp"]
     o2.remove("--controllers")

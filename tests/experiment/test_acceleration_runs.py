@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 import re
 
 import numpy as np
@@ -22,6 +23,10 @@ from ftqp.experiment.run import run
 from ftqp.experiment.verdict import verdict
 from ftqp.sim.torque_plant import TorquePlant
 from tests.conftest import ROOT
+
+#: the subprocesses get a fresh HOME but the suite's numba cache (ftqp._numba_cache set it when the
+#: suite imported ftqp): with a HOME of their own they would compile every kernel again (~20 s each)
+NUMBA_CACHE = {k: v for k, v in os.environ.items() if k == "NUMBA_CACHE_DIR"}
 
 CONFIGS = ROOT / "configs"
 
@@ -288,7 +293,7 @@ def test_cli_runs_a_torque_config_with_its_table_and_plots(tmp_path):
         [sys.executable, "-m", "ftqp.cli", "run", "humanoid_stand", "--out", str(out), "--horizon", "0.05",
          "--no-progress"],
         capture_output=True, text=True, cwd=tmp_path, timeout=300,
-        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "COLUMNS": "200"},
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "COLUMNS": "200", **NUMBA_CACHE},
     )  # fmt: skip
     assert p.returncode == 0, p.stderr
     rows = {

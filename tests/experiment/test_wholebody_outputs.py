@@ -3,6 +3,7 @@ the physics options it does not have yet."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -12,6 +13,10 @@ import yaml
 from ftqp.errors import ConfigError
 from ftqp.experiment.run import run
 from tests.conftest import ROOT
+
+#: the subprocesses get a fresh HOME but the suite's numba cache (ftqp._numba_cache set it when the
+#: suite imported ftqp): with a HOME of their own they would compile every kernel again (~20 s each)
+NUMBA_CACHE = {k: v for k, v in os.environ.items() if k == "NUMBA_CACHE_DIR"}
 
 CONFIGS = ROOT / "configs"
 PLOTS = ("criterion.png", "task_errors.png", "joint_rates.png", "com_margin.png")
@@ -81,7 +86,7 @@ def test_cli_physics_overrides_on_a_tasks_run_exit_2(tmp_path, option):
         capture_output=True,
         text=True,
         cwd=tmp_path,
-        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "COLUMNS": "200"},
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "COLUMNS": "200", **NUMBA_CACHE},
         timeout=120,
     )
     assert p.returncode == 2, p.stderr
