@@ -359,3 +359,38 @@ def test_fixed_base_arms_at_the_acceleration_level(tmp_path):
     assert s["completed"] and s["verdict"] != "failed", s["verdict_reasons"]
     assert s["base"] is None and s["contacts"] == {} and s["plant"]["control_dt"] == 0.01
     assert s["max_hard_position_error"] < s["tolerance"] and 0 < s["max_torque_fraction"] <= 1.0
+
+
+#: K_p of the acceleration level's arm tasks below: (2π · 50 Hz)², the closed-loop bandwidth of the
+#: velocity level's joint servo in the same plant (ftqp.sim.plants.BANDWIDTH_HZ)
+SERVO_KP = (2 * math.pi * 50.0) ** 2
+
+
+@pytest.mark.parametrize("name, kp", [("fig6", SERVO_KP), ("dual_arm_carry", None)])
+def test_fixed_base_arms_track_in_physics_as_well_as_the_velocity_level(tmp_path, name, kp):
+    """Issue 14 §4: a fixed-base arm at the acceleration level, no contacts, on the torque plant at
+    the physics rate (dt = timestep = 1 ms), tracks the shipped path within max(2× the velocity
+    level's max error in its own physics plant, 1e-3 m), over the whole path. fig6 starts from rest
+    into a constant-velocity line: a PD task needs the servo's bandwidth (K_p = SERVO_KP) to catch
+    it as fast as the velocity level's servo does (K_p 100 lags 14 mm); both start where the
+    velocity run's start search put the arm."""
+    import copy
+
+    raw = yaml.safe_load((CONFIGS / f"{name}.yaml").read_text())
+    raw["robot"] = str(CONFIGS / raw["robot"])
+    if "task" in raw:
+        raw["task"] = str((CONFIGS / raw["task"]).resolve())
+    vel = copy.deepcopy(raw)
+    vel["plant"] = {"type": "mujoco"}
+    sv = run(_write(tmp_path, vel, "vel.yaml"), tmp_path / "vel", progress=False, plots=False)
+    assert sv["completed"]
+    rows = np.genfromtxt(tmp_path / "vel" / "trajectory.csv", delimiter=",", names=True, max_rows=1)
+    acc = copy.deepcopy(raw)
+    acc["initial"] = {"q": [float(rows[c]) for c in rows.dtype.names if c.startswith("q_")]}  # qpos order
+    acc["controller"] = {"level": "acceleration", "type": "qp", "solver": "daqp", **({"kp": kp} if kp else {})}
+    acc["plant"] = {"type": "mujoco", "actuation": "torque", "timestep": 0.001}
+    acc["dt"] = 0.001
+    sa = run(_write(tmp_path, acc, "acc.yaml"), tmp_path / "acc", progress=False, plots=False)
+    assert sa["completed"] and sa["verdict"] != "failed", sa["verdict_reasons"]
+    e_vel, e_acc = sv["max_hard_position_error"], sa["max_hard_position_error"]
+    assert e_acc <= max(2.0 * e_vel, 1e-3), (e_acc, e_vel)
