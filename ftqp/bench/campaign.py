@@ -16,7 +16,12 @@ The default is ``serial``, 1, 2 and ``os.cpu_count()`` workers, then ``2:untuned
 ``2:chunk=4``. Per mode: the wall time from the first task to the last row (what runs per minute
 is computed from; it includes each process building its setups once), the cluster's start-up
 apart (starting the workers and importing ftqp on them), the load average before and after,
-and whether every row equals the serial run's (the metrics and verdicts, bit for bit). The
+and whether every row equals the serial run's (the metrics and verdicts, bit for bit). Each
+round also times the campaign's physics alone (:func:`physics_only`: every task's sweep run
+in-process as the campaign runs it, each run's physics replayed right after it with ``mj_step``
+alone, as ``python -m ftqp.bench.failure_loop`` does), and every mode gets the ratio of its wall
+time to that physics time spread over its workers (wall × max(1, workers) / physics: 1.0 is the
+physics alone on every worker). The
 machine (:func:`ftqp.provenance.host`, its load and the versions) is recorded; the JSON is strict
 (:mod:`ftqp.files.strictjson`). On a machine shared with other jobs the workers do not get
 whole cores: the ratio to serial is only meaningful with the load average beside it.
@@ -33,7 +38,7 @@ from pathlib import Path
 from ftqp.errors import InputError
 from ftqp.experiment.campaign.execute import clear_cache, run_campaign
 from ftqp.experiment.campaign.schema import Campaign, load_campaign, parse_campaign
-from ftqp.experiment.campaign.spec import DEFAULT_CHUNK
+from ftqp.experiment.campaign.spec import DEFAULT_CHUNK, groups
 from ftqp.experiment.campaign.store import METRICS, read_runs
 from ftqp.provenance import host, load_average, machine, now
 
@@ -106,6 +111,34 @@ def _compare(a, b) -> bool:
     return bool(x.equals(y))
 
 
+def physics_only(camp: Campaign, chunk: int = CHUNK) -> dict:
+    """The campaign's runs as its tasks run them (:func:`ftqp.experiment.campaign.spec.groups` of
+    `chunk` runs: one simulated run per task from t = 0, its failures branching from it), in this
+    process, each run's physics replayed with ``mj_step`` alone right after it
+    (:func:`ftqp.bench.failure_loop.timed_branches`): {physics_s, wall_s, runs, steps}."""
+    from ftqp.bench.failure_loop import timed_branches
+    from ftqp.experiment.build import FailureEvent, build
+    from ftqp.experiment.campaign.execute import base_config
+    from ftqp.experiment.loop import Run
+
+    physics = wall = 0.0
+    runs = steps = 0
+    for group in groups(camp.runs(), chunk):
+        cfg = base_config(group.first)
+        cfg.plant.type, cfg.failures = "mujoco", []
+        failures = [s.failure() for s in group.specs]
+        periodic = bool(failures[0].pop("periodic_stop", False))
+        for f in failures[1:]:
+            f.pop("periodic_stop", None)
+        main = Run(build(cfg), (), periodic_stop=periodic)
+        res = timed_branches(main, [FailureEvent(**f) for f in failures], cfg.controller.type)
+        physics += sum(res["replays"])
+        wall += sum(res["walls"])
+        runs += len(res["rows"])
+        steps += sum(res["steps"])
+    return {"physics_s": physics, "wall_s": wall, "runs": runs, "steps": steps}
+
+
 def bench_campaign(
     campaign: str | Path | Campaign | None = None,
     *,
@@ -115,10 +148,12 @@ def bench_campaign(
     repeat: int = 1,
     runner: Callable | None = None,
     progress: Callable[[str], None] | None = None,
+    physics: bool | None = None,
 ) -> dict:
     """Runs per minute of `campaign` in each mode (module docstring); ``runs``: the size of the
     default campaign; ``runner`` as in :func:`ftqp.experiment.campaign.execute.run_campaign`
-    (tests only)."""
+    (tests only); ``physics``: time the physics alone each round (:func:`physics_only`; default:
+    with the production runner only)."""
     if campaign is None:
         camp = parse_campaign(default_campaign(runs or DEFAULT_RUNS))
     elif runs is not None:
@@ -133,9 +168,15 @@ def bench_campaign(
     say = progress or (lambda msg: None)
     measured: dict[str, list[dict]] = {p["label"]: [] for p in plan}
     serial_rows = None
+    physics = runner is None if physics is None else physics
+    phys_rounds: list[dict] = []
     load_before = load_average()
     with tempfile.TemporaryDirectory(prefix="ftqp-bench-campaign-") as tmp:
         for r in range(repeat):
+            if physics:
+                say(f"bench campaign: {len(camp)} runs, the physics alone (mj_step), round {r + 1}/{repeat}")
+                clear_cache()
+                phys_rounds.append(physics_only(camp, chunk))
             for i, p in enumerate(plan):
                 store = Path(tmp) / f"store-{r}-{i}"
                 clear_cache()  # serial builds its setups itself, as each new worker does
@@ -159,8 +200,11 @@ def bench_campaign(
                         "runs_per_minute": res.runs_per_minute,
                         "load": [l0, (load_average() or [None])[0]],
                         "same_as_serial": None if serial_rows is None else _compare(serial_rows, rows),
+                        "physics_s": phys_rounds[r]["physics_s"] if physics else None,
                     }
                 )
+                m = measured[p["label"]][-1]
+                m["ratio_to_physics"] = res.wall_s * max(1, p["workers"]) / m["physics_s"] if m["physics_s"] else None
     results = []
     for p in plan:
         ms = measured[p["label"]]
@@ -195,6 +239,7 @@ def bench_campaign(
             "runner": "production" if runner is None else "injected",
         },
         "machine": info,
+        "physics": phys_rounds,
         "results": results,
     }
 
@@ -205,27 +250,41 @@ def format_markdown(result: dict) -> str:
     lines = [
         f"# Campaign throughput: {c['name']} ({c['runs']} failure runs per mode)",
         "",
-        "| mode | runs a task | runs | errors | wall (s) | runs/min | vs serial | cluster start (s) | load (1 min) | "
-        "same rows as serial |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| mode | runs a task | runs | errors | wall (s) | runs/min | vs serial | wall / physics per worker "
+        "| cluster start (s) | load (1 min) | same rows as serial |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in result["results"]:
         same = {True: "yes", False: "NO", None: "–"}[r["same_as_serial"]]
         sp = "–" if r["speedup_vs_serial"] is None else f"{r['speedup_vs_serial']:.2f}x"
         load = "–" if None in (r.get("load") or [None]) else f"{r['load'][0]:.1f}–{r['load'][1]:.1f}"
+        ratio = "–" if r.get("ratio_to_physics") is None else f"{r['ratio_to_physics']:.2f}"
         lines.append(
             f"| {r['mode']} | {r.get('chunk', '–')} | {r['runs']} | {r['errors']} | {r['wall_s']:.1f} | "
-            f"{r['runs_per_minute']:.1f} | {sp} | {r['startup_s']:.1f} | {load} | {same} |"
+            f"{r['runs_per_minute']:.1f} | {sp} | {ratio} | {r['startup_s']:.1f} | {load} | {same} |"
         )
     lines += [
         "",
         "Runs per minute from the first task to the last row (cluster start-up apart), the median of "
         f"{result['settings'].get('repeat', 1)} interleaved round(s); load: the 1-minute load average before and "
-        "after the mode. Machine: "
+        "after the mode; wall / physics per worker: the wall time × max(1, workers) over the same runs' "
+        "mj_step calls alone (timed in-process each round: "
+        + ", ".join(
+            f"{x['physics_s']:.1f} s for {x['runs']} runs, {x['steps']} steps" for x in result.get("physics", [])
+        )
+        + "). Machine: "
         f"{m.get('cpu')}, {m.get('cores')} cores, load {m.get('load_before')} -> "
         f"{m.get('load_after')}; {result['date']}; versions {m.get('versions')}",
     ]
     return "\n".join(lines)
 
 
-__all__ = ["DEFAULT_CAMPAIGN", "bench_campaign", "default_campaign", "default_modes", "format_markdown", "parse_mode"]
+__all__ = [
+    "DEFAULT_CAMPAIGN",
+    "bench_campaign",
+    "default_campaign",
+    "default_modes",
+    "format_markdown",
+    "parse_mode",
+    "physics_only",
+]

@@ -26,14 +26,20 @@ sweep's wall), physics steps per run, the mj_step-only time of those steps and t
 whether every row equals the ``python`` mode's (metrics and verdict, bit for bit; ``periodic``:
 the peaks' largest relative difference instead). Setups are built before the clock starts (a
 campaign's worker builds each once). A whole-body ``tasks:`` config (``--wholebody``, default
-dual_arm_carry, left elbow, 4 times) is timed the same way. The machine and its 1-minute load
+dual_arm_carry, left elbow, 4 times) is timed the same way, and an acceleration-level config
+(``--accel``, default humanoid_reach_physics, the right elbow failing at 2 times, QP and minimum
+norm, the config's settle window; its metrics with the fall's) in the ``compiled`` mode only (the
+torque plant has no compiled hold loop and no periodic stop), its replay putting the recorded τ
+back period by period (:class:`_Replay`). The machine and its 1-minute load
 average before and after each mode are recorded.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
+import logging
 import statistics
 import time
 
@@ -42,6 +48,7 @@ import mujoco
 from ftqp.control import fused
 from ftqp.experiment.build import FailureEvent, build
 from ftqp.experiment.config import load_config
+from ftqp.experiment.contacts import failure_aftermath
 from ftqp.experiment.loop import Run, settle
 from ftqp.experiment.summary import branch_verdict
 from ftqp.experiment.sweep import sweep_times
@@ -67,70 +74,125 @@ def _setups(config: str, controllers, horizon=None) -> list:
 class _Replay:
     """``mj_step(nstep=…)`` alone on a private copy of a plant's model: a segment of a run (a
     nominal stretch, a branch) as many steps as it took, from its own start state, with the
-    model's damping and armature then (servoed, or held); the servo torque stays the one at the
-    segment's start (mj_step alone)."""
+    model's damping and armature then (servoed, or held). The servo plant's torque stays the one
+    at the segment's start (mj_step alone); the torque plant's (an acceleration-level run) is put
+    in from the run's records period by period, ``tau`` (one row per control period of ``ratio``
+    physics steps, the failed joints' entries zeroed as the plant does), so the replay follows the
+    run's own motion; only the ``mj_step`` calls are timed."""
 
     def __init__(self, plant):
         self.model = copy.deepcopy(plant.model)
         self.data = mujoco.MjData(self.model)
+        self.actuation = getattr(plant, "actuation", None)
 
-    def __call__(self, snap, k: int) -> float:
+    def __call__(self, snap, k: int, tau=None, ratio: int = 1) -> float:
         if k == 0:
             return 0.0
         m, d = self.model, self.data
-        m.dof_damping[:] = snap.arrays["dof_damping"]
-        m.dof_armature[:] = snap.arrays["dof_armature"]
-        mujoco.mj_setState(m, d, snap.physics, mujoco.mjtState.mjSTATE_INTEGRATION)
+        physics, arrays = (snap.physics, snap.arrays) if hasattr(snap, "physics") else snap[:2]
+        m.dof_damping[:] = arrays["dof_damping"]
+        m.dof_armature[:] = arrays["dof_armature"]
+        mujoco.mj_setState(m, d, physics, mujoco.mjtState.mjSTATE_INTEGRATION)
+        if tau is None:
+            t0 = time.perf_counter()
+            mujoco.mj_step(m, d, nstep=int(k))
+            return time.perf_counter() - t0
+        zero, spent, left = arrays["_zero"], 0.0, int(k)
+        for row in tau:
+            if left <= 0:
+                break
+            u = row.copy()
+            u[zero] = 0.0
+            if self.actuation is not None and self.actuation.mode == "motors":
+                self.actuation.to_ctrl(u, d.ctrl)
+            else:
+                d.qfrc_applied[:] = u
+            n = min(int(ratio), left)
+            t0 = time.perf_counter()
+            mujoco.mj_step(m, d, nstep=n)
+            spent += time.perf_counter() - t0
+            left -= n
+        if left > 0:
+            t0 = time.perf_counter()
+            mujoco.mj_step(m, d, nstep=left)
+            spent += time.perf_counter() - t0
+        return spent
+
+
+def timed_branches(main: Run, events, controller: str) -> dict:
+    """The failure runs `events` branched from `main` (as :func:`ftqp.experiment.sweep.failure_sweep`
+    does: by failure time, each from the snapshot at its time): rows, per-run walls (from the
+    branch's start at the previous failure time: its share of the nominal run, the branch, its
+    metrics and verdict) and physics steps, and right after each run (off its clock, so that both
+    see the same load) the replay of its physics with mj_step alone (:class:`_Replay`: the nominal
+    stretch from the plant's state at its start, the branch from its state after the failure's
+    first period, the hold made)."""
+    rows, walls, steps, replays = [], [], [], []
+    n_nominal = n_branch = 0
+    h, plant = main.h, main.plant
+    torque = main.torque
+    ratio = int(getattr(plant, "ratio", 1))
+    replay = _Replay(plant)
+    start = plant.snapshot()
+    for e in sorted(events, key=lambda e: e.at):
         t0 = time.perf_counter()
-        mujoco.mj_step(m, d, nstep=int(k))
-        return time.perf_counter() - t0
+        tn, r0 = plant.time, main.rec.rows
+        main.run_to(round(e.at / h) * h)
+        tb, r1 = plant.time, main.rec.rows
+        t1 = time.perf_counter()
+        tau_nominal = main.rec.tau[r0:r1].copy() if torque else None  # the bench's, off the run's clock
+        snap = main.snapshot()
+        t0 += time.perf_counter() - t1
+        try:
+            main.fork()
+            main.add(e)
+            main.step()  # the failure's first period (what finish() starts with)
+            t1 = time.perf_counter()
+            held, r2 = plant.snapshot(), main.rec.rows  # the bench's, off the run's clock
+            t0 += time.perf_counter() - t1
+            main.finish()
+            m = main.metrics()[0]
+            if torque:
+                m = failure_aftermath(main.setup, main, [m])[0]
+            v, _ = branch_verdict(main.setup, main)
+            te = plant.time
+            t1 = time.perf_counter()
+            tau_branch = main.rec.tau[r2 : main.rec.rows].copy() if torque else None
+            t0 += time.perf_counter() - t1
+        finally:
+            main.restore(snap)
+        walls.append(time.perf_counter() - t0)
+        a, b = round((tb - tn) / h), round((te - tb) / h)
+        replays.append(replay(start, a, tau_nominal, ratio) + replay(held, b, tau_branch, ratio))
+        start = snap["plant"]
+        n_nominal, n_branch = n_nominal + a, n_branch + b
+        steps.append(a + b)
+        rows.append({"controller": controller, **m, "verdict": v})
+    return {"rows": rows, "walls": walls, "steps": steps, "replays": replays, "n": (n_nominal, n_branch)}
 
 
 def _sweep(setups, joint: str, times: int, periodic: bool) -> dict:
-    """The sweep run by run: rows, per-run walls and physics steps, and right after each run (off
-    its clock) the replay of its physics with mj_step alone (:class:`_Replay`: the nominal stretch
-    from the plant's state at its start, the branch from its state after the failure's first
-    period, the hold made), so that both see the same load."""
-    rows, walls, steps, replays = [], [], [], []
+    """The sweep of `joint` at `times` evenly spread failure times, held, per setup
+    (:func:`timed_branches`), summed."""
+    rows, walls, steps, replay = [], [], [], 0.0
     n_nominal = n_branch = 0
     for c, setup in setups:
         main = Run(setup, (), periodic_stop=periodic)
-        h, plant = main.h, main.plant
-        replay = _Replay(plant)
-        start = plant.snapshot()
-        for at in sweep_times(setup.horizon, times):
-            e = FailureEvent(joint, at, "free_swinging", 0.0, 0.0, "hold")
-            t0 = time.perf_counter()
-            tn = plant.time
-            main.run_to(round(e.at / h) * h)
-            tb = plant.time
-            snap = main.snapshot()
-            try:
-                main.fork()
-                main.add(e)
-                main.step()  # the failure's first period (what finish() starts with)
-                t1 = time.perf_counter()
-                held = plant.snapshot()  # the bench's, off the run's clock
-                t0 += time.perf_counter() - t1
-                main.finish()
-                m = main.metrics()[0]
-                v, _ = branch_verdict(main.setup, main)
-                te = plant.time
-            finally:
-                main.restore(snap)
-            walls.append(time.perf_counter() - t0)
-            a, b = round((tb - tn) / h), round((te - tb) / h)
-            replays.append(replay(start, a) + replay(held, b))
-            start = snap["plant"]
-            n_nominal, n_branch = n_nominal + a, n_branch + b
-            steps.append(a + b)
-            rows.append({"controller": c, **m, "verdict": v})
+        events = [
+            FailureEvent(joint, at, "free_swinging", 0.0, 0.0, "hold") for at in sweep_times(setup.horizon, times)
+        ]
+        res = timed_branches(main, events, c)
+        rows += res["rows"]
+        walls += res["walls"]
+        steps += res["steps"]
+        replay += sum(res["replays"])
+        n_nominal, n_branch = n_nominal + res["n"][0], n_branch + res["n"][1]
     return {
         "rows": rows,
         "walls": walls,
         "steps": steps,
         "wall": sum(walls),
-        "replay": sum(replays),
+        "replay": replay,
         "n": (n_nominal, n_branch),
     }
 
@@ -205,9 +267,12 @@ def bench_failure_loop(
     wb_times: int = 4,
     repeat: int = 3,
     modes=MODES,
+    accel: str | None = "humanoid_reach_physics",
+    accel_joint: str = "right_elbow_joint",
+    accel_times: int = 2,
 ) -> dict:
-    """The sweep case in every mode and the whole-body case (see the module docstring); the
-    result with the machine."""
+    """The sweep case in every mode, the whole-body case and the acceleration-level case (see the
+    module docstring); the result with the machine."""
     result = {
         "benchmark": "failure_loop",
         "machine": machine(solvers=[]),
@@ -217,7 +282,26 @@ def bench_failure_loop(
     if wholebody:
         result["wholebody_case"] = {"config": wholebody, "joint": wb_joint, "times": wb_times}
         result["wholebody"] = bench_case(wholebody, wb_joint, wb_times, ("qp",), modes, repeat=repeat)
+    if accel:
+        # the torque plant has no compiled hold loop and no periodic stop: one mode
+        result["acceleration_case"] = {"config": accel, "joint": accel_joint, "times": accel_times}
+        with _quiet():
+            result["acceleration"] = bench_case(
+                accel, accel_joint, accel_times, controllers, ("compiled",), repeat=repeat
+            )
     return result
+
+
+@contextlib.contextmanager
+def _quiet():
+    """The controllers' per-step log lines (a falling robot's fallback stages) off while timing."""
+    root = logging.getLogger("ftqp")
+    was = root.level
+    root.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        root.setLevel(was)
 
 
 def format_markdown(result: dict) -> str:
@@ -230,7 +314,12 @@ def format_markdown(result: dict) -> str:
         "| mj_step only per run (ms) | wall / mj_step only | 1-min load (before, after) | rows equal | peak rel. diff |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for key, case in (("modes", result["case"]), ("wholebody", result.get("wholebody_case"))):
+    cases = (
+        ("modes", result["case"]),
+        ("wholebody", result.get("wholebody_case")),
+        ("acceleration", result.get("acceleration_case")),
+    )
+    for key, case in cases:
         if key not in result:
             continue
         name = f"{case['config']} {case['joint']} x{case['times']}"
@@ -264,12 +353,18 @@ def main(argv=None) -> int:
     p.add_argument("--wholebody", default="dual_arm_carry", help="a fixed-base tasks: config, or 'none'")
     p.add_argument("--wb-joint", default="left_elbow_joint")
     p.add_argument("--wb-times", type=int, default=4)
+    p.add_argument(
+        "--accel", default="humanoid_reach_physics", help="an acceleration-level (torque plant) config, or 'none'"
+    )
+    p.add_argument("--accel-joint", default="right_elbow_joint")
+    p.add_argument("--accel-times", type=int, default=2)
     p.add_argument("--modes", default=",".join(MODES), help=f"comma-separated, of {', '.join(MODES)}")
     p.add_argument("--out", help="write the result as JSON here")
     a = p.parse_args(argv)
     res = bench_failure_loop(
         a.config, a.joint, a.times, wholebody=None if a.wholebody == "none" else a.wholebody,
         wb_joint=a.wb_joint, wb_times=a.wb_times, repeat=a.repeat, modes=_modes(a.modes),
+        accel=None if a.accel == "none" else a.accel, accel_joint=a.accel_joint, accel_times=a.accel_times,
     )  # fmt: skip
     print(format_markdown(res))
     if a.out:

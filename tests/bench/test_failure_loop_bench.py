@@ -27,3 +27,23 @@ def test_modes_give_the_python_loops_rows():
     assert out["compiled"]["rows_equal_to_python"] and out["compiled"]["runs"] == 1
     assert out["python"]["ratio_wall_to_mj_step"] > out["compiled"]["ratio_wall_to_mj_step"] > 0
     assert settle.ENABLED and hold.ENABLED and fused.ENABLED
+
+
+def test_torque_replay_follows_the_runs_motion():
+    """An acceleration-level run's replay puts its recorded τ back period by period: mj_step alone
+    then goes where the run went (the time measured is that motion's physics, not a held torque's)."""
+    import numpy as np
+
+    from ftqp.experiment.loop import Run
+
+    ((_, setup),) = fl._setups("humanoid_reach_physics", ("qp",), horizon=0.05)
+    run = Run(setup, ())
+    start = run.plant.snapshot()
+    run.run_to(0.03)
+    k, rows = round(run.plant.time / run.h), run.rec.rows
+    replay = fl._Replay(run.plant)
+    assert replay(start, k, run.rec.tau[:rows].copy(), run.plant.ratio) > 0
+    np.testing.assert_allclose(replay.data.qpos, run.plant.data.qpos, rtol=0, atol=1e-9)
+    held = fl._Replay(run.plant)  # the servo plant's way (the torque at the start held) goes elsewhere
+    held(start, k)
+    assert np.abs(held.data.qpos - run.plant.data.qpos).max() > 1e-6

@@ -388,6 +388,24 @@ def test_real_sweep_serial_equals_dask_and_the_sweep_itself(tmp_path, cluster):
             assert g["verdict"] == w["verdict"]
 
 
+def test_bench_campaign_times_the_same_runs_physics_alone(tmp_path):
+    """``ftqp bench campaign``'s physics pass runs the campaign's tasks as it does (each from t = 0)
+    and replays their physics: every run of the campaign, at least its nominal steps, and each
+    mode's ratio to that time."""
+    from ftqp.bench.campaign import bench_campaign, physics_only
+
+    c = parse_campaign(PHYSICS)
+    clear_cache()
+    phys = physics_only(c, chunk=8)
+    assert phys["runs"] == len(c) == 4 and phys["physics_s"] > 0
+    assert phys["steps"] >= 2 * round(0.6 / 0.001)  # each controller's task runs its nominal path to 0.6 s
+    one = physics_only(c, chunk=1)  # a task per run: every run's nominal from t = 0 again
+    assert one["runs"] == 4 and one["steps"] - phys["steps"] == 2 * round(0.3 / 0.001)
+    r = bench_campaign(c, modes=["serial"], physics=True)
+    (res,) = r["results"]
+    assert res["ratio_to_physics"] == res["wall_s"] / res["physics_s"] and len(r["physics"]) == 1
+
+
 def test_cli_campaign_with_the_real_sweep_and_an_unbuildable_config(tmp_path, capsys):
     from ftqp.cli.main import main
 
