@@ -405,10 +405,11 @@ TSID_SCRIPT = Path(__file__).with_name("tsid_step.py")
 
 
 def check_tsid_python(python: str | None) -> str | None:
-    """`python` (TSID's interpreter) if it runs and imports tsid; an InputError saying how to make
-    TSID's venv otherwise (None stays None: ftqp is timed alone)."""
+    """`python` (TSID's interpreter; not given: ``$FTQP_TSID_PYTHON``) if it runs and imports tsid;
+    an InputError saying how to make TSID's venv otherwise (neither given: None, ftqp is timed alone)."""
     from ftqp.errors import InputError
 
+    python = python or os.environ.get("FTQP_TSID_PYTHON") or None
     if python is None:
         return None
     res = None
@@ -566,7 +567,7 @@ def main(argv=None) -> None:
     ap.add_argument("-n", type=int, default=2000)
     ap.add_argument("--repeat", type=int, default=1, help="runs of each, ftqp and TSID interleaved")
     ap.add_argument("--parts", action="store_true", help="also the per-part medians of one step")
-    ap.add_argument("--tsid-python", default=os.environ.get("FTQP_TSID_PYTHON"))
+    ap.add_argument("--tsid-python", help="default: $FTQP_TSID_PYTHON")
     ap.add_argument("--tsid-script", default=os.environ.get("FTQP_TSID_SCRIPT"))
     a = ap.parse_args(argv)
     out = bench_wbc(a.robots.split(","), a.n, a.repeat, a.parts, check_tsid_python(a.tsid_python), a.tsid_script)

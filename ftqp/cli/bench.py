@@ -3,8 +3,6 @@ run, print the Markdown table, write it with ``--out``) and its parser."""
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
 from ftqp.errors import InputError
@@ -113,7 +111,7 @@ def cli_bench(args, console, err_console) -> int:
         if bad:
             raise InputError(f"bench wbc: unknown robot {', '.join(bad)}; allowed: {', '.join(wbc.ROBOTS)}")
         robots = list(dict.fromkeys(args.targets)) or list(wbc.ROBOTS)
-        tsid_python = wbc.check_tsid_python(args.tsid_python or os.environ.get("FTQP_TSID_PYTHON") or None)
+        tsid_python = wbc.check_tsid_python(args.tsid_python)
         result = wbc.bench_wbc(
             robots, number=args.number or 2000, repeat=args.repeat, with_parts=args.parts, tsid_python=tsid_python,
             progress=lambda msg: err_console.print(msg, highlight=False, markup=False),
