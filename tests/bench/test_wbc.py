@@ -43,7 +43,9 @@ def test_same_problem_as_tsid():
     with TSID's terms in ftqp's QP and without its joint-position bounds, the same solution."""
     py = os.environ.get("FTQP_TSID_PYTHON")
     ref = None if py else json.loads((Path(__file__).parent / "data" / "tsid_talos_first_step.json").read_text())
-    r = wbc.same_problem(py, ref)
+    from ftqp.bench.wbc_same_problem import same_problem
+
+    r = same_problem(py, ref)
     same = r["... and without ftqp's joint-position bounds"]
     assert same["max_abs_vdot_diff_joints"] < 1e-9 and same["max_abs_vdot_diff_base"] < 1e-9
     assert same["max_abs_tau_diff_Nm"] < 1e-6 and same["max_abs_force_diff_N"] < 1e-6
