@@ -421,7 +421,8 @@ def test_a_cluster_without_workers_mid_campaign_stops_after_the_worker_timeout()
     """The watch of the result loop: no worker for --worker-timeout s while tasks are left."""
     import time
 
-    from ftqp.experiment.campaign.execute import CampaignFailed, _Watch
+    from ftqp.experiment.campaign.cluster import Watch as _Watch
+    from ftqp.experiment.campaign.execute import CampaignFailed
 
     class Cluster:
         workers = 1

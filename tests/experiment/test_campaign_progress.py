@@ -96,7 +96,7 @@ def test_workers_get_one_thread_per_library_and_no_profiler():
 def test_local_cluster_workers_run_with_the_tuned_environment():
     from distributed import Client
 
-    from ftqp.experiment.campaign.execute import _local_cluster
+    from ftqp.experiment.campaign.cluster import local_cluster as _local_cluster
 
     def probe():
         import os

@@ -75,7 +75,6 @@ to drive the store, resume and Dask mechanics with fast, controllable runs; ever
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import copy
 import logging
@@ -90,7 +89,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ftqp.errors import FtqpError, RunFailed
+from ftqp.errors import RunFailed
+from ftqp.experiment.campaign.cluster import (
+    CONNECT_TIMEOUT,
+    SCHEDULER_ENV,
+    WORKER_CONFIG,
+    WORKER_ENV,
+    WORKER_TIMEOUT,
+    Watch,
+    connect,
+    within,
+)
+from ftqp.experiment.campaign.errors import CampaignFailed, SetupFailed, error_text
+from ftqp.experiment.campaign.progress import Progress
 from ftqp.experiment.campaign.schema import Campaign, run_config_raw
 from ftqp.experiment.campaign.spec import DEFAULT_CHUNK, RunGroup, RunSpec, canonical_json, file_digest, groups
 from ftqp.experiment.campaign.store import METRICS, Store
@@ -99,20 +110,6 @@ log = logging.getLogger("ftqp.experiment.campaign")
 
 #: base setups a process keeps (least recently used dropped beyond this)
 CACHE_SIZE = 16
-SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
-#: s to reach a Dask scheduler and get its answer (``--connect-timeout``)
-CONNECT_TIMEOUT = 30.0
-#: s to wait for the workers asked for, and at most without any worker while runs are left (``--worker-timeout``)
-WORKER_TIMEOUT = 60.0
-
-
-class CampaignFailed(RunFailed):
-    """The campaign itself could not finish (exit status 1): no cluster, mismatched workers, or
-    runs left without a row."""
-
-
-class SetupFailed(FtqpError):
-    """The base config of a group could not be built: every run of it is an error row."""
 
 
 # -- worker side ------------------------------------------------------------------------------------
@@ -172,7 +169,7 @@ def cached_build(cfg, horizon=None, events=None):
         try:
             hit = build(cfg, horizon, events)
         except Exception as exc:
-            hit = SetupFailed(f"config {cfg.stem} cannot be built: {_error_text(exc)}")
+            hit = SetupFailed(f"config {cfg.stem} cannot be built: {error_text(exc)}")
         with _CACHE_LOCK:
             _CACHE[key] = hit
             while len(_CACHE) > CACHE_SIZE:
@@ -194,7 +191,7 @@ def _checked_base_config(spec: RunSpec):
     except SetupFailed:
         raise
     except Exception as exc:
-        raise SetupFailed(f"config {spec.config}: {_error_text(exc)}") from None
+        raise SetupFailed(f"config {spec.config}: {error_text(exc)}") from None
 
 
 def clear_cache() -> None:
@@ -284,10 +281,6 @@ def row_of(spec: RunSpec, result: dict | None, error: str, wall_s: float, worker
     return row
 
 
-def _error_text(exc: BaseException) -> str:
-    return f"{type(exc).__name__}: {exc}".strip()
-
-
 def _call(runner: Callable, group: RunGroup) -> list[dict]:
     out = list(runner(group))
     if len(out) != len(group):
@@ -309,10 +302,10 @@ def execute_group(group: RunGroup, runner: Callable | None = None) -> list[dict]
         results = _call(runner, group)
     except SetupFailed as exc:
         wall = (time.perf_counter() - t0) / len(group)
-        return [row_of(s, None, _error_text(exc), wall, worker) for s in group.specs]
+        return [row_of(s, None, error_text(exc), wall, worker) for s in group.specs]
     except Exception as exc:
         if len(group) == 1:
-            return [row_of(group.first, None, _error_text(exc), time.perf_counter() - t0, worker)]
+            return [row_of(group.first, None, error_text(exc), time.perf_counter() - t0, worker)]
         rows = []
         for i in range(len(group)):
             t1 = time.perf_counter()
@@ -320,17 +313,11 @@ def execute_group(group: RunGroup, runner: Callable | None = None) -> list[dict]
                 (res,) = _call(runner, group.single(i))
                 rows.append(row_of(group.specs[i], res, "", time.perf_counter() - t1, worker))
             except Exception as exc1:
-                rows.append(row_of(group.specs[i], None, _error_text(exc1), time.perf_counter() - t1, worker))
-        log.debug("group of %d runs raised %s; run one by one", len(group), _error_text(exc))
+                rows.append(row_of(group.specs[i], None, error_text(exc1), time.perf_counter() - t1, worker))
+        log.debug("group of %d runs raised %s; run one by one", len(group), error_text(exc))
         return rows
     wall = (time.perf_counter() - t0) / len(group)
     return [row_of(s, r, "", wall, worker) for s, r in zip(group.specs, results)]
-
-
-def _ftqp_version() -> str:
-    import ftqp
-
-    return ftqp.__version__
 
 
 def _warm() -> bool:
@@ -343,89 +330,6 @@ def _warm() -> bool:
     if importlib.util.find_spec("ftqp.experiment.sweep") is not None:
         import ftqp.experiment.sweep  # noqa: F401
     return True
-
-
-# -- progress -----------------------------------------------------------------------------------------
-
-
-class Progress:
-    """Runs done, errors, failed verdicts, runs per minute and ETA: a rich bar on a terminal,
-    else a plain line at every 10 % (and at least every 30 s) and at the end."""
-
-    def __init__(self, name: str, total: int, *, enabled: bool = True, stream=None):
-        self.name, self.total, self.enabled = name, total, enabled
-        self.stream = stream if stream is not None else sys.stderr
-        self.done = self.errors = self.failed = 0
-        self.t0 = time.perf_counter()
-        self._bar = None
-        self._last_tenth, self._last_line = 0, self.t0  # the first line at 10 % (or after 30 s)
-
-    def say(self, text: str) -> None:
-        if self.enabled:
-            if self._bar is not None:
-                self._bar.console.print(text, highlight=False, markup=False)
-            else:
-                print(text, file=self.stream, flush=True)
-
-    def start(self) -> None:
-        self.t0 = self._last_line = time.perf_counter()
-        if not self.enabled or self.total == 0:
-            return
-        isatty = getattr(self.stream, "isatty", None)
-        if isatty is not None and isatty():
-            from rich.console import Console
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-            self._bar = Progress(
-                TextColumn("[bold]{task.description}"),
-                BarColumn(),
-                MofNCompleteColumn(),
-                TextColumn("{task.fields[info]}"),
-                TimeElapsedColumn(),
-                console=Console(file=self.stream),
-                transient=False,
-            )
-            self._bar.start()
-            self._job = self._bar.add_task(self.name, total=self.total, info="")
-
-    def rate(self) -> float:
-        """Runs per minute so far (runs computed by this invocation)."""
-        dt = time.perf_counter() - self.t0
-        return 60.0 * self.done / dt if dt > 0 and self.done else 0.0
-
-    def line(self) -> str:
-        rate = self.rate()
-        left = self.total - self.done
-        eta = f"{left / rate:.1f} min" if rate > 0 else "?"
-        return (
-            f"{self.name}: {self.done}/{self.total} runs, {self.errors} errors, {self.failed} failed verdicts, "
-            f"{rate:.1f} runs/min, ETA {eta if left else '0 min'}"
-        )
-
-    def update(self, rows: list[dict]) -> None:
-        self.done += len(rows)
-        self.errors += sum(1 for r in rows if r.get("error"))
-        self.failed += sum(1 for r in rows if r.get("verdict") == "failed")
-        if not self.enabled or self.total == 0:
-            return
-        if self._bar is not None:
-            rate = self.rate()
-            left = self.total - self.done
-            info = f"{self.errors} error rows, {self.failed} failed, {rate:.1f} runs/min, ETA " + (
-                f"{left / rate:.1f} min" if rate > 0 else "?"
-            )
-            self._bar.update(self._job, completed=self.done, info=info)
-            return
-        tenth = 10 * self.done // self.total
-        now = time.perf_counter()
-        if tenth > self._last_tenth or now - self._last_line >= 30 or self.done == self.total:
-            self._last_tenth, self._last_line = tenth, now
-            print(self.line(), file=self.stream, flush=True)
-
-    def stop(self) -> None:
-        if self._bar is not None:
-            self._bar.stop()
-            self._bar = None
 
 
 # -- the campaign -------------------------------------------------------------------------------------
@@ -457,195 +361,8 @@ class CampaignResult:
         return 60.0 * self.computed / self.wall_s if self.wall_s > 0 and self.computed else 0.0
 
 
-#: the environment of every LocalCluster worker process: one thread for each numeric library, so
-#: N single-threaded workers use N cores and no library spawns threads of its own on top of them
-#: (Dask sets the first three already; NUMBA is ours)
-WORKER_ENV = {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1, "NUMBA_NUM_THREADS": 1}
-#: Dask settings of the LocalCluster's workers: no statistical profiler (it samples the running
-#: task's stack every 10 ms, for the dashboard's profile page)
-WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
-
-
-def _local_cluster(workers: int, tuned: bool = True):
-    """A LocalCluster of `workers` processes, one thread each (`tuned`: :data:`WORKER_ENV` and
-    :data:`WORKER_CONFIG`; ``False`` is Dask's defaults, for the bench's comparison)."""
-    import dask
-    from distributed import LocalCluster
-
-    # the environment goes to each worker process only (``env``: Dask's pre-spawn environment
-    # would be set in this process too); the settings are copied by each nanny as it is made
-    with dask.config.set(WORKER_CONFIG if tuned else {}):
-        return LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",  # a free port (the dashboard needs bokeh: the dashboard extra)
-            silence_logs=logging.ERROR,
-            env={k: str(v) for k, v in WORKER_ENV.items()} if tuned else None,
-        )
-
-
-def _within(seconds: float, fn: Callable[[], Any], late: str) -> Any:
-    """``fn()``, or :class:`CampaignFailed` saying `late` when it has not returned after
-    `seconds` (it goes on in a daemon thread, which the process leaves behind). The calls into
-    Dask that can wait for an answer go through this, so no wait is without a limit."""
-    out: dict[str, Any] = {}
-
-    def call() -> None:
-        try:
-            out["value"] = fn()
-        except BaseException as exc:  # handed to the caller
-            out["error"] = exc
-
-    t = threading.Thread(target=call, name="ftqp-campaign-wait", daemon=True)
-    t.start()
-    t.join(seconds)
-    if t.is_alive():
-        raise CampaignFailed(late)
-    if "error" in out:
-        raise out["error"]
-    return out.get("value")
-
-
-def _probe(scheduler: str, timeout: float) -> None:
-    """Connect to `scheduler` and read its handshake within `timeout` s (Dask's own connect
-    retries the TCP connection until its timeout, but then waits for the handshake without
-    one: a port that accepts and never answers would hang the campaign for ever)."""
-    from distributed.comm import connect
-    from distributed.security import Security
-
-    async def handshake() -> None:  # with the TLS settings of Dask's config, as the Client's
-        comm = await connect(scheduler, timeout=timeout, **Security().get_connection_args("client"))
-        await comm.close()
-
-    late = (
-        f"{scheduler} accepted the connection but did not answer as a Dask scheduler within {timeout:g} s "
-        "(--connect-timeout SECONDS)"
-    )
-    try:  # the TCP connection within `timeout` (connect's own limit), then a second for the answer
-        _within(timeout + 2.0, lambda: asyncio.run(asyncio.wait_for(handshake(), timeout + 1.0)), late)
-    except CampaignFailed:
-        raise
-    except (asyncio.TimeoutError, TimeoutError):
-        raise CampaignFailed(late) from None
-    except Exception as exc:  # OSError, ValueError (a bad address), ...
-        raise CampaignFailed(f"cannot connect to the Dask scheduler at {scheduler}: {_error_text(exc)}") from None
-
-
-def _connect(
-    workers: int | None,
-    scheduler: str | None,
-    timeout: float = CONNECT_TIMEOUT,
-    worker_timeout: float = WORKER_TIMEOUT,
-    tuned: bool = True,
-):
-    """(client, cluster or None, description, dashboard, workers). With `scheduler`: reach it
-    within `timeout` s, then wait at most `worker_timeout` s for `workers` workers (default 1)."""
-    from distributed import Client
-
-    quiet = logging.getLogger("distributed")
-    if quiet.getEffectiveLevel() > logging.DEBUG:  # Dask's INFO lines are not ours to show (--debug shows them)
-        quiet.setLevel(logging.WARNING)
-
-    if scheduler:
-        _probe(scheduler, timeout)
-        late = f"the Dask scheduler at {scheduler} did not answer within {timeout:g} s (--connect-timeout SECONDS)"
-        try:
-            client = _within(timeout + 1.0, lambda: Client(scheduler, timeout=f"{timeout}s"), late)
-        except CampaignFailed:
-            raise
-        except Exception as exc:  # OSError, TimeoutError, ...
-            raise CampaignFailed(f"cannot connect to the Dask scheduler at {scheduler}: {_error_text(exc)}") from None
-        try:
-            want = workers or 1
-            try:
-                _within(
-                    worker_timeout + timeout,
-                    lambda: client.wait_for_workers(want, timeout=worker_timeout),
-                    f"the Dask scheduler at {scheduler} stopped answering while waiting for workers",
-                )
-            except (TimeoutError, asyncio.TimeoutError):
-                have = _n_workers(client, timeout)
-                raise CampaignFailed(
-                    f"the Dask cluster at {scheduler} has {have} of the {want} worker{'s' if want != 1 else ''} "
-                    f"asked for after {worker_timeout:g} s (--worker-timeout SECONDS); start them with "
-                    f"dask worker {scheduler}"
-                ) from None
-            versions = _within(
-                timeout,
-                lambda: client.run(_ftqp_version),
-                f"the workers at {scheduler} did not answer within {timeout:g} s",
-            )
-            mine = _ftqp_version()
-            other = {w: v for w, v in versions.items() if v != mine}
-            if other:
-                raise CampaignFailed(
-                    f"workers run another ftqp version than this one ({mine}): "
-                    + ", ".join(f"{w}: {v}" for w, v in sorted(other.items()))
-                )
-        except BaseException:
-            client.close()
-            raise
-        return client, None, scheduler, _dashboard(client), len(versions)
-    n = workers or os.cpu_count() or 1
-    try:
-        cluster = _local_cluster(n, tuned)
-        client = Client(cluster)
-    except Exception as exc:
-        raise CampaignFailed(f"cannot start a Dask LocalCluster of {n} workers: {_error_text(exc)}") from None
-    return client, cluster, f"LocalCluster({n} worker{'s' if n != 1 else ''})", _dashboard(client), n
-
-
-def _n_workers(client, timeout: float) -> int | str:
-    """The workers the scheduler knows now (``?`` when it does not answer in `timeout` s)."""
-    try:
-        info = _within(timeout, lambda: client.scheduler_info(n_workers=0), "")
-        return int(info.get("n_workers", len(info.get("workers", {}))))
-    except Exception:
-        return "?"
-
-
-def _dashboard(client) -> str | None:
-    try:
-        import bokeh  # noqa: F401
-    except ImportError:
-        return None
-    try:
-        return client.dashboard_link
-    except Exception:
-        return None
-
-
-class _Watch:
-    """Gives up when the cluster has had no worker, or the scheduler has not answered, for
-    `worker_timeout` s while runs are left (checked every 2 s; each check waits at most
-    `timeout` s)."""
-
-    def __init__(self, client, where: str, worker_timeout: float, timeout: float):
-        self.client, self.where = client, where
-        self.worker_timeout, self.timeout = worker_timeout, timeout
-        self.last_ok = self.last_check = time.monotonic()
-
-    def __call__(self, left: int) -> None:
-        now = time.monotonic()
-        if now - self.last_check < 2.0:
-            return
-        self.last_check = now
-        n = _n_workers(self.client, self.timeout)
-        if isinstance(n, int) and n > 0:
-            self.last_ok = now
-            return
-        if now - self.last_ok >= self.worker_timeout:
-            what = "had no worker" if isinstance(n, int) else "not answered (the scheduler)"
-            raise CampaignFailed(
-                f"the Dask cluster at {self.where} has {what} for {self.worker_timeout:g} s (--worker-timeout "
-                f"SECONDS) with {left} task{'s' if left != 1 else ''} left; the rows stored so far are kept: start "
-                "workers and run the campaign again to resume"
-            )
-
-
 def _run_dask(
-    client, todo: list[RunGroup], runner, on_rows: Callable[[list[dict]], None], tick, watch: _Watch | None = None
+    client, todo: list[RunGroup], runner, on_rows: Callable[[list[dict]], None], tick, watch: Watch | None = None
 ) -> None:
     from distributed import as_completed
 
@@ -668,7 +385,7 @@ def _run_dask(
             try:
                 rows = fut.result()
             except Exception as exc:  # the task itself was lost (KilledWorker, ...): its runs are error rows
-                rows = [row_of(s, None, _error_text(exc), 0.0, "lost") for s in g.specs]
+                rows = [row_of(s, None, error_text(exc), 0.0, "lost") for s in g.specs]
             fut.release()
             on_rows(rows)
         tick()
@@ -753,10 +470,10 @@ def run_campaign(
         try:
             if todo and not serial:
                 t = time.perf_counter()
-                client, cluster, where, dash, nworkers = _connect(
+                client, cluster, where, dash, nworkers = connect(
                     workers, scheduler, connect_timeout, worker_timeout, tuned
                 )
-                _within(  # imports on every worker, before the clock of the runs starts
+                within(  # imports on every worker, before the clock of the runs starts
                     worker_timeout,
                     lambda: client.run(_warm),
                     f"the workers of {where} did not import ftqp within {worker_timeout:g} s (--worker-timeout SECONDS)",
@@ -779,9 +496,7 @@ def run_campaign(
                     on_rows(execute_group(g, runner))
                     st.tick()
             else:
-                _run_dask(
-                    client, todo, runner, on_rows, st.tick, _Watch(client, where, worker_timeout, connect_timeout)
-                )
+                _run_dask(client, todo, runner, on_rows, st.tick, Watch(client, where, worker_timeout, connect_timeout))
             wall = time.perf_counter() - t0
         finally:
             prog.stop()
@@ -808,6 +523,11 @@ def run_campaign(
 
 __all__ = [
     "CACHE_STATS",
+    "CONNECT_TIMEOUT",
+    "SCHEDULER_ENV",
+    "WORKER_CONFIG",
+    "WORKER_ENV",
+    "WORKER_TIMEOUT",
     "CampaignFailed",
     "CampaignResult",
     "Progress",
