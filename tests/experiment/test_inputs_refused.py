@@ -21,7 +21,8 @@ from ftqp.errors import ConfigError, InvalidFrame, RobotError
 from ftqp.experiment.build.robot import load_config_robot
 from ftqp.experiment.config import RunConfig, load_config, step_count
 from ftqp.model.kinematics import FrameTask
-from ftqp.model.robot import FloatingBase, robot_from_xml, urdf_base
+from ftqp.model.robot import FloatingBase, robot_from_xml
+from ftqp.model.urdf import urdf_base
 from ftqp.schema import load_yaml_text
 from tests.conftest import ROOT
 

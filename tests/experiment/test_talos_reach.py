@@ -76,7 +76,7 @@ def test_start_is_half_sitting_with_flat_soles_on_the_ground():
     setup = build(load_config(CONFIG))
     wb, ctrl, q0 = setup.wb, setup.controller, setup.q0
     assert (wb.nq, wb.nv, len(wb.joint_names)) == (39, 38, 32)
-    from ftqp.model.robot import example_robot_data_urdf
+    from ftqp.model.urdf import example_robot_data_urdf
 
     srdf = example_robot_data_urdf("talos_reduced").parents[1] / "srdf" / "talos.srdf"
     state = next(g for g in ET.parse(srdf).getroot().iter("group_state") if g.get("name") == "half_sitting")

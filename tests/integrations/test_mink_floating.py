@@ -17,7 +17,7 @@ import pytest
 import ftqp
 from ftqp.integrations.mink import FaultToleranceTask
 from ftqp.measures.general import jointwise_general
-from ftqp.model.robot import _strip_urdf_meshes, example_robot_data_urdf
+from ftqp.model.urdf import _strip_urdf_meshes, example_robot_data_urdf
 from tests.conftest import ROOT
 
 HUMANOID = ROOT / "configs/robots/humanoid.xml"

@@ -16,7 +16,7 @@ from ftqp.control.selfmotion import trace
 from ftqp.integrations.mink import LM_DAMPING, FaultToleranceTask
 from ftqp.measures.weights import normalized
 from ftqp.model.kinematics import FrameTask
-from ftqp.model.robot import _strip_urdf_meshes, example_robot_data_urdf
+from ftqp.model.urdf import _strip_urdf_meshes, example_robot_data_urdf
 from tests.conftest import PANDA, ROOT
 
 

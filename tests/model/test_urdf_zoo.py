@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 import ftqp
-from ftqp.model.robot import FloatingBase, urdf_base
+from ftqp.model.robot import FloatingBase
+from ftqp.model.urdf import urdf_base
 
 HAVE_ERD = any(d.metadata["Name"] == "example-robot-data" for d in metadata.distributions())
 pytestmark = pytest.mark.skipif(not HAVE_ERD, reason="example-robot-data not installed (pip install '.[robots]')")

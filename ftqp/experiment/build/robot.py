@@ -8,7 +8,8 @@ import difflib
 import numpy as np
 
 from ftqp.errors import ConfigError, InputError
-from ftqp.model.robot import ERD_PREFIX, FloatingBase, Robot, load_robot
+from ftqp.model.robot import FloatingBase, Robot, load_robot
+from ftqp.model.urdf import ERD_PREFIX
 
 
 def load_config_robot(cfg) -> Robot:

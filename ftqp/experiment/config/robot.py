@@ -24,7 +24,7 @@ class RobotSpec(Strict):
     @field_validator("compiler")
     @classmethod
     def _compiler(cls, v: dict[str, Any] | None) -> dict[str, Any] | None:
-        from ftqp.model.robot import urdf_compiler
+        from ftqp.model.urdf import urdf_compiler
 
         urdf_compiler(v)  # a CompilerOptionError (a ValueError) names the option and what is allowed
         return v

@@ -44,7 +44,7 @@ from ftqp.experiment.config.plant import SERVO_ONLY, TORQUE_ONLY, PlantSpec
 from ftqp.experiment.config.robot import InitialSpec, RobotSpec
 from ftqp.experiment.config.tasks import CONTACT_ACCELERATION_ONLY, TaskItem, task_item
 from ftqp.files.shipped import resolve_config
-from ftqp.model.robot import ERD_PREFIX, example_robot_data_urdf
+from ftqp.model.urdf import ERD_PREFIX, example_robot_data_urdf
 from ftqp.schema import Strict, config_error, finite_validator, read_yaml
 from ftqp.trajectory.paths import load_task, parse_task
 
