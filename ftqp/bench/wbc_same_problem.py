@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ftqp.bench.wbc import _tsid_env, problem
+from ftqp.bench.wbc_problem import problem, tsid_env
 
 
 def tsid_terms(ctl, qp) -> None:
@@ -56,7 +56,7 @@ def tsid_first_step(python: str) -> dict:
     or {"error": ...}."""
     res = subprocess.run(
         [python, str(Path(__file__).with_name("tsid_problem.py"))],
-        env=_tsid_env("talos", 1),
+        env=tsid_env("talos", 1),
         capture_output=True,
         text=True,
         check=False,

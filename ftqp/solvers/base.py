@@ -49,8 +49,12 @@ class Backend:
         if self.stateful:
             self.__init__(self.n, self.m)
 
-    def __reduce__(self):
-        from ftqp.solvers.registry import make_backend
+    def _init_args(self) -> tuple:
+        """The constructor's arguments (a backend of a solver of its own: n, m)."""
+        return (self.n, self.m)
 
+    def __reduce__(self):
+        # a copy (pickle, deepcopy, Dask) is a new backend of the same solver and size: no solver
+        # state travels (what :meth:`reset` gives)
         self.reset()
-        return (make_backend, (self.name, self.n, self.m))
+        return (type(self), self._init_args())

@@ -20,6 +20,9 @@ class QpsolversBackend(Backend):
         self.n, self.m = n, m
         self._qpsolvers = qpsolvers
 
+    def _init_args(self) -> tuple:
+        return (self.name, self.n, self.m)
+
     def solve(self, qp: StepQP) -> np.ndarray | None:
         qs = self._qpsolvers
         problem = qs.Problem(qp.H, qp.c, None, None, qp.A, qp.b, qp.lb, qp.ub)

@@ -172,7 +172,7 @@ def test_fixed_base_arm_tracks_a_path_in_physics():
 
 @pytest.mark.skipif(not HAVE_ERD, reason="example-robot-data not installed (pip install '.[robots]')")
 def test_urdf_robot_gets_contact_geometry_and_floor_and_stands():
-    from ftqp.bench.wbc import TALOS_Q
+    from ftqp.bench.wbc_problem import TALOS_Q
 
     talos = ftqp.load_robot("example-robot-data:talos_reduced", base="floating", compiler={"fusestatic": False})
     sole = [[0.105, 0.065, 0.0], [0.105, -0.065, 0.0], [-0.105, -0.065, 0.0], [-0.105, 0.065, 0.0]]
