@@ -128,7 +128,7 @@ HINTS = {
     ("ftqp/measures/kinds.py", "allowed: {}"): f"{HERE}::test_api_hints_are_accepted[measure-kind]",
     ("ftqp/measures/weights.py", "allowed: normalized, identity, {focus: [...]}, {diag: [...]}, a matrix"): f"{HERE}::test_config_hints_are_accepted[weights-preset]",
     ("ftqp/model/kinematics.py", "allowed: {}, or 'position' / 'pose'"): f"{HERE}::test_config_hints_are_accepted[track-axis]",
-    ("ftqp/model/robot.py", "allowed: {}"): f"{HERE}::test_config_hints_are_accepted[compiler-option]",
+    ("ftqp/model/urdf.py", "allowed: {}"): f"{HERE}::test_config_hints_are_accepted[compiler-option]",
     ("ftqp/model/robot.py", "allowed: .yaml/.yml (DH), .xml (MJCF), .urdf"): f"{HERE}::test_config_hints_are_accepted[robot-file-type]",
     ("ftqp/schema.py", "allowed: a finite number {} {}"): f"{HERE}::test_config_hints_are_accepted[finite-number]",
     ("ftqp/schema.py", "allowed keys here: {}"): f"{HERE}::test_config_hints_are_accepted[unknown-key]",
