@@ -14,7 +14,7 @@ BENCH_OPTIONS = {
     "wholebody": {"repeat", "number", "solvers", "scaling"},
     "compare": {"solvers", "horizon"},
     "physics": {"repeat", "number"},
-    "campaign": {"repeat", "number"},
+    "campaign": {"repeat", "number", "modes"},
     "wbc": {"repeat", "number", "tsid_python", "parts"},
 }
 
@@ -29,6 +29,7 @@ def _bench_unused(args) -> None:
         "scaling": bool(args.scaling),
         "tsid_python": args.tsid_python is not None,
         "parts": bool(args.parts),
+        "modes": args.modes is not None,
     }
     unused = [k for k, v in given.items() if v and k not in BENCH_OPTIONS[args.which]]
     if unused:
@@ -97,8 +98,16 @@ def cli_bench(args, console, err_console) -> int:
             raise InputError(
                 "bench campaign --number sets the runs of the default campaign; a campaign file has its own"
             )
+        modes = None
+        if args.modes is not None:
+            modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+            if not modes:
+                raise InputError("bench campaign --modes: allowed: serial, N, N:untuned, N:chunk=K (comma-separated)")
+            for m in modes:
+                bcamp.parse_mode(m)  # a bad mode refused before anything runs
         result = bcamp.bench_campaign(
             args.targets[0] if args.targets else None,
+            modes=modes,
             runs=args.number,
             repeat=args.repeat,
             progress=lambda msg: err_console.print(msg, highlight=False, markup=False),
@@ -188,6 +197,12 @@ def add_bench_parser(sub, positive_int):
         "and the commands that make the venv are printed)",
     )
     b.add_argument("--parts", action="store_true", help="wbc: also the median of each part of one step")
+    b.add_argument(
+        "--modes",
+        default=None,
+        help="campaign: comma-separated modes, each serial, N (a LocalCluster of N workers), N:untuned or "
+        "N:chunk=K (default: serial, 1, 2, all cores, 2:untuned, 2:chunk=4)",
+    )
     b.add_argument(
         "--out",
         default=None,

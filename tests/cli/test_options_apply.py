@@ -77,6 +77,7 @@ COVERED = {
     ("bench", "--scaling"): "tests/bench/test_wholebody_bench.py::test_cli_scaling_takes_no_configs_and_one_solver",
     ("bench", "--tsid-python"): f"{HERE}::test_bench_options_each_benchmark_does_not_use_are_refused",
     ("bench", "--parts"): f"{HERE}::test_bench_options_each_benchmark_does_not_use_are_refused",
+    ("bench", "--modes"): f"{HERE}::test_bench_options_each_benchmark_does_not_use_are_refused",
     ("bench", "--out"): "tests/cli/test_cli_review_fixes.py::test_bench_out_that_is_a_file_is_refused_before_running",
 }  # fmt: skip
 
@@ -396,11 +397,11 @@ USES = {
     "wholebody": {"--repeat", "--number", "--solvers", "--scaling"},
     "compare": {"--solvers", "--horizon"},
     "physics": {"--repeat", "--number"},
-    "campaign": {"--repeat", "--number"},
+    "campaign": {"--repeat", "--number", "--modes"},
     "wbc": {"--repeat", "--number", "--tsid-python", "--parts"},
 }
 VALUES = {"--repeat": ["2"], "--number": ["3"], "--solvers": ["daqp"], "--horizon": ["0.1"],
-          "--rate-cap": ["0.5"], "--scaling": [], "--tsid-python": [sys.executable], "--parts": []}  # fmt: skip
+          "--rate-cap": ["0.5"], "--scaling": [], "--tsid-python": [sys.executable], "--parts": [], "--modes": ["serial"]}  # fmt: skip
 
 
 @pytest.mark.parametrize("which", list(USES))
@@ -429,6 +430,10 @@ def test_bench_options_each_benchmark_does_not_use_are_refused(capsys, which):
             assert "tsid==1.10.0" in err, err
         rc, _, err = cli(capsys, "bench", which, "nao")
         assert rc == 2 and "unknown robot nao; allowed: talos, humanoid" in err, err
+    if "--modes" in USES[which]:  # a mode it does not know, and none: refused before anything runs
+        for bad in ("serial,fast", " , "):
+            rc, _, err = cli(capsys, "bench", which, "--modes", bad)
+            assert rc == 2 and "allowed: serial, N, N:untuned, N:chunk=K" in err, err
 
 
 def test_sweep_periodic_stop_where_it_cannot_apply(tmp_path, capsys):

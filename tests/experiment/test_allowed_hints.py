@@ -65,6 +65,9 @@ def hints_in_source() -> set[tuple[str, str]]:
 #: (file, hint) -> the test that follows it ("path::test" or "path::test[case]")
 HINTS = {
     ("ftqp/bench/campaign.py", "allowed: serial, N, N:untuned, N:chunk=K"): f"{HERE}::test_api_hints_are_accepted[bench-campaign-mode]",
+    ("ftqp/cli/bench.py", "allowed: serial, N, N:untuned, N:chunk=K (comma-separated)"): (
+        "tests/cli/test_options_apply.py::test_bench_options_each_benchmark_does_not_use_are_refused"
+    ),
     ("ftqp/bench/failure_loop.py", "allowed: {}"): f"{HERE}::test_api_hints_are_accepted[bench-failure-loop-modes]",
     ("ftqp/cli/sweep.py", "allowed: --response hold --mode free_swinging with no --damp"): "tests/cli/test_options_apply.py::test_sweep_periodic_stop_where_it_cannot_apply",
     ("ftqp/bench/compare.py", "allowed: {}"): f"{HERE}::test_api_hints_are_accepted[bench-compare-controllers]",
