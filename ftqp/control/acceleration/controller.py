@@ -53,8 +53,9 @@ rest, its first acceleration is the paper's a_i (22) of the whole-body model.
 
 **Speed.** The build runs as one compiled call (:mod:`ftqp.control.acceleration.plan`: the
 rigid-body terms through MuJoCo's C functions, the tasks of
-:data:`~ftqp.control.acceleration.frames.FAST`, the contact points and the QP blocks; any other
-task keeps its Python update), the solve from the last step's active set
+:data:`~ftqp.control.acceleration.frames.FAST`, the contact points, the QP blocks, the fault
+term, the base velocity and CoM support rows and the bounds; any other task keeps its Python
+update), the solve from the last step's active set
 (:mod:`ftqp.solvers.active_set`), and the acceptance check with τ's recovery as one more call
 (:mod:`ftqp.control.acceleration.recovery`); the info's v̇, forces and τ are kept buffers,
 rewritten each step (the returned τ is a copy).
@@ -352,6 +353,9 @@ class AccelerationController:
         plan = self._plan_for()
         if plan is not None:
             r_tau = plan.run(q, v, t)
+            if plan.full:  # the fault term, the rows after the torque limits and the bounds: compiled too
+                self.info.f = float(plan.fault_f[0])
+                return qp
             self._faults_into(q, v)
             return self._rest(q, v, r_tau)
         terms.compute(q, v)

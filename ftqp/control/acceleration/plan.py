@@ -18,8 +18,14 @@ functions and kernels (so the same numbers):
 3. the contact points (world points, normal, tangents, ``mj_jac`` per point) and J_λ;
 4. the QP blocks of :mod:`ftqp.control.acceleration.assembly`: the regularisation and the soft
    tasks' terms in H, c; the dynamics rows and torque limits; the contacts', braked joints' and
-   hard tasks' rows; the friction pyramids; the bounds opened (the controller then applies the
-   joint bounds, the fault term, the base velocity and CoM support rows in Python).
+   hard tasks' rows; the friction pyramids; the bounds opened;
+5. when the plan is :attr:`StepPlan.full` (every fault term's measures compiled, every CoM support
+   limit on a subtree with mass): the fault term (:mod:`.fault`: f at q, and its cost
+   ½ w scale ‖W½Dk v̇ − ÿ_ref‖² added to H, c when the QP has it), the base velocity rows, the
+   CoM support rows (:func:`.bounds.com_support_rows`) and the bounds (the joints' limits, the
+   free-swinging dofs opened, the base's angular velocity), as the controller's ``_faults_into``
+   and ``_rest`` do them (else the controller does them in Python). Their products are loops
+   over the rows (numpy's BLAS sums in its own order: the same numbers to ~1e-16 relative).
 
 After the solve, :meth:`StepPlan.finish` checks the solution and recovers τ in one more call
 (:func:`.plan_kernels.finish_step`).
@@ -40,17 +46,43 @@ from ftqp.control.acceleration.frames import FAST
 from ftqp.control.acceleration.plan_kernels import (
     BODY,
     COM,
+    F_BLOCK,
+    F_DK,
+    F_GDIMS,
+    F_GPTR,
+    F_J,
+    F_K,
+    F_KD,
+    F_KP,
+    F_M,
+    F_R,
+    F_SCALE,
+    F_SCR,
+    F_W,
+    F_W_,
+    F_WH,
     FNS,
     FRAME,
     HASROT,
     KIND,
+    L_BODY,
+    L_K,
+    L_MARGIN,
+    L_N,
+    L_OFFS,
     NACT,
     NAX,
     NCF,
     NCI,
     NCP,
     NF,
+    NFF,
+    NFI,
+    NFP,
     NI,
+    NLF,
+    NLI,
+    NLP,
     NP,
     OBJ_ID,
     P_AXES,
@@ -220,6 +252,8 @@ class StepPlan:
             lb=qp.lb, ub=qp.ub, bfix=ctl._bfix, scratch=np.zeros(nv + SCRATCH),
             cols=np.zeros(nv, dtype=np.int64), act=ctl.A_dofs, clip=ctl._clip.astype(np.int64), vdot=ctl._vdot, lam=ctl._lam, tau=ctl._tau,
         )  # fmt: skip
+        rest = self._rest_buffers(ctl, keep)
+        buffers.update(rest.pop("buffers"))
         for name, arr in buffers.items():
             spec = PLAN_TABLE.buffers[name]
             if not isinstance(arr, np.ndarray) or arr.dtype != spec.dtype or not arr.flags.c_contiguous:
@@ -231,11 +265,79 @@ class StepPlan:
             nlo=len(ctl.lo_dofs), nbrake=len(ctl._brake_dofs), nsoft=len(ctl.soft), ncont=len(ctl.contacts),
             nhard=len(ctl._active), p_cone=ctl.p_cone, nfl=3 * ctl.P, model=mjc.struct_address(m),
             data=mjc.struct_address(d), nact=len(ctl.A_dofs), reg_a=p.reg_acceleration, reg_f=p.reg_force, lock_time=p.lock_time or p.dt, hstep=terms.implicit_step,
+            **rest,
         )  # fmt: skip
         self.array = self.table.array
         self.terms = terms
         self.updater = ctl._frames
         self._upper, self._lower, self._qp = act.upper, act.lower, qp
+
+    def _rest_buffers(self, ctl, keep: list) -> dict:
+        """The record's fields of step 5 (module text): the fault terms', the base velocity
+        limit's, the CoM support limits' and the bounds'; :attr:`full` False (and the fields
+        empty) when a fault term's measures are not one compiled call or a support limit's
+        subtree has no mass (the controller then does step 5 in Python)."""
+        wb, terms, p = ctl.wb, ctl.terms, ctl.params
+        nv = wb.nv
+        report, faults = list(ctl._report), list(ctl.faults)
+        full = all(ft.gm.fused and ft.gm.nv == nv for ft in report) and all(
+            float(terms._subtree_mass[lim.body]) > 0.0 for lim in ctl.limits
+        )
+        full = full and (not faults or faults == report)
+        self.full = bool(full)
+        #: what step 5 reads and :meth:`valid` checks is still there (a term's W, a limit's polygon)
+        self._watched = (
+            tuple(faults),
+            tuple((ft, ft.W, ft.Wh, ft.J, ft.r) for ft in report),
+            tuple((lim, lim.normals, lim.offsets) for lim in ctl.limits),
+        )
+        nfault = len(report) if full else 0
+        fi = np.zeros((nfault, NFI), dtype=np.int64)
+        ffl = np.zeros((nfault, NFF))
+        fp = np.zeros((nfault, NFP), dtype=np.int64)
+        for s, ft in enumerate(report[:nfault]):
+            m = ft.gm.m
+            kv, dk = ft.out.measure(ft.term.kind)
+            scr = np.zeros(m)
+            fi[s, F_M] = m
+            ffl[s, F_KP], ffl[s, F_KD], ffl[s, F_SCALE] = ft.kp, ft.kd, ft.term.scale
+            ffl[s, F_W] = p.gain * ft.term.scale
+            for col, arr, size, dtype in (
+                (F_GPTR, ft.gm.ptr, len(ft.gm.ptr), np.int64), (F_GDIMS, ft.gm.dims, len(ft.gm.dims), np.int64),
+                (F_BLOCK, ft.out.block, 4 * m + 4 * m * nv, np.float64), (F_K, kv, m, np.float64),
+                (F_DK, dk, m * nv, np.float64), (F_WH, ft.Wh, m * m, np.float64), (F_W_, ft.W, m * m, np.float64),
+                (F_J, ft.J, m * nv, np.float64), (F_R, ft.r, m, np.float64), (F_SCR, scr, m, np.float64),
+            ):  # fmt: skip
+                fp[s, col] = _address(keep, arr, dtype, size)
+        lims = ctl.limits if full else []
+        li = np.zeros((len(lims), NLI), dtype=np.int64)
+        lf = np.zeros((len(lims), NLF))
+        lp = np.zeros((len(lims), NLP), dtype=np.int64)
+        for s, lim in enumerate(lims):
+            k = len(lim.normals)
+            if k != lim.rows:
+                raise NotPlanned
+            li[s, L_BODY], li[s, L_K] = lim.body, k
+            lf[s, L_MARGIN] = lim.margin
+            lp[s, L_N] = _address(keep, lim.normals, np.float64, 2 * k)
+            lp[s, L_OFFS] = _address(keep, lim.offsets, np.float64, k)
+        jb, bb = ctl.joint_bounds, ctl.base_bound
+        base = full and bb is not None
+        #: f at q, written by the build when :attr:`full`
+        self.fault_f = np.zeros(1)
+        passive = np.flatnonzero(ctl._passive).astype(np.int64) if ctl._any_passive else np.zeros(0, np.int64)
+        buffers = dict(
+            fi=fi, ffl=ffl, fp=fp, fault_f=self.fault_f, xmat=wb.data.xmat, li=li, lf=lf, lp=lp, jcom=ctl._jcom,
+            jb_qadr=jb.qadr, jb_dofs=jb.dofs, jb_lower=jb.lower, jb_upper=jb.upper, jb_lower_in=jb.lower_in,
+            jb_upper_in=jb.upper_in, jb_vmax=jb.vmax, passive=np.ascontiguousarray(passive),
+        )  # fmt: skip
+        return dict(
+            buffers=buffers, full=int(full), nfault=nfault, fault_qp=int(bool(faults) and full),
+            base=int(base), free_dof=int(wb.free_dof), free_body=int(max(wb.free_body, 0)),
+            base_T=bb.T if base else 1.0, base_lin=bb.linear if base else 0.0, base_ang=bb.angular if base else 0.0,
+            ncom=len(lims), com_T=ctl.T, com_c2=ctl.c2, com_omega=p.com_limit_omega,
+            nj=len(jb.dofs) if full else 0, jb_T=jb.T, jb_c=jb.c, jb_omega=jb.omega, npassive=len(passive),
+        )  # fmt: skip
 
     @staticmethod
     def takes(x) -> bool:
@@ -252,6 +354,15 @@ class StepPlan:
         act = ctl.actuation
         if act.upper is not self._upper or act.lower is not self._lower or ctl.qp is not self._qp:
             return False
+        faults, report, lims = self._watched
+        if len(ctl.faults) != len(faults) or any(a is not b for a, b in zip(ctl.faults, faults)):
+            return False
+        for ft, W, Wh, J, r in report:
+            if ft.W is not W or ft.Wh is not Wh or ft.J is not J or ft.r is not r:
+                return False
+        for lim, normals, offsets in lims:
+            if lim.normals is not normals or lim.offsets is not offsets:
+                return False
         for t, bufs in self.python:
             if any(getattr(t, nm) is not a for nm, a in zip(("J", "e", "ff", "ffa", "jdv"), bufs)):
                 return False

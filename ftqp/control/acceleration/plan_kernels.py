@@ -1,10 +1,13 @@
 """The compiled kernels of :mod:`ftqp.control.acceleration.plan`: the record they read
 (:data:`PLAN_TABLE`, :mod:`ftqp.measures.tables`: sizes, parameters and every buffer's address),
-the column layout of its per-task and per-contact tables, :func:`build_into` (the build, in two
-stages: the rigid-body terms, then the tasks, contact points and QP blocks) and
+the column layout of its per-task, per-contact, per-fault-term and per-support-limit tables,
+:func:`build_into` (the build, in two stages: the rigid-body terms, then the tasks, contact points
+and QP blocks, with the fault term, the base velocity and CoM support rows and the bounds when the
+plan is ``full``) and
 :func:`finish_step` (the acceptance check and τ's recovery). The formulas are the modules' they
 call: :mod:`.dynamics`, :mod:`.frames`, :mod:`.contacts`, :mod:`.assembly`, :mod:`.priorities`,
-:mod:`.recovery`.
+:mod:`.recovery`, :mod:`.fault` (:func:`_fault_into`), :mod:`.bounds` (:func:`_com_support_into`,
+:func:`_base_rows_into`).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from ftqp.control.acceleration.dynamics import _subtree_acc, terms_into
 from ftqp.control.acceleration.frames import _com_rows, _frame_drift, _posture_rows, _rows
 from ftqp.control.acceleration.priorities import _acceptable
 from ftqp.control.acceleration.recovery import finish_into
+from ftqp.measures import general_kernels as gk
 from ftqp.measures.kernels import _f1, _f2, _i1, _i2
 from ftqp.measures.tables import Buffer, TableSpec, Value
 
@@ -52,6 +56,20 @@ Q_LOCAL, Q_MAT, Q_POS, Q_NLOCAL, Q_WORLD, Q_N, Q_T1, Q_T2, Q_JAC, Q_CS = range(1
 NCP = 10
 #: scratch: [diff nv | E 9 | quat 4 | rv 3]
 SCRATCH = 16
+# fault terms (:class:`~ftqp.control.acceleration.fault.FaultTerm`): integers, floats, addresses
+F_M = 0
+NFI = 1
+F_KP, F_KD, F_SCALE, F_W = range(4)
+NFF = 4
+F_GPTR, F_GDIMS, F_BLOCK, F_K, F_DK, F_WH, F_W_, F_J, F_R, F_SCR = range(10)
+NFP = 10
+# com_support limits: integers (body, edges k), floats (margin), addresses (normals k × 2, offsets k)
+L_BODY, L_K = range(2)
+NLI = 2
+L_MARGIN = 0
+NLF = 1
+L_N, L_OFFS = range(2)
+NLP = 2
 
 
 def _sz(*names):
@@ -95,8 +113,176 @@ PLAN_TABLE = TableSpec(
         Value("nact", I8, "actuated dofs"),
         Buffer("act", I8, _sz("nact"), "the actuated dofs (sorted)"), Buffer("clip", I8, _sz("nv"), "1: τ clipped"),
         Buffer("vdot", F8, _sz("nv")), Buffer("lam", F8, _sz("nfl")), Buffer("tau", F8, _sz("nv")),
+        Value("full", I8, "1: the fault term, base velocity and CoM support rows and the bounds here too"),
+        Value("nfault", I8, "fault terms measured (f)"), Value("fault_qp", I8, "1: their cost in H, c"),
+        Buffer("fi", I8, _sz("nfault", NFI)), Buffer("ffl", F8, _sz("nfault", NFF)),
+        Buffer("fp", I8, _sz("nfault", NFP)), Buffer("fault_f", F8, _sz(1), "out: f at q"),
+        Value("base", I8, "1: the base velocity rows and bounds"), Value("free_dof", I8), Value("free_body", I8),
+        Value("base_T", F8), Value("base_lin", F8), Value("base_ang", F8), Buffer("xmat", F8, _sz("nbody", 9)),
+        Value("ncom", I8, "com_support limits"), Value("com_T", F8), Value("com_c2", F8), Value("com_omega", F8),
+        Buffer("li", I8, _sz("ncom", NLI)), Buffer("lf", F8, _sz("ncom", NLF)), Buffer("lp", I8, _sz("ncom", NLP)),
+        Buffer("jcom", F8, _sz(3, "nv")),
+        Value("nj", I8, "joint-bounded dofs"), Value("jb_T", F8), Value("jb_c", F8), Value("jb_omega", F8),
+        Buffer("jb_qadr", I8, _sz("nj")), Buffer("jb_dofs", I8, _sz("nj")), Buffer("jb_lower", F8, _sz("nj")),
+        Buffer("jb_upper", F8, _sz("nj")), Buffer("jb_lower_in", F8, _sz("nj")),
+        Buffer("jb_upper_in", F8, _sz("nj")), Buffer("jb_vmax", F8, _sz("nj")),
+        Value("npassive", I8), Buffer("passive", I8, _sz("npassive"), "free-swinging dofs (unbounded)"),
     ),
 )  # fmt: skip
+
+
+@nb.njit(**_OPTS)
+def _fault_into(fp, fi, ffl, s, q, v, nv):
+    """One fault term at q (:meth:`.fault.FaultTerm.compute`): the measures (one compiled call of
+    :func:`ftqp.measures.general_kernels.compute_into`), y = W½k, J = W½Dk, r = −K_d J v − K_p y;
+    returns its f = scale · kᵀWk."""
+    m = fi[s, F_M]
+    gk.compute_into(
+        _i1(fp[s, F_GPTR], gk.N_GPTR), _i1(fp[s, F_GDIMS], gk.N_DIMS), q, _f1(fp[s, F_BLOCK], 4 * m + 4 * m * nv)
+    )
+    k = _f1(fp[s, F_K], m)
+    dk = _f2(fp[s, F_DK], m, nv)
+    Wh = _f2(fp[s, F_WH], m, m)
+    W = _f2(fp[s, F_W_], m, m)
+    J = _f2(fp[s, F_J], m, nv)
+    r = _f1(fp[s, F_R], m)
+    y = _f1(fp[s, F_SCR], m)
+    for i in range(m):
+        acc = 0.0
+        for a in range(m):
+            acc += Wh[i, a] * k[a]
+        y[i] = acc
+    for i in range(m):
+        for j in range(nv):
+            acc = 0.0
+            for a in range(m):
+                acc += Wh[i, a] * dk[a, j]
+            J[i, j] = acc
+    kd, kp = ffl[s, F_KD], ffl[s, F_KP]
+    for i in range(m):
+        acc = 0.0
+        for j in range(nv):
+            acc += J[i, j] * v[j]
+        r[i] = -kd * acc - kp * y[i]
+    f = 0.0
+    for j in range(m):
+        acc = 0.0
+        for i in range(m):
+            acc += k[i] * W[i, j]
+        f += acc * k[j]
+    return ffl[s, F_SCALE] * f
+
+
+@nb.njit(**_OPTS)
+def _fault_cost_into(fp, fi, w, s, H, c, nv):
+    """The fault term's ½ w ‖J v̇ − r‖² into H, c (the v̇ block): H += w JᵀJ, c −= w Jᵀr."""
+    m = fi[s, F_M]
+    J = _f2(fp[s, F_J], m, nv)
+    r = _f1(fp[s, F_R], m)
+    for i in range(nv):
+        for j in range(nv):
+            acc = 0.0
+            for a in range(m):
+                acc += J[a, i] * J[a, j]
+            H[i, j] += w * acc
+    for i in range(nv):
+        acc = 0.0
+        for a in range(m):
+            acc += J[a, i] * r[a]
+        c[i] -= w * acc
+
+
+@nb.njit(**_OPTS)
+def _com_support_into(r, fns, li, lf, lp, s, v, G, hh, r0, nv, nbody):
+    """The 2k rows of com_support limit s from G row r0 (:func:`.bounds.com_support_rows`):
+    n_iᵀ (c + T ċ + c₂ c̈)_xy ≤ d_i − m and n_iᵀ c̈ ≤ ω² (d_i − m − n_iᵀc) − 2ω n_iᵀċ, c̈ = J_c v̇ + J̇_c v.
+    Returns the next row."""
+    body = li[s, L_BODY]
+    k = li[s, L_K]
+    mjc.call_jac_com(fns[FN_COM], r.model, r.data, r.jcom, body)
+    jcom = _f2(r.jcom, 3, nv)
+    scom = _f2(r.subtree_com, nbody, 3)
+    cx, cy = scom[body, 0], scom[body, 1]
+    cd0 = 0.0
+    cd1 = 0.0
+    for j in range(nv):
+        cd0 += jcom[0, j] * v[j]
+    for j in range(nv):
+        cd1 += jcom[1, j] * v[j]
+    if body == 0:
+        bodies = _i1(r.wchild, r.nwc)
+    else:
+        bodies = _i2(r.one, nbody, 1)[body]
+    acc = _subtree_acc(_f2(r.cfrc_int, nbody, 6), bodies, _f1(r.smass, nbody)[body], _f1(r.gravity, 3))
+    N = _f2(lp[s, L_N], k, 2)
+    offs = _f1(lp[s, L_OFFS], k)
+    margin = lf[s, L_MARGIN]
+    T, c2, om = r.com_T, r.com_c2, r.com_omega
+    x0 = T * cd0 + c2 * acc[0]
+    x1 = T * cd1 + c2 * acc[1]
+    for i in range(k):
+        n0, n1 = N[i, 0], N[i, 1]
+        room = offs[i] - margin - (n0 * cx + n1 * cy)
+        for j in range(nv):
+            nj = n0 * jcom[0, j] + n1 * jcom[1, j]
+            G[r0 + i, j] = c2 * nj
+            G[r0 + k + i, j] = nj
+        hh[r0 + i] = room - (n0 * x0 + n1 * x1)
+        hh[r0 + k + i] = om * om * room - 2.0 * om * (n0 * cd0 + n1 * cd1) - (n0 * acc[0] + n1 * acc[1])
+    return r0 + 2 * k
+
+
+@nb.njit(**_OPTS)
+def _base_rows_into(r, v, G, hh, r0, nbody):
+    """The base velocity limit's 6 rows from G row r0 (:meth:`.bounds.BaseVelocityBound.rows_into`):
+    ±T Rᵀ v̇_lin ≤ linear ∓ Rᵀ v_lin."""
+    R = _f2(r.xmat, nbody, 9)[r.free_body]
+    a = r.free_dof
+    T = r.base_T
+    for i in range(3):
+        vb = 0.0
+        for j in range(3):
+            vb += R[3 * j + i] * v[a + j]
+        for j in range(3):
+            G[r0 + i, a + j] = T * R[3 * j + i]
+            G[r0 + 3 + i, a + j] = -T * R[3 * j + i]
+        hh[r0 + i] = r.base_lin - vb
+        hh[r0 + 3 + i] = r.base_lin + vb
+
+
+@nb.njit(**_OPTS)
+def _rest_into(r, fns, q, v, G, hh, lb, ub, r0, nv, n):
+    """What the controller's ``_rest`` does after the torque limits: the base velocity rows, the
+    CoM support rows, then the bounds (the joints' :func:`.assembly.joint_bounds_into`, the
+    free-swinging dofs opened, the base's angular velocity limit |ω + T v̇| ≤ angular)."""
+    nbody = r.nbody
+    if r.base:
+        _base_rows_into(r, v, G, hh, r0, nbody)
+        r0 += 6
+    ncom = r.ncom
+    li = _i2(r.li, ncom, NLI)
+    lf = _f2(r.lf, ncom, NLF)
+    lp = _i2(r.lp, ncom, NLP)
+    for s in range(ncom):
+        r0 = _com_support_into(r, fns, li, lf, lp, s, v, G, hh, r0, nv, nbody)
+    nj = r.nj
+    ak.joint_bounds_into(
+        q, v, _i1(r.jb_qadr, nj), _i1(r.jb_dofs, nj), _f1(r.jb_lower, nj), _f1(r.jb_upper, nj),
+        _f1(r.jb_lower_in, nj), _f1(r.jb_upper_in, nj), _f1(r.jb_vmax, nj), r.jb_T, r.jb_c, r.jb_omega, lb, ub,
+    )  # fmt: skip
+    passive = _i1(r.passive, r.npassive)
+    for i in range(r.npassive):
+        lb[passive[i]] = -np.inf
+        ub[passive[i]] = np.inf
+    if r.base:
+        T, ang = r.base_T, r.base_ang
+        for d in range(r.free_dof + 3, r.free_dof + 6):
+            lo = (-ang - v[d]) / T
+            hi = (ang - v[d]) / T
+            if lo > lb[d]:
+                lb[d] = lo
+            if hi < ub[d]:
+                ub[d] = hi
 
 
 @nb.njit(**_OPTS)
@@ -266,6 +452,18 @@ def build_into(table, stage):
                 H, c, _f2(tp[k, P_J], nax, nv), rows, _f1(tp[k, P_FFA], nax), _f1(tp[k, P_FF], nax),
                 _f1(tp[k, P_E], nax), _f1(tp[k, P_JDV], nax), tf[k, KP], tf[k, KD], tf[k, WEIGHT], v, cols,
             )  # fmt: skip
+    if r.full:  # the fault term: f at q (every term), its cost when the QP has it (.fault)
+        nfault = r.nfault
+        fi = _i2(r.fi, nfault, NFI)
+        ffl = _f2(r.ffl, nfault, NFF)
+        fp = _i2(r.fp, nfault, NFP)
+        f = 0.0
+        for s in range(nfault):
+            f += _fault_into(fp, fi, ffl, s, q, v, nv)
+        _f1(r.fault_f, 1)[0] = f
+        if r.fault_qp:
+            for s in range(nfault):
+                _fault_cost_into(fp, fi, ffl[s, F_W], s, H, c, nv)
     A[:] = 0.0
     G[:] = 0.0
     r_tau = ak.dynamics_into(
@@ -306,6 +504,8 @@ def build_into(table, stage):
     ub = _f1(r.ub, n)
     lb[:] = -np.inf
     ub[:] = np.inf
+    if r.full:
+        _rest_into(r, fns, q, v, G, hh, lb, ub, r_tau, nv, n)
     return r_tau
 
 
