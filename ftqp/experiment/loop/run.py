@@ -37,9 +37,10 @@ import time
 import mujoco
 import numpy as np
 
+from ftqp.control.acceleration.assembly import all_finite
 from ftqp.control.controllers import Controller
 from ftqp.errors import InputError, RunFailed
-from ftqp.experiment.loop import nominal, settle
+from ftqp.experiment.loop import nominal, settle, torque_row
 from ftqp.experiment.loop.failures import Live, displacement
 from ftqp.experiment.records import Records
 from ftqp.sim.plants import MujocoPlant
@@ -59,7 +60,7 @@ class _Timed:
         t0 = time.perf_counter_ns()
         tau = np.asarray(r.ctrl.step(q, v, t), dtype=float)
         r._us = (time.perf_counter_ns() - t0) * 1e-3
-        if tau.shape != (r.plant.nv,) or not np.all(np.isfinite(tau)):
+        if tau.shape != (r.plant.nv,) or not all_finite(tau):
             raise RunFailed(f"the controller returned invalid torques at t = {t:.6g} s: {tau.tolist()}")
         return tau
 
@@ -114,6 +115,7 @@ class Run:
         self.failure: BaseException | None = None  # what stopped the run early, if anything
         self._hold_constants: tuple | None = None  # (controller, settle._constants of it)
         self._nominal: tuple | None = None  # the compiled nominal period's record (nominal.fast_path)
+        self._torque_row: tuple | None = None  # the compiled torque row's record (torque_row.record)
         self._shared: tuple | None = None  # (controller, its kept state): shared with a branch (fork)
         for e in setup.events if events is None else events:
             self.add(e)
@@ -326,11 +328,75 @@ class Run:
     def _step_torque(self) -> None:
         """One control period of the torque plant: it advances, calling the controller at the
         period's first physics step (the state q_k, v_k at t_k); row k holds that state, the
-        controller's τ and the QP's contact forces."""
+        controller's τ and the QP's contact forces (in one compiled call after the period,
+        :mod:`ftqp.experiment.loop.torque_row`; the same numbers as :meth:`_torque_row_python`)."""
         t = self.k * self.dt
-        self._events_at(self.plant.time)
+        live = self.live
+        if live:
+            self._events_at(self.plant.time)
+            self._tell()
+        fast = torque_row.record(self) if torque_row.ENABLED else None
+        if fast is None:
+            return self._step_torque_python(t)
+        rec, plant = self.rec, self.plant
+        k = rec.rows
+        if k >= rec.capacity:
+            rec.reserve(k + 1)
+            fast = torque_row.record(self)
+        d = plant.data
+        watched = [f for f in live if f.state != "pending" and f.t_end is None] if live else ()
+        if watched:
+            q, v = plant.q, plant.qd
+            x = self._ee(q)
+            rec.x[k] = x
+        rec.q[k] = d.qpos  # the state at t_k (the period does not start before the controller's step)
+        rec.qd[k] = d.qvel
+        self._us = None
+        self._advance(None)
+        if self._us is None:
+            raise RunFailed(f"the torque plant did not call the controller in the period at t = {t:.6g} s")
+        ctrl = self.ctrl
+        info = ctrl.info
+        table, errs, scalars, flags = fast
+        scalars[:] = (t, info.task_error, info.position_error, info.rotation_error, info.f, info.s, self._us)
+        flags[0], flags[1] = info.infeasible, bool(getattr(info, "stuck", False))
+        objs = getattr(ctrl, "tasks", None)
+        for j, task in enumerate(self.setup.tasks):  # as _record
+            if task.source is None:
+                errs[2 * j], errs[2 * j + 1] = info.position_error, info.rotation_error
+            elif task.error_kind == "frame":
+                errs[2 * j], errs[2 * j + 1] = objs[j].position_error, objs[j].rotation_error
+            else:
+                errs[2 * j], errs[2 * j + 1] = objs[j].joint_error, 0.0
+        for i, lim in enumerate(getattr(ctrl, "limits", ())):
+            rec.com_margin[k, i] = lim.inside_margin()
+        c = d.contact
+        ncon = int(d.ncon)
+        geom, frame, stride = (c.geom.ctypes.data, c.frame.ctypes.data, c.geom.strides[0]) if ncon else (0, 0, 0)
+        code = torque_row.row(
+            table, k, scalars, flags, info.tau, info.forces, ncon, geom, frame, stride, self.fell_at is None
+        )
+        rec.rows = k + 1
+        for f in watched:
+            f.measure(t, q, v, x, info, self.settle_timeout)
+        if code:
+            self._fell(code)
+        self.k += 1
+
+    def _fell(self, code: int) -> None:
+        """The fall :func:`.torque_row.row` found (its code: 1 the base dropped, 2 + a body's id)."""
+        p = self.plant
+        if code == 1:
+            self.fell_at, self.fell_why = p.time, f"the base dropped more than fall_height = {self._fall_height:g} m"
+            return
+        body = code - 2
+        name = mujoco.mj_id2name(p.model, mujoco.mjtObj.mjOBJ_BODY, body) or f"body {body}"
+        self.fell_at, self.fell_why = p.time, f"body '{name}' (not a contact's) touched the floor"
+
+    def _step_torque_python(self, t: float) -> None:
+        """:meth:`_step_torque` in Python (MuJoCo's ``mj_contactForce`` not reachable, or
+        :data:`.torque_row.ENABLED` False); the failures' events are done."""
         q, v = self.plant.q, self.plant.qd
-        self._tell()
         self._us = None
         watched = [f for f in self.live if f.state != "pending" and f.t_end is None]
         x = self._ee(q) if watched else None
@@ -339,7 +405,17 @@ class Run:
             raise RunFailed(f"the torque plant did not call the controller in the period at t = {t:.6g} s")
         info = self.ctrl.info
         self._record(t, q, v, x, info, self._us)
-        rec, k = self.rec, self.rec.rows - 1
+        self._torque_row_python(self.rec.rows - 1, info)
+        for f in watched:
+            f.measure(t, q, v, x, info, self.settle_timeout)
+        if self.fell_at is None:
+            self._check_fall()
+        self.k += 1
+
+    def _torque_row_python(self, k: int, info) -> None:
+        """Row k's torque columns (τ, the QP's normal forces and friction ratios, the floor's
+        forces on the contact bodies) in Python."""
+        rec = self.rec
         rec.tau[k] = info.tau
         off = 0
         for cp in self.ctrl.points:  # n·f and ‖f_t‖/f_n per point, with the normal of this step
@@ -350,11 +426,6 @@ class Run:
         measured = self.plant.contact_forces()
         for i, name in enumerate(self._contact_body_names):
             rec.contact_force[k, 3 * i : 3 * i + 3] = measured.get(name, 0.0)
-        for f in watched:
-            f.measure(t, q, v, x, info, self.settle_timeout)
-        if self.fell_at is None:
-            self._check_fall()
-        self.k += 1
 
     def _check_fall(self) -> None:
         """Fallen: the base more than ``plant.fall_height`` below its start, or a body other
