@@ -41,6 +41,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import mujoco
+import numba as nb
 import numpy as np
 
 from ftqp.control.acceleration.actuation import Actuation
@@ -78,6 +79,27 @@ class ContactSettings:
 
 
 MODEL_CONTACT = ContactSettings(cone=None, condim=None, solref=None, solimp=None)
+
+
+@nb.njit(cache=True, nogil=True)
+def _apply_into(tau, zero, out, motor, gear, ctrl, motors):
+    """out ← τ with the free-swinging dofs' entries 0; with `motors`, ctrl_a ← out_dof / gear for
+    each dof's plain motor a (:meth:`Actuation.to_ctrl`)."""
+    for i in range(out.shape[0]):
+        out[i] = 0.0 if zero[i] else tau[i]
+    if motors:
+        for i in range(motor.shape[0]):
+            if motor[i] >= 0:
+                ctrl[motor[i]] = out[i] / gear[i]
+
+
+@nb.njit(cache=True, nogil=True)
+def _any(mask):
+    """Any entry of the boolean array `mask` set."""
+    for i in range(mask.shape[0]):
+        if mask[i]:
+            return True
+    return False
 
 
 def _collides(g) -> bool:
@@ -204,6 +226,7 @@ class TorquePlant:
         self._lock_q = np.zeros(self.nq)
         self._zeros = np.zeros(self.nv)
         self._since = 0
+        self._period = (None, 0)  # the last advance's (duration, physics steps)
         self.failures: dict[str, Failure] = {}
         self._ready = False
 
@@ -241,6 +264,12 @@ class TorquePlant:
 
     def _apply(self, tau: np.ndarray) -> None:
         d, act = self.data, self.actuation
+        if type(tau) is np.ndarray and tau.dtype == np.float64 and tau.shape == self.tau.shape:  # one compiled call
+            motors = act.mode == "motors"
+            _apply_into(tau, self._zero, self.tau, act.motor, act.gear, d.ctrl, motors)
+            if not motors:
+                d.qfrc_applied[:] = self.tau
+            return
         self.tau[:] = tau
         self.tau[self._zero] = 0.0
         if act.mode == "motors":
@@ -254,7 +283,11 @@ class TorquePlant:
         if not self._ready:
             raise InputError("the plant has not been reset: call reset(q0) first")
         m, d = self.model, self.data
-        k = steps_per_period(duration, self.timestep)
+        if duration == self._period[0]:
+            k = self._period[1]
+        else:
+            k = steps_per_period(duration, self.timestep)
+            self._period = (duration, k)
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         for _ in range(k):
             step1(m, d)
@@ -264,7 +297,7 @@ class TorquePlant:
             self._since = (self._since + 1) % self.ratio
             if callback is not None:
                 callback(self)
-        if self._locked.any():
+        if _any(self._locked):
             mask = self._qmask()
             d.qpos[mask] = self._lock_q[mask]
             d.qvel[self._locked] = 0.0
