@@ -39,6 +39,7 @@ import numpy as np
 
 from ftqp.control.acceleration.assembly import all_finite
 from ftqp.control.controllers import Controller
+from ftqp.control.limits.com_support import ComSupport
 from ftqp.errors import InputError, RunFailed
 from ftqp.experiment.loop import nominal, settle, torque_row
 from ftqp.experiment.loop.failures import Live, displacement
@@ -116,6 +117,7 @@ class Run:
         self._hold_constants: tuple | None = None  # (controller, settle._constants of it)
         self._nominal: tuple | None = None  # the compiled nominal period's record (nominal.fast_path)
         self._torque_row: tuple | None = None  # the compiled torque row's record (torque_row.record)
+        self._contact_layout: tuple | None = None  # (frame − geom offset, stride) of MuJoCo's contacts
         self._shared: tuple | None = None  # (controller, its kept state): shared with a branch (fork)
         for e in setup.events if events is None else events:
             self.add(e)
@@ -368,11 +370,20 @@ class Run:
                 errs[2 * j], errs[2 * j + 1] = objs[j].position_error, objs[j].rotation_error
             else:
                 errs[2 * j], errs[2 * j + 1] = objs[j].joint_error, 0.0
-        for i, lim in enumerate(getattr(ctrl, "limits", ())):
-            rec.com_margin[k, i] = lim.inside_margin()
-        c = d.contact
+        margin = torque_row.margin
+        for i, lim in enumerate(getattr(ctrl, "limits", ())):  # lim.inside_margin(), the same numbers
+            if type(lim) is ComSupport:
+                rec.com_margin[k, i] = margin(lim.offsets, lim.margin, lim.normals @ lim.com_xy())
+            else:
+                rec.com_margin[k, i] = lim.inside_margin()
         ncon = int(d.ncon)
-        geom, frame, stride = (c.geom.ctypes.data, c.frame.ctypes.data, c.geom.strides[0]) if ncon else (0, 0, 0)
+        geom, frame, stride = 0, 0, 0
+        if ncon:  # contact 0's geom and frame fields, the contacts sizeof(mjContact) apart
+            g = d.contact.geom
+            geom, layout = g.ctypes.data, self._contact_layout
+            if layout is None:
+                layout = self._contact_layout = (d.contact.frame.ctypes.data - geom, g.strides[0])
+            frame, stride = geom + layout[0], layout[1]
         code = torque_row.row(
             table, k, scalars, flags, info.tau, info.forces, ncon, geom, frame, stride, self.fell_at is None
         )

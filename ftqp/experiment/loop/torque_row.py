@@ -165,6 +165,19 @@ def row(table, k, scalars, flags, tau, forces, ncon, geom, frame, stride, check)
     return 0
 
 
+@nb.njit(**_OPTS)
+def margin(offsets, m, prod):
+    """min_i (d_i − m − n_iᵀc) of a ``com_support`` limit (:meth:`ComSupport.inside_margin
+    <ftqp.control.limits.com_support.ComSupport.inside_margin>`) from its offsets d, margin m and
+    the products n_iᵀc (numpy's, computed by the caller)."""
+    out = np.inf
+    for i in range(offsets.shape[0]):
+        x = offsets[i] - m - prod[i]
+        if x < out:
+            out = x
+    return out
+
+
 def record(run):
     """The record of :func:`row` for `run` now (its controller, its record buffers), made once per
     (controller, record buffer) pair; None when MuJoCo's ``mj_contactForce`` cannot be called."""
@@ -220,4 +233,4 @@ def record(run):
     return out
 
 
-__all__ = ["ENABLED", "TORQUE_ROW_TABLE", "record", "row"]
+__all__ = ["ENABLED", "TORQUE_ROW_TABLE", "margin", "record", "row"]
