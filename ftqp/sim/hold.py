@@ -45,6 +45,7 @@ import math
 
 import numba as nb
 
+from ftqp.control import assembly_kernels as ak
 from ftqp.measures import kernels
 from ftqp.measures.general_kernels import compute_into, set_qpos
 from ftqp.mjc import call2, call_jac
@@ -159,6 +160,90 @@ def servo_steps(fns, servo, k):
 
 
 @nb.njit(**_OPTS)
+def _measure(iv, fv, row, t, te, pe, re, qpos, qvel, run_qpos, site_xpos, xpos, f_site, f_id, x_on, r_x):
+    """Step 2 of a held period while the failure is under way (``Live.measure``): the frames at q
+    into ``r_x[row]``, the peak, the largest errors (`te` = −inf: left to the caller), the quiet
+    window, the timeout and the periodic stop."""
+    if iv[I_ENDED] != 0:
+        return
+    nf = f_id.shape[0]
+    dof = iv[I_DOF]
+    x = r_x[row]
+    if iv[I_SAMEKIN]:  # the controller's mj_kinematics at this q (step 1): the same numbers
+        for fr in range(nf):
+            src = site_xpos if f_site[fr] else xpos
+            for c in range(3):
+                x[3 * fr + c] = src[f_id[fr], c]
+    else:
+        frame_positions(iv, run_qpos, qpos, site_xpos, xpos, f_site, f_id, x)
+    d = _displacement(x, x_on, nf) if nf else 0.0
+    if d > fv[F_PEAK]:
+        fv[F_PEAK] = d
+    if te > fv[F_MAXERR]:
+        fv[F_MAXERR] = te
+    if pe > fv[F_MAXPOS]:
+        fv[F_MAXPOS] = pe
+    if re > fv[F_MAXROT]:
+        fv[F_MAXROT] = re
+    v = qvel[dof]
+    if abs(v) < fv[F_TOL]:
+        if iv[I_QUIET] == 0:
+            iv[I_QUIET] = 1
+            fv[F_QUIET_SINCE] = t
+    else:
+        iv[I_QUIET] = 0
+    settled = iv[I_QUIET] == 1 and t - fv[F_QUIET_SINCE] >= fv[F_WINDOW]
+    timed_out = t - fv[F_TON] >= fv[F_TIMEOUT]
+    periodic = False
+    if iv[I_PERIODIC] and not (settled or timed_out):
+        last = fv[F_LAST_V]
+        if v != 0.0:
+            if last != 0.0 and (v > 0.0) != (last > 0.0):
+                iv[I_TURNS] += 1
+                if iv[I_TURNS] == 1:
+                    fv[F_T_TURN1] = t
+                elif iv[I_TURNS] == 3:
+                    fv[F_PERIOD] = t - fv[F_T_TURN1]
+                    periodic = True
+            fv[F_LAST_V] = v
+        if iv[I_TURNS] == 0 and abs(qpos[dof] - fv[F_Q_ON]) >= TWO_PI:
+            fv[F_PERIOD] = t - fv[F_TON]
+            periodic = True
+    if settled or timed_out or periodic:
+        iv[I_ENDED] = 1
+        iv[I_END_ROW] = row
+        iv[I_SETTLED] = SETTLED if settled else (TIMED_OUT if timed_out else PERIODIC)
+        fv[F_END_DISP] = d
+
+
+@nb.njit(**_OPTS)
+def _period(iv, servo, qpos, qvel, qfrc_con, locked, lock_q, sref, q_ref, hqd, kdqd):
+    """Step 3 of a held period (``Run._advance`` → ``MujocoPlant.advance`` with q̇ = 0): the
+    servo's reference put back on q_ref, ``nsub`` physics steps, the locked joints pinned; the
+    control step counted. True at the run's end (the horizon reached and the failure ended)."""
+    n = qpos.shape[0]
+    dof = iv[I_DOF]
+    for j in range(n):
+        sref[j] = q_ref[j] + 0.0
+        hqd[j] = 0.0
+        kdqd[j] = 0.0
+    noservo = iv[I_NOSERVO]
+    for _ in range(iv[I_NSUB]):
+        call2(iv[I_STEP1], iv[I_M], iv[I_D])
+        if not noservo:
+            kernels.servo_into(servo)
+        call2(iv[I_STEP2], iv[I_M], iv[I_D])
+        if iv[I_PERIODIC] and qfrc_con[dof] != 0.0:
+            iv[I_PERIODIC] = 0
+    for j in locked:
+        qpos[j] = lock_q[j]
+        qvel[j] = 0.0
+    k = iv[I_K] + 1
+    iv[I_K] = k
+    return k >= iv[I_STEPS] and iv[I_ENDED] != 0
+
+
+@nb.njit(**_OPTS)
 def held_periods(
     iv, fv, servo, ws_ptr, ws_dims, block, ctrl_q, step,
     out_task, out_pos, out_rot, out_f,
@@ -166,18 +251,16 @@ def held_periods(
     run_qpos, site_xpos, xpos, f_site, f_id, x_on,
     r_t, r_q, r_qd, r_x, r_task, r_pos, r_rot, r_f, r_s, r_inf, r_stuck, r_us, r_err,
 ):  # fmt: skip
-    """The held phase's control periods until the run's end (see the module docstring)."""
+    """The held phase's control periods of an arm controller until the run's end (see the module
+    docstring)."""
     n = qpos.shape[0]
-    nf = f_id.shape[0]
-    dof = iv[I_DOF]
     dt = fv[F_DT]
     jp, jr = iv[I_JACP], iv[I_JACR]
     while True:
         row = iv[I_ROW]
         if row >= iv[I_CAP]:
             return FULL
-        k = iv[I_K]
-        t = k * dt
+        t = iv[I_K] * dt
         # 1. the controller observes q (Controller._kinematics at the hold's references)
         if iv[I_WANT]:
             if compute_into(ws_ptr, ws_dims, qpos, block) != 0:
@@ -203,73 +286,75 @@ def held_periods(
             r_err[row, j, 0] = pe
             r_err[row, j, 1] = re
         # 2. the failure under way (Live.measure)
-        if iv[I_ENDED] == 0:
-            x = r_x[row]
-            if iv[I_SAMEKIN]:  # the controller's mj_kinematics at this q (step 1): the same numbers
-                for fr in range(nf):
-                    src = site_xpos if f_site[fr] else xpos
-                    for c in range(3):
-                        x[3 * fr + c] = src[f_id[fr], c]
-            else:
-                frame_positions(iv, run_qpos, qpos, site_xpos, xpos, f_site, f_id, x)
-            d = _displacement(x, x_on, nf) if nf else 0.0
-            if d > fv[F_PEAK]:
-                fv[F_PEAK] = d
-            if te > fv[F_MAXERR]:
-                fv[F_MAXERR] = te
-            if pe > fv[F_MAXPOS]:
-                fv[F_MAXPOS] = pe
-            if re > fv[F_MAXROT]:
-                fv[F_MAXROT] = re
-            v = qvel[dof]
-            if abs(v) < fv[F_TOL]:
-                if iv[I_QUIET] == 0:
-                    iv[I_QUIET] = 1
-                    fv[F_QUIET_SINCE] = t
-            else:
-                iv[I_QUIET] = 0
-            settled = iv[I_QUIET] == 1 and t - fv[F_QUIET_SINCE] >= fv[F_WINDOW]
-            timed_out = t - fv[F_TON] >= fv[F_TIMEOUT]
-            periodic = False
-            if iv[I_PERIODIC] and not (settled or timed_out):
-                last = fv[F_LAST_V]
-                if v != 0.0:
-                    if last != 0.0 and (v > 0.0) != (last > 0.0):
-                        iv[I_TURNS] += 1
-                        if iv[I_TURNS] == 1:
-                            fv[F_T_TURN1] = t
-                        elif iv[I_TURNS] == 3:
-                            fv[F_PERIOD] = t - fv[F_T_TURN1]
-                            periodic = True
-                    fv[F_LAST_V] = v
-                if iv[I_TURNS] == 0 and abs(qpos[dof] - fv[F_Q_ON]) >= TWO_PI:
-                    fv[F_PERIOD] = t - fv[F_TON]
-                    periodic = True
-            if settled or timed_out or periodic:
-                iv[I_ENDED] = 1
-                iv[I_END_ROW] = row
-                iv[I_SETTLED] = SETTLED if settled else (TIMED_OUT if timed_out else PERIODIC)
-                fv[F_END_DISP] = d
+        _measure(iv, fv, row, t, te, pe, re, qpos, qvel, run_qpos, site_xpos, xpos, f_site, f_id, x_on, r_x)
         iv[I_ROW] = row + 1
-        # 3. the control period (Run._advance → MujocoPlant.advance with q̇ = 0)
-        for j in range(n):
-            sref[j] = q_ref[j] + 0.0
-            hqd[j] = 0.0
-            kdqd[j] = 0.0
-        noservo = iv[I_NOSERVO]
-        for _ in range(iv[I_NSUB]):
-            call2(iv[I_STEP1], iv[I_M], iv[I_D])
-            if not noservo:
-                kernels.servo_into(servo)
-            call2(iv[I_STEP2], iv[I_M], iv[I_D])
-            if iv[I_PERIODIC] and qfrc_con[dof] != 0.0:
-                iv[I_PERIODIC] = 0
-        for j in locked:
-            qpos[j] = lock_q[j]
-            qvel[j] = 0.0
-        iv[I_K] = k + 1
-        if k + 1 >= iv[I_STEPS] and iv[I_ENDED]:
+        # 3. the control period
+        if _period(iv, servo, qpos, qvel, qfrc_con, locked, lock_q, sref, q_ref, hqd, kdqd):
             return DONE
 
 
-__all__ = ["BAD_Q", "DONE", "FULL", "held_periods", "positions_into", "servo_steps"]
+#: ``emap`` columns of :func:`wb_held_periods`, one row per compiled task (the plan's order)
+E_POS, E_ROT, E_HARD = 0, 1, 2
+
+
+@nb.njit(**_OPTS)
+def wb_held_periods(
+    iv, fv, servo, ctx, tasks, gms, terms, lims, werr, emap, rotc, tmap,
+    qpos, qvel, qfrc_con, locked, lock_q, sref, q_ref, hqd, kdqd,
+    run_qpos, site_xpos, xpos, f_site, f_id, x_on,
+    r_t, r_q, r_qd, r_x, r_pos, r_rot, r_f, r_s, r_inf, r_stuck, r_us, r_err,
+):  # fmt: skip
+    """The held phase's control periods of the whole-body controller
+    (:class:`ftqp.control.wholebody.WholeBodyController`, fixed base) until the run's end: per
+    period its observation at q (``WholeBodyController.observe``: the compiled build,
+    :func:`ftqp.control.assembly_kernels.assemble` on its record arrays ``ctx`` … ``lims`` with the
+    references at the hold already in its buffers, then ``CompiledStep.errors``), the row, steps 2
+    and 3 of the module docstring.
+
+    ``werr`` is the build's (ntask, 3) error array (position, rotation, joint error per compiled
+    task); per compiled task i, ``emap[i]`` = (the column of its record position error: 0 or 2,
+    1 if its rotation error is ``werr[i, 1]`` else ``rotc[i]`` (a CoM task's rotation_error, a
+    joint task's 0), 1 if it is a hard frame-like task: one of the step's largest errors); ``tmap[j]``
+    the compiled task of the record's task j. The row's ``task_error`` (``math.hypot`` of the
+    largest errors: Python's own, not libm's) and the failure's largest task error are left to the
+    caller (:func:`ftqp.experiment.loop.settle.hold_to_end`)."""
+    n = qpos.shape[0]
+    dt = fv[F_DT]
+    nt = emap.shape[0]
+    while True:
+        row = iv[I_ROW]
+        if row >= iv[I_CAP]:
+            return FULL
+        t = iv[I_K] * dt
+        # 1. the controller observes q (WholeBodyController.observe at the hold's references)
+        if ak.assemble(ctx, tasks, gms, terms, lims, qpos) != 0:
+            return BAD_Q
+        pe = re = 0.0
+        for i in range(nt):
+            if emap[i, E_HARD]:
+                p = werr[i, 0]
+                r = werr[i, 1] if emap[i, E_ROT] else rotc[i]
+                if p > pe:
+                    pe = p
+                if r > re:
+                    re = r
+        # the row (Run._record)
+        r_t[row] = t
+        for j in range(n):
+            r_q[row, j] = qpos[j]
+            r_qd[row, j] = qvel[j]
+        r_pos[row], r_rot[row], r_f[row] = pe, re, ctx[0].f
+        r_s[row], r_inf[row], r_stuck[row], r_us[row] = 1.0, False, False, 0.0
+        for j in range(tmap.shape[0]):
+            i = tmap[j]
+            r_err[row, j, 0] = werr[i, emap[i, E_POS]]
+            r_err[row, j, 1] = werr[i, 1] if emap[i, E_ROT] else rotc[i]
+        # 2. the failure under way (Live.measure; its task error after the call)
+        _measure(iv, fv, row, t, -math.inf, pe, re, qpos, qvel, run_qpos, site_xpos, xpos, f_site, f_id, x_on, r_x)
+        iv[I_ROW] = row + 1
+        # 3. the control period
+        if _period(iv, servo, qpos, qvel, qfrc_con, locked, lock_q, sref, q_ref, hqd, kdqd):
+            return DONE
+
+
+__all__ = ["BAD_Q", "DONE", "FULL", "held_periods", "positions_into", "servo_steps", "wb_held_periods"]

@@ -22,10 +22,13 @@ take (the whole-body controller's) keep their full window (``end_reason: timeout
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
 from ftqp.control.controllers import Controller
+from ftqp.control.wholebody import WholeBodyController
 from ftqp.experiment.loop.failures import SETTLE_TOL, SETTLE_WINDOW, wrap_angle
 from ftqp.mjc import address, struct_address
 from ftqp.sim import hold
@@ -42,23 +45,50 @@ def _entry_points(site: bool) -> tuple[int, ...] | None:
     return addrs if all(addrs) else None
 
 
-def _eligible(run) -> bool:
-    if not ENABLED or run.held_at is None or run.torque or len(run.live) != 1:
-        return False
+ARM, WHOLEBODY = "arm", "wholebody"
+
+
+def _eligible(run) -> str | None:
+    """Which compiled held loop takes `run` now: :data:`ARM` (:func:`ftqp.sim.hold.held_periods`),
+    :data:`WHOLEBODY` (:func:`ftqp.sim.hold.wb_held_periods`) or None (the Python loop)."""
+    if not ENABLED or run.held_at is None or run.torque or len(run.live) != 1 or not run._flat:
+        return None
     f = run.live[0]
     ctrl, plant = run.ctrl, run.plant
     if f.state != "detected" or f.first_acc is None or not isinstance(plant, MujocoPlant):
-        return False
-    kind = type(ctrl)
-    if not (isinstance(ctrl, Controller) and kind.observe is Controller.observe):
-        return False
-    if kind._kinematics is not Controller._kinematics or not ctrl._ws.fused or getattr(ctrl, "limits", ()):
-        return False
-    if any(t.source is not None for t in run.setup.tasks) or not run._flat:
-        return False
+        return None
     # the hold's references go into the controller at the first row at or after the hold
     # (hold_to_end observes there first when that row is still to come)
-    return run.rec.rows > 0 and plant.time >= run.held_at - 1e-9
+    if not (run.rec.rows > 0 and plant.time >= run.held_at - 1e-9):
+        return None
+    kind = type(ctrl)
+    if isinstance(ctrl, Controller):
+        if kind.observe is not Controller.observe or kind._kinematics is not Controller._kinematics:
+            return None
+        if not ctrl._ws.fused or getattr(ctrl, "limits", ()):
+            return None
+        return ARM if all(t.source is None for t in run.setup.tasks) else None
+    if isinstance(ctrl, WholeBodyController):
+        return WHOLEBODY if _wholebody_eligible(run, ctrl, kind) else None
+    return None
+
+
+def _wholebody_eligible(run, ctrl, kind) -> bool:
+    """The whole-body controller's observation is one compiled build (:mod:`ftqp.control.assembly`)
+    whose errors are all the record needs: its plan compiled every task (no soft task in Python),
+    no ``com_support`` limit (the record's com_margin is Python's), no failed joint (no bound to
+    fix after the build), a fixed base (``run._flat``, checked by the caller), the record's tasks
+    its tasks."""
+    wb = WholeBodyController
+    if kind.observe is not wb.observe or kind.build is not wb.build or kind._errors is not wb._errors:
+        return False
+    plan = ctrl._plan
+    if plan is None or ctrl.q0 is None or plan.ctrl is not ctrl or plan.python_soft or ctrl.limits:
+        return False
+    if len(ctrl._fdof) or ctrl.wb.free_dof >= 0:
+        return False
+    tasks = run.setup.tasks
+    return len(tasks) == len(ctrl.tasks) and all(t.source is not None for t in tasks)
 
 
 def periodic_allowed(run, f) -> bool:
@@ -78,7 +108,7 @@ def periodic_allowed(run, f) -> bool:
 
 
 def _constants(run):
-    """What the held phase's call needs that stays the same for a run and its controller: the
+    """What the held phase's call needs that stays the same for a run and its arm controller: the
     int slots of the C entry points, structs, sizes and Jacobian buffers, the frames' kinds and
     ids (made once per run and controller: every branch of a sweep shares them); None when the
     entry points or structs cannot be reached."""
@@ -102,26 +132,68 @@ def _constants(run):
         iv[hold.I_JACP] = ctrl._jacp.ctypes.data
         iv[hold.I_JACR] = ctrl._jacr.ctypes.data
         iv[hold.I_SAMEKIN] = 1 if run._model is ctrl.robot.model else 0
-        frames = run._frames
-        f_site = np.array([1 if s else 0 for s, _ in frames], dtype=np.int64)
-        f_id = np.array([i for _, i in frames], dtype=np.int64)
-        out = (iv, f_site, f_id)
+        out = (iv, *_frame_arrays(run))
     run._hold_constants = (ctrl, out)
+    return out
+
+
+def _frame_arrays(run) -> tuple[np.ndarray, np.ndarray]:
+    """The run's end-effector frames as the kernels read them: 1 for a site, 0 for a body; ids."""
+    frames = run._frames
+    f_site = np.array([1 if s else 0 for s, _ in frames], dtype=np.int64)
+    f_id = np.array([i for _, i in frames], dtype=np.int64)
+    return f_site, f_id
+
+
+def _wb_constants(run):
+    """As :func:`_constants` for the whole-body controller (its compiled plan, the run's frames):
+    the int slots (the physics' C entry points and structs, the run's own ``mj_kinematics``), the
+    frames, and the maps from the plan's error rows to the record (``emap``, ``tmap``: see
+    :func:`ftqp.sim.hold.wb_held_periods`); None when they cannot be reached."""
+    ctrl, plant = run.ctrl, run.plant
+    plan = ctrl._plan
+    cached = run._hold_constants
+    if cached is not None and cached[0] is ctrl and cached[1] is not None and cached[1][0] is plan:
+        return cached[1][1]
+    fns = _entry_points(False)
+    structs = (plant.model, plant.data, run._model, run._data)
+    addrs = tuple(struct_address(s) for s in structs)
+    out = None
+    if fns is not None and all(addrs) and plan.err.flags.c_contiguous:
+        iv = np.zeros(hold.N_INT, dtype=np.int64)
+        iv[hold.I_STEP1], iv[hold.I_STEP2], iv[hold.I_KIN] = fns[:3]
+        iv[hold.I_M], iv[hold.I_D], iv[hold.I_EM], iv[hold.I_ED] = addrs
+        iv[hold.I_NSUB] = steps_per_period(run.dt, plant.timestep)
+        iv[hold.I_NTASK] = len(run.setup.tasks)
+        iv[hold.I_SAMEKIN] = 1 if run._model is ctrl.wb.model else 0
+        # per compiled task (CompiledStep._err_rows): its record columns and whether it is hard frame-like
+        emap = np.zeros((len(plan.tasks_list), 3), dtype=np.int64)
+        for _t, i, code, hard_frame, _ in plan._err_rows:
+            emap[i, hold.E_POS] = 2 if code == 2 else 0
+            emap[i, hold.E_ROT] = 1 if code == 0 else 0
+            emap[i, hold.E_HARD] = 1 if hard_frame else 0
+        index = {id(t): i for i, t in enumerate(plan.tasks_list)}
+        tmap = np.array([index[id(t)] for t in ctrl.tasks], dtype=np.int64)
+        out = (iv, *_frame_arrays(run), emap, tmap)
+    run._hold_constants = (ctrl, (plan, out))
     return out
 
 
 def hold_to_end(run) -> bool:
     """Run `run` to its end in the compiled hold loop if it can (see the module docstring);
     False when it cannot (nothing was done)."""
-    if not _eligible(run):
+    kind = _eligible(run)
+    if kind is None:
         return False
     f, plant, ctrl = run.live[0], run.plant, run.ctrl
-    const = _constants(run)
+    const = _constants(run) if kind == ARM else _wb_constants(run)
     if const is None:
         return False
-    iv0, f_site, f_id = const
+    iv0, f_site, f_id = const[:3]
     rec = run.rec
-    if rec.t[rec.rows - 1] < run.held_at - 1e-9:  # the row at the hold is this period's: observe there
+    if kind == WHOLEBODY or rec.t[rec.rows - 1] < run.held_at - 1e-9:
+        # the row at the hold is this period's: observe there (the whole-body controller: its path
+        # references at the hold into the plan's buffers, the same q as the kernel's first period)
         ctrl.observe(plant.q, run.held_at, plant.qd)
     iv = iv0.copy()
     fv = np.zeros(hold.N_FLOAT)
@@ -143,28 +215,51 @@ def hold_to_end(run) -> bool:
     iv[hold.I_NOSERVO] = 1 if off else 0
     locked = np.flatnonzero(plant._locked).astype(np.int64)
     x_on = np.ascontiguousarray(f.x_on if f.x_on is not None else np.zeros(0), dtype=float)
-    rec, d = run.rec, plant.data
-    rd = ctrl.robot.data if iv[hold.I_SAMEKIN] else run._data  # where the frames are read (I_SAMEKIN)
+    d = plant.data
+    if kind == ARM:
+        rd = ctrl.robot.data if iv[hold.I_SAMEKIN] else run._data  # where the frames are read (I_SAMEKIN)
+    else:
+        rd = ctrl.wb.data if iv[hold.I_SAMEKIN] else run._data
+        plan = ctrl._plan
+        emap, tmap = const[3:]
+        # a CoM task's rotation_error is never written (its record's and the step's): read once
+        rotc = np.array([float(t.rotation_error) for t in plan.tasks_list], dtype=float)
+        rotc[emap[:, hold.E_POS] == 2] = 0.0
     end = max(run.steps, int(np.ceil((f.t_on + run.settle_timeout) / run.dt)) + 2)
     rec.reserve(end + 1)
+    row0 = rec.rows
     while True:
         iv[hold.I_ROW], iv[hold.I_CAP] = rec.rows, rec.capacity
-        status = hold.held_periods(
-            iv, fv, plant._servo.array, ctrl._ws.ptr, ctrl._ws.dims, ctrl._jw.block, ctrl._q, ctrl._rec,
-            ctrl._out_task, ctrl._out_pos, ctrl._out_rot, ctrl._out_f,
-            d.qpos, d.qvel, d.qfrc_constraint, locked, plant._lock_q, plant._r, run.q_ref, plant._hqd, plant._kdqd_on,
-            rd.qpos, rd.site_xpos, rd.xpos, f_site, f_id, x_on,
-            rec.t, rec.q, rec.qd, rec.x, rec.task_error, rec.position_error, rec.rotation_error, rec.f, rec.s,
-            rec.infeasible, rec.stuck, rec.step_us, rec.err,
-        )  # fmt: skip
+        if kind == ARM:
+            status = hold.held_periods(
+                iv, fv, plant._servo.array, ctrl._ws.ptr, ctrl._ws.dims, ctrl._jw.block, ctrl._q, ctrl._rec,
+                ctrl._out_task, ctrl._out_pos, ctrl._out_rot, ctrl._out_f,
+                d.qpos, d.qvel, d.qfrc_constraint, locked, plant._lock_q, plant._r, run.q_ref, plant._hqd,
+                plant._kdqd_on, rd.qpos, rd.site_xpos, rd.xpos, f_site, f_id, x_on,
+                rec.t, rec.q, rec.qd, rec.x, rec.task_error, rec.position_error, rec.rotation_error, rec.f, rec.s,
+                rec.infeasible, rec.stuck, rec.step_us, rec.err,
+            )  # fmt: skip
+        else:
+            status = hold.wb_held_periods(
+                iv, fv, plant._servo.array, plan.ctx, plan.tasks, plan.gms, plan.terms, plan.lims, plan.err,
+                emap, rotc, tmap,
+                d.qpos, d.qvel, d.qfrc_constraint, locked, plant._lock_q, plant._r, run.q_ref, plant._hqd,
+                plant._kdqd_on, rd.qpos, rd.site_xpos, rd.xpos, f_site, f_id, x_on,
+                rec.t, rec.q, rec.qd, rec.x, rec.position_error, rec.rotation_error, rec.f, rec.s,
+                rec.infeasible, rec.stuck, rec.step_us, rec.err,
+            )  # fmt: skip
         rec.rows, run.k = int(iv[hold.I_ROW]), int(iv[hold.I_K])
         if status == hold.FULL:
             rec.reserve(2 * rec.capacity)
             continue
         break
     info = ctrl.info
-    info.task_error, info.position_error = float(ctrl._out_task[0]), float(ctrl._out_pos[0])
-    info.rotation_error, info.f = float(ctrl._out_rot[0]), float(ctrl._out_f[0])
+    if kind == ARM:
+        info.task_error, info.position_error = float(ctrl._out_task[0]), float(ctrl._out_pos[0])
+        info.rotation_error, info.f = float(ctrl._out_rot[0]), float(ctrl._out_f[0])
+    else:
+        _wb_finish(run, f, plan, info, row0, None if ended else (int(iv[hold.I_END_ROW]) if iv[hold.I_ENDED] else -1))
+        fv[hold.F_MAXERR] = f.max_err
     info.s, info.infeasible = 1.0, False
     run.q_ref = run.q_ref + 0.0
     f.peak, f.max_err, f.max_pos, f.max_rot = (
@@ -187,6 +282,29 @@ def hold_to_end(run) -> bool:
     return True
 
 
+def _wb_finish(run, f, plan, info, row0: int, end_row: int | None) -> None:
+    """After :func:`ftqp.sim.hold.wb_held_periods`: the rows' ``task_error`` (``math.hypot`` of
+    their largest errors, as ``CompiledStep.errors``), the failure's largest task error over its
+    measured rows (``Live.measure``'s ``max``; `end_row`: None when it had ended before, −1 when it
+    has not ended), and the controller's state after its last observation (the task objects'
+    errors, :attr:`info`)."""
+    rec = run.rec
+    rows = rec.rows
+    hyp = math.hypot
+    te = [hyp(p, r) for p, r in zip(rec.position_error[row0:rows].tolist(), rec.rotation_error[row0:rows].tolist())]
+    rec.task_error[row0:rows] = te
+    if end_row is not None:
+        mx = f.max_err
+        for v in te[: (rows if end_row < 0 else end_row + 1) - row0]:
+            mx = max(mx, v)
+        f.max_err = mx
+    if rows > row0:  # the kernel observed: its last build's errors (else observe's are current)
+        plan.copy_errors()
+        plan.errors(info)
+        info.f = plan.f
+    info.stuck = False
+
+
 def positions(run, start: int) -> None:
     """``rec.x`` of rows start … rows − 1 from their q, in one compiled call (``Run._ee`` per row)."""
     rec = run.rec
@@ -206,4 +324,4 @@ def positions(run, start: int) -> None:
     hold.positions_into(iv, rd.qpos, rec.q, rd.site_xpos, rd.xpos, f_site, f_id, rec.x, start, rec.rows)
 
 
-__all__ = ["ENABLED", "hold_to_end", "periodic_allowed", "positions"]
+__all__ = ["ARM", "ENABLED", "WHOLEBODY", "hold_to_end", "periodic_allowed", "positions"]
