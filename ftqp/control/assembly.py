@@ -410,12 +410,6 @@ class CompiledStep:
                 wb.to_u_jacobian(task.J)
                 qp.H += task.weight * (task.J.T @ task.J)
                 qp.c -= task.weight * (task.J.T @ task.v)
-        self.copy_errors()
-        return qp
-
-    def copy_errors(self) -> None:
-        """The compiled tasks' errors of the last build (the kernel's ``err`` rows) into the task
-        objects and their errors dicts."""
         vals = self.err.tolist()
         for task, i, code, _, d in self._err_rows:
             pe, re, je = vals[i]
@@ -426,6 +420,7 @@ class CompiledStep:
                 task.position_error = d["position_error"] = pe
             else:
                 task.joint_error = d["joint_error"] = je
+        return qp
 
     @property
     def f(self) -> float:

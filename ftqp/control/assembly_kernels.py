@@ -156,8 +156,9 @@ def _norm_axes(e, axes, rows, lo, hi):
 
 
 @nb.njit(**_OPTS)
-def _task(c, t, i, q, J, v, err):
-    """Jacobian J (rows × nv, qvel coordinates), v = v_ff + K e and the errors of task record t."""
+def _task(c, t, i, q, J, v, err, jac_too):
+    """Jacobian J (rows × nv, qvel coordinates), v = v_ff + K e and the errors of task record t;
+    `jac_too` 0: v and the errors only (J untouched, no Jacobian computed: the errors do not use it)."""
     nv = c.nv
     rows = t.rows
     small = _f1(c.small, 32)
@@ -168,7 +169,8 @@ def _task(c, t, i, q, J, v, err):
         pa, Ra = _frame_pose(c, t.site_a, t.id_a)
         pd = _f1(t.pos_d, 3)
         if kind == T_FRAME:
-            _frame_jac(c, t.site_a, t.id_a, jac)
+            if jac_too:
+                _frame_jac(c, t.site_a, t.id_a, jac)
             for k in range(3):
                 e[k] = pd[k] - pa[k]
             if t.has_rot == 1:
@@ -178,17 +180,19 @@ def _task(c, t, i, q, J, v, err):
             ff = _f1(t.ff, 6)
             for r in range(rows):
                 a = t.axes[r]
-                for k in range(nv):
-                    J[r, k] = jac[a, k]
+                if jac_too:
+                    for k in range(nv):
+                        J[r, k] = jac[a, k]
                 v[r] = ff[a] + t.K * e[a]
         else:
             jb = _f2(c.jac_b, 6, nv)
             j6 = _f2(c.j6, 6, nv)
-            _frame_jac(c, t.site_a, t.id_a, jac)
-            _frame_jac(c, t.site_b, t.id_b, jb)
             pb, Rb = _frame_pose(c, t.site_b, t.id_b)
             d0, d1, d2 = pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]
-            for k in range(nv):
+            if jac_too:
+                _frame_jac(c, t.site_a, t.id_a, jac)
+                _frame_jac(c, t.site_b, t.id_b, jb)
+            for k in range(nv if jac_too else 0):
                 # w = J_pA − J_pB + [d]× J_rB, then R_Bᵀ w; R_Bᵀ (J_rA − J_rB)
                 w0 = jac[0, k] - jb[0, k] + (-d2 * jb[4, k] + d1 * jb[5, k])
                 w1 = jac[1, k] - jb[1, k] + (d2 * jb[3, k] - d0 * jb[5, k])
@@ -211,14 +215,16 @@ def _task(c, t, i, q, J, v, err):
                 e[3] = e[4] = e[5] = 0.0
             for r in range(rows):
                 a = t.axes[r]
-                for k in range(nv):
-                    J[r, k] = j6[a, k]
+                if jac_too:
+                    for k in range(nv):
+                        J[r, k] = j6[a, k]
                 v[r] = t.K * e[a]
         err[i, 0] = _norm_axes(e, t.axes, rows, 0, 3)
         err[i, 1] = _norm_axes(e, t.axes, rows, 3, 6)
     elif kind == T_COM:
         jcom = _f2(c.jcom, 3, nv)
-        mjc.call_jac_com(c.fn_jacsubtreecom, c.mj_m, c.mj_d, jcom.ctypes.data, t.body)
+        if jac_too:
+            mjc.call_jac_com(c.fn_jacsubtreecom, c.mj_m, c.mj_d, jcom.ctypes.data, t.body)
         com = _f1(c.subtree_com + 24 * t.body, 3)
         target = _f1(t.pos_d, rows)
         s = 0.0
@@ -226,8 +232,9 @@ def _task(c, t, i, q, J, v, err):
             a = t.axes[r]
             er = target[r] - com[a]
             s += er * er
-            for k in range(nv):
-                J[r, k] = jcom[a, k]
+            if jac_too:
+                for k in range(nv):
+                    J[r, k] = jcom[a, k]
             v[r] = t.K * er
         err[i, 0] = math.sqrt(s)
     elif kind == T_JOINT:
@@ -236,9 +243,10 @@ def _task(c, t, i, q, J, v, err):
         target = _f1(t.pos_d, rows)
         s = 0.0
         for r in range(rows):
-            for k in range(nv):
-                J[r, k] = 0.0
-            J[r, dadr[r]] = 1.0
+            if jac_too:
+                for k in range(nv):
+                    J[r, k] = 0.0
+                J[r, dadr[r]] = 1.0
             er = target[r] - q[qadr[r]]
             s += er * er
             v[r] = t.K * er
@@ -249,9 +257,10 @@ def _task(c, t, i, q, J, v, err):
         mjc.call_diffpos(c.fn_differentiatepos, c.mj_m, c.diff, 1.0, q.ctypes.data, t.pos_d)
         s = 0.0
         for r in range(rows):
-            for k in range(nv):
-                J[r, k] = 0.0
-            J[r, dofs[r]] = 1.0
+            if jac_too:
+                for k in range(nv):
+                    J[r, k] = 0.0
+                J[r, dofs[r]] = 1.0
             er = diff[dofs[r]]
             s += er * er
             v[r] = t.K * er
@@ -259,9 +268,9 @@ def _task(c, t, i, q, J, v, err):
 
 
 @nb.njit(**_OPTS)
-def _fault(c, gms, terms, H, grad):
+def _fault(c, gms, terms, H, grad, cost_too):
     """f = Σ scale kᵀWk over every term; ∇f (u coordinates) and, Gauss–Newton, k dt² scale DkᵀWDk
-    into H over the cost terms. Returns f."""
+    into H over the cost terms (`cost_too` 0: f only, H untouched). Returns f."""
     nv = c.nv
     for k in range(nv):
         grad[k] = 0.0
@@ -285,7 +294,7 @@ def _fault(c, gms, terms, H, grad):
             wk[a] = s
             f += kv[a] * s
         fsum += tm.scale * f
-        if tm.cost == 0:
+        if tm.cost == 0 or cost_too == 0:
             continue
         dk = _f2(blk + 8 * tm.joff, m, nv)
         D = _f2(c.dscr, m, nv)
@@ -343,7 +352,7 @@ def assemble(ctx, tasks, gms, terms, lims, q):
             rows = t.rows
             Jt = _f2(t.J, rows, nv)
             vt = _f1(t.v, rows)
-            _task(c, t, i, q, Jt, vt, err)
+            _task(c, t, i, q, Jt, vt, err, 1)
             _to_u(Jt, rows, fd, R)
             for r in range(rows):
                 for k in range(nv):
@@ -355,7 +364,7 @@ def assemble(ctx, tasks, gms, terms, lims, q):
             H[i, j] = 0.0
         cc[i] = 0.0
     grad = _f1(c.grad, nv)
-    c_f = _fault(c, gms, terms, H, grad) if c.nterm > 0 else 0.0
+    c_f = _fault(c, gms, terms, H, grad, 1) if c.nterm > 0 else 0.0
     ctx[0].f = c_f
     if c.ncost > 0 and c.cost == COST_GAUSS_NEWTON:
         for i in range(nv):
@@ -377,7 +386,7 @@ def assemble(ctx, tasks, gms, terms, lims, q):
         rows = t.rows
         Js = _f2(t.J, rows, nv)
         vs = _f1(t.v, rows)
-        _task(c, t, i, q, Js, vs, err)
+        _task(c, t, i, q, Js, vs, err, 1)
         w = t.weight
         if t.kind == T_JOINT or t.kind == T_POSTURE:
             # J is a selection of identity rows: JᵀJ and Jᵀv have one entry per row
@@ -466,6 +475,37 @@ def assemble(ctx, tasks, gms, terms, lims, q):
                     changed = 1
                     Hp[i, j] = H[i, j]
         ctx[0].h_changed = changed
+    return 0
+
+
+@nb.njit(**_OPTS)
+def observe(ctx, tasks, gms, terms, q):
+    """What a record row needs of the step at q, without the step's QP (after a ``hold`` no step is
+    taken: :func:`ftqp.sim.hold.wb_held_periods`): q into ``qpos``, ``mj_kinematics``,
+    ``mj_comPos`` when a CoM task reads ``subtree_com``, every compiled task's v and errors into
+    ``err`` (:func:`_task` without its Jacobian) and the fault measure f (:func:`_fault` without
+    its gradient) into the context's ``f``: the numbers :func:`assemble` gives for them, by the
+    same code on the same inputs. The QP's arrays, the tasks' J and daqp's buffers are left as
+    they were. Returns 0, or −1 if q is not finite."""
+    c = ctx[0]
+    nv, nq = c.nv, c.nq
+    qpos = _f1(c.qpos, nq)
+    for k in range(nq):
+        if not math.isfinite(q[k]):
+            return -1
+        qpos[k] = q[k]
+    mjc.call2(c.fn_kinematics, c.mj_m, c.mj_d)
+    com = False
+    for i in range(c.ntask):
+        if tasks[i].kind == T_COM:
+            com = True
+    if com:
+        mjc.call2(c.fn_compos, c.mj_m, c.mj_d)
+    err = _f2(c.err, max(c.ntask, 1), 3)
+    for i in range(c.ntask):
+        t = tasks[i]
+        _task(c, t, i, q, _f2(t.J, t.rows, nv), _f1(t.v, t.rows), err, 0)
+    ctx[0].f = _fault(c, gms, terms, _f2(c.H, nv, nv), _f1(c.grad, nv), 0) if c.nterm > 0 else 0.0
     return 0
 
 

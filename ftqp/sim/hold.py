@@ -299,17 +299,20 @@ E_POS, E_ROT, E_HARD = 0, 1, 2
 
 @nb.njit(**_OPTS)
 def wb_held_periods(
-    iv, fv, servo, ctx, tasks, gms, terms, lims, werr, emap, rotc, tmap,
+    iv, fv, servo, ctx, tasks, gms, terms, werr, emap, rotc, tmap,
     qpos, qvel, qfrc_con, locked, lock_q, sref, q_ref, hqd, kdqd,
     run_qpos, site_xpos, xpos, f_site, f_id, x_on,
     r_t, r_q, r_qd, r_x, r_pos, r_rot, r_f, r_s, r_inf, r_stuck, r_us, r_err,
 ):  # fmt: skip
     """The held phase's control periods of the whole-body controller
     (:class:`ftqp.control.wholebody.WholeBodyController`, fixed base) until the run's end: per
-    period its observation at q (``WholeBodyController.observe``: the compiled build,
-    :func:`ftqp.control.assembly_kernels.assemble` on its record arrays ``ctx`` … ``lims`` with the
-    references at the hold already in its buffers, then ``CompiledStep.errors``), the row, steps 2
-    and 3 of the module docstring.
+    period what the record takes of its observation at q (``WholeBodyController.observe``: of the
+    compiled build, the task errors and the fault measure f,
+    :func:`ftqp.control.assembly_kernels.observe` on its record arrays ``ctx`` … ``terms`` with the
+    references at the hold already in its buffers; then ``CompiledStep.errors``' largest errors),
+    the row, steps 2 and 3 of the module docstring. The step's QP is not built (no step is taken):
+    the caller builds it at the last rows' q afterwards, leaving the controller as the Python loop
+    does.
 
     ``werr`` is the build's (ntask, 3) error array (position, rotation, joint error per compiled
     task); per compiled task i, ``emap[i]`` = (the column of its record position error: 0 or 2,
@@ -327,7 +330,7 @@ def wb_held_periods(
             return FULL
         t = iv[I_K] * dt
         # 1. the controller observes q (WholeBodyController.observe at the hold's references)
-        if ak.assemble(ctx, tasks, gms, terms, lims, qpos) != 0:
+        if ak.observe(ctx, tasks, gms, terms, qpos) != 0:
             return BAD_Q
         pe = re = 0.0
         for i in range(nt):

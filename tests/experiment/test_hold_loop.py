@@ -49,7 +49,7 @@ def _run(
         ("fig6", "q2", 5.005, "minimum_norm", 20.0, "hold"),
         ("fig9_min", "e1", 6.5, None, 0.0, "hold"),
         ("fig6", "q2", 5.0, None, 0.0, "continue"),  # the compiled physics steps only (MujocoPlant._steps)
-        ("dual_arm_carry", "left_elbow_joint", 1.5, None, 0.0, "hold"),  # the whole-body controller: Python
+        ("dual_arm_carry", "left_elbow_joint", 1.5, None, 0.0, "hold"),  # the whole-body controller (wb_held_periods)
     ],
 )
 def test_compiled_hold_equals_python_loop(config, joint, at, controller, damping, response):

@@ -241,7 +241,7 @@ def hold_to_end(run) -> bool:
             )  # fmt: skip
         else:
             status = hold.wb_held_periods(
-                iv, fv, plant._servo.array, plan.ctx, plan.tasks, plan.gms, plan.terms, plan.lims, plan.err,
+                iv, fv, plant._servo.array, plan.ctx, plan.tasks, plan.gms, plan.terms, plan.err,
                 emap, rotc, tmap,
                 d.qpos, d.qvel, d.qfrc_constraint, locked, plant._lock_q, plant._r, run.q_ref, plant._hqd,
                 plant._kdqd_on, rd.qpos, rd.site_xpos, rd.xpos, f_site, f_id, x_on,
@@ -286,8 +286,10 @@ def _wb_finish(run, f, plan, info, row0: int, end_row: int | None) -> None:
     """After :func:`ftqp.sim.hold.wb_held_periods`: the rows' ``task_error`` (``math.hypot`` of
     their largest errors, as ``CompiledStep.errors``), the failure's largest task error over its
     measured rows (``Live.measure``'s ``max``; `end_row`: None when it had ended before, −1 when it
-    has not ended), and the controller's state after its last observation (the task objects'
-    errors, :attr:`info`)."""
+    has not ended), and the controller's state after its last observation: the kernel builds no
+    QP, so its last two rows are observed again (the full build at their q: the QP, the tasks'
+    J, v and errors, daqp's buffers and the previous H, :attr:`info`, as the Python loop leaves
+    them)."""
     rec = run.rec
     rows = rec.rows
     hyp = math.hypot
@@ -298,10 +300,9 @@ def _wb_finish(run, f, plan, info, row0: int, end_row: int | None) -> None:
         for v in te[: (rows if end_row < 0 else end_row + 1) - row0]:
             mx = max(mx, v)
         f.max_err = mx
-    if rows > row0:  # the kernel observed: its last build's errors (else observe's are current)
-        plan.copy_errors()
-        plan.errors(info)
-        info.f = plan.f
+    ctrl = run.ctrl
+    for r in range(max(row0, rows - 2), rows):  # the kernel's last rows (none: observe's state is current)
+        ctrl.observe(rec.q[r], run.held_at, rec.qd[r])
     info.stuck = False
 
 
