@@ -2,14 +2,19 @@
 
 After a hold every joint but the failed one is locked (:meth:`ftqp.sim.plants.MujocoPlant.hold_others`),
 the controller no longer steps (it only observes its task errors against the references at the
-hold) and the failed joint swings. :func:`held_periods` runs the control periods of that phase with
-no Python between physics steps, doing per period exactly what the Python loop
+hold) and the failed joint swings. :func:`held_periods` (an arm controller) and
+:func:`wb_held_periods` (the whole-body controller on a fixed base) run the control periods of
+that phase with no Python between physics steps, doing per period exactly what the Python loop
 (:meth:`ftqp.experiment.loop.run.Run.step`) does, in the same order and with the same C functions
 and compiled kernels, so every number is the same bit for bit:
 
-1. the row of the period: the controller's observation at the measured q (the measures
-   ``compute_into`` or ``mj_kinematics``, ``mj_comPos``, the frame Jacobian, ``kernels.assemble``:
-   the body of :meth:`ftqp.control.controllers.Controller._kinematics`) and the record's columns;
+1. the row of the period: the controller's observation at the measured q and the record's
+   columns. An arm controller: the measures ``compute_into`` or ``mj_kinematics``,
+   ``mj_comPos``, the frame Jacobian, ``kernels.assemble`` (the body of
+   :meth:`ftqp.control.controllers.Controller._kinematics`). The whole-body controller: what the
+   record takes of its compiled build, its tasks' errors and the fault measure
+   (:func:`ftqp.control.assembly_kernels.observe`, the build's own code without the QP), the
+   largest errors over its hard frame-like tasks and the per-task error columns;
 2. while the failure is under way: the end-effector frames at q (``mj_kinematics`` on the run's
    own ``MjData``; when the run's model is the controller's, its ``site_xpos`` / ``xpos`` after
    step 1's ``mj_kinematics`` at the same q, the same numbers without a second call), the displacement from the onset, the peak, the largest errors, the quiet

@@ -1,13 +1,23 @@
-"""The held phase of a failure run in one compiled call (:func:`ftqp.sim.hold.held_periods`), and
-the end-effector positions of the records (:func:`positions`).
+"""The held phase of a failure run in one compiled call (:func:`ftqp.sim.hold.held_periods`,
+:func:`ftqp.sim.hold.wb_held_periods`), and the end-effector positions of the records (:func:`positions`).
 
 :func:`hold_to_end` takes over a :class:`ftqp.experiment.loop.run.Run` once a ``hold`` has
 stopped its controller: one failure under way on the mujoco plant, detected, its first
-acceleration known, the controller one of the arm controllers (:class:`ftqp.control.controllers.Controller`:
-its observation is one chain of compiled calls) and a row already observed at the hold. It then
-runs the remaining control periods to the run's end with the Python loop's numbers, bit for bit
-(the kernel's docstring says how); anything else (the whole-body controller, several failures,
-the torque plant) goes on in :meth:`Run.step`.
+acceleration known, a row already observed at the hold, and the controller one of the arm
+controllers (:class:`ftqp.control.controllers.Controller`: its observation is one chain of
+compiled calls; :func:`ftqp.sim.hold.held_periods`) or the whole-body controller
+(:class:`ftqp.control.wholebody.WholeBodyController`, :func:`ftqp.sim.hold.wb_held_periods`)
+with its compiled plan covering every task, no ``com_support`` limit and no failed joint, on a
+fixed base (nq = nv: the velocity level's physics runs are fixed-base anyway). It then runs the
+remaining control periods to the run's end with the Python loop's numbers, bit for bit (the
+kernels' docstrings say how); anything else (a whole-body controller with a soft task outside
+the plan, e.g. a wrapped mink task, or with ``com_support`` limits; several failures; the torque
+plant) goes on in :meth:`Run.step`.
+
+For the whole-body controller the kernel builds no QP (no step is taken after a hold): the rows'
+``task_error`` (Python's ``math.hypot`` of the largest position and rotation errors, as the
+controller's own) and the failure's largest task error are taken after the call, and the last two
+held rows are observed again in Python, so the controller is left as the Python loop leaves it.
 
 **Periodic stop** (``Run(..., periodic_stop=True)``): a free swing (``free_swinging``, ``hold``) of
 a hinge with no damping on the failed joint (``damping`` 0 and the model's own ``dof_damping``), no
@@ -17,7 +27,7 @@ steps' sampling, at most |Δ²g|/8 at the peak row below it) instead of at ``set
 saying so (``end_reason: periodic``, ``swing_period``; a periodic swing has no settled state, so
 ``settle_time``, ``settled_ee_displacement`` and ``settled_angle`` are None). Off by default:
 the metrics of a full window are today's. Only the compiled loop stops early: runs it does not
-take (the whole-body controller's) keep their full window (``end_reason: timeout``).
+take keep their full window (``end_reason: timeout``).
 """
 
 from __future__ import annotations
@@ -45,6 +55,7 @@ def _entry_points(site: bool) -> tuple[int, ...] | None:
     return addrs if all(addrs) else None
 
 
+#: which compiled held loop takes a run (:func:`_eligible`): held_periods, wb_held_periods
 ARM, WHOLEBODY = "arm", "wholebody"
 
 
