@@ -277,6 +277,15 @@ def hold_to_end(run) -> bool:
         float(fv[i]) for i in (hold.F_PEAK, hold.F_MAXERR, hold.F_MAXPOS, hold.F_MAXROT)
     )
     f.quiet_since = float(fv[hold.F_QUIET_SINCE]) if iv[hold.I_QUIET] else None
+    if not ended and f.row_on is not None and run._frames:
+        # every row from the onset to the failure's end was measured (its x: the run's frames at its
+        # q, the numbers positions() computes): positions() computes the rows before the onset here
+        # and does not compute these again
+        stop = int(iv[hold.I_END_ROW]) + 1 if iv[hold.I_ENDED] else rec.rows
+        if run._x_rows < f.row_on and _positions_into(run, run._x_rows, f.row_on):
+            run._x_rows = f.row_on
+        if run._x_rows >= f.row_on:
+            run._x_rows = max(run._x_rows, stop)
     if not ended and iv[hold.I_ENDED]:
         row, how = int(iv[hold.I_END_ROW]), int(iv[hold.I_SETTLED])
         f.t_end = float(rec.t[row])
@@ -320,20 +329,25 @@ def _wb_finish(run, f, plan, info, row0: int, end_row: int | None) -> None:
 def positions(run, start: int) -> None:
     """``rec.x`` of rows start … rows − 1 from their q, in one compiled call (``Run._ee`` per row)."""
     rec = run.rec
-    frames = run._frames
-    fn, m, d = address("mj_kinematics"), struct_address(run._model), struct_address(run._data)
     if not ENABLED:  # the loop before issue 16: every row, in Python
         start = 0
-    if not (ENABLED and fn and m and d):
+    if not (ENABLED and _positions_into(run, start, rec.rows)):
         for k in range(start, rec.rows):
             rec.x[k] = run._ee(rec.q[k])
-        return
+
+
+def _positions_into(run, start: int, stop: int) -> bool:
+    """``rec.x`` of rows start … stop − 1 from their q in one compiled call; False when MuJoCo's
+    entry point or structs cannot be reached (nothing done)."""
+    fn, m, d = address("mj_kinematics"), struct_address(run._model), struct_address(run._data)
+    if not (fn and m and d):
+        return False
     iv = np.zeros(hold.N_INT, dtype=np.int64)
     iv[hold.I_KIN], iv[hold.I_EM], iv[hold.I_ED] = fn, m, d
-    f_site = np.array([1 if s else 0 for s, _ in frames], dtype=np.int64)
-    f_id = np.array([i for _, i in frames], dtype=np.int64)
-    rd = run._data
-    hold.positions_into(iv, rd.qpos, rec.q, rd.site_xpos, rd.xpos, f_site, f_id, rec.x, start, rec.rows)
+    f_site, f_id = _frame_arrays(run)
+    rd, rec = run._data, run.rec
+    hold.positions_into(iv, rd.qpos, rec.q, rd.site_xpos, rd.xpos, f_site, f_id, rec.x, start, stop)
+    return True
 
 
 __all__ = ["ARM", "ENABLED", "WHOLEBODY", "hold_to_end", "periodic_allowed", "positions"]
