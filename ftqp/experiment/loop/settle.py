@@ -315,11 +315,8 @@ def _wb_finish(run, f, plan, info, row0: int, end_row: int | None) -> None:
     hyp = math.hypot
     te = [hyp(p, r) for p, r in zip(rec.position_error[row0:rows].tolist(), rec.rotation_error[row0:rows].tolist())]
     rec.task_error[row0:rows] = te
-    if end_row is not None:
-        mx = f.max_err
-        for v in te[: (rows if end_row < 0 else end_row + 1) - row0]:
-            mx = max(mx, v)
-        f.max_err = mx
+    if end_row is not None:  # max over a list: Live.measure's max(max_err, te) row by row, in C
+        f.max_err = max([f.max_err, *te[: (rows if end_row < 0 else end_row + 1) - row0]])
     ctrl = run.ctrl
     for r in range(max(row0, rows - 2), rows):  # the kernel's last rows (none: observe's state is current)
         ctrl.observe(rec.q[r], run.held_at, rec.qd[r])
