@@ -158,7 +158,7 @@ def _norm_axes(e, axes, rows, lo, hi):
 @nb.njit(**_OPTS)
 def _task(c, t, i, q, J, v, err, jac_too):
     """Jacobian J (rows × nv, qvel coordinates), v = v_ff + K e and the errors of task record t;
-    `jac_too` 0: v and the errors only (J untouched, no Jacobian computed: the errors do not use it)."""
+    `jac_too` False: v and the errors only (J untouched, no Jacobian computed: the errors do not use it)."""
     nv = c.nv
     rows = t.rows
     small = _f1(c.small, 32)
@@ -270,7 +270,7 @@ def _task(c, t, i, q, J, v, err, jac_too):
 @nb.njit(**_OPTS)
 def _fault(c, gms, terms, H, grad, cost_too):
     """f = Σ scale kᵀWk over every term; ∇f (u coordinates) and, Gauss–Newton, k dt² scale DkᵀWDk
-    into H over the cost terms (`cost_too` 0: f only, H untouched). Returns f."""
+    into H over the cost terms (`cost_too` False: f only, H untouched). Returns f."""
     nv = c.nv
     for k in range(nv):
         grad[k] = 0.0
@@ -294,7 +294,7 @@ def _fault(c, gms, terms, H, grad, cost_too):
             wk[a] = s
             f += kv[a] * s
         fsum += tm.scale * f
-        if tm.cost == 0 or cost_too == 0:
+        if tm.cost == 0 or not cost_too:
             continue
         dk = _f2(blk + 8 * tm.joff, m, nv)
         D = _f2(c.dscr, m, nv)
@@ -331,6 +331,7 @@ def assemble(ctx, tasks, gms, terms, lims, q):
     """The whole step QP at q (see the module text). Returns 0, or −1 if q is not finite."""
     c = ctx[0]
     nv, nq, m, p = c.nv, c.nq, c.m, c.p
+    full = nv > 0  # True, as a value (not a literal): one specialization of _task and _fault with observe's
     qpos = _f1(c.qpos, nq)
     for k in range(nq):
         if not math.isfinite(q[k]):
@@ -352,7 +353,7 @@ def assemble(ctx, tasks, gms, terms, lims, q):
             rows = t.rows
             Jt = _f2(t.J, rows, nv)
             vt = _f1(t.v, rows)
-            _task(c, t, i, q, Jt, vt, err, 1)
+            _task(c, t, i, q, Jt, vt, err, full)
             _to_u(Jt, rows, fd, R)
             for r in range(rows):
                 for k in range(nv):
@@ -364,7 +365,7 @@ def assemble(ctx, tasks, gms, terms, lims, q):
             H[i, j] = 0.0
         cc[i] = 0.0
     grad = _f1(c.grad, nv)
-    c_f = _fault(c, gms, terms, H, grad, 1) if c.nterm > 0 else 0.0
+    c_f = _fault(c, gms, terms, H, grad, full) if c.nterm > 0 else 0.0
     ctx[0].f = c_f
     if c.ncost > 0 and c.cost == COST_GAUSS_NEWTON:
         for i in range(nv):
@@ -386,7 +387,7 @@ def assemble(ctx, tasks, gms, terms, lims, q):
         rows = t.rows
         Js = _f2(t.J, rows, nv)
         vs = _f1(t.v, rows)
-        _task(c, t, i, q, Js, vs, err, 1)
+        _task(c, t, i, q, Js, vs, err, full)
         w = t.weight
         if t.kind == T_JOINT or t.kind == T_POSTURE:
             # J is a selection of identity rows: JᵀJ and Jᵀv have one entry per row
@@ -502,10 +503,11 @@ def observe(ctx, tasks, gms, terms, q):
     if com:
         mjc.call2(c.fn_compos, c.mj_m, c.mj_d)
     err = _f2(c.err, max(c.ntask, 1), 3)
+    part = nv < 0  # False, as a value (not a literal: assemble's specializations of _task and _fault)
     for i in range(c.ntask):
         t = tasks[i]
-        _task(c, t, i, q, _f2(t.J, t.rows, nv), _f1(t.v, t.rows), err, 0)
-    ctx[0].f = _fault(c, gms, terms, _f2(c.H, nv, nv), _f1(c.grad, nv), 0) if c.nterm > 0 else 0.0
+        _task(c, t, i, q, _f2(t.J, t.rows, nv), _f1(t.v, t.rows), err, part)
+    ctx[0].f = _fault(c, gms, terms, _f2(c.H, nv, nv), _f1(c.grad, nv), part) if c.nterm > 0 else 0.0
     return 0
 
 
