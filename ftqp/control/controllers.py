@@ -390,12 +390,24 @@ class Controller:
             mujoco.mj_comPos(model, data)
             self._jacfn(model, data, self._jacp, self._jacr, self._frame_id)
             kernels.assemble(self._rec)
+        self._read_outputs()
+        return self.qp.b
+
+    def _read_outputs(self) -> None:
+        """The assembly's task errors and criterion (the step record's outputs) into :attr:`info`."""
         info = self.info
         info.task_error = float(self._out_task[0])
         info.position_error = float(self._out_pos[0])
         info.rotation_error = float(self._out_rot[0])
         info.f = float(self._out_f[0])
-        return self.qp.b
+
+    def took_compiled_step(self) -> None:
+        """What :meth:`step` leaves behind after an accepted step, for a step taken by
+        :func:`ftqp.control.compiled_step.control` instead: :attr:`info` from the step record,
+        s = 1, not infeasible (the compiled step covers only those steps)."""
+        self._read_outputs()
+        info = self.info
+        info.s, info.infeasible = 1.0, False
 
     def observe(self, q, t: float, qd=None) -> None:
         """The task errors and the measure at (q, t) into :attr:`info`, without a step (a run

@@ -18,17 +18,29 @@ the same bit for bit:
 :func:`fast_path` says whether a run can take it (and builds the record once per run and records
 buffer); anything else (a failure scheduled, the kinematic or torque plant, the whole-body
 controller, ``com_support`` limits, nq ≠ nv, :data:`ftqp.sim.hold.ENABLED` False) stays in Python.
+
+When the controller's step itself compiles (:mod:`ftqp.control.compiled_step`: the arm QP with
+DAQP or minimum norm on a position path), :func:`step_period` does the whole period in one call:
+the step (timed with ``clock_gettime(CLOCK_MONOTONIC)``, the clock of ``time.perf_counter_ns``,
+for the row's step time), then :func:`period`; the run falls back to the Python step whenever
+the compiled step does not cover it (:func:`ftqp.control.compiled_step.control` returns 1).
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numba as nb
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
+from ftqp.control import compiled_step, fused
 from ftqp.control.controllers import Controller
-from ftqp.measures.kernels import _f1, _f2, _voidptr
+from ftqp.measures.kernels import _f1, _f2, _i1, _voidptr
 from ftqp.measures.tables import Buffer, TableSpec, Value
 from ftqp.sim import hold
 from ftqp.sim.plants import MujocoPlant, _c_entry, steps_per_period
@@ -125,6 +137,57 @@ def period(table, fns, servo, k, t, te, pe, re, f, s, infeasible, stuck, us, qd,
     return 0
 
 
+_CLOCK: list[int] = []
+_MONOTONIC = 1  # Linux's CLOCK_MONOTONIC
+
+
+def _clock() -> int:
+    """The address of libc's ``clock_gettime`` (0: not found; no compiled step then)."""
+    if not _CLOCK:
+        try:
+            _CLOCK.append(int(ctypes.cast(ctypes.CDLL(None).clock_gettime, ctypes.c_void_p).value or 0))
+        except (OSError, AttributeError):
+            _CLOCK.append(0)
+    return _CLOCK[0]
+
+
+@intrinsic
+def _clock_gettime(typingctx, fn, clk, ts):
+    """``int clock_gettime(int clk, struct timespec* ts)`` at address `fn` (`ts`: 2 int64)."""
+    sig = types.intp(types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        i32 = ir.IntType(32)
+        fnty = ir.FunctionType(i32, [i32, cgutils.voidptr_t])
+        fptr = builder.inttoptr(args[0], fnty.as_pointer())
+        rc = builder.call(fptr, [builder.trunc(args[1], i32), builder.inttoptr(args[2], cgutils.voidptr_t)])
+        return builder.sext(rc, ir.IntType(64))
+
+    return sig, codegen
+
+
+@nb.njit(**_OPTS)
+def step_period(c, step, table, fns, servo, k, t, q_ref, clock):
+    """The controller's step (:func:`ftqp.control.compiled_step.control` on record `c` and its step
+    record `step`) and then :func:`period`; 0: done; 1: the step is not covered (nothing done: the
+    run takes the Python step); 2: the step is done (q̇ in the plan's buffer) but the period is not
+    (q_ref not finite: the Python loop reports it). `clock`: [clock_gettime, 4 int64 of scratch]."""
+    ts = _i1(clock.ctypes.data + 8, 4)
+    _clock_gettime(clock[0], _MONOTONIC, clock.ctypes.data + 8)
+    if compiled_step.control(c, step, t) != 0:
+        return 1
+    _clock_gettime(clock[0], _MONOTONIC, clock.ctypes.data + 24)
+    us = ((ts[2] - ts[0]) * 1000000000 + (ts[3] - ts[1])) * 1e-3
+    s = step[0]
+    qd = _f1(c[0].qd, c[0].n)
+    if period(
+        table, fns, servo, k, t, s.task_error, s.position_error, s.rotation_error, s.f, 1.0, False, False, us, qd,
+        q_ref,
+    ):  # fmt: skip
+        return 2
+    return 0
+
+
 def fast_path(run):
     """The record for :func:`period` if `run` can take the compiled nominal period now (see the
     module docstring), else None; built once per record buffer (``rec.reserve`` reallocates)."""
@@ -156,9 +219,18 @@ def fast_path(run):
         n=n, cap=rec.capacity, ntask=rec.err.shape[1], nsub=steps_per_period(run.dt, plant.timestep),
         h=plant.timestep, dt=run.dt,
     )  # fmt: skip
-    out = (table.array, fns, plant._servo.array)
+    step = compiled_step.plan(ctrl, plant._qpos) if _clock() else None
+    clock = np.zeros(5, dtype=np.int64)
+    clock[0] = _clock()
+    out = (table.array, fns, plant._servo.array, step, clock)
     run._nominal = (rec.t, ctrl, out, table)  # the table keeps the buffers it points at alive
     return out
 
 
-__all__ = ["NOMINAL_TABLE", "fast_path", "period"]
+def compiled(fast) -> bool:
+    """Whether the run's fast path `fast` (:func:`fast_path`) takes the compiled step now
+    (:data:`ftqp.control.compiled_step.ENABLED` and :data:`ftqp.control.fused.ENABLED`)."""
+    return fast[3] is not None and compiled_step.ENABLED and fused.ENABLED
+
+
+__all__ = ["NOMINAL_TABLE", "compiled", "fast_path", "period", "step_period"]

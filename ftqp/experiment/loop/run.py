@@ -298,18 +298,29 @@ class Run:
         if fast is None:
             return False
         plant, ctrl, rec = self.plant, self.ctrl, self.rec
+        k = rec.rows
+        if k >= rec.capacity:
+            rec.reserve(k + 1)
+            fast = nominal.fast_path(self)
+        if nominal.compiled(fast):  # the step too (ftqp.control.compiled_step), then the period
+            table, fns, servo, step, clock = fast
+            rc = nominal.step_period(step.array, ctrl._rec, table, fns, servo, k, t, self.q_ref, clock)
+            if rc != 1:
+                ctrl.took_compiled_step()
+                if rc == 2:  # q_ref not finite: the Python loop's row and report
+                    self._record(t, plant.q, plant.qd, None, ctrl.info, 0.0)
+                    self._advance(step.qd.copy())
+                rec.rows = k + 1
+                self.k += 1
+                return True
         q, qd_meas = plant.q, plant.qd
         t0 = time.perf_counter_ns()
         qd = np.asarray(ctrl.step(q, t, qd=qd_meas), dtype=float)
         us = (time.perf_counter_ns() - t0) * 1e-3
         if qd.shape != qd_meas.shape:
             raise RunFailed(f"the controller returned invalid joint rates at t = {t:.6g} s: {qd.tolist()}")
-        k = rec.rows
-        if k >= rec.capacity:
-            rec.reserve(k + 1)
-            fast = nominal.fast_path(self)
         info = ctrl.info
-        table, fns, servo = fast
+        table, fns, servo = fast[:3]
         # an arm controller's StepInfo has no ``stuck``: False, as _record's getattr gives
         if nominal.period(
             table, fns, servo, k, t, info.task_error, info.position_error, info.rotation_error, info.f,
