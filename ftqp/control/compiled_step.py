@@ -4,7 +4,7 @@ and :meth:`MinimumNorm.step` (:mod:`ftqp.control.controllers`) where every part 
 Per step, in the Python step's order and with the same kernels and C routines (so the same bits):
 
 1. the path's sample at t into the reference (:func:`ftqp.trajectory.path_kernels.sample_into`:
-   a position-only :class:`~ftqp.trajectory.paths.Path3`);
+   a :class:`~ftqp.trajectory.paths.Path3`, with or without rotations);
 2. the kinematics chain at the measured q (:func:`ftqp.control.fused.kinematics`: MuJoCo's
    kinematics, the measures, the Jacobian, :func:`ftqp.measures.kernels.assemble`);
 3. ``_restrict`` and ``_fixed``: nothing to do (covered only while no joint has failed);
@@ -20,7 +20,7 @@ Python step from the same state: every buffer the compiled call wrote is written
 nothing the Python step reads first (the controller's carried state, the failed joints) was
 touched, so it gives the Python numbers. :func:`plan` builds the record (:data:`CONTROL_TABLE`)
 once per controller, or returns None when the controller is not covered (another solver or
-controller type, a path with rotations or of another class, failed joints, m or n below 2 for
+controller type, a path of another class, failed joints, m or n below 2 for
 minimum norm, a buffer or C symbol not reachable); :data:`ENABLED` (and
 :data:`ftqp.control.fused.ENABLED`) False keeps the Python step.
 """
@@ -32,6 +32,7 @@ import math
 import numba as nb
 import numpy as np
 
+from ftqp import blas_c
 from ftqp.control import fused, pinv_c
 from ftqp.control.controllers import MinimumNorm, QPController
 from ftqp.measures import kernels
@@ -80,7 +81,7 @@ CONTROL_TABLE = TableSpec(
         Buffer("caps", F8, _n, "per-joint rate caps"),
         Buffer("daqp", I8, lambda d: (13,), "QP: DaqpCall.iv"),
         Buffer("x", F8, _n, "QP: DAQP's solution buffer"),
-        Buffer("blas", I8, lambda d: (3,), "minimum norm: pinv_c.addresses"),
+        Buffer("blas", I8, lambda d: (3,), "blas_c.addresses (minimum norm, a path with rotations)"),
         Buffer("JJt", F8, lambda d: (d["m"], d["m"])),
         Buffer("y", F8, lambda d: (d["m"],), "(JJᵀ)⁻¹ v"),
         Buffer("work", F8, lambda d: (pinv_c.scratch_size(d["m"]),), "dgesv's buffers"),
@@ -100,15 +101,23 @@ def plan(ctrl, q: np.ndarray) -> ControlPlan | None:
     """The plan of `ctrl` with the measured q read from buffer `q` (MuJoCo's qpos of the plant),
     or None when `ctrl` is not covered (see the module docstring)."""
     kind = KIND_QP if type(ctrl) is QPController else KIND_MN if type(ctrl) is MinimumNorm else -1
-    if kind < 0 or len(ctrl._fidx) or ctrl.task.has_rot:
+    if kind < 0 or len(ctrl._fidx):
         return None
     path = path_kernels.layout(ctrl.path)
     iv = fused.slots(ctrl)
     n, m = ctrl.robot.nq, ctrl.task.m
     if path is None or iv is None or ctrl.robot.nv != n or ctrl.robot._quats:
         return None
+    rot = path[6] != 0.0
+    if ctrl.task.has_rot and not rot:  # the Python step raises (no rotation to track)
+        return None
     qp = ctrl.qp
     keep = {"daqp": np.zeros(13, dtype=np.int64), "x": np.zeros(n), "blas": np.zeros(3, dtype=np.int64)}
+    if rot or kind == KIND_MN:
+        fns = blas_c.addresses()
+        if fns is None:
+            return None
+        keep["blas"][:] = fns
     if kind == KIND_QP:
         from ftqp.solvers.daqp import DaqpBackend
 
@@ -118,11 +127,8 @@ def plan(ctrl, q: np.ndarray) -> ControlPlan | None:
         if call is None:
             return None
         keep["daqp"], keep["x"], keep["call"] = call.iv, call.x, call
-    else:
-        fns = pinv_c.addresses()
-        if fns is None or m < 2 or n < 2:
-            return None
-        keep["blas"][:] = fns
+    elif m < 2 or n < 2:
+        return None
     table = CONTROL_TABLE.build(
         {
             "path": path, "ref": ctrl._ref, "iv": iv, "ws_ptr": ctrl._ws.ptr, "ws_dims": ctrl._ws.dims,
@@ -144,7 +150,8 @@ def control(c, step, t):
     r = c[0]
     n, m = r.n, r.m
     ref = _f1(r.ref, 18)
-    path_kernels.sample_into(_f1(r.path, r.npath), t, ref)
+    blas = _i1(r.blas, 3)
+    path_kernels.sample_into(_f1(r.path, r.npath), t, ref, blas[1])
     q = _f1(r.q, n)
     iv, ws_ptr, ws_dims = _i1(r.iv, fused.N_SLOTS), _i1(r.ws_ptr, N_GPTR), _i1(r.ws_dims, N_DIMS)
     if fused.kinematics(iv, ws_ptr, ws_dims, q, _f1(r.block, r.nblock), _f1(r.ctrl_q, n), step) != 0:
@@ -160,7 +167,7 @@ def control(c, step, t):
         for i in range(n):
             qd[i] = x[i]
     else:
-        if pinv_c.particular(_i1(r.blas, 3), r.A, m, n, b, r.JJt, r.y, qd, r.work) != 0:
+        if pinv_c.particular(blas, r.A, m, n, b, r.JJt, r.y, qd, r.work) != 0:
             return 1
         if r.capped and kernels.box_scale(qd, _f1(r.caps, n)) < 1.0:
             return 1

@@ -114,21 +114,37 @@ def _rates(setup, rec) -> dict:
     out["peak_joint_rate"] = float(absqd[kk, jj])
     out["peak_joint_rate_at"] = {"t": float(rec.t[kk]), "joint": wb.joint_names[jj]}
     out["peak_joint_rate_norm"] = float(np.linalg.norm(qd, axis=1).max())
+    out["velocity_limit_exceeded"] = _limit_exceeded(wb, rec, absqd)
+    return out
+
+
+def _limit_exceeded(wb, rec, absqd) -> dict | None:
+    """The worst excursion of a joint rate (`absqd`: |q̇| of the recorded rows, per joint) beyond
+    the model's velocity limit, or None (within, or no limit known)."""
     vl = np.asarray(wb.velocity_limit, dtype=float)
     known = np.isfinite(vl)
-    if np.any(known):
-        ratio = absqd[:, known] / vl[known]
-        k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        if ratio[k, j] > 1.0 + 1e-6:
-            i = int(np.flatnonzero(known)[j])
-            out["velocity_limit_exceeded"] = {
-                "joint": wb.joint_names[i],
-                "rate": float(absqd[k, i]),
-                "limit": float(vl[i]),
-                "t": float(rec.t[k]),
-                "steps_over": int(np.sum(np.any(ratio > 1.0 + 1e-6, axis=1))),
-            }
-    return out
+    if not np.any(known):
+        return None
+    ratio = absqd[:, known] / vl[known]
+    k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+    if not ratio[k, j] > 1.0 + 1e-6:
+        return None
+    i = int(np.flatnonzero(known)[j])
+    return {
+        "joint": wb.joint_names[i],
+        "rate": float(absqd[k, i]),
+        "limit": float(vl[i]),
+        "t": float(rec.t[k]),
+        "steps_over": int(np.sum(np.any(ratio > 1.0 + 1e-6, axis=1))),
+    }
+
+
+def _velocity_limit_exceeded(setup, rec) -> dict | None:
+    """``_rates(setup, rec)["velocity_limit_exceeded"]`` without the peaks (what a verdict reads)."""
+    wb = setup.wb
+    if not rec.rows or not wb.joint_dof.size:
+        return None
+    return _limit_exceeded(wb, rec, np.abs(rec.view("qd")[:, wb.joint_dof]))
 
 
 def _violation(wb, rec) -> float:
@@ -383,7 +399,7 @@ def branch_verdict(setup, run) -> tuple[str, list[str]]:
         "infeasible_steps": int(rec.view("infeasible").sum()),
         "stuck_steps": int(rec.view("stuck").sum()),
         "min_task_velocity_scale": float(rec.view("s").min()) if r else None,
-        "velocity_limit_exceeded": _rates(setup, rec)["velocity_limit_exceeded"],
+        "velocity_limit_exceeded": _velocity_limit_exceeded(setup, rec),
     }
     return verdict(s)
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ftqp import blas_c
 from ftqp.control import compiled_step, fused, pinv_c
 from ftqp.control.controllers import _Pinv
 from ftqp.control.qp import StepQP
@@ -74,16 +75,43 @@ def test_path_sample_equals_python():
         arr = path_kernels.layout(path)
         for t in [*np.arange(-0.05, law.T + 0.05, 0.01), 0.0, law.T, law.ta, law.T - law.td]:
             pos, vel, rot, omega = path.sample(float(t))
-            path_kernels.sample_into(arr, float(t), ref)
+            path_kernels.sample_into(arr, float(t), ref, 0)
             assert rot is None and omega is None
             assert np.array_equal(ref[:3], pos) and np.array_equal(ref[3:6], vel)
-    turning = Path3([[0, 0, 0], [1, 0, 0]], [np.eye(3), np.eye(3)], TimeLaw(1.0))
-    assert path_kernels.layout(turning) is None  # rotations: sampled in Python
+
+
+def _rotation(rng) -> np.ndarray:
+    Q, R = np.linalg.qr(rng.normal(size=(3, 3)))
+    Q = Q * np.sign(np.diag(R))
+    return Q if np.linalg.det(Q) > 0 else -Q
+
+
+def test_path_sample_with_rotations_equals_python():
+    """Pose paths (turning, held, a standing start): the 18-vector x_d, ẋ_d, R_d, ω_d bit for bit
+    (numpy's dgemv by address for C_k @ coefficients, libm's sin and cos)."""
+    fns = blas_c.addresses()
+    assert fns is not None
+    rng = np.random.default_rng(3)
+    ref = np.zeros(18)
+    for trial in range(12):
+        k = int(rng.integers(2, 5))
+        P = rng.normal(size=(k, 3))
+        R = [_rotation(rng) for _ in range(k)]
+        if trial % 3 == 0:
+            R = [R[0]] * k  # orientation held (the K-1207i paths)
+        law = TimeLaw(rng.uniform(0.5, 5.0), "trapezoid", 0.2, 0.2) if trial % 2 else TimeLaw(rng.uniform(0.5, 5.0))
+        path = Path3(P, R, law)
+        arr = path_kernels.layout(path)
+        for t in [*np.arange(-0.05, law.T + 0.05, 0.01), 0.0, law.T]:
+            pos, vel, rot, omega = path.sample(float(t))
+            path_kernels.sample_into(arr, float(t), ref, fns[1])
+            want = np.concatenate([pos, vel, rot.reshape(9), omega])
+            assert np.array_equal(ref, want), (trial, t)
 
 
 def test_particular_solution_equals_pinv_apply():
     """J⁺v through numpy's own dsyrk / dgesv / dgemv: _Pinv.apply's bits (JJᵀ too)."""
-    fns = pinv_c.addresses()
+    fns = blas_c.addresses()
     assert fns is not None
     fns = np.array(fns, dtype=np.int64)
     rng = np.random.default_rng(2)
@@ -135,6 +163,7 @@ def _run(setup, seconds: float, compiled: bool, monkeypatch=None, codes=None):
         ("fig8", "minimum_norm", {}),  # capped (1 rad/s): box_scale in compiled code
         ("fig6", "qp", {"rate_cap": 0.5}),  # scaled steps at the start: in Python
         ("fig6", "minimum_norm", {"rate_cap": 0.5}),
+        ("fig9_min", "qp", {}),  # K-1207i, the pose tracked along a path with rotations
     ],
 )
 def test_whole_runs_equal_the_python_step(config, controller, ctl, monkeypatch):
@@ -156,8 +185,14 @@ def test_whole_runs_equal_the_python_step(config, controller, ctl, monkeypatch):
 
 
 def test_not_covered_keeps_the_python_step():
-    """A path with rotations, gradient projection, another solver, a failed joint: no plan."""
-    s = _setup("fig9_min", "qp")
+    """A path of another class, gradient projection, another solver, a failed joint: no plan."""
+
+    class Shifted(Path3):
+        """A path class of the user's own: its sample is its own."""
+
+    s = _setup("fig6", "qp")
+    p = s.controller.path
+    s.controller.path = Shifted(p.points, None, p.law)
     assert compiled_step.plan(s.controller, s.plant._qpos) is None
     s = _setup("fig6", "gradient_projection")
     assert compiled_step.plan(s.controller, s.plant._qpos) is None

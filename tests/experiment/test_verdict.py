@@ -389,3 +389,22 @@ def test_verdict_judges_hard_joint_space_tasks_of_a_wholebody_run():
     v, reasons = verdict({**GOOD, "tasks": {**tasks, **hard}})
     assert v == "failed" and len(reasons) == 1
     assert "task 'elbow'" in reasons[0] and "joint error 0.5 rad or m" in reasons[0]
+
+
+def test_branch_verdict_reads_the_velocity_limits_as_the_summary_does():
+    """branch_verdict's velocity-limit check (no peaks computed) is the summary's, exceeded or not."""
+    from ftqp.experiment.loop import Run
+    from ftqp.experiment.summary import _rates, _velocity_limit_exceeded
+
+    cfg = load_config(ROOT / "configs" / "fig6.yaml")
+    cfg.plant.type = "mujoco"
+    setup = build(cfg, None)
+    run = Run(setup, ())
+    run.run_to(0.5)
+    rec = run.rec
+    assert _velocity_limit_exceeded(setup, rec) == _rates(setup, rec)["velocity_limit_exceeded"]
+    rec.qd[3, setup.wb.joint_dof[1]] = 1e3  # far over the model's limit
+    over = _velocity_limit_exceeded(setup, rec)
+    if np.isfinite(np.asarray(setup.wb.velocity_limit, dtype=float)).any():
+        assert over is not None and over["steps_over"] == 1
+    assert over == _rates(setup, rec)["velocity_limit_exceeded"]
