@@ -95,6 +95,11 @@ class ControlPlan:
     def __init__(self, ctrl, table, keep):
         self.ctrl, self.table, self.array, self._keep = ctrl, table, table.array, keep
         self.qd = table.buffer("qd")
+        self._path = ctrl.path
+
+    def valid(self) -> bool:
+        """Still the controller it was laid out for: the same path, and still no failed joint."""
+        return self.ctrl.path is self._path and not len(self.ctrl._fidx)
 
 
 def plan(ctrl, q: np.ndarray) -> ControlPlan | None:

@@ -223,3 +223,19 @@ def test_non_finite_q_falls_back():
     q[:] = s.q0
     assert compiled_step.control(p.array, ctrl._rec, 0.5) == 0
     assert np.array_equal(p.qd, ctrl.step(s.q0.copy(), 0.5))
+
+
+def test_a_controller_changed_after_the_plan_takes_the_python_step(monkeypatch):
+    """A joint failed on the controller itself (not through a failure event), or a new path: the
+    plan no longer holds, the Python step runs (and restricts the failed joint)."""
+    s = _setup("fig6", "qp")
+    run = Run(s, ())
+    run.run_to(0.05)
+    fast = nominal.fast_path(run)
+    assert nominal.compiled(fast)
+    s.controller.fail_joint("q2", "locked")
+    assert not nominal.compiled(nominal.fast_path(run))
+    monkeypatch.setattr(nominal, "step_period", lambda *a: pytest.fail("the compiled step ran"))
+    run.run_to(0.1)
+    qp = s.controller.qp
+    assert run.rec.rows == 10 and qp.lb[1] == qp.ub[1] == 0.0 and not qp.A[:, 1].any()  # _restrict ran

@@ -230,7 +230,7 @@ def fast_path(run):
 def compiled(fast) -> bool:
     """Whether the run's fast path `fast` (:func:`fast_path`) takes the compiled step now
     (:data:`ftqp.control.compiled_step.ENABLED` and :data:`ftqp.control.fused.ENABLED`)."""
-    return fast[3] is not None and compiled_step.ENABLED and fused.ENABLED
+    return fast[3] is not None and compiled_step.ENABLED and fused.ENABLED and fast[3].valid()
 
 
 __all__ = ["NOMINAL_TABLE", "compiled", "fast_path", "period", "step_period"]
