@@ -12,7 +12,8 @@ medians reported):
 
 * ``python``: every control step and physics step in Python, every row's position again per
   branch: the loop before issue 16 (:data:`ftqp.experiment.loop.settle.ENABLED`,
-  :data:`ftqp.sim.hold.ENABLED` and :data:`ftqp.control.fused.ENABLED` False);
+  :data:`ftqp.sim.hold.ENABLED`, :data:`ftqp.control.fused.ENABLED`,
+  :data:`ftqp.control.compiled_step.ENABLED` and :data:`ftqp.experiment.loop.torque_row.ENABLED` False);
 * ``compiled``: the held phase in one compiled call (:mod:`ftqp.sim.hold`), the nominal period's
   row and physics in another (:mod:`ftqp.experiment.loop.nominal`), the controller's kinematics
   chain in a third (:mod:`ftqp.control.fused`); metrics identical;
@@ -45,11 +46,11 @@ import time
 
 import mujoco
 
-from ftqp.control import fused
+from ftqp.control import compiled_step, fused
 from ftqp.experiment.build import FailureEvent, build
 from ftqp.experiment.config import load_config
 from ftqp.experiment.contacts import failure_aftermath
-from ftqp.experiment.loop import Run, settle
+from ftqp.experiment.loop import Run, settle, torque_row
 from ftqp.experiment.summary import branch_verdict
 from ftqp.experiment.sweep import sweep_times
 from ftqp.files import strictjson
@@ -213,8 +214,13 @@ def _peak_diff(a: list[dict], b: list[dict]) -> float:
     )
 
 
+#: the switches of the compiled loop's parts (each False: its Python path, the loop before issue 16)
+SWITCHES = (settle, hold, fused, compiled_step, torque_row)
+
+
 def _set(mode: str) -> bool:
-    settle.ENABLED = hold.ENABLED = fused.ENABLED = mode != "python"
+    for m in SWITCHES:
+        m.ENABLED = mode != "python"
     return mode == "periodic"
 
 
@@ -222,7 +228,7 @@ def bench_case(config: str, joint: str, times: int, controllers, modes=MODES, re
     """One sweep in every mode, `repeat` times over, interleaved (see the module docstring)."""
     setups = {m: [_setups(config, controllers) for _ in range(repeat)] for m in modes}
     per: dict[str, list[dict]] = {m: [] for m in modes}
-    was = settle.ENABLED, hold.ENABLED, fused.ENABLED
+    was = [m.ENABLED for m in SWITCHES]
     try:
         _set("compiled")
         _sweep(_setups(config, controllers[:1]), joint, 1, False)  # compiles/loads the kernels
@@ -234,7 +240,8 @@ def bench_case(config: str, joint: str, times: int, controllers, modes=MODES, re
                 res["load"] = (la0, _load1())
                 per[m].append(res)
     finally:
-        settle.ENABLED, hold.ENABLED, fused.ENABLED = was
+        for m, on in zip(SWITCHES, was):
+            m.ENABLED = on
     out = {}
     ref = per[modes[0]][0]["rows"]
     for m in modes:
