@@ -117,9 +117,38 @@ def test_cache_dir_defaults_to_the_user_cache_folder(monkeypatch, tmp_path):
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     chosen = _numba_cache.configure()
-    assert Path(chosen) == tmp_path / "xdg" / "ftqp" / "numba"
+    assert Path(chosen) == tmp_path / "xdg" / "ftqp" / "numba" / _numba_cache.sources_key()
     assert os.environ["NUMBA_CACHE_DIR"] == chosen
     assert Path(chosen).is_dir()
+
+
+def test_a_changed_kernel_source_gets_its_own_cache_folder(monkeypatch, tmp_path):
+    """numba checks a cached kernel against its own file only; a change to any kernel source
+    (here: a jitted function another file's kernel calls) gives another folder, and only the
+    most recent folders are kept."""
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "a.py").write_text("import numba\n@numba.njit(cache=True)\ndef f(x):\n    return x + 1\n")
+    (pkg / "sub" / "b.py").write_text(
+        "import numba\nfrom a import f\n@numba.njit(cache=True)\ndef g(x):\n    return f(x)\n"
+    )
+    (pkg / "plain.py").write_text("X = 1\n")
+    key = _numba_cache.sources_key(pkg)
+    (pkg / "plain.py").write_text("X = 2\n")  # no numba in it: the same folder
+    assert _numba_cache.sources_key(pkg) == key
+    (pkg / "a.py").write_text("import numba\n@numba.njit(cache=True)\ndef f(x):\n    return x + 2\n")
+    assert _numba_cache.sources_key(pkg) != key and len(key) == 12
+    # the folders of older sources are removed beyond KEEP
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    base = tmp_path / "xdg" / "ftqp" / "numba"
+    for i in range(_numba_cache.KEEP + 2):
+        (base / f"old{i}").mkdir(parents=True)
+        os.utime(base / f"old{i}", (1e9 + i, 1e9 + i))
+    chosen = Path(_numba_cache.configure())
+    left = sorted(p.name for p in base.iterdir())
+    assert chosen.name in left and len(left) == _numba_cache.KEEP
+    assert f"old{_numba_cache.KEEP + 1}" in left and "old0" not in left
 
 
 def test_a_user_set_cache_dir_is_kept(monkeypatch, tmp_path):
@@ -141,8 +170,8 @@ def test_cache_dir_falls_back_to_the_temp_folder(monkeypatch, tmp_path):
 
     monkeypatch.setattr(tempfile, "tempdir", None)  # re-read TMPDIR
     chosen = Path(_numba_cache.configure())
-    assert chosen.parent == tmp_path / "tmp" and chosen.name.startswith("ftqp-numba-")
-    assert chosen.is_dir()
+    assert chosen.parent.parent == tmp_path / "tmp" and chosen.parent.name.startswith("ftqp-numba-")
+    assert chosen.name == _numba_cache.sources_key() and chosen.is_dir()
 
 
 def test_numba_sees_the_cache_dir_in_this_process():
@@ -155,13 +184,14 @@ def test_numba_sees_the_cache_dir_in_this_process():
 
 def test_running_a_kernel_writes_no_numba_files_into_the_package(tmp_path):
     """NUMBA_CACHE_DIR unset: the compiled kernels land in the user cache folder
-    ($XDG_CACHE_HOME/ftqp/numba), and the package folder gets no .nbi/.nbc (nor anything else)."""
+    ($XDG_CACHE_HOME/ftqp/numba/<the kernel sources' key>), and the package folder gets no .nbi/.nbc
+    (nor anything else)."""
     site = _copy_package(tmp_path / "site")
     before = _files(site)
     xdg = tmp_path / "xdg"
     out = _probe(site, tmp_path, _env(XDG_CACHE_HOME=str(xdg)))
     assert Path(out["file"]).parent == site / "ftqp"
-    assert Path(out["cache"]) == xdg / "ftqp" / "numba"
+    assert Path(out["cache"]) == xdg / "ftqp" / "numba" / _numba_cache.sources_key(site / "ftqp")
     assert _numba_files(site) == []
     assert _files(site) == before
     cached = _numba_files(xdg / "ftqp" / "numba")
