@@ -27,7 +27,7 @@ sweep's wall), physics steps per run, the mj_step-only time of those steps and t
 whether every row equals the ``python`` mode's (metrics and verdict, bit for bit; ``periodic``:
 the peaks' largest relative difference instead). Setups are built before the clock starts (a
 campaign's worker builds each once). A whole-body ``tasks:`` config (``--wholebody``, default
-dual_arm_carry, left elbow, 4 times) is timed the same way, and an acceleration-level config
+dual_arm_carry, left elbow, 16 times) is timed the same way, and an acceleration-level config
 (``--accel``, default humanoid_reach_physics, the right elbow failing at 2 times, QP and minimum
 norm, the config's settle window; its metrics with the fall's) in the ``compiled`` mode only (the
 torque plant has no compiled hold loop and no periodic stop), its replay putting the recorded τ
@@ -42,11 +42,13 @@ import contextlib
 import copy
 import logging
 import statistics
+import sys
 import time
 
 import mujoco
 
 from ftqp.control import compiled_step, fused
+from ftqp.errors import FtqpError
 from ftqp.experiment.build import FailureEvent, build
 from ftqp.experiment.config import load_config
 from ftqp.experiment.contacts import failure_aftermath
@@ -271,7 +273,7 @@ def bench_failure_loop(
     controllers=("qp", "minimum_norm"),
     wholebody: str | None = "dual_arm_carry",
     wb_joint: str = "left_elbow_joint",
-    wb_times: int = 4,
+    wb_times: int = 16,
     repeat: int = 3,
     modes=MODES,
     accel: str | None = "humanoid_reach_physics",
@@ -359,7 +361,7 @@ def main(argv=None) -> int:
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--wholebody", default="dual_arm_carry", help="a fixed-base tasks: config, or 'none'")
     p.add_argument("--wb-joint", default="left_elbow_joint")
-    p.add_argument("--wb-times", type=int, default=4)
+    p.add_argument("--wb-times", type=int, default=16)
     p.add_argument(
         "--accel", default="humanoid_reach_physics", help="an acceleration-level (torque plant) config, or 'none'"
     )
@@ -368,6 +370,14 @@ def main(argv=None) -> int:
     p.add_argument("--modes", default=",".join(MODES), help=f"comma-separated, of {', '.join(MODES)}")
     p.add_argument("--out", help="write the result as JSON here")
     a = p.parse_args(argv)
+    configs = [a.config, None if a.wholebody == "none" else a.wholebody, None if a.accel == "none" else a.accel]
+    try:  # every config read before anything runs: a bad name is an error, not a traceback after minutes
+        for name in configs:
+            if name is not None:
+                load_config(name)
+    except FtqpError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     res = bench_failure_loop(
         a.config, a.joint, a.times, wholebody=None if a.wholebody == "none" else a.wholebody,
         wb_joint=a.wb_joint, wb_times=a.wb_times, repeat=a.repeat, modes=_modes(a.modes),

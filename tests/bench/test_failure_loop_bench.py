@@ -44,3 +44,9 @@ def test_torque_replay_follows_the_runs_motion():
     held = fl._Replay(run.plant)  # the servo plant's way (the torque at the start held) goes elsewhere
     held(start, k)
     assert np.abs(held.data.qpos - run.plant.data.qpos).max() > 1e-6
+
+
+def test_a_bad_config_name_is_refused_before_anything_runs(capsys):
+    assert fl.main(["--accel", "nosuch", "--times", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: nosuch: run config file does not exist") and "shipped: " in err
