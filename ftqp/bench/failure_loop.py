@@ -48,8 +48,9 @@ import time
 import mujoco
 
 from ftqp.control import compiled_step, fused
-from ftqp.errors import FtqpError
+from ftqp.errors import FtqpError, InputError
 from ftqp.experiment.build import FailureEvent, build
+from ftqp.experiment.build.robot import load_config_robot
 from ftqp.experiment.config import load_config
 from ftqp.experiment.contacts import failure_aftermath
 from ftqp.experiment.loop import Run, settle, torque_row
@@ -352,29 +353,42 @@ def _modes(text: str) -> tuple[str, ...]:
     return out
 
 
+def _positive(text: str) -> int:
+    """An integer >= 1 (argparse type: a bad value is a usage error naming the option)."""
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"allowed: an integer >= 1, got {text!r}")
+    return v
+
+
 def main(argv=None) -> int:
     """``python -m ftqp.bench.failure_loop``: run, print the table, write the JSON (``--out``)."""
     p = argparse.ArgumentParser(prog="python -m ftqp.bench.failure_loop", description=__doc__.split("\n\n")[0])
     p.add_argument("--config", default="fig6")
     p.add_argument("--joint", default="q2")
-    p.add_argument("--times", type=int, default=16)
-    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--times", type=_positive, default=16)
+    p.add_argument("--repeat", type=_positive, default=3)
     p.add_argument("--wholebody", default="dual_arm_carry", help="a fixed-base tasks: config, or 'none'")
     p.add_argument("--wb-joint", default="left_elbow_joint")
-    p.add_argument("--wb-times", type=int, default=16)
+    p.add_argument("--wb-times", type=_positive, default=16)
     p.add_argument(
         "--accel", default="humanoid_reach_physics", help="an acceleration-level (torque plant) config, or 'none'"
     )
     p.add_argument("--accel-joint", default="right_elbow_joint")
-    p.add_argument("--accel-times", type=int, default=2)
+    p.add_argument("--accel-times", type=_positive, default=2)
     p.add_argument("--modes", default=",".join(MODES), help=f"comma-separated, of {', '.join(MODES)}")
     p.add_argument("--out", help="write the result as JSON here")
     a = p.parse_args(argv)
-    configs = [a.config, None if a.wholebody == "none" else a.wholebody, None if a.accel == "none" else a.accel]
-    try:  # every config read before anything runs: a bad name is an error, not a traceback after minutes
-        for name in configs:
-            if name is not None:
-                load_config(name)
+    cases = [(a.config, a.joint), (a.wholebody, a.wb_joint), (a.accel, a.accel_joint)]
+    try:  # every config and joint checked before anything runs: an error, not a traceback after minutes
+        for name, joint in cases:
+            if name != "none":
+                robot = load_config_robot(load_config(name))
+                if joint not in robot.joint_names:
+                    raise InputError(f"{name}: unknown joint '{joint}'; joints: {', '.join(robot.joint_names)}")
     except FtqpError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

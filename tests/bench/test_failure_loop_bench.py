@@ -50,3 +50,18 @@ def test_a_bad_config_name_is_refused_before_anything_runs(capsys):
     assert fl.main(["--accel", "nosuch", "--times", "1"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: nosuch: run config file does not exist") and "shipped: " in err
+
+
+def test_bad_counts_and_joints_are_refused_before_anything_runs(capsys):
+    import pytest
+
+    for opt in ("--times", "--repeat", "--wb-times", "--accel-times"):
+        with pytest.raises(SystemExit) as exc:
+            fl.main([opt, "0"])
+        assert exc.value.code == 2
+        assert f"argument {opt}: allowed: an integer >= 1, got '0'" in capsys.readouterr().err
+    assert fl.main(["--accel-joint", "nosuch"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        err.startswith("error: humanoid_reach_physics: unknown joint 'nosuch'; joints: ") and "right_elbow_joint" in err
+    )

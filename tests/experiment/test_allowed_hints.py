@@ -69,6 +69,9 @@ HINTS = {
         "tests/cli/test_options_apply.py::test_bench_options_each_benchmark_does_not_use_are_refused"
     ),
     ("ftqp/bench/failure_loop.py", "allowed: {}"): f"{HERE}::test_api_hints_are_accepted[bench-failure-loop-modes]",
+    ("ftqp/bench/failure_loop.py", "allowed: an integer >= 1, got {}"): (
+        "tests/bench/test_failure_loop_bench.py::test_bad_counts_and_joints_are_refused_before_anything_runs"
+    ),
     ("ftqp/cli/sweep.py", "allowed: --response hold --mode free_swinging with no --damp"): "tests/cli/test_options_apply.py::test_sweep_periodic_stop_where_it_cannot_apply",
     ("ftqp/bench/compare.py", "allowed: {}"): f"{HERE}::test_api_hints_are_accepted[bench-compare-controllers]",
     ("ftqp/bench/wholebody.py", "allowed (installed for ftqp and mink): {}"): "tests/bench/test_wholebody_bench.py::test_cli_refuses_a_solver_mink_does_not_have",
