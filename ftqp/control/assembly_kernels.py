@@ -327,17 +327,25 @@ def _fault(c, gms, terms, H, grad, cost_too):
 
 
 @nb.njit(**_OPTS)
+def _set_q(c, q, nq):
+    """q into the robot's ``qpos`` and ``mj_kinematics`` there; False (nothing run) if q is not finite."""
+    qpos = _f1(c.qpos, nq)
+    for k in range(nq):
+        if not math.isfinite(q[k]):
+            return False
+        qpos[k] = q[k]
+    mjc.call2(c.fn_kinematics, c.mj_m, c.mj_d)
+    return True
+
+
+@nb.njit(**_OPTS)
 def assemble(ctx, tasks, gms, terms, lims, q):
     """The whole step QP at q (see the module text). Returns 0, or −1 if q is not finite."""
     c = ctx[0]
     nv, nq, m, p = c.nv, c.nq, c.m, c.p
     full = nv > 0  # True, as a value (not a literal): one specialization of _task and _fault with observe's
-    qpos = _f1(c.qpos, nq)
-    for k in range(nq):
-        if not math.isfinite(q[k]):
-            return -1
-        qpos[k] = q[k]
-    mjc.call2(c.fn_kinematics, c.mj_m, c.mj_d)
+    if not _set_q(c, q, nq):
+        return -1
     mjc.call2(c.fn_compos, c.mj_m, c.mj_d)
     fd = c.free_dof
     R = _f1(c.xmat + 72 * c.free_body, 9) if c.free_body >= 0 else _f1(c.xmat, 9)
@@ -490,12 +498,8 @@ def observe(ctx, tasks, gms, terms, q):
     they were. Returns 0, or −1 if q is not finite."""
     c = ctx[0]
     nv, nq = c.nv, c.nq
-    qpos = _f1(c.qpos, nq)
-    for k in range(nq):
-        if not math.isfinite(q[k]):
-            return -1
-        qpos[k] = q[k]
-    mjc.call2(c.fn_kinematics, c.mj_m, c.mj_d)
+    if not _set_q(c, q, nq):
+        return -1
     com = False
     for i in range(c.ntask):
         if tasks[i].kind == T_COM:
